@@ -1,0 +1,27 @@
+"""parawrist: model, design, simulate and control a 3-SPS-1S parallel wrist.
+
+SI units and radians throughout; angle arrays are ``[roll, pitch, yaw]`` with
+``R = Rz(yaw) Ry(pitch) Rx(roll)``.  See ``docs/conventions.md``.
+"""
+
+from .design import FIG2_LEGS, Design
+from .errors import ConvergenceError, NoAssemblyError, ParawristError, SingularPoseError, UnreachableError
+from .kinematics import (
+    AssemblyModes,
+    FKResult,
+    NewtonOptions,
+    fk,
+    fk_all,
+    fk_all_batch,
+    ik,
+    inverse_condition,
+    jacobian,
+    jacobian_cond,
+    jacobian_det,
+    jacobian_euler,
+    leg_geometry,
+)
+from .sentry import aim_angles, line_of_sight, pointing_error
+from .rotations import euler_from_matrix, euler_rate_matrix, euler_rate_matrix_dot, rotation
+
+__version__ = "0.1.0"

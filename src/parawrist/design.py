@@ -1,0 +1,231 @@
+"""The design of one 3-SPS-1S wrist: an immutable, validated value.
+
+Frames (``docs/conventions.md``): base frame ``O-xyz`` with ``z`` along the mast
+towards the platform and ``x`` through A1; platform frame ``P-uvw`` centred on
+the central spherical joint ``P = (0, 0, h)``.
+
+* base joints      ``A_i = rb (cos t_i, sin t_i, 0)``,  ``t_i = 0, 120, 240 deg``
+* platform joints  ``B_i = rp (cos(t_i + delta), sin(t_i + delta), 0)`` in ``P-uvw``
+
+Every length is in metres, angles in radians, masses in kilograms, forces in
+newtons.  Defaults are those of the project conventions (the paper's tubes,
+stroke ``[0.170, 0.330]`` m, joint-angle limits 90 deg, a 0.5 kg payload).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+#: Angular positions of the three joints on base and platform, rad.
+JOINT_ANGLES = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
+JOINT_ANGLES.setflags(write=False)
+
+_PRESETS: dict[str, dict[str, float]] = {
+    # §5: the non-optimal first design, also the GA's desired values.
+    "paper-initial": {"h": 0.20, "rb": 0.15, "rp": 0.15},
+    # §5.1: the GA result, used by the controllers of §9.
+    "paper-optimized": {"h": 0.2517, "rb": 0.1098, "rp": 0.1354},
+    # §4.1 / Fig. 2: the forward-kinematics example (legs 0.29, 0.26, 0.22 m).
+    "paper-fk-example": {"h": 0.25, "rb": 0.20, "rp": 0.15},
+}
+
+#: Leg lengths of the Fig. 2 forward-kinematics example, m.
+FIG2_LEGS = (0.29, 0.26, 0.22)
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class Design:
+    """Everything physical about one wrist.  Immutable; validated on construction.
+
+    Geometry
+        h : float, m
+            Height of the rotation centre P above the base centre O.
+        rb, rp : float, m
+            Radii of the base and platform joint circles.
+        delta : float, rad
+            Platform twist offset of the platform joints (paper layout: 0).
+    Limits
+        stroke : (float, float), m
+            Minimum and maximum leg length ``d_i`` (joint centre to joint centre).
+        beta : (float, float), rad
+            Maximum angle between a leg and the normal of the base (``beta[0]``)
+            and of the platform (``beta[1]``), in ``(0, pi/2]``.
+        max_force : float, N ; max_speed : float, m/s
+            Actuator limits.
+    Bodies (hollow aluminium tubes; see ``CONVENTIONS.md``)
+        cylinder_length, cylinder_inner_radius, cylinder_outer_radius : float, m
+            The cylinder occupies ``[0, cylinder_length]`` from A_i along the leg.
+        piston_length, piston_inner_radius, piston_outer_radius : float, m
+            The piston occupies ``[d_i - piston_length, d_i]`` from A_i (it ends at B_i).
+        density : float, kg/m^3
+        mast_radius : float, m
+            Radius of the central mast from O to P (collision checks).
+        platform_thickness : float, m
+            The platform is a disc of radius ``rp`` and this thickness centred at P.
+        payload_mass : float, kg ; payload_com : (3,) m in the platform frame
+            The camera / sentry device as a point mass.
+        gravity : (3,) m/s^2 in the base frame
+            ``(0, 0, -9.81)`` upright; ``(0, 0, +9.81)`` for the inverted mount.
+    """
+
+    h: float
+    rb: float
+    rp: float
+    delta: float = 0.0
+    stroke: tuple[float, float] = (0.170, 0.330)
+    beta: tuple[float, float] = (math.pi / 2, math.pi / 2)
+    cylinder_length: float = 0.16866
+    cylinder_inner_radius: float = 0.013
+    cylinder_outer_radius: float = 0.015
+    piston_length: float = 0.16866
+    piston_inner_radius: float = 0.010
+    piston_outer_radius: float = 0.0125
+    density: float = 2700.0
+    mast_radius: float = 0.015
+    platform_thickness: float = 0.010
+    payload_mass: float = 0.5
+    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.05)
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    max_force: float = 100.0
+    max_speed: float = 0.5
+    name: str = field(default="custom", compare=False)
+
+    # ------------------------------------------------------------------ construction
+    def __post_init__(self) -> None:
+        # Normalise sequences to tuples of floats so the value stays hashable/immutable.
+        for fname, n in (("stroke", 2), ("beta", 2), ("payload_com", 3), ("gravity", 3)):
+            raw = getattr(self, fname)
+            try:
+                vals = tuple(float(v) for v in raw)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"{fname}: expected {n} numbers, got {raw!r}") from exc
+            if len(vals) != n:
+                raise ValueError(f"{fname}: expected {n} numbers, got {len(vals)}")
+            if not all(math.isfinite(v) for v in vals):
+                raise ValueError(f"{fname}: values must be finite, got {vals}")
+            object.__setattr__(self, fname, vals)
+
+        positive = (
+            "h", "rb", "rp", "cylinder_length", "cylinder_outer_radius", "piston_length",
+            "piston_outer_radius", "density", "mast_radius", "platform_thickness",
+            "max_force", "max_speed",
+        )
+        nonneg = ("cylinder_inner_radius", "piston_inner_radius", "payload_mass")
+        for fname in positive + nonneg + ("delta",):
+            raw = getattr(self, fname)
+            try:
+                v = float(raw)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"{fname}: expected a number, got {raw!r}") from exc
+            if not math.isfinite(v):
+                raise ValueError(f"{fname}: must be finite, got {v}")
+            if fname in positive and v <= 0.0:
+                raise ValueError(f"{fname}: must be positive, got {v}")
+            if fname in nonneg and v < 0.0:
+                raise ValueError(f"{fname}: must be non-negative, got {v}")
+            object.__setattr__(self, fname, v)
+
+        if not -math.pi <= self.delta <= math.pi:
+            raise ValueError(f"delta: twist offset must lie in [-pi, pi] rad, got {self.delta}")
+        lo, hi = self.stroke
+        if not 0.0 < lo < hi:
+            raise ValueError(f"stroke: need 0 < min < max, got {self.stroke}")
+        for j, b in enumerate(self.beta):
+            if not 0.0 < b <= math.pi / 2 + 1e-12:
+                raise ValueError(f"beta: joint-angle limit {j} must lie in (0, pi/2] rad, got {b}")
+        if self.cylinder_inner_radius >= self.cylinder_outer_radius:
+            raise ValueError("cylinder_inner_radius: must be smaller than cylinder_outer_radius")
+        if self.piston_inner_radius >= self.piston_outer_radius:
+            raise ValueError("piston_inner_radius: must be smaller than piston_outer_radius")
+        if self.piston_outer_radius > self.cylinder_inner_radius:
+            raise ValueError(
+                f"piston_outer_radius: the piston ({self.piston_outer_radius} m) must fit inside the "
+                f"cylinder bore ({self.cylinder_inner_radius} m)"
+            )
+        if lo < self.piston_length:
+            raise ValueError(
+                f"stroke: minimum {lo} m is shorter than the piston ({self.piston_length} m); the piston "
+                "would pass the base joint"
+            )
+        if hi > self.cylinder_length + self.piston_length:
+            raise ValueError(
+                f"stroke: maximum {hi} m exceeds cylinder + piston length "
+                f"({self.cylinder_length + self.piston_length} m); the piston would leave the cylinder"
+            )
+        d0 = self.home_leg_length
+        if not lo <= d0 <= hi:
+            raise ValueError(
+                f"stroke: the home pose needs legs of {d0:.5f} m, outside the stroke [{lo}, {hi}] m"
+            )
+
+    @classmethod
+    def preset(cls, name: str, **overrides) -> "Design":
+        """One of the paper's designs: ``"paper-initial"``, ``"paper-optimized"``, ``"paper-fk-example"``.
+
+        ``overrides`` replace any field (e.g. ``gravity=(0, 0, 9.81)`` for an inverted mount).
+        """
+        try:
+            geom = _PRESETS[name]
+        except KeyError:
+            raise ValueError(f"design: unknown preset {name!r}; choose one of {sorted(_PRESETS)}") from None
+        kw = {**geom, "name": name, **overrides}
+        return cls(**kw)
+
+    @staticmethod
+    def preset_names() -> list[str]:
+        """Names accepted by :meth:`preset`."""
+        return sorted(_PRESETS)
+
+    def replace(self, **fields) -> "Design":
+        """A validated copy with some fields changed."""
+        unknown = set(fields) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise ValueError(f"design: unknown field(s) {sorted(unknown)}")
+        return dataclasses.replace(self, **fields)
+
+    # ------------------------------------------------------------------ derived geometry
+    @cached_property
+    def a(self) -> np.ndarray:
+        """Base joints ``A_i`` in the base frame, ``(3, 3)`` m, row i = A_i."""
+        t = JOINT_ANGLES
+        return _readonly(np.stack([self.rb * np.cos(t), self.rb * np.sin(t), np.zeros(3)], axis=1))
+
+    @cached_property
+    def b(self) -> np.ndarray:
+        """Platform joints ``B_i`` in the platform frame (from P), ``(3, 3)`` m, row i = B_i."""
+        t = JOINT_ANGLES + self.delta
+        return _readonly(np.stack([self.rp * np.cos(t), self.rp * np.sin(t), np.zeros(3)], axis=1))
+
+    @cached_property
+    def p(self) -> np.ndarray:
+        """Rotation centre ``P = (0, 0, h)`` in the base frame, ``(3,)`` m."""
+        return _readonly(np.array([0.0, 0.0, self.h]))
+
+    @property
+    def home_leg_length(self) -> float:
+        """Leg length at the home pose (identity rotation), m (all three legs are equal)."""
+        return math.sqrt(self.rb**2 + self.rp**2 - 2 * self.rb * self.rp * math.cos(self.delta) + self.h**2)
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Gravity in the base frame as a ``(3,)`` array, m/s^2."""
+        return _readonly(np.array(self.gravity))
+
+    def summary(self) -> dict:
+        """The design's fields as a JSON-friendly dict (SI units, radians)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out

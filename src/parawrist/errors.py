@@ -1,0 +1,29 @@
+"""Exceptions raised by parawrist.
+
+Every failure that a caller can act on has its own class, so a user can tell
+"this orientation cannot be reached" from "these leg lengths do not assemble"
+from "this pose is singular".  All derive from :class:`ParawristError`; the ones
+that are bad input also derive from :class:`ValueError`.
+"""
+
+from __future__ import annotations
+
+
+class ParawristError(Exception):
+    """Base class of every parawrist error."""
+
+
+class NoAssemblyError(ParawristError, ValueError):
+    """Leg lengths for which the wrist cannot be assembled (no real orientation)."""
+
+
+class UnreachableError(ParawristError, ValueError):
+    """An orientation or target the wrist cannot reach."""
+
+
+class SingularPoseError(ParawristError, ValueError):
+    """A pose at (or numerically at) a singularity where a requested quantity is undefined."""
+
+
+class ConvergenceError(ParawristError, RuntimeError):
+    """An iterative solver did not converge and no fallback could recover."""

@@ -1,0 +1,268 @@
+"""Compiled per-pose kernels (numba) behind the batched kinematics (internal).
+
+Hand-written because the per-pose work is a few dozen flops on 3x3 matrices:
+NumPy's per-call and temporary-array overhead dominates at that size, and no
+library offers a batched Newton solver on SO(3).  Every kernel takes flat
+``(N, 3)`` arrays and the design's joint arrays ``a`` (3, 3), ``b`` (3, 3) and
+``p`` (3,); the public functions in this package reshape and validate.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+_JIT = dict(cache=True, nogil=True, fastmath=False)
+
+
+@nb.njit(**_JIT)
+def euler_to_matrix(roll, pitch, yaw, R):
+    """Write ``Rz(yaw) Ry(pitch) Rx(roll)`` into ``R`` (3, 3)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    R[0, 0] = cy * cp
+    R[0, 1] = cy * sp * sr - sy * cr
+    R[0, 2] = cy * sp * cr + sy * sr
+    R[1, 0] = sy * cp
+    R[1, 1] = sy * sp * sr + cy * cr
+    R[1, 2] = sy * sp * cr - cy * sr
+    R[2, 0] = -sp
+    R[2, 1] = cp * sr
+    R[2, 2] = cp * cr
+
+
+@nb.njit(**_JIT)
+def matrix_to_euler(R, near_roll, near_yaw, out):
+    """ZYX Euler angles of ``R`` into ``out`` (3,), roll/yaw unwrapped towards ``near_*``."""
+    cp = math.hypot(R[2, 1], R[2, 2])
+    if cp < 1e-12:
+        roll = 0.0
+        yaw = math.atan2(-R[0, 1], R[1, 1])
+    else:
+        roll = math.atan2(R[2, 1], R[2, 2])
+        yaw = math.atan2(R[1, 0], R[0, 0])
+    pitch = math.atan2(-R[2, 0], cp)
+    two_pi = 2.0 * math.pi
+    roll += two_pi * math.floor((near_roll - roll) / two_pi + 0.5)
+    yaw += two_pi * math.floor((near_yaw - yaw) / two_pi + 0.5)
+    out[0] = roll
+    out[1] = pitch
+    out[2] = yaw
+
+
+@nb.njit(**_JIT)
+def ik_batch(q, a, b, p, out):
+    """Leg lengths (Eq. 2) of ``q`` (N, 3) into ``out`` (N, 3).
+
+    Only the first two columns of R are needed because the platform joints lie
+    in the plane w = 0.
+    """
+    n = q.shape[0]
+    for k in range(n):
+        cr, sr = math.cos(q[k, 0]), math.sin(q[k, 0])
+        cp, sp = math.cos(q[k, 1]), math.sin(q[k, 1])
+        cy, sy = math.cos(q[k, 2]), math.sin(q[k, 2])
+        r00 = cy * cp
+        r10 = sy * cp
+        r20 = -sp
+        r01 = cy * sp * sr - sy * cr
+        r11 = sy * sp * sr + cy * cr
+        r21 = cp * sr
+        for i in range(3):
+            bx = b[i, 0]
+            by = b[i, 1]
+            lx = p[0] + r00 * bx + r01 * by - a[i, 0]
+            ly = p[1] + r10 * bx + r11 * by - a[i, 1]
+            lz = p[2] + r20 * bx + r21 * by - a[i, 2]
+            out[k, i] = math.sqrt(lx * lx + ly * ly + lz * lz)
+
+
+@nb.njit(**_JIT)
+def _legs_and_jacobian(R, a, b, p, target, r, J):
+    """Residual ``r_i = d_i(R) - target_i`` and Jacobian rows ``(R b_i) x s_i``."""
+    for i in range(3):
+        bx = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
+        by = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
+        bz = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
+        lx = p[0] + bx - a[i, 0]
+        ly = p[1] + by - a[i, 1]
+        lz = p[2] + bz - a[i, 2]
+        d = math.sqrt(lx * lx + ly * ly + lz * lz)
+        r[i] = d - target[i]
+        sx, sy, sz = lx / d, ly / d, lz / d
+        J[i, 0] = by * sz - bz * sy
+        J[i, 1] = bz * sx - bx * sz
+        J[i, 2] = bx * sy - by * sx
+
+
+@nb.njit(**_JIT)
+def _residual(R, a, b, p, target):
+    """Max-norm and 2-norm of the leg residual at R."""
+    m = 0.0
+    s = 0.0
+    for i in range(3):
+        bx = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
+        by = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
+        bz = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
+        lx = p[0] + bx - a[i, 0]
+        ly = p[1] + by - a[i, 1]
+        lz = p[2] + bz - a[i, 2]
+        e = math.sqrt(lx * lx + ly * ly + lz * lz) - target[i]
+        s += e * e
+        if abs(e) > m:
+            m = abs(e)
+    return m, math.sqrt(s)
+
+
+@nb.njit(**_JIT)
+def _solve3(A, rhs, x):
+    """Solve the 3x3 system ``A x = rhs`` by the adjugate; return ``det A``."""
+    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
+    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
+    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
+    det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
+    if det == 0.0:
+        return 0.0
+    c10 = A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]
+    c11 = A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]
+    c12 = A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]
+    c20 = A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]
+    c21 = A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]
+    c22 = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    x[0] = (c00 * rhs[0] + c10 * rhs[1] + c20 * rhs[2]) / det
+    x[1] = (c01 * rhs[0] + c11 * rhs[1] + c21 * rhs[2]) / det
+    x[2] = (c02 * rhs[0] + c12 * rhs[1] + c22 * rhs[2]) / det
+    return det
+
+
+@nb.njit(**_JIT)
+def _cayley_left(v0, v1, v2, R, out):
+    """``out = cay(v) @ R`` with the Cayley map of the rotation vector ``v`` (exact rotation).
+
+    cay(v) = I + 2 / (1 + |v/2|^2) (K + K^2),  K = skew(v / 2); it agrees with exp(v)
+    to second order, which keeps Newton's quadratic convergence without trig.
+    """
+    x, y, z = 0.5 * v0, 0.5 * v1, 0.5 * v2
+    f = 2.0 / (1.0 + x * x + y * y + z * z)
+    c00 = 1.0 + f * (-(y * y) - z * z)
+    c11 = 1.0 + f * (-(x * x) - z * z)
+    c22 = 1.0 + f * (-(x * x) - y * y)
+    c01 = f * (-z + x * y)
+    c10 = f * (z + x * y)
+    c02 = f * (y + x * z)
+    c20 = f * (-y + x * z)
+    c12 = f * (-x + y * z)
+    c21 = f * (x + y * z)
+    for j in range(3):
+        r0, r1, r2 = R[0, j], R[1, j], R[2, j]
+        out[0, j] = c00 * r0 + c01 * r1 + c02 * r2
+        out[1, j] = c10 * r0 + c11 * r1 + c12 * r2
+        out[2, j] = c20 * r0 + c21 * r1 + c22 * r2
+
+
+@nb.njit(**_JIT)
+def newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
+    """Damped Newton on SO(3) for ``d(R) = target``; updates ``R`` in place.
+
+    Plain Newton steps (``J dphi = -r``) while ``|det J| / rp^3 > sing_tol``; near a
+    singularity, or when a step does not reduce the residual, Levenberg-Marquardt
+    steps ``(J^T J + mu I) dphi = -J^T r`` with ``mu`` growing x10 on rejection and
+    shrinking /10 on success.  Steps are capped at ``max_step`` rad.
+
+    Returns ``(converged, iterations, max-norm residual)``.
+    """
+    r = np.empty(3)
+    J = np.empty((3, 3))
+    A = np.empty((3, 3))
+    g = np.empty(3)
+    dphi = np.empty(3)
+    Rn = np.empty((3, 3))
+    rp3 = 0.0
+    for i in range(3):
+        rp3 = max(rp3, b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2])
+    rp3 = rp3 ** 1.5
+    mu = 0.0
+    it = 0
+    _legs_and_jacobian(R, a, b, p, target, r, J)
+    res = max(abs(r[0]), abs(r[1]), abs(r[2]))
+    res2 = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    while res > tol and it < max_iter:
+        it += 1
+        det = 0.0
+        if mu == 0.0:
+            for i in range(3):
+                g[i] = -r[i]
+            det = _solve3(J, g, dphi)
+            if abs(det) < sing_tol * rp3:
+                mu = mu0 * rp3 ** (2.0 / 3.0)
+        if mu > 0.0:
+            for i in range(3):
+                g[i] = 0.0
+                for k in range(3):
+                    g[i] -= J[k, i] * r[k]
+                for j in range(3):
+                    s = 0.0
+                    for k in range(3):
+                        s += J[k, i] * J[k, j]
+                    A[i, j] = s
+                A[i, i] += mu
+            det = _solve3(A, g, dphi)
+            if det == 0.0:
+                mu *= 10.0
+                continue
+        nrm = math.sqrt(dphi[0] * dphi[0] + dphi[1] * dphi[1] + dphi[2] * dphi[2])
+        if nrm > max_step:
+            sc = max_step / nrm
+            dphi[0] *= sc
+            dphi[1] *= sc
+            dphi[2] *= sc
+        _cayley_left(dphi[0], dphi[1], dphi[2], R, Rn)
+        new_res, new_res2 = _residual(Rn, a, b, p, target)
+        if new_res2 < res2 or new_res <= tol:
+            for i in range(3):
+                for j in range(3):
+                    R[i, j] = Rn[i, j]
+            if mu > 0.0:
+                mu *= 0.1
+                if mu < 1e-3 * mu0 * rp3 ** (2.0 / 3.0):
+                    mu = 0.0
+            _legs_and_jacobian(R, a, b, p, target, r, J)
+            res = max(abs(r[0]), abs(r[1]), abs(r[2]))
+            res2 = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+        else:
+            if mu == 0.0:
+                mu = mu0 * rp3 ** (2.0 / 3.0)
+            else:
+                mu *= 10.0
+    return res <= tol, it, res
+
+
+@nb.njit(**_JIT)
+def fk_batch(legs, guess, a, b, p, tol, max_iter, max_step, sing_tol, mu0, q_out, conv, iters, resid):
+    """Local forward kinematics for every row of ``legs`` (N, 3) from ``guess`` (N, 3)."""
+    n = legs.shape[0]
+    R = np.empty((3, 3))
+    qk = np.empty(3)
+    for k in range(n):
+        euler_to_matrix(guess[k, 0], guess[k, 1], guess[k, 2], R)
+        ok, it, res = newton_so3(R, legs[k], a, b, p, tol, max_iter, max_step, sing_tol, mu0)
+        matrix_to_euler(R, guess[k, 0], guess[k, 2], qk)
+        q_out[k, 0] = qk[0]
+        q_out[k, 1] = qk[1]
+        q_out[k, 2] = qk[2]
+        conv[k] = ok
+        iters[k] = it
+        resid[k] = res
+
+
+@nb.njit(**_JIT)
+def polish_batch(Rs, legs, a, b, p, tol, max_iter, max_step, sing_tol, mu0, conv, resid):
+    """Newton-polish the rotation matrices ``Rs`` (N, 3, 3) in place against ``legs`` (N, 3)."""
+    n = Rs.shape[0]
+    for k in range(n):
+        ok, it, res = newton_so3(Rs[k], legs[k], a, b, p, tol, max_iter, max_step, sing_tol, mu0)
+        conv[k] = ok
+        resid[k] = res

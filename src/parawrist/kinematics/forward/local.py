@@ -1,0 +1,114 @@
+"""Local forward kinematics (paper §4.2): Newton-Raphson on SO(3) from a guess.
+
+The paper writes Eq. 2 three times and solves the nonlinear system by
+Newton-Raphson from the ANN's estimate.  Here the unknown is the rotation
+itself, updated on the group (``R <- cay(dphi) R``) with the angular Jacobian of
+Eq. 5 as the derivative, so there is no gimbal lock in the solve and the
+convergence is quadratic.  Near a singularity the step is damped
+(Levenberg-Marquardt); if the solve still fails the nearest of all assembly
+modes is taken (:mod:`.polynomial`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..._validate import as_vectors
+from ...design import Design
+from ...errors import NoAssemblyError
+from ...rotations import _rotation, rotation_angle
+from .. import _kernels
+from .result import FKResult, NewtonOptions
+
+__all__ = ["fk", "check_legs"]
+
+_DEFAULT = NewtonOptions()
+
+
+def check_legs(legs) -> np.ndarray:
+    """Validate leg lengths: finite and positive, shape (..., 3); return them as float64."""
+    legs = as_vectors(legs, "legs")
+    if np.any(legs <= 0.0):
+        raise ValueError(f"legs: leg lengths must be positive, got min {legs.min():g} m")
+    return legs
+
+
+def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -> FKResult:
+    """Orientation of the platform for the given leg lengths, near a guess.
+
+    Parameters
+    ----------
+    design : Design
+    legs : array_like, shape (..., 3), m
+        Leg lengths.
+    guess : array_like, shape (..., 3), rad, optional
+        Starting orientation ``[roll, pitch, yaw]`` (the previous pose when
+        tracking); broadcast against ``legs``.  Default: home, ``(0, 0, 0)``.
+    options : NewtonOptions
+
+    Returns
+    -------
+    FKResult
+        ``q`` has the broadcast shape of ``legs`` and ``guess``.
+
+    Raises
+    ------
+    ValueError
+        Non-finite, non-positive or wrongly shaped input.
+    NoAssemblyError
+        Some leg set has no real assembly (the fallback found no mode).
+    """
+    legs = check_legs(legs)
+    guess = np.zeros(3) if guess is None else as_vectors(guess, "guess")
+    legs, guess = np.broadcast_arrays(legs, guess)
+    shape = legs.shape
+    L = np.ascontiguousarray(legs.reshape(-1, 3))
+    G = np.ascontiguousarray(guess.reshape(-1, 3))
+    n = L.shape[0]
+    q = np.empty((n, 3))
+    conv = np.empty(n, dtype=np.bool_)
+    iters = np.empty(n, dtype=np.int64)
+    resid = np.empty(n)
+    o = options
+    _kernels.fk_batch(
+        L, G, design.a, design.b, design.p, o.tol, o.max_iter, o.max_step, o.sing_tol, o.mu0, q, conv, iters, resid
+    )
+    fallback = np.zeros(n, dtype=np.bool_)
+    failed = np.flatnonzero(~conv)
+    if failed.size and o.fallback:
+        from .polynomial import fk_all_batch  # local import: polynomial builds on this module
+
+        modes = fk_all_batch(design, L[failed], options=o)
+        none = failed[modes.count == 0]
+        if none.size:
+            k = int(none[0])
+            raise NoAssemblyError(
+                f"legs {L[k].tolist()} m (batch index {k}"
+                + (f", and {none.size - 1} more" if none.size > 1 else "")
+                + ") have no real assembly: no orientation of the platform gives these lengths"
+            )
+        Rg = _rotation(G[failed])[:, None]
+        Rm = _rotation(modes.q)
+        ang = np.where(modes.valid, rotation_angle(Rg, Rm), np.inf)
+        best = np.argmin(ang, axis=1)
+        idx = np.arange(failed.size)
+        qm = modes.q[idx, best]
+        two_pi = 2.0 * np.pi
+        for j in (0, 2):  # unwrap towards the guess, as the local solver does
+            qm[:, j] += two_pi * np.round((G[failed, j] - qm[:, j]) / two_pi)
+        q[failed] = qm
+        resid[failed] = modes.residual[idx, best]
+        conv[failed] = resid[failed] <= o.tol
+        fallback[failed] = True
+    if conv.all():
+        reason = "converged" + (f" ({int(fallback.sum())} by the all-modes fallback)" if fallback.any() else "")
+    else:
+        reason = f"{int((~conv).sum())} of {n} solves did not converge (max residual {resid.max():.3g} m)"
+    return FKResult(
+        q=q.reshape(shape),
+        converged=conv.reshape(shape[:-1]),
+        iterations=iters.reshape(shape[:-1]),
+        residual=resid.reshape(shape[:-1]),
+        fallback=fallback.reshape(shape[:-1]),
+        reason=reason,
+    )

@@ -1,0 +1,270 @@
+"""All assembly modes at once: the degree-8 univariate polynomial of the spherical wrist.
+
+Innocenti & Parenti-Castelli (1993) showed that a fully parallel spherical
+wrist with three S-P-S legs has at most 8 assembly modes: each leg gives a
+constraint ``a_i^T R b_i = c_i`` linear in R, i.e. three quadrics in the
+quaternion, which meet in at most 8 rotations.  This module eliminates the
+unknowns in a way adapted to this wrist:
+
+* With ``e_i = R b_i^P / rp`` (unit vectors from P towards B_i), leg i reads
+  ``e_i . u_i = k_i`` with ``u_i = p - a_i`` and
+  ``k_i = (d_i^2 - |u_i|^2 - rp^2) / (2 rp)``: ``e_i`` lies on a circle C_i of
+  the unit sphere.
+* The platform joints are 120 deg apart, so ``e_1 . e_2 = -1/2`` and
+  ``e_3 = -(e_1 + e_2)``.
+* Parametrise ``e_1`` by the angle t on C_1 and ``e_2`` by ``(cos s, sin s)`` on C_2.
+  Given t, the two remaining equations (``e_1 . e_2 = -1/2`` and leg 3) are linear
+  in ``(cos s, sin s)``: ``A(t) [cos s, sin s]^T = r(t)``.  The solution lies on
+  the unit circle iff  ``N_1(t)^2 + N_2(t)^2 - D(t)^2 = 0`` (Cramer's rule), a
+  trigonometric polynomial of degree 4 in t, i.e. with ``z = exp(i t)`` the
+  univariate polynomial ``z^4 P(z)`` of degree 8.  Its roots on the unit circle
+  are the real assembly modes.
+
+The coefficients come exactly from a 16-point FFT of P(t); the roots from the
+eigenvalues of the companion matrices (batched); each candidate rotation is
+then polished by Newton on SO(3) to machine precision and verified, so nothing
+spurious is returned.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...design import Design
+from ...errors import NoAssemblyError
+from ...rotations import euler_from_matrix, rotation_angle
+from .. import _kernels
+from .local import check_legs
+from .result import AssemblyModes, NewtonOptions
+
+__all__ = ["fk_all", "fk_all_batch", "mode_polynomial"]
+
+_DEFAULT = NewtonOptions()
+_NFFT = 16  # > 2 * 4: the 16-point DFT of a degree-4 trigonometric polynomial is exact
+_UNIT_GATE = 1e-3  # |z| within 1 +- this is a candidate; Newton then decides
+_SAME_MODE = 1e-7  # rad: two polished rotations closer than this are one mode
+
+
+def _circles(design: Design, legs: np.ndarray):
+    """Circles C_i on the unit sphere: centre ``kappa_i u_hat_i``, radius rho_i, basis (f_i, g_i)."""
+    u = design.p - design.a  # (3, 3)
+    nu = np.linalg.norm(u, axis=1)
+    uh = u / nu[:, None]
+    k = (legs**2 - nu**2 - design.rp**2) / (2.0 * design.rp)  # (N, 3)
+    kappa = k / nu
+    z = np.array([0.0, 0.0, 1.0])
+    f = np.cross(z, uh)
+    f /= np.linalg.norm(f, axis=1)[:, None]
+    g = np.cross(uh, f)
+    rho = np.sqrt(np.clip(1.0 - kappa**2, 0.0, None))
+    return uh, kappa, rho, f, g
+
+
+def _e1(uh, kappa, rho, f, g, t):
+    """Points of circle C_1 at angles ``t`` (N, M) -> (N, M, 3)."""
+    return (
+        kappa[:, 0, None, None] * uh[0]
+        + rho[:, 0, None, None] * (np.cos(t)[..., None] * f[0] + np.sin(t)[..., None] * g[0])
+    )
+
+
+def _linear_system(uh, kappa, rho, f, g, e1):
+    """Coefficients of ``a_j cos s + b_j sin s = r_j`` (j = 1: e1.e2 = -1/2, j = 2: leg 3)."""
+    c2 = kappa[:, 1, None, None] * uh[1]  # (N, 1, 3)
+    r2 = rho[:, 1, None]
+    a1 = r2 * (e1 @ f[1])
+    b1 = r2 * (e1 @ g[1])
+    r1 = -0.5 - np.sum(e1 * c2, axis=-1)
+    a2 = r2 * (f[1] @ uh[2])
+    b2 = r2 * (g[1] @ uh[2])
+    rr2 = -kappa[:, 2, None] - e1 @ uh[2] - np.sum(c2 * uh[2], axis=-1)
+    return a1, b1, r1, np.broadcast_to(a2, a1.shape), np.broadcast_to(b2, a1.shape), rr2
+
+
+def mode_polynomial(design: Design, legs) -> np.ndarray:
+    """Coefficients of the degree-8 assembly-mode polynomial ``z^4 P(z)``.
+
+    Parameters
+    ----------
+    design : Design
+    legs : array_like, shape (N, 3) or (3,), m
+
+    Returns
+    -------
+    coeffs : ndarray, shape (N, 9) complex
+        Highest power first (``numpy.roots`` order).  Roots with ``|z| = 1`` are the
+        real assembly modes, ``t = arg z`` the angle of B_1 on its circle.
+    """
+    legs = np.atleast_2d(check_legs(legs))
+    uh, kappa, rho, f, g = _circles(design, legs)
+    return _coefficients(uh, kappa, rho, f, g)
+
+
+def _coefficients(uh, kappa, rho, f, g):
+    n = kappa.shape[0]
+    t = np.broadcast_to(2.0 * np.pi * np.arange(_NFFT) / _NFFT, (n, _NFFT))
+    e1 = _e1(uh, kappa, rho, f, g, t)
+    a1, b1, r1, a2, b2, r2 = _linear_system(uh, kappa, rho, f, g, e1)
+    N1 = r1 * b2 - r2 * b1
+    N2 = a1 * r2 - a2 * r1
+    D = a1 * b2 - a2 * b1
+    P = N1 * N1 + N2 * N2 - D * D
+    c = np.fft.fft(P, axis=1) / _NFFT  # c[k] = coefficient of exp(i k t), k = 0..4, and c[-k]
+    # z^4 P(z) = sum_{k=-4..4} c_k z^(k+4); highest power first.
+    idx = [4, 3, 2, 1, 0, -1, -2, -3, -4]
+    return c[:, idx]
+
+
+def _roots(coeffs: np.ndarray) -> np.ndarray:
+    """Roots of each row of ``coeffs`` (N, 9), padded with inf where the degree drops."""
+    n = coeffs.shape[0]
+    roots = np.full((n, 8), np.inf, dtype=complex)
+    scale = np.max(np.abs(coeffs), axis=1)
+    scale = np.where(scale > 0.0, scale, 1.0)
+    regular = np.abs(coeffs[:, 0]) > 1e-10 * scale
+    if regular.any():
+        cr = coeffs[regular]
+        comp = np.zeros((cr.shape[0], 8, 8), dtype=complex)
+        comp[:, 0, :] = -cr[:, 1:] / cr[:, :1]
+        comp[:, np.arange(1, 8), np.arange(7)] = 1.0
+        roots[regular] = np.linalg.eigvals(comp)
+    for k in np.flatnonzero(~regular):  # degenerate leading term (rare): strip it row by row
+        row = coeffs[k] / scale[k]
+        row = np.where(np.abs(row) > 1e-12, row, 0.0)
+        if np.any(row != 0.0):
+            r = np.roots(row)
+            roots[k, : r.size] = r
+    return roots
+
+
+def _candidate_rotations(design: Design, uh, kappa, rho, f, g, t):
+    """Rotations built from the angle ``t`` (N, M) of B_1 on its circle: (N, M, 3, 3)."""
+    e1 = _e1(uh, kappa, rho, f, g, t)
+    a1, b1, r1, a2, b2, r2 = _linear_system(uh, kappa, rho, f, g, e1)
+    # Each equation alone gives two angles s; keep the one of four that best fits both.
+    cands = []
+    for aa, bb, rr in ((a1, b1, r1), (a2, b2, r2)):
+        hh = np.hypot(aa, bb)
+        phi = np.arctan2(bb, aa)
+        w = np.arccos(np.clip(rr / np.where(hh > 0, hh, 1.0), -1.0, 1.0))
+        cands += [phi + w, phi - w]
+    s = np.stack(cands, axis=-1)  # (N, M, 4)
+    cs, ss = np.cos(s), np.sin(s)
+    err = (a1[..., None] * cs + b1[..., None] * ss - r1[..., None]) ** 2 + (
+        a2[..., None] * cs + b2[..., None] * ss - r2[..., None]
+    ) ** 2
+    best = np.take_along_axis(s, np.argmin(err, axis=-1)[..., None], axis=-1)[..., 0]
+    e2 = kappa[:, 1, None, None] * uh[1] + rho[:, 1, None, None] * (
+        np.cos(best)[..., None] * f[1] + np.sin(best)[..., None] * g[1]
+    )
+    # R maps the platform directions (v1, v2, w) to (e1, e2, e1 x e2 / sin 120 deg).
+    v = design.b / design.rp
+    V = np.stack([v[0], v[1], np.array([0.0, 0.0, 1.0])], axis=1)
+    n3 = np.cross(e1, e2) / np.sin(2.0 * np.pi / 3.0)
+    Ecols = np.stack([e1, e2, n3], axis=-1)
+    Rc = Ecols @ np.linalg.inv(V)
+    # Project onto SO(3) (the candidate is only approximately orthogonal).
+    U, _, Vt = np.linalg.svd(Rc)
+    dets = np.linalg.det(U @ Vt)
+    U[..., :, 2] *= dets[..., None]
+    return U @ Vt
+
+
+def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> AssemblyModes:
+    """Every real assembly mode of each leg set, by the degree-8 polynomial.
+
+    Parameters
+    ----------
+    design : Design
+    legs : array_like, shape (N, 3) or (3,), m
+    options : NewtonOptions
+        Polishing settings (``tol`` decides what counts as a mode).
+
+    Returns
+    -------
+    AssemblyModes
+        Padded to 8 modes per leg set; ``count`` is 0 where a leg set cannot be
+        assembled (a leg that cannot reach the platform sphere, or no real root).
+    """
+    legs = np.atleast_2d(check_legs(legs))
+    if legs.ndim != 2:
+        raise ValueError(f"legs: expected shape (N, 3), got {legs.shape}")
+    n = legs.shape[0]
+    uh, kappa, rho, f, g = _circles(design, legs)
+    reach = np.all(np.abs(kappa) <= 1.0, axis=1)  # every leg sphere meets the platform sphere
+    coeffs = _coefficients(uh, kappa, rho, f, g)
+    roots = _roots(coeffs)
+    cand = reach[:, None] & (np.abs(np.abs(roots) - 1.0) < _UNIT_GATE)
+    t = np.where(cand, np.angle(np.where(np.isfinite(roots), roots, 1.0)), 0.0)
+    Rc = _candidate_rotations(design, uh, kappa, rho, f, g, t)  # (N, 8, 3, 3)
+    Rflat = np.ascontiguousarray(Rc.reshape(-1, 3, 3))
+    Lflat = np.ascontiguousarray(np.repeat(legs, 8, axis=0))
+    conv = np.zeros(n * 8, dtype=np.bool_)
+    res = np.zeros(n * 8)
+    sel = np.flatnonzero(cand.ravel())
+    if sel.size:
+        Rs = np.ascontiguousarray(Rflat[sel])
+        c_sel = np.empty(sel.size, dtype=np.bool_)
+        r_sel = np.empty(sel.size)
+        o = options
+        _kernels.polish_batch(
+            Rs, np.ascontiguousarray(Lflat[sel]), design.a, design.b, design.p, o.tol, o.max_iter,
+            o.max_step, o.sing_tol, o.mu0, c_sel, r_sel,
+        )
+        Rflat[sel] = Rs
+        conv[sel] = c_sel
+        res[sel] = r_sel
+    ok = (conv & cand.ravel()).reshape(n, 8)
+    Rp = Rflat.reshape(n, 8, 3, 3)
+    q_all = euler_from_matrix(Rp)
+    res = res.reshape(n, 8)
+
+    q_out = np.zeros((n, 8, 3))
+    r_out = np.zeros((n, 8))
+    count = np.zeros(n, dtype=np.int64)
+    # Deduplicate (a near-double root gives two candidates that polish to one mode).
+    dist = rotation_angle(Rp[:, :, None], Rp[:, None, :])  # (N, 8, 8)
+    for k in np.flatnonzero(ok.any(axis=1)):
+        kept: list[int] = []
+        for j in np.flatnonzero(ok[k]):
+            if all(dist[k, j, i] > _SAME_MODE for i in kept):
+                kept.append(j)
+        qs = q_all[k, kept]
+        order = np.lexsort((qs[:, 0], qs[:, 1], qs[:, 2]))
+        m = len(kept)
+        q_out[k, :m] = qs[order]
+        r_out[k, :m] = res[k, kept][order]
+        count[k] = m
+    valid = np.arange(8)[None, :] < count[:, None]
+    return AssemblyModes(q=q_out, count=count, valid=valid, residual=r_out)
+
+
+def fk_all(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> np.ndarray:
+    """Every real assembly mode of one set of leg lengths.
+
+    Parameters
+    ----------
+    design : Design
+    legs : array_like, shape (3,), m
+
+    Returns
+    -------
+    modes : ndarray, shape (n, 3), rad
+        ``[roll, pitch, yaw]`` of each mode (``1 <= n <= 8``), pitch in
+        ``[-pi/2, pi/2]``, roll and yaw in ``(-pi, pi]``, sorted by yaw.
+
+    Raises
+    ------
+    NoAssemblyError
+        If the wrist cannot be assembled with these legs.
+    """
+    legs = check_legs(legs)
+    if legs.shape != (3,):
+        raise ValueError(f"legs: fk_all takes one leg set of shape (3,), got {legs.shape}; use fk_all_batch")
+    modes = fk_all_batch(design, legs[None], options=options)
+    if modes.count[0] == 0:
+        raise NoAssemblyError(
+            f"legs {legs.tolist()} m have no real assembly for design {design.name!r}: "
+            "no orientation of the platform gives these lengths"
+        )
+    return modes.modes(0)

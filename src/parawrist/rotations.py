@@ -1,0 +1,198 @@
+"""Rotations: ZYX Euler angles, matrices and angular-velocity maps, batched.
+
+Convention (``docs/conventions.md``): an angle array is ``[roll, pitch, yaw]``
+(the paper's omega, phi, psi) in radians and
+
+    R = Rz(yaw) @ Ry(pitch) @ Rx(roll)
+
+maps platform-frame vectors to the base frame (active, intrinsic Z-Y'-X'').
+Angular velocities are base-frame vectors.  Every function broadcasts over any
+leading shape ``...``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._validate import as_vectors
+
+__all__ = [
+    "rotation",
+    "euler_from_matrix",
+    "euler_rate_matrix",
+    "euler_rate_matrix_dot",
+    "skew",
+    "so3_exp",
+    "rotation_angle",
+]
+
+
+def rotation(q) -> np.ndarray:
+    """Rotation matrix of ZYX Euler angles.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 3)
+        ``[roll, pitch, yaw]`` in rad.
+
+    Returns
+    -------
+    R : ndarray, shape (..., 3, 3)
+        ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
+    """
+    q = as_vectors(q, "q")
+    return _rotation(q)
+
+
+def _rotation(q: np.ndarray) -> np.ndarray:
+    cr, cp, cy = np.cos(q[..., 0]), np.cos(q[..., 1]), np.cos(q[..., 2])
+    sr, sp, sy = np.sin(q[..., 0]), np.sin(q[..., 1]), np.sin(q[..., 2])
+    R = np.empty(q.shape[:-1] + (3, 3))
+    R[..., 0, 0] = cy * cp
+    R[..., 0, 1] = cy * sp * sr - sy * cr
+    R[..., 0, 2] = cy * sp * cr + sy * sr
+    R[..., 1, 0] = sy * cp
+    R[..., 1, 1] = sy * sp * sr + cy * cr
+    R[..., 1, 2] = sy * sp * cr - cy * sr
+    R[..., 2, 0] = -sp
+    R[..., 2, 1] = cp * sr
+    R[..., 2, 2] = cp * cr
+    return R
+
+
+def euler_from_matrix(R, near=None) -> np.ndarray:
+    """ZYX Euler angles of rotation matrices.
+
+    Parameters
+    ----------
+    R : array_like, shape (..., 3, 3)
+        Proper rotation matrices.
+    near : array_like, shape (..., 3), optional
+        If given, roll and yaw are shifted by multiples of 2 pi to lie closest
+        to ``near`` (continuity when tracking).
+
+    Returns
+    -------
+    q : ndarray, shape (..., 3)
+        ``[roll, pitch, yaw]`` rad, pitch in ``[-pi/2, pi/2]``, roll and yaw in
+        ``(-pi, pi]`` (or near ``near``).  At pitch = +-pi/2 (gimbal lock) roll
+        is set to 0 and the whole rotation about z is put into yaw.
+    """
+    R = np.asarray(R, dtype=np.float64)
+    if R.shape[-2:] != (3, 3):
+        raise ValueError(f"R: expected shape (..., 3, 3), got {R.shape}")
+    if not np.all(np.isfinite(R)):
+        raise ValueError("R: contains non-finite values")
+    s = np.clip(-R[..., 2, 0], -1.0, 1.0)
+    pitch = np.arcsin(s)
+    cp = np.hypot(R[..., 2, 1], R[..., 2, 2])
+    lock = cp < 1e-12  # |cos pitch| below 1e-12: roll and yaw are not separable
+    roll = np.where(lock, 0.0, np.arctan2(R[..., 2, 1], R[..., 2, 2]))
+    yaw = np.where(lock, np.arctan2(-R[..., 0, 1], R[..., 1, 1]), np.arctan2(R[..., 1, 0], R[..., 0, 0]))
+    # Use the better-conditioned atan2 form of the pitch away from the lock.
+    pitch = np.where(lock, pitch, np.arctan2(-R[..., 2, 0], cp))
+    q = np.stack([roll, pitch, yaw], axis=-1)
+    if near is not None:
+        near = np.broadcast_to(np.asarray(near, dtype=np.float64), q.shape)
+        two_pi = 2.0 * np.pi
+        q[..., 0] += two_pi * np.round((near[..., 0] - q[..., 0]) / two_pi)
+        q[..., 2] += two_pi * np.round((near[..., 2] - q[..., 2]) / two_pi)
+    return q
+
+
+def euler_rate_matrix(q) -> np.ndarray:
+    """The map ``E(q)`` from Euler-angle rates to base-frame angular velocity, ``w = E(q) q_dot``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 3)
+        ``[roll, pitch, yaw]`` rad.
+
+    Returns
+    -------
+    E : ndarray, shape (..., 3, 3)
+        Columns ``Rz Ry x``, ``Rz y``, ``z`` (the axes of roll, pitch and yaw in
+        the base frame).  ``det E = cos(pitch)``: singular at pitch = +-pi/2.
+    """
+    q = as_vectors(q, "q")
+    return _euler_rate_matrix(q)
+
+
+def _euler_rate_matrix(q: np.ndarray) -> np.ndarray:
+    cp, cy = np.cos(q[..., 1]), np.cos(q[..., 2])
+    sp, sy = np.sin(q[..., 1]), np.sin(q[..., 2])
+    E = np.zeros(q.shape[:-1] + (3, 3))
+    E[..., 0, 0] = cy * cp
+    E[..., 1, 0] = sy * cp
+    E[..., 2, 0] = -sp
+    E[..., 0, 1] = -sy
+    E[..., 1, 1] = cy
+    E[..., 2, 2] = 1.0
+    return E
+
+
+def euler_rate_matrix_dot(q, qd) -> np.ndarray:
+    """Time derivative of :func:`euler_rate_matrix`, so ``w_dot = E q_ddot + E_dot q_dot``.
+
+    Parameters
+    ----------
+    q, qd : array_like, shape (..., 3)
+        Euler angles (rad) and their rates (rad/s).
+
+    Returns
+    -------
+    E_dot : ndarray, shape (..., 3, 3), 1/s
+    """
+    q = as_vectors(q, "q")
+    qd = as_vectors(qd, "qd")
+    q, qd = np.broadcast_arrays(q, qd)
+    cp, cy = np.cos(q[..., 1]), np.cos(q[..., 2])
+    sp, sy = np.sin(q[..., 1]), np.sin(q[..., 2])
+    pd, yd = qd[..., 1], qd[..., 2]
+    Ed = np.zeros(q.shape[:-1] + (3, 3))
+    Ed[..., 0, 0] = -sy * yd * cp - cy * sp * pd
+    Ed[..., 1, 0] = cy * yd * cp - sy * sp * pd
+    Ed[..., 2, 0] = -cp * pd
+    Ed[..., 0, 1] = -cy * yd
+    Ed[..., 1, 1] = -sy * yd
+    return Ed
+
+
+def skew(v) -> np.ndarray:
+    """Skew-symmetric cross-product matrix, ``skew(v) @ a == cross(v, a)``; ``(..., 3) -> (..., 3, 3)``."""
+    v = np.asarray(v, dtype=np.float64)
+    S = np.zeros(v.shape[:-1] + (3, 3))
+    S[..., 0, 1] = -v[..., 2]
+    S[..., 0, 2] = v[..., 1]
+    S[..., 1, 0] = v[..., 2]
+    S[..., 1, 2] = -v[..., 0]
+    S[..., 2, 0] = -v[..., 1]
+    S[..., 2, 1] = v[..., 0]
+    return S
+
+
+def so3_exp(phi) -> np.ndarray:
+    """Rotation by the rotation vector ``phi`` (axis times angle, rad), Rodrigues' formula; ``(..., 3) -> (..., 3, 3)``."""
+    phi = np.asarray(phi, dtype=np.float64)
+    th = np.linalg.norm(phi, axis=-1)[..., None, None]
+    K = skew(phi)
+    small = th < 1e-8
+    ths = np.where(small, 1.0, th)
+    a = np.where(small, 1.0 - th**2 / 6.0, np.sin(ths) / ths)
+    b = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(ths)) / ths**2)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+def rotation_angle(R1, R2) -> np.ndarray:
+    """Angle of the relative rotation ``R1^T R2``, rad, ``(..., 3, 3) x (..., 3, 3) -> (...)``."""
+    R1 = np.asarray(R1, dtype=np.float64)
+    R2 = np.asarray(R2, dtype=np.float64)
+    tr = np.einsum("...ji,...ji->...", R1, R2)
+    c = np.clip((tr - 1.0) / 2.0, -1.0, 1.0)
+    # acos loses precision near 0: use the skew part for small angles.
+    Rr = np.swapaxes(R1, -1, -2) @ R2
+    s = 0.5 * np.linalg.norm(
+        np.stack([Rr[..., 2, 1] - Rr[..., 1, 2], Rr[..., 0, 2] - Rr[..., 2, 0], Rr[..., 1, 0] - Rr[..., 0, 1]], -1),
+        axis=-1,
+    )
+    return np.arctan2(s, c)
