@@ -13,6 +13,7 @@ import sys
 
 SECTIONS = {
     "kinematics": "benchmarks.kinematics",
+    "ann": "benchmarks.ann",
 }
 
 

@@ -13,6 +13,7 @@ from .kinematics import (
     fk,
     fk_all,
     fk_all_batch,
+    fk_track,
     ik,
     inverse_condition,
     jacobian,

@@ -266,3 +266,33 @@ def polish_batch(Rs, legs, a, b, p, tol, max_iter, max_step, sing_tol, mu0, conv
         ok, it, res = newton_so3(Rs[k], legs[k], a, b, p, tol, max_iter, max_step, sing_tol, mu0)
         conv[k] = ok
         resid[k] = res
+
+
+@nb.njit(**_JIT)
+def fk_track(legs, q0, q1, a, b, p, tol, max_iter, max_step, sing_tol, mu0, q_out, conv, iters, resid):
+    """Sequential local FK along a leg-length time series ``legs`` (n, 3).
+
+    The guess of step k is the linear extrapolation ``2 q_{k-1} - q_{k-2}`` of the two
+    previous solutions (``q0``, ``q1`` seed it), which carries the solve across a
+    singular surface where the two assembly modes meet: the leg lengths alone
+    cannot tell the branches apart there, the motion can.
+    """
+    n = legs.shape[0]
+    R = np.empty((3, 3))
+    qk = np.empty(3)
+    pm2 = q0.copy()
+    pm1 = q1.copy()
+    for k in range(n):
+        g0 = 2.0 * pm1[0] - pm2[0]
+        g1 = 2.0 * pm1[1] - pm2[1]
+        g2 = 2.0 * pm1[2] - pm2[2]
+        euler_to_matrix(g0, g1, g2, R)
+        ok, it, res = newton_so3(R, legs[k], a, b, p, tol, max_iter, max_step, sing_tol, mu0)
+        matrix_to_euler(R, g0, g2, qk)
+        for j in range(3):
+            q_out[k, j] = qk[j]
+            pm2[j] = pm1[j]
+            pm1[j] = qk[j]
+        conv[k] = ok
+        iters[k] = it
+        resid[k] = res

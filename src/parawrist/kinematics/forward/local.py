@@ -20,7 +20,7 @@ from ...rotations import _rotation, rotation_angle
 from .. import _kernels
 from .result import FKResult, NewtonOptions
 
-__all__ = ["fk", "check_legs"]
+__all__ = ["fk", "fk_track", "check_legs"]
 
 _DEFAULT = NewtonOptions()
 
@@ -112,3 +112,52 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
         fallback=fallback.reshape(shape[:-1]),
         reason=reason,
     )
+
+
+def fk_track(design: Design, legs, q0, *, q_prev=None, options: NewtonOptions = _DEFAULT) -> FKResult:
+    """Follow the platform along a time series of leg lengths (sensor readings).
+
+    Each step is a local solve whose guess is the linear extrapolation of the two
+    previous solutions, so the track stays on its branch even where it crosses a
+    singular surface (there the two assembly modes meet and the leg lengths
+    alone cannot tell them apart; a guess equal to the previous pose can then
+    switch branch).  Compiled: the whole series runs in one call.
+
+    Parameters
+    ----------
+    design : Design
+    legs : array_like, shape (n_steps, 3), m
+        Leg lengths at successive instants (uniform or slowly varying sampling).
+    q0 : array_like, shape (3,), rad
+        Orientation at (or just before) the first sample.
+    q_prev : array_like, shape (3,), rad, optional
+        Orientation one sample before ``q0``; default ``q0`` (start at rest).
+    options : NewtonOptions
+        ``fallback`` is not used: a failed step is reported in ``converged``.
+
+    Returns
+    -------
+    FKResult
+        ``q`` of shape (n_steps, 3).
+    """
+    legs = check_legs(legs)
+    if legs.ndim != 2:
+        raise ValueError(f"legs: expected a time series of shape (n_steps, 3), got {legs.shape}")
+    q0 = as_vectors(q0, "q0")
+    q_prev = q0 if q_prev is None else as_vectors(q_prev, "q_prev")
+    if q0.shape != (3,) or q_prev.shape != (3,):
+        raise ValueError("q0, q_prev: expected shape (3,)")
+    n = legs.shape[0]
+    q = np.empty((n, 3))
+    conv = np.empty(n, dtype=np.bool_)
+    iters = np.empty(n, dtype=np.int64)
+    resid = np.empty(n)
+    o = options
+    _kernels.fk_track(
+        np.ascontiguousarray(legs), q_prev.copy(), q0.copy(), design.a, design.b, design.p,
+        o.tol, o.max_iter, o.max_step, o.sing_tol, o.mu0, q, conv, iters, resid,
+    )
+    bad = int((~conv).sum())
+    reason = "converged" if bad == 0 else f"{bad} of {n} steps did not converge (first at step {int(np.argmin(conv))})"
+    return FKResult(q=q, converged=conv, iterations=iters, residual=resid,
+                    fallback=np.zeros(n, dtype=np.bool_), reason=reason)
