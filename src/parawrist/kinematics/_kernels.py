@@ -99,25 +99,6 @@ def _legs_and_jacobian(R, a, b, p, target, r, J):
 
 
 @nb.njit(**_JIT)
-def _residual(R, a, b, p, target):
-    """Max-norm and 2-norm of the leg residual at R."""
-    m = 0.0
-    s = 0.0
-    for i in range(3):
-        bx = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
-        by = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
-        bz = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
-        lx = p[0] + bx - a[i, 0]
-        ly = p[1] + by - a[i, 1]
-        lz = p[2] + bz - a[i, 2]
-        e = math.sqrt(lx * lx + ly * ly + lz * lz) - target[i]
-        s += e * e
-        if abs(e) > m:
-            m = abs(e)
-    return m, math.sqrt(s)
-
-
-@nb.njit(**_JIT)
 def _solve3(A, rhs, x):
     """Solve the 3x3 system ``A x = rhs`` by the adjugate; return ``det A``."""
     c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
@@ -174,40 +155,35 @@ def newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
 
     Returns ``(converged, iterations, max-norm residual)``.
     """
-    r = np.empty(3)
-    J = np.empty((3, 3))
-    A = np.empty((3, 3))
-    g = np.empty(3)
-    dphi = np.empty(3)
-    Rn = np.empty((3, 3))
-    rp3 = 0.0
+    # One work buffer (views are free; separate allocations dominate a 3-iteration solve).
+    W = np.empty((17, 3))
+    r, g, dphi, rn = W[0], W[1], W[2], W[3]
+    J, A, Rn, Jn = W[4:7], W[7:10], W[10:13], W[13:16]
+    rp2 = 0.0
     for i in range(3):
-        rp3 = max(rp3, b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2])
-    rp3 = rp3 ** 1.5
+        rp2 = max(rp2, b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2])
+    rp3 = rp2 ** 1.5
+    mu_base = mu0 * rp2
     mu = 0.0
     it = 0
     _legs_and_jacobian(R, a, b, p, target, r, J)
     res = max(abs(r[0]), abs(r[1]), abs(r[2]))
-    res2 = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    res2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
     while res > tol and it < max_iter:
         it += 1
         det = 0.0
         if mu == 0.0:
-            for i in range(3):
-                g[i] = -r[i]
+            g[0] = -r[0]
+            g[1] = -r[1]
+            g[2] = -r[2]
             det = _solve3(J, g, dphi)
             if abs(det) < sing_tol * rp3:
-                mu = mu0 * rp3 ** (2.0 / 3.0)
+                mu = mu_base
         if mu > 0.0:
             for i in range(3):
-                g[i] = 0.0
-                for k in range(3):
-                    g[i] -= J[k, i] * r[k]
+                g[i] = -(J[0, i] * r[0] + J[1, i] * r[1] + J[2, i] * r[2])
                 for j in range(3):
-                    s = 0.0
-                    for k in range(3):
-                        s += J[k, i] * J[k, j]
-                    A[i, j] = s
+                    A[i, j] = J[0, i] * J[0, j] + J[1, i] * J[1, j] + J[2, i] * J[2, j]
                 A[i, i] += mu
             det = _solve3(A, g, dphi)
             if det == 0.0:
@@ -220,23 +196,24 @@ def newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
             dphi[1] *= sc
             dphi[2] *= sc
         _cayley_left(dphi[0], dphi[1], dphi[2], R, Rn)
-        new_res, new_res2 = _residual(Rn, a, b, p, target)
+        _legs_and_jacobian(Rn, a, b, p, target, rn, Jn)
+        new_res = max(abs(rn[0]), abs(rn[1]), abs(rn[2]))
+        new_res2 = rn[0] * rn[0] + rn[1] * rn[1] + rn[2] * rn[2]
         if new_res2 < res2 or new_res <= tol:
             for i in range(3):
+                r[i] = rn[i]
                 for j in range(3):
                     R[i, j] = Rn[i, j]
+                    J[i, j] = Jn[i, j]
+            res, res2 = new_res, new_res2
             if mu > 0.0:
                 mu *= 0.1
-                if mu < 1e-3 * mu0 * rp3 ** (2.0 / 3.0):
+                if mu < 1e-3 * mu_base:
                     mu = 0.0
-            _legs_and_jacobian(R, a, b, p, target, r, J)
-            res = max(abs(r[0]), abs(r[1]), abs(r[2]))
-            res2 = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+        elif mu == 0.0:
+            mu = mu_base
         else:
-            if mu == 0.0:
-                mu = mu0 * rp3 ** (2.0 / 3.0)
-            else:
-                mu *= 10.0
+            mu *= 10.0
     return res <= tol, it, res
 
 
@@ -296,3 +273,17 @@ def fk_track(legs, q0, q1, a, b, p, tol, max_iter, max_step, sing_tol, mu0, q_ou
         conv[k] = ok
         iters[k] = it
         resid[k] = res
+
+
+@nb.njit(**_JIT)
+def fk_one(l0, l1, l2, g0, g1, g2, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
+    """One local solve with scalar input and output (the low-overhead path of ``fk``)."""
+    W = np.empty((5, 3))
+    R, target, qk = W[0:3], W[3], W[4]
+    target[0] = l0
+    target[1] = l1
+    target[2] = l2
+    euler_to_matrix(g0, g1, g2, R)
+    ok, it, res = newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0)
+    matrix_to_euler(R, g0, g2, qk)
+    return qk[0], qk[1], qk[2], ok, it, res

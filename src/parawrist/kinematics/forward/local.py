@@ -11,6 +11,8 @@ modes is taken (:mod:`.polynomial`).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..._validate import as_vectors
@@ -31,6 +33,34 @@ def check_legs(legs) -> np.ndarray:
     if np.any(legs <= 0.0):
         raise ValueError(f"legs: leg lengths must be positive, got min {legs.min():g} m")
     return legs
+
+
+def _fk_single(design: Design, legs, guess, o: NewtonOptions):
+    """Low-overhead path for one leg set and one guess (tracking loops call ``fk`` per sample).
+
+    Returns None (use the batched path) unless both are plain 3-vectors of valid
+    numbers and the local solve converges.
+    """
+    try:
+        if len(legs) != 3 or (guess is not None and len(guess) != 3):
+            return None
+        l0, l1, l2 = legs.tolist() if type(legs) is np.ndarray else (float(v) for v in legs)
+        g0, g1, g2 = (0.0, 0.0, 0.0) if guess is None else (
+            guess.tolist() if type(guess) is np.ndarray else (float(v) for v in guess))
+        l0 + l1 + l2 + g0 + g1 + g2  # noqa: B018 -- nested sequences / non-numbers fail here
+    except (TypeError, ValueError):
+        return None
+    # NaN fails every comparison, inf fails the upper bound: both go to the checked path.
+    if not (0.0 < l0 < math.inf and 0.0 < l1 < math.inf and 0.0 < l2 < math.inf):
+        return None
+    if not (-math.inf < g0 < math.inf and -math.inf < g1 < math.inf and -math.inf < g2 < math.inf):
+        return None
+    q0, q1, q2, ok, it, res = _kernels.fk_one(
+        l0, l1, l2, g0, g1, g2, design.a, design.b, design.p, o.tol, o.max_iter, o.max_step, o.sing_tol, o.mu0
+    )
+    if not ok:
+        return None
+    return FKResult._single(q0, q1, q2, it, res)
 
 
 def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -> FKResult:
@@ -58,6 +88,9 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
     NoAssemblyError
         Some leg set has no real assembly (the fallback found no mode).
     """
+    single = _fk_single(design, legs, guess, options)
+    if single is not None:
+        return single
     legs = check_legs(legs)
     guess = np.zeros(3) if guess is None else as_vectors(guess, "guess")
     legs, guess = np.broadcast_arrays(legs, guess)

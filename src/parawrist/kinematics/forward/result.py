@@ -77,6 +77,20 @@ class FKResult:
         for name in ("q", "converged", "iterations", "residual", "fallback"):
             getattr(self, name).setflags(write=False)
 
+    @classmethod
+    def _single(cls, q0: float, q1: float, q2: float, iterations: int, residual: float) -> "FKResult":
+        """A converged single solve, built without the per-field checks (hot path of ``fk``).
+
+        ``q`` is a read-only (3,) array; the status fields are immutable scalars
+        (``converged`` and ``fallback`` NumPy booleans, ``iterations`` int, ``residual`` float).
+        """
+        q = np.array((q0, q1, q2))
+        q.setflags(write=False)
+        self = object.__new__(cls)
+        self.__dict__.update(q=q, converged=np.True_, iterations=iterations, residual=residual,
+                             fallback=np.False_, reason="converged")
+        return self
+
 
 @dataclass(frozen=True)
 class AssemblyModes:

@@ -1,0 +1,57 @@
+# parawrist: install into a local virtualenv and run the main job, the tests or the benchmarks.
+#
+#   make demo    create $(VENV) if missing, install the package, run `parawrist demo`
+#   make test    create $(VENV) if missing, install the package with its `test` extra, run pytest
+#   make bench   run the benchmarks (`python -m benchmarks`)
+#   make clean   remove build leftovers, caches and the install stamps (keeps $(VENV))
+#   make distclean   clean, and remove $(VENV) too
+#
+# Dependencies live in pyproject.toml only.  The test target installs `.[test]`; when the
+# tests need more optional dependencies (mujoco, dask, pymoo, scikit-fuzzy, ...), add them to
+# the `test` extra there (directly, or as "parawrist[mujoco,dask]"), not here.  A stamp file per
+# install depends on pyproject.toml, so editing it reinstalls on the next run.
+
+PY ?= python3
+VENV ?= .venv
+
+BIN := $(VENV)/bin
+PIP := $(BIN)/python -m pip
+export PIP_DISABLE_PIP_VERSION_CHECK := 1
+export PIP_ROOT_USER_ACTION := ignore
+
+.PHONY: all demo test bench clean distclean
+.DEFAULT_GOAL := demo
+
+all: test demo
+
+# The virtualenv itself (only if missing: an existing one is reused).
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+
+# The package alone (editable): what `demo` and `bench` need.
+$(VENV)/.stamp-install: pyproject.toml | $(BIN)/python
+	$(PIP) install -e .
+	@touch $@
+
+# The package with the test extra.
+$(VENV)/.stamp-test: pyproject.toml | $(BIN)/python
+	$(PIP) install -e '.[test]'
+	@touch $@
+
+demo: $(VENV)/.stamp-install
+	$(BIN)/parawrist demo
+
+# pytest's own exit status is make's (5 = no tests collected is a failure).
+test: $(VENV)/.stamp-test
+	$(BIN)/python -m pytest
+
+bench: $(VENV)/.stamp-install
+	$(BIN)/python -m benchmarks
+
+clean:
+	rm -rf build dist .pytest_cache .hypothesis src/*.egg-info
+	rm -f $(VENV)/.stamp-install $(VENV)/.stamp-test
+	find src tests benchmarks -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)

@@ -1,0 +1,377 @@
+"""The ``parawrist`` command: a thin shell over the library.
+
+Each subcommand parses its arguments, calls library functions and prints the
+result.  With ``--json`` it prints exactly one JSON object on stdout; without,
+a short human-readable form.  Degrees appear only here, and every flag or key
+that holds degrees says so (``_deg``); lengths are metres.
+
+A bad argument (argparse error, unknown preset, wrong count of numbers, a
+non-finite number, or a ``ValueError`` / :class:`parawrist.ParawristError` from
+the library) exits with status 2 and one line on stderr -- a JSON object
+``{"error": ...}`` when ``--json`` is given -- and nothing on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from typing import Any, Sequence
+
+import numpy as np
+
+from . import __version__
+from .design import FIG2_LEGS, Design
+from .errors import ParawristError
+from .kinematics import (
+    fk,
+    fk_all,
+    ik,
+    inverse_condition,
+    jacobian,
+    jacobian_cond,
+    jacobian_det,
+    jacobian_euler,
+)
+from .sentry import TAB2_POINTS, aim_angles, line_of_sight
+
+__all__ = ["main"]
+
+PROG = "parawrist"
+DEFAULT_DESIGN = "paper-optimized"
+#: Roll of the aiming pose when none is given: 0.01 rad, the paper's choice (§9.2).
+DEFAULT_AIM_ROLL = 0.01
+#: Below this inverse condition number (sigma_min / sigma_max) the Jacobian is reported
+#: singular and its condition number as null: 1e-9 is about 10^7 machine epsilons, far
+#: below any pose a controller would use.
+SINGULAR_INVERSE_CONDITION = 1e-9
+#: Pose of the demo's local-FK round trip, deg (a generic pose near home).
+DEMO_ROUNDTRIP_DEG = (5.0, -10.0, 20.0)
+
+
+# ---------------------------------------------------------------------------- argparse plumbing
+class UsageError(Exception):
+    """A bad command line; ``prog`` is the (sub)command and ``message`` says what is wrong."""
+
+    def __init__(self, prog: str, message: str):
+        super().__init__(message)
+        self.prog = prog
+        self.message = message
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser that raises :class:`UsageError` instead of printing usage and exiting."""
+
+    # Numbers such as -1e-3, -.5 or -inf are values, not options (argparse's own pattern
+    # only knows -12 and -1.5).
+    _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self._NEGATIVE_NUMBER
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        raise UsageError(self.prog, message)
+
+
+def _finite(text: str) -> float:
+    """argparse type: a finite float."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return v
+
+
+def _add_json(p: argparse.ArgumentParser) -> None:
+    # SUPPRESS: a subcommand's default must not overwrite ``parawrist --json CMD``.
+    p.add_argument("--json", action="store_true", default=argparse.SUPPRESS,
+                   help="print one JSON object on stdout")
+
+
+def _add_design(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--design", default=DEFAULT_DESIGN, choices=Design.preset_names(), metavar="NAME",
+                   help=f"design preset, one of {', '.join(Design.preset_names())} (default {DEFAULT_DESIGN})")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``parawrist`` command."""
+    ap = _Parser(prog=PROG, description="Kinematics of the 3-SPS-1S parallel wrist (SI units; degrees labelled _deg).")
+    ap.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    ap.add_argument("--json", action="store_true", default=False, help="print one JSON object on stdout")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("ik", help="inverse kinematics: leg lengths (m) of an orientation")
+    _add_design(p)
+    p.add_argument("--angles-deg", nargs=3, type=_finite, required=True, metavar=("ROLL", "PITCH", "YAW"),
+                   help="orientation [roll, pitch, yaw], deg")
+    _add_json(p)
+    p.set_defaults(func=cmd_ik)
+
+    p = sub.add_parser("fk", help="forward kinematics: orientation of leg lengths (local, or all modes)")
+    _add_design(p)
+    p.add_argument("--legs", nargs=3, type=_finite, required=True, metavar=("D1", "D2", "D3"),
+                   help="leg lengths, m")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--guess-deg", nargs=3, type=_finite, default=None, metavar=("ROLL", "PITCH", "YAW"),
+                   help="starting orientation of the local solve, deg (default 0 0 0)")
+    g.add_argument("--all", action="store_true", help="every real assembly mode instead of a local solve")
+    _add_json(p)
+    p.set_defaults(func=cmd_fk)
+
+    p = sub.add_parser("jacobian", help="velocity Jacobian d_dot = J w at an orientation")
+    _add_design(p)
+    p.add_argument("--angles-deg", nargs=3, type=_finite, required=True, metavar=("ROLL", "PITCH", "YAW"),
+                   help="orientation [roll, pitch, yaw], deg")
+    _add_json(p)
+    p.set_defaults(func=cmd_jacobian)
+
+    p = sub.add_parser("aim", help="Euler angles that aim the barrel at a ground target (paper §9.2)")
+    p.add_argument("--x", type=_finite, required=True, help="target X on the ground map (forward), m")
+    p.add_argument("--y", type=_finite, required=True, help="target Y on the ground map (left), m")
+    p.add_argument("--mount-height", type=_finite, default=3.0, help="height of the rotation centre P, m (default 3.0)")
+    p.add_argument("--target-height", type=_finite, default=1.5, help="height of the aim point, m (default 1.5)")
+    p.add_argument("--roll-deg", type=_finite, default=None,
+                   help=f"free roll about the barrel, deg (default {math.degrees(DEFAULT_AIM_ROLL):.4f} = 0.01 rad)")
+    _add_json(p)
+    p.set_defaults(func=cmd_aim)
+
+    p = sub.add_parser("demo", help="kinematics demonstration: Fig. 2 modes, Tab. 2 aim angles, FK round trip")
+    p.add_argument("--design", default=DEFAULT_DESIGN, choices=Design.preset_names(), metavar="NAME",
+                   help=f"design of the FK round trip (default {DEFAULT_DESIGN})")
+    _add_json(p)
+    p.set_defaults(func=cmd_demo)
+    return ap
+
+
+# ---------------------------------------------------------------------------- output helpers
+def _plain(x: Any) -> Any:
+    """``x`` with numpy values turned into Python ones and non-finite floats into None."""
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+def _deg(q) -> list:
+    return np.degrees(np.asarray(q, dtype=np.float64)).tolist()
+
+
+def _fmt(v, spec: str = ".6f") -> str:
+    return " ".join(format(float(x), spec) for x in np.ravel(v))
+
+
+def _matrix_lines(name: str, M, unit: str) -> list[str]:
+    rows = [f"  [{_fmt(r, '+.6f')}]" for r in np.asarray(M)]
+    return [f"{name} ({unit}):", *rows]
+
+
+# ---------------------------------------------------------------------------- commands
+# Each command returns (json_object, human_lines).
+
+
+def cmd_ik(args) -> tuple[dict, list[str]]:
+    design = Design.preset(args.design)
+    q = np.radians(args.angles_deg)
+    legs = ik(design, q)
+    out = {"design": design.name, "angles_deg": list(args.angles_deg), "legs": legs}
+    return out, [f"legs (m): {_fmt(legs)}"]
+
+
+def cmd_fk(args) -> tuple[dict, list[str]]:
+    design = Design.preset(args.design)
+    legs = np.asarray(args.legs, dtype=np.float64)
+    if args.all:
+        modes = fk_all(design, legs)
+        out = {"design": design.name, "legs": legs, "modes_deg": _deg(modes), "count": len(modes)}
+        lines = [f"{len(modes)} assembly mode(s), [roll, pitch, yaw] deg:"]
+        lines += [f"  {k + 1}: {_fmt(m, '+.4f')}" for k, m in enumerate(np.degrees(modes))]
+        return out, lines
+    guess_deg = [0.0, 0.0, 0.0] if args.guess_deg is None else list(args.guess_deg)
+    res = fk(design, legs, np.radians(guess_deg))
+    out = {
+        "design": design.name,
+        "legs": legs,
+        "guess_deg": guess_deg,
+        "angles_deg": _deg(res.q),
+        "converged": bool(res.converged),
+        "iterations": int(res.iterations),
+        "residual": float(res.residual),
+        "fallback": bool(res.fallback),
+        "reason": res.reason,
+    }
+    lines = [
+        f"angles (deg, roll pitch yaw): {_fmt(np.degrees(res.q), '+.6f')}",
+        f"{'converged' if res.converged else 'NOT converged'} in {int(res.iterations)} iterations, "
+        f"residual {float(res.residual):.3g} m" + (" (all-modes fallback)" if res.fallback else ""),
+    ]
+    return out, lines
+
+
+def cmd_jacobian(args) -> tuple[dict, list[str]]:
+    design = Design.preset(args.design)
+    q = np.radians(args.angles_deg)
+    J = jacobian(design, q)
+    Je = jacobian_euler(design, q)
+    det = float(jacobian_det(design, q))
+    inv_cond = float(inverse_condition(design, q))
+    singular = not inv_cond >= SINGULAR_INVERSE_CONDITION
+    cond = None if singular else float(jacobian_cond(design, q))
+    out = {
+        "design": design.name,
+        "angles_deg": list(args.angles_deg),
+        "jacobian": J,
+        "jacobian_euler": Je,
+        "det": det,
+        "cond": cond,
+        "inverse_condition": inv_cond,
+        "singular": singular,
+    }
+    lines = _matrix_lines("J, d_dot = J w", J, "m") + _matrix_lines("J E, d_dot = J E q_dot", Je, "m/rad")
+    lines.append(f"det J = {det:.6g} m^3, cond J = {'inf (singular)' if singular else format(cond, '.6g')}")
+    return out, lines
+
+
+def cmd_aim(args) -> tuple[dict, list[str]]:
+    roll = DEFAULT_AIM_ROLL if args.roll_deg is None else math.radians(args.roll_deg)
+    kw = {"mount_height": args.mount_height, "target_height": args.target_height}
+    q = aim_angles(args.x, args.y, roll=roll, **kw)
+    los = line_of_sight(args.x, args.y, **kw)
+    r, p, y = np.degrees(q)
+    out = {
+        "x": args.x,
+        "y": args.y,
+        "mount_height": args.mount_height,
+        "target_height": args.target_height,
+        "roll_deg": r,
+        "pitch_deg": p,
+        "yaw_deg": y,
+        "angles_deg": [r, p, y],
+        "line_of_sight": los,
+    }
+    return out, [f"roll {r:.4f} deg, pitch {p:.4f} deg, yaw {y:.4f} deg"]
+
+
+def cmd_demo(args) -> tuple[dict, list[str]]:
+    lines: list[str] = []
+
+    # 1. Fig. 2 (§4.1): all assembly modes of the example legs, each checked by IK.
+    fig2 = Design.preset("paper-fk-example")
+    legs2 = np.asarray(FIG2_LEGS, dtype=np.float64)
+    modes = fk_all(fig2, legs2)
+    mode_legs = ik(fig2, modes)
+    mode_err = np.max(np.abs(mode_legs - legs2), axis=-1)
+    lines.append(f"Fig. 2 example ({fig2.name}, legs {_fmt(legs2, '.2f')} m): {len(modes)} assembly modes")
+    for k, (m, e) in enumerate(zip(np.degrees(modes), mode_err)):
+        lines.append(f"  mode {k + 1}: [roll, pitch, yaw] = [{_fmt(m, '+8.4f')}] deg, IK leg error {e:.1e} m")
+
+    # 2. Tab. 2 (§9.2): aim angles of the 12 path points, computed vs printed.
+    q_tab = aim_angles(TAB2_POINTS[:, 0], TAB2_POINTS[:, 1], roll=DEFAULT_AIM_ROLL)
+    q_tab_deg = np.degrees(q_tab) + 0.0  # + 0.0 turns -0.0 (yaw of point 4) into 0.0
+    tab2 = []
+    lines.append("Tab. 2 aim angles (deg), computed vs printed by the paper:")
+    lines.append("   pt      X      Y    pitch  (paper)      yaw  (paper)")
+    for k, ((x, y, pp, yp), qd) in enumerate(zip(TAB2_POINTS, q_tab_deg)):
+        row = {
+            "point": k + 1, "x": x, "y": y,
+            "pitch_deg": qd[1], "yaw_deg": qd[2],
+            "paper_pitch_deg": pp, "paper_yaw_deg": yp,
+            "pitch_diff_deg": qd[1] - pp, "yaw_diff_deg": qd[2] - yp,
+        }
+        tab2.append(row)
+        lines.append(f"  {k + 1:3d} {x:6.1f} {y:6.1f} {qd[1]:8.3f} {pp:8.2f} {qd[2]:8.3f} {yp:8.2f}")
+    tab2_diff = float(np.max(np.abs(q_tab_deg[:, 1:] - TAB2_POINTS[:, 2:])))
+    lines.append(f"  largest difference {tab2_diff:.4f} deg (the paper prints two decimals)")
+
+    # 3. Local FK round trip: ik then fk from home.
+    design = Design.preset(args.design)
+    q0 = np.radians(DEMO_ROUNDTRIP_DEG)
+    legs0 = ik(design, q0)
+    res = fk(design, legs0, np.zeros(3))
+    err_deg = float(np.degrees(np.max(np.abs(res.q - q0))))
+    roundtrip = {
+        "design": design.name,
+        "angles_deg": list(DEMO_ROUNDTRIP_DEG),
+        "legs": legs0,
+        "guess_deg": [0.0, 0.0, 0.0],
+        "fk_angles_deg": _deg(res.q),
+        "error_deg": err_deg,
+        "converged": bool(res.converged),
+        "iterations": int(res.iterations),
+        "residual": float(res.residual),
+    }
+    lines.append(
+        f"FK round trip ({design.name}): {_fmt(DEMO_ROUNDTRIP_DEG, '+.1f')} deg -> legs {_fmt(legs0, '.5f')} m "
+        f"-> fk from home: {_fmt(np.degrees(res.q), '+.6f')} deg"
+    )
+    lines.append(
+        f"  {'converged' if res.converged else 'NOT converged'} in {int(res.iterations)} iterations, "
+        f"angle error {err_deg:.1e} deg, leg residual {float(res.residual):.1e} m"
+    )
+
+    out = {
+        "fig2_design": fig2.name,
+        "fig2_legs": legs2,
+        "fig2_modes_deg": _deg(modes),
+        "fig2_mode_legs": mode_legs,
+        "fig2_ik_error": mode_err,
+        "tab2": tab2,
+        "tab2_max_diff_deg": tab2_diff,
+        "roundtrip": roundtrip,
+    }
+    return out, lines
+
+
+# ---------------------------------------------------------------------------- entry point
+def _one_line(msg: str) -> str:
+    return " ".join(str(msg).split()) or "error"
+
+
+def _fail(prog: str, msg: str, as_json: bool) -> int:
+    """Report a bad argument: one line on stderr (a JSON object with ``as_json``); status 2."""
+    msg = _one_line(msg)
+    if as_json:
+        print(json.dumps({"error": f"{prog}: {msg}"}), file=sys.stderr)
+    else:
+        print(f"{prog}: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``parawrist`` command; return the exit status (0 ok, 2 bad argument)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    want_json = "--json" in argv
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as exc:
+        return _fail(exc.prog, exc.message, want_json)
+    except SystemExit as exc:  # --help / --version
+        return exc.code if isinstance(exc.code, int) else 0
+    as_json = bool(getattr(args, "json", False))
+    try:
+        out, lines = args.func(args)
+        text = json.dumps(_plain(out), allow_nan=False) if as_json else "\n".join(lines)
+    except (ValueError, ParawristError) as exc:
+        return _fail(f"{PROG} {args.command}", str(exc), as_json)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
