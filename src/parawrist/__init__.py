@@ -7,6 +7,12 @@ SI units and radians throughout; angle arrays are ``[roll, pitch, yaw]`` with
 from .design import FIG2_LEGS, Design
 from .errors import ConvergenceError, NoAssemblyError, ParawristError, SingularPoseError, UnreachableError
 from .kinematics import (
+    AnnFK,
+    GeometricResult,
+    fk_ann,
+    fk_geometric,
+    train_ann,
+    validate_ann,
     AssemblyModes,
     FKResult,
     NewtonOptions,

@@ -1,10 +1,14 @@
 """Kinematics of the 3-SPS-1S wrist: inverse (Eq. 1-2), Jacobian (Eq. 4-5), forward (§4)."""
 
+from .forward import (
+    AnnFK, GeometricResult, fk_ann, fk_geometric, train_ann, validate_ann,
+)
 from .forward import AssemblyModes, FKResult, NewtonOptions, fk, fk_all, fk_track, fk_all_batch, mode_polynomial
 from .inverse import LegGeometry, ik, leg_geometry
 from .jacobian import inverse_condition, jacobian, jacobian_cond, jacobian_det, jacobian_euler
 
 __all__ = [
+    "AnnFK", "GeometricResult", "fk_ann", "fk_geometric", "train_ann", "validate_ann",
     "ik", "leg_geometry", "LegGeometry",
     "jacobian", "jacobian_euler", "jacobian_det", "jacobian_cond", "inverse_condition",
     "fk", "fk_track", "fk_all", "fk_all_batch", "mode_polynomial", "FKResult", "AssemblyModes", "NewtonOptions",
