@@ -28,6 +28,7 @@ from .kinematics import (
     jacobian_euler,
     leg_geometry,
 )
+from .workspace import Feasibility, WorkspaceMap, angle_ranges, feasible, workspace_map
 from .sentry import aim_angles, line_of_sight, pointing_error
 from .rotations import euler_from_matrix, euler_rate_matrix, euler_rate_matrix_dot, rotation
 

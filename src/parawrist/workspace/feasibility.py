@@ -1,0 +1,141 @@
+"""Feasibility of an orientation (paper §5): leg stroke, joint angles, collisions.
+
+Three mechanical conditions decide whether an orientation belongs to the
+workspace:
+
+* **stroke**: ``stroke[0] <= d_i <= stroke[1]`` for every leg;
+* **joint angles**: ``alpha_ij = 90 deg - arcsin(|n_j . A_iB_i| / |A_iB_i|) <= beta_j``,
+  the angle between leg i and the normal ``n_j`` of the base (j = 1, ``n = z``) and
+  of the platform (j = 2, ``n = R w``);
+* **collisions** (Tsai & Lin's idea for Stewart platforms): each leg is a cylinder
+  tube over ``[0, Lc]`` from A_i and a piston tube over ``[d_i - Lp, d_i]`` (ending
+  at B_i), the mast a tube of radius ``mast_radius`` from O to P.  No two legs
+  may touch and no leg may touch the mast.
+
+What is exact and what is approximated: the closest distance between the tube
+axes (segments) is exact (Ericson's clamped closed form, parallel segments
+included).  Comparing it with the sum of radii treats each tube as a
+**capsule** (a cylinder with hemispherical end caps): near the flat tube ends
+this overestimates the body by at most one radius along the axis, so it is
+conservative (it may flag a contact that a flat-ended tube would just miss,
+never the reverse).  The joints themselves (balls at A_i, B_i, P) and the
+platform disc are not bodies in this check, and a leg's own cylinder and
+piston never collide with each other.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validate import as_vectors
+from ..design import Design
+from ..kinematics.inverse import leg_geometry
+from . import _kernels
+
+__all__ = ["Feasibility", "feasible", "joint_angles", "segment_distance", "limits_vector"]
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """Which conditions of §5 hold at each pose (True = the condition holds).
+
+    Attributes
+    ----------
+    ok : ndarray (...,) bool
+        All three conditions hold.
+    stroke, joint_angle, collision : ndarray (...,) bool
+        Each condition separately (``collision`` True = no collision).
+    clearance : ndarray (...,), m
+        Smallest surface gap between two tubes or a tube and the mast
+        (negative: they interpenetrate).
+    """
+
+    ok: np.ndarray
+    stroke: np.ndarray
+    joint_angle: np.ndarray
+    collision: np.ndarray
+    clearance: np.ndarray
+
+    def summary(self) -> dict:
+        """Fractions of poses meeting each condition (floats in [0, 1])."""
+        return {k: float(np.mean(getattr(self, k))) for k in ("ok", "stroke", "joint_angle", "collision")}
+
+
+def limits_vector(design: Design) -> np.ndarray:
+    """The design's limits packed for the compiled kernel (internal layout, see ``_kernels``)."""
+    return np.array([
+        design.stroke[0], design.stroke[1], np.cos(design.beta[0]), np.cos(design.beta[1]),
+        design.cylinder_length, design.piston_length, design.cylinder_outer_radius,
+        design.piston_outer_radius, design.mast_radius,
+    ])
+
+
+def feasible(design: Design, q) -> Feasibility:
+    """Check the stroke, joint-angle and collision conditions of §5 at each pose.
+
+    Parameters
+    ----------
+    design : Design
+    q : array_like, shape (..., 3)
+        ``[roll, pitch, yaw]``, rad.
+
+    Returns
+    -------
+    Feasibility
+        Boolean arrays of shape (...) and the clearance (m).
+    """
+    q = as_vectors(q, "q")
+    flat = np.ascontiguousarray(q.reshape(-1, 3))
+    n = flat.shape[0]
+    s = np.empty(n, dtype=np.bool_)
+    a = np.empty(n, dtype=np.bool_)
+    c = np.empty(n, dtype=np.bool_)
+    gap = np.empty(n)
+    _kernels.feasible_batch(flat, design.a, design.b, design.p, limits_vector(design), s, a, c, gap)
+    shp = q.shape[:-1]
+    return Feasibility(ok=(s & a & c).reshape(shp), stroke=s.reshape(shp), joint_angle=a.reshape(shp),
+                       collision=c.reshape(shp), clearance=gap.reshape(shp))
+
+
+def joint_angles(design: Design, q) -> np.ndarray:
+    """Angles ``alpha_ij`` between each leg and the base / platform normal (§5).
+
+    Parameters
+    ----------
+    design : Design
+    q : array_like, shape (..., 3), rad
+
+    Returns
+    -------
+    alpha : ndarray, shape (..., 3, 2), rad
+        ``alpha[..., i, 0]`` against the base normal z, ``alpha[..., i, 1]`` against
+        the platform normal ``R w``; in ``[0, pi/2]``.
+    """
+    g = leg_geometry(design, q)
+    nb = np.abs(g.s[..., 2])
+    npl = np.abs(np.einsum("...ij,...j->...i", g.s, g.R[..., :, 2]))
+    alpha = np.pi / 2 - np.arcsin(np.clip(np.stack([nb, npl], axis=-1), 0.0, 1.0))
+    return alpha
+
+
+def segment_distance(p, q, r, s) -> np.ndarray:
+    """Exact closest distance between segments ``[p, q]`` and ``[r, s]``.
+
+    Parameters
+    ----------
+    p, q, r, s : array_like, shape (..., 3), m
+
+    Returns
+    -------
+    dist : ndarray, shape (...), m
+    """
+    p, q, r, s = (as_vectors(x, name) for x, name in ((p, "p"), (q, "q"), (r, "r"), (s, "s")))
+    p, q, r, s = np.broadcast_arrays(p, q, r, s)
+    out = np.empty(p.shape[:-1])
+    flat = [np.ascontiguousarray(x.reshape(-1, 3)) for x in (p, q, r, s)]
+    o = out.reshape(-1)
+    for k in range(o.size):
+        o[k] = _kernels.segment_distance(*flat[0][k], *flat[1][k], *flat[2][k], *flat[3][k])
+    return out

@@ -1,0 +1,294 @@
+"""Workspace maps and metrics (paper §5): the feasible orientations connected to home.
+
+The workspace (``CONVENTIONS.md``) is the set of feasible orientations (stroke,
+joint angles, no collision) in the connected component of the home pose
+``(0, 0, 0)``: poses in other components cannot be reached by moving.  It is
+sampled on an Euler grid ``roll x pitch x yaw`` with one step on every axis,
+symmetric about 0 so that home is a node.  Roll and yaw are periodic (a
+component that leaves through +180 deg comes back through -180 deg); the
+pitch axis stops at +-90 deg (the Euler-angle singularity, far outside any
+wrist's reach).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from ..design import Design
+from ..errors import UnreachableError
+from . import _kernels
+from .feasibility import limits_vector
+
+__all__ = ["EulerGrid", "WorkspaceMap", "workspace_map", "angle_ranges", "ranges_many", "pack_geometry"]
+
+#: SO(3) volume in ZYX Euler coordinates: int cos(pitch) d(roll) d(pitch) d(yaw) = 8 pi^2.
+SO3_VOLUME = 8.0 * math.pi**2
+
+
+def pack_geometry(design: Design) -> np.ndarray:
+    """a (rows 0-2), b (rows 3-5) and p (row 6) of a design as one (7, 3) array (kernel input)."""
+    return np.concatenate([design.a, design.b, design.p[None]], axis=0)
+
+
+def _axis(step: float, half: float, periodic: bool) -> np.ndarray:
+    m = int(math.floor(half / step + 1e-9))
+    v = step * np.arange(-m, m + 1)
+    if periodic and abs(m * step - math.pi) < 1e-9:
+        v = v[:-1]  # +pi is -pi
+    return v
+
+
+@dataclass(frozen=True)
+class EulerGrid:
+    """A regular Euler-angle grid, symmetric about home.
+
+    Attributes
+    ----------
+    step : float, rad
+    roll, pitch, yaw : ndarray, rad
+        Node values on each axis (roll and yaw within [-pi, pi), pitch within [-pi/2, pi/2]).
+    """
+
+    step: float
+    roll: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+
+    @classmethod
+    def make(cls, step: float, *, roll_max: float = math.pi, pitch_max: float = math.pi / 2,
+             yaw_max: float = math.pi) -> "EulerGrid":
+        """Grid over ``[-roll_max, roll_max] x [-pitch_max, pitch_max] x [-yaw_max, yaw_max]`` (rad)."""
+        if not (np.isfinite(step) and 0.0 < step <= math.radians(30)):
+            raise ValueError(f"step: must lie in (0, 30 deg], got {step!r} rad")
+        for name, v, top in (("roll_max", roll_max, math.pi), ("pitch_max", pitch_max, math.pi / 2),
+                             ("yaw_max", yaw_max, math.pi)):
+            if not (np.isfinite(v) and 0.0 < v <= top + 1e-12):
+                raise ValueError(f"{name}: must lie in (0, {top:.6g}] rad, got {v!r}")
+        return cls(float(step), _axis(step, roll_max, roll_max >= math.pi - 1e-12),
+                   _axis(step, pitch_max, False), _axis(step, yaw_max, yaw_max >= math.pi - 1e-12))
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return (self.roll.size, self.pitch.size, self.yaw.size)
+
+    @property
+    def periodic(self) -> tuple[bool, bool]:
+        """Whether the roll and the yaw axes wrap around (they span the full circle)."""
+        return (self.roll.size * self.step > 2 * math.pi - 1e-9, self.yaw.size * self.step > 2 * math.pi - 1e-9)
+
+    @property
+    def home_index(self) -> tuple[int, int, int]:
+        return (int(np.argmin(np.abs(self.roll))), int(np.argmin(np.abs(self.pitch))), int(np.argmin(np.abs(self.yaw))))
+
+    def points(self, mask: np.ndarray | None = None) -> np.ndarray:
+        """Node angles ``(n, 3)`` rad, all nodes or those where ``mask`` (shape :attr:`shape`) is True."""
+        idx = np.argwhere(mask) if mask is not None else np.indices(self.shape).reshape(3, -1).T
+        return np.column_stack([self.roll[idx[:, 0]], self.pitch[idx[:, 1]], self.yaw[idx[:, 2]]])
+
+
+@dataclass(frozen=True)
+class WorkspaceMap:
+    """The sampled workspace of one design.
+
+    Attributes
+    ----------
+    design : Design
+    grid : EulerGrid
+    feasible : ndarray bool, shape grid.shape
+        Every feasible node (all components).
+    reachable : ndarray bool, shape grid.shape
+        The feasible nodes connected to home (the workspace).
+    """
+
+    design: Design
+    grid: EulerGrid
+    feasible: np.ndarray
+    reachable: np.ndarray
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def reachable_fraction(self) -> float:
+        """Fraction of the grid's roll x pitch x yaw box that is in the workspace."""
+        return float(self.reachable.mean())
+
+    @property
+    def haar_fraction(self) -> float:
+        """Volume of the workspace by the Haar (uniform) measure of SO(3), as a fraction of SO(3).
+
+        Each node stands for ``cos(pitch) step^3`` of the 8 pi^2 total.
+        """
+        w = np.cos(self.grid.pitch)[None, :, None]
+        return float(np.sum(self.reachable * w) * self.grid.step**3 / SO3_VOLUME)
+
+    def pointing_mask(self) -> np.ndarray:
+        """(pitch, yaw) nodes whose barrel direction ``u = R e_x`` is reached with some roll.
+
+        The barrel direction depends on pitch and yaw only
+        (``u = (cos yaw cos pitch, sin yaw cos pitch, -sin pitch)``), so the
+        pointing workspace is the workspace projected along roll.
+        """
+        return self.reachable.any(axis=0)
+
+    @property
+    def pointing_coverage(self) -> float:
+        """Solid angle of the reachable barrel directions, sr (4 pi = every direction)."""
+        w = np.cos(self.grid.pitch)[:, None]
+        return float(np.sum(self.pointing_mask() * w) * self.grid.step**2)
+
+    def ranges(self) -> dict[str, tuple[float, float]]:
+        """(min, max) of each angle over the workspace, rad (not the D ranges of Eq. 3)."""
+        pts = self.grid.points(self.reachable)
+        return {k: (float(pts[:, i].min()), float(pts[:, i].max())) for i, k in enumerate(("roll", "pitch", "yaw"))}
+
+
+def _evaluate_grid(design: Design, grid: EulerGrid, workers: int, progress) -> np.ndarray:
+    ok = np.zeros(grid.shape, dtype=np.bool_)
+    geom_a, geom_b, geom_p, lims = design.a, design.b, design.p, limits_vector(design)
+    # Chunks of roll slices; the kernel releases the GIL, so threads use every core.
+    nchunk = max(1, min(grid.roll.size, 8 * workers))
+    bounds = np.linspace(0, grid.roll.size, nchunk + 1).astype(int)
+    done = [0]
+
+    def work(c):
+        lo, hi = bounds[c], bounds[c + 1]
+        out = np.zeros((hi - lo, grid.pitch.size, grid.yaw.size), dtype=np.bool_)
+        _kernels.grid_ok(np.ascontiguousarray(grid.roll[lo:hi]), grid.pitch, grid.yaw, geom_a, geom_b, geom_p,
+                         lims, out)
+        ok[lo:hi] = out
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], nchunk)
+
+    if workers == 1:
+        for c in range(nchunk):
+            work(c)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as ex:
+            list(ex.map(work, range(nchunk)))
+    return ok
+
+
+def _home_component(ok: np.ndarray, grid: EulerGrid) -> np.ndarray:
+    """Feasible nodes 6-connected to home, with roll and yaw wrapping where the grid spans 2 pi."""
+    labels, n = ndimage.label(ok)  # face connectivity
+    if n == 0:
+        return np.zeros_like(ok)
+    # Union-find of labels that touch across a periodic seam.
+    parent = np.arange(n + 1)
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    wrap_r, wrap_y = grid.periodic
+    seams = []
+    if wrap_r:
+        seams.append((labels[0], labels[-1]))
+    if wrap_y:
+        seams.append((labels[:, :, 0], labels[:, :, -1]))
+    for A, B in seams:
+        both = (A > 0) & (B > 0)
+        for x, y in set(zip(A[both].tolist(), B[both].tolist())):
+            rx, ry = find(x), find(y)
+            if rx != ry:
+                parent[max(rx, ry)] = min(rx, ry)
+    hl = labels[grid.home_index]
+    if hl == 0:
+        return np.zeros_like(ok)
+    root = find(hl)
+    roots = np.array([find(i) for i in range(n + 1)])
+    return roots[labels] == root
+
+
+def workspace_map(design: Design, step: float = math.radians(2.0), *, grid: EulerGrid | None = None,
+                  workers: int | None = None, progress=None) -> WorkspaceMap:
+    """Sample the workspace of a design on an Euler grid.
+
+    Parameters
+    ----------
+    design : Design
+    step : float, rad
+        Grid step on every axis (ignored when ``grid`` is given).  A 1 deg grid
+        of the whole box is 360 x 181 x 360 = 23.5 million poses.
+    grid : EulerGrid, optional
+        A custom grid (e.g. a smaller box).
+    workers : int, optional
+        Threads (the compiled kernel releases the GIL); default: every core.
+    progress : callable(done, total), optional
+        Called after each chunk of roll slices.
+
+    Returns
+    -------
+    WorkspaceMap
+
+    Raises
+    ------
+    UnreachableError
+        If the home pose itself is infeasible (the workspace is empty).
+    """
+    grid = EulerGrid.make(step) if grid is None else grid
+    workers = os.cpu_count() or 1 if workers is None else int(workers)
+    if workers < 1:
+        raise ValueError(f"workers: must be >= 1, got {workers}")
+    ok = _evaluate_grid(design, grid, workers, progress)
+    if not ok[grid.home_index]:
+        raise UnreachableError(f"design {design.name!r}: the home pose violates a condition; the workspace is empty")
+    return WorkspaceMap(design, grid, ok, _home_component(ok, grid))
+
+
+def ranges_many(designs, *, step: float = math.radians(1.0), refine_tol: float = 1e-6,
+                limits=(math.pi, math.pi / 2, math.pi)) -> np.ndarray:
+    """D ranges of Eq. 3 for many designs at once (compiled; the GA's inner loop).
+
+    Parameters
+    ----------
+    designs : sequence of Design
+    step : float, rad
+        Walking step from home.
+    refine_tol : float, rad
+        Bisection tolerance on each limit (0: the step-quantised limit).
+    limits : (3,) rad
+        Largest |angle| walked on each axis.
+
+    Returns
+    -------
+    lim : ndarray, shape (M, 3, 2), rad
+        Lower and upper limit of roll, pitch, yaw; ``D = lim[..., 1] - lim[..., 0]``
+        (0 where home is infeasible).
+    """
+    if not (np.isfinite(step) and step > 0):
+        raise ValueError(f"step: must be positive, got {step!r}")
+    if not (np.isfinite(refine_tol) and refine_tol >= 0):
+        raise ValueError(f"refine_tol: must be >= 0, got {refine_tol!r}")
+    designs = list(designs)
+    geoms = np.stack([pack_geometry(d) for d in designs]) if designs else np.zeros((0, 7, 3))
+    lims = np.stack([limits_vector(d) for d in designs]) if designs else np.zeros((0, 9))
+    out = np.zeros((len(designs), 3, 2))
+    _kernels.ranges_batch(geoms, lims, float(step), np.asarray(limits, dtype=np.float64), float(refine_tol), out)
+    return out
+
+
+def angle_ranges(design: Design, *, step: float = math.radians(1.0), refine_tol: float = 1e-6) -> dict:
+    """The ranges ``D_roll, D_pitch, D_yaw`` of Eq. 3 for one design.
+
+    Each angle is moved from home with the other two held at zero, in both
+    directions, until a condition of §5 fails (the paper varies the angles one
+    at a time).
+
+    Returns
+    -------
+    dict
+        ``{"roll": (lo, hi), "pitch": ..., "yaw": ..., "D": (D_roll, D_pitch, D_yaw)}``, rad.
+    """
+    lim = ranges_many([design], step=step, refine_tol=refine_tol)[0]
+    out = {k: (float(lim[i, 0]), float(lim[i, 1])) for i, k in enumerate(("roll", "pitch", "yaw"))}
+    out["D"] = tuple(float(lim[i, 1] - lim[i, 0]) for i in range(3))
+    return out
