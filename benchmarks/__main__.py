@@ -14,6 +14,7 @@ import sys
 SECTIONS = {
     "kinematics": "benchmarks.kinematics",
     "ann": "benchmarks.ann",
+    "workspace": "benchmarks.workspace",
 }
 
 

@@ -11,6 +11,8 @@ def as_vectors(x, name: str, last: int = 3) -> np.ndarray:
     Rejects non-numeric input, a wrong trailing dimension and non-finite values,
     naming ``name`` in the message.
     """
+    if np.iscomplexobj(x):
+        raise ValueError(f"{name}: expected real numbers, got complex values")
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:

@@ -93,7 +93,7 @@ def euler_from_matrix(R, near=None) -> np.ndarray:
     pitch = np.where(lock, pitch, np.arctan2(-R[..., 2, 0], cp))
     q = np.stack([roll, pitch, yaw], axis=-1)
     if near is not None:
-        near = np.broadcast_to(np.asarray(near, dtype=np.float64), q.shape)
+        near = np.broadcast_to(as_vectors(near, "near"), q.shape)
         two_pi = 2.0 * np.pi
         q[..., 0] += two_pi * np.round((near[..., 0] - q[..., 0]) / two_pi)
         q[..., 2] += two_pi * np.round((near[..., 2] - q[..., 2]) / two_pi)

@@ -5,10 +5,16 @@ from .forward import (
 )
 from .forward import AssemblyModes, FKResult, NewtonOptions, fk, fk_all, fk_track, fk_all_batch, mode_polynomial
 from .inverse import LegGeometry, ik, leg_geometry
+from .singularity import (
+    SingularCurve, SingularSet, find_singularities, singular_curve, singular_line, singular_line_check,
+    singularity_measure,
+)
 from .jacobian import inverse_condition, jacobian, jacobian_cond, jacobian_det, jacobian_euler
 
 __all__ = [
     "AnnFK", "GeometricResult", "fk_ann", "fk_geometric", "train_ann", "validate_ann",
+    "SingularCurve", "SingularSet", "find_singularities", "singular_curve", "singular_line",
+    "singular_line_check", "singularity_measure",
     "ik", "leg_geometry", "LegGeometry",
     "jacobian", "jacobian_euler", "jacobian_det", "jacobian_cond", "inverse_condition",
     "fk", "fk_track", "fk_all", "fk_all_batch", "mode_polynomial", "FKResult", "AssemblyModes", "NewtonOptions",

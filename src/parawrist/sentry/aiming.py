@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validate import as_vectors
 from ..errors import UnreachableError
 from ..rotations import _rotation
 
@@ -123,7 +124,9 @@ def pointing_error(q, los) -> np.ndarray:
     -------
     err : ndarray, shape (...), rad, in ``[0, pi]``
     """
-    u = _rotation(np.asarray(q, dtype=np.float64))[..., :, 0]
-    los = np.asarray(los, dtype=np.float64)
+    u = _rotation(as_vectors(q, "q"))[..., :, 0]
+    los = as_vectors(los, "los")
+    if np.any(np.linalg.norm(los, axis=-1) == 0.0):
+        raise ValueError("los: a zero line of sight has no direction")
     c = np.cross(u, los)
     return np.arctan2(np.linalg.norm(c, axis=-1), np.sum(u * los, axis=-1))

@@ -45,9 +45,14 @@ _UNIT_GATE = 1e-3  # |z| within 1 +- this is a candidate; Newton then decides
 _SAME_MODE = 1e-7  # rad: two polished rotations closer than this are one mode
 
 
-def _circles(design: Design, legs: np.ndarray):
-    """Circles C_i on the unit sphere: centre ``kappa_i u_hat_i``, radius rho_i, basis (f_i, g_i)."""
-    u = design.p - design.a  # (3, 3)
+def _circles(design: Design, legs: np.ndarray, order=(0, 1, 2)):
+    """Circles C_i on the unit sphere: centre ``kappa_i u_hat_i``, radius rho_i, basis (f_i, g_i).
+
+    ``order`` relabels the legs cyclically (leg ``order[0]`` plays the role of leg 1, ...).
+    """
+    order = list(order)
+    legs = legs[:, order]
+    u = (design.p - design.a)[order]  # (3, 3)
     nu = np.linalg.norm(u, axis=1)
     uh = u / nu[:, None]
     k = (legs**2 - nu**2 - design.rp**2) / (2.0 * design.rp)  # (N, 3)
@@ -137,7 +142,7 @@ def _roots(coeffs: np.ndarray) -> np.ndarray:
     return roots
 
 
-def _candidate_rotations(design: Design, uh, kappa, rho, f, g, t):
+def _candidate_rotations(design: Design, uh, kappa, rho, f, g, t, order=(0, 1, 2)):
     """Rotations built from the angle ``t`` (N, M) of B_1 on its circle: (N, M, 3, 3)."""
     e1 = _e1(uh, kappa, rho, f, g, t)
     a1, b1, r1, a2, b2, r2 = _linear_system(uh, kappa, rho, f, g, e1)
@@ -158,7 +163,7 @@ def _candidate_rotations(design: Design, uh, kappa, rho, f, g, t):
         np.cos(best)[..., None] * f[1] + np.sin(best)[..., None] * g[1]
     )
     # R maps the platform directions (v1, v2, w) to (e1, e2, e1 x e2 / sin 120 deg).
-    v = design.b / design.rp
+    v = design.b[list(order)] / design.rp  # cyclic relabelling keeps v1 x v2 = sin(120 deg) w
     V = np.stack([v[0], v[1], np.array([0.0, 0.0, 1.0])], axis=1)
     n3 = np.cross(e1, e2) / np.sin(2.0 * np.pi / 3.0)
     Ecols = np.stack([e1, e2, n3], axis=-1)
@@ -190,13 +195,26 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
     if legs.ndim != 2:
         raise ValueError(f"legs: expected shape (N, 3), got {legs.shape}")
     n = legs.shape[0]
-    uh, kappa, rho, f, g = _circles(design, legs)
-    reach = np.all(np.abs(kappa) <= 1.0, axis=1)  # every leg sphere meets the platform sphere
-    coeffs = _coefficients(uh, kappa, rho, f, g)
-    roots = _roots(coeffs)
-    cand = reach[:, None] & (np.abs(np.abs(roots) - 1.0) < _UNIT_GATE)
-    t = np.where(cand, np.angle(np.where(np.isfinite(roots), roots, 1.0)), 0.0)
-    Rc = _candidate_rotations(design, uh, kappa, rho, f, g, t)  # (N, 8, 3, 3)
+    # The elimination parametrises circles C_1 and C_2; a circle shrunk to a point (a leg at
+    # its reach limit, d_i = |p - a_i| +- rp) makes P(t) vanish identically.  So each leg set
+    # is relabelled cyclically to put its smallest circle last (C_3 enters only linearly).
+    _, kappa0, rho0, _, _ = _circles(design, legs)
+    # every leg sphere meets the platform sphere (with rounding slack: Newton then verifies)
+    reach = np.all(np.abs(kappa0) <= 1.0 + 1e-9, axis=1)
+    last = np.argmin(rho0, axis=1)
+    Rc = np.zeros((n, 8, 3, 3))
+    cand = np.zeros((n, 8), dtype=bool)
+    for shift in range(3):
+        rows = np.flatnonzero(last == (shift + 2) % 3)
+        if rows.size == 0:
+            continue
+        order = ((shift) % 3, (shift + 1) % 3, (shift + 2) % 3)
+        uh, kappa, rho, f, g = _circles(design, legs[rows], order)
+        roots = _roots(_coefficients(uh, kappa, rho, f, g))
+        c = reach[rows, None] & (np.abs(np.abs(roots) - 1.0) < _UNIT_GATE)
+        t = np.where(c, np.angle(np.where(np.isfinite(roots), roots, 1.0)), 0.0)
+        Rc[rows] = _candidate_rotations(design, uh, kappa, rho, f, g, t, order)
+        cand[rows] = c
     Rflat = np.ascontiguousarray(Rc.reshape(-1, 3, 3))
     Lflat = np.ascontiguousarray(np.repeat(legs, 8, axis=0))
     conv = np.zeros(n * 8, dtype=np.bool_)

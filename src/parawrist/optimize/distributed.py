@@ -1,0 +1,234 @@
+"""Evaluate many designs serially or on a Dask distributed cluster.
+
+The optimisers' fitness and objective evaluations, and design sweeps, go through
+an :class:`Evaluator`.  The work is a row-wise function of a float array (rows
+``(h, rb, rp, delta)``, m / rad -- plain arrays, not ``Design`` objects, so a
+task pickles to a few kilobytes); the evaluator splits the rows into chunks,
+runs one task per chunk and concatenates the results in row order.  Every row
+is computed on its own by the same compiled code, so the result is **identical**
+(bit for bit) whether it ran serially, on a local cluster or on a remote one,
+and whatever the chunking.
+
+Three ways to run
+-----------------
+* ``Evaluator()`` -- serial, in this process (the default; right for this
+  2-core machine and small populations).
+* ``Evaluator(workers=K)`` -- starts a ``distributed.LocalCluster(n_workers=K,
+  threads_per_worker=1, processes=True)`` for the evaluator's lifetime (a few
+  seconds of start-up: each worker process imports parawrist and loads the
+  compiled kernels).
+* ``Evaluator(scheduler="tcp://HOST:PORT")`` -- connects to a running cluster.
+  Start one with, on the scheduler machine::
+
+      dask scheduler --port 8786                 # prints tcp://HOST:8786
+
+  and on every worker machine (each needs parawrist installed, same version)::
+
+      dask worker tcp://HOST:8786 --nworkers 4 --nthreads 1
+
+  then ``parawrist optimize --method ga --scheduler tcp://HOST:8786 ...``.
+  The compiled kernels hold the GIL only briefly, but one thread per worker
+  process keeps the numbers of tasks and cores equal.
+
+Chunking: ``max(min_chunk, ceil(n / (tasks_per_worker * workers)))`` rows per
+task (defaults 1000 and 4), so a worker gets a few tasks (load balance) and
+each task runs long enough (0.2 ms per D-range design, i.e. >= 0.2 s a task)
+that the per-task overhead of ~1 ms does not dominate.  Costly objectives (the
+multi-objective workspace maps, ~20 ms per design) pass a smaller
+``min_chunk``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import sys
+import time
+
+import numpy as np
+
+__all__ = ["Evaluator", "evaluate", "StderrProgress"]
+
+
+def _import_distributed():
+    try:
+        import distributed
+    except ImportError as exc:  # pragma: no cover - the optimize extra is missing
+        raise ImportError(
+            "parawrist.optimize: distributed evaluation needs Dask; install parawrist[optimize]"
+        ) from exc
+    return distributed
+
+
+class StderrProgress:
+    """A progress callback ``(done, total, *info)`` that rewrites one line on stderr.
+
+    At most one line every ``interval`` seconds (and always the last); a newline ends it.
+    """
+
+    def __init__(self, label: str, *, interval: float = 0.5, stream=None):
+        self.label = label
+        self.interval = float(interval)
+        self.stream = sys.stderr if stream is None else stream
+        self._last = -math.inf
+
+    def __call__(self, done: int, total: int, *info) -> None:
+        now = time.monotonic()
+        if done < total and now - self._last < self.interval:
+            return
+        self._last = now
+        extra = "".join(f" {x:.6g}" if isinstance(x, float) else f" {x}" for x in info)
+        end = "\n" if done >= total else ""
+        print(f"\r{self.label}: {done}/{total}{extra}", end=end, file=self.stream, flush=True)
+
+
+class Evaluator:
+    """Runs a row-wise function of an ``(n, k)`` float array, serially or on Dask.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Start a local cluster of this many single-threaded worker processes.
+        Default (None): serial.
+    scheduler : str, optional
+        Address ``tcp://HOST:PORT`` of a running Dask scheduler (exclusive with ``workers``).
+    min_chunk : int
+        Fewest rows per task (default 1000).
+    tasks_per_worker : int
+        Tasks per worker a call aims at (default 4).
+    connect_timeout : float, s
+        How long to try to reach ``scheduler`` (default 10 s).
+    progress : callable(done_rows, total_rows), optional
+        Called after each finished chunk.
+
+    Raises
+    ------
+    ValueError
+        Bad options, or a scheduler address that cannot be reached.
+
+    Use as a context manager (or call :meth:`close`) so that a local cluster is shut down.
+    """
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None, *, min_chunk: int = 1000,
+                 tasks_per_worker: int = 4, connect_timeout: float = 10.0, progress=None):
+        if workers is not None and scheduler is not None:
+            raise ValueError("workers, scheduler: give one or the other (a scheduler brings its own workers)")
+        if workers is not None:
+            if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+                raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
+            workers = int(workers)
+        if isinstance(min_chunk, bool) or not isinstance(min_chunk, (int, np.integer)) or min_chunk < 1:
+            raise ValueError(f"min_chunk: must be an integer >= 1, got {min_chunk!r}")
+        if isinstance(tasks_per_worker, bool) or not isinstance(tasks_per_worker, (int, np.integer)) \
+                or tasks_per_worker < 1:
+            raise ValueError(f"tasks_per_worker: must be an integer >= 1, got {tasks_per_worker!r}")
+        if not (isinstance(connect_timeout, (int, float)) and math.isfinite(connect_timeout) and connect_timeout > 0):
+            raise ValueError(f"connect_timeout: must be a positive number of seconds, got {connect_timeout!r}")
+        self.min_chunk = int(min_chunk)
+        self.tasks_per_worker = int(tasks_per_worker)
+        self.progress = progress
+        self._cluster = None
+        self._client = None
+        self.address: str | None = None
+        if scheduler is not None:
+            if not isinstance(scheduler, str) or "://" not in scheduler or scheduler.endswith("://"):
+                raise ValueError(f"scheduler: expected an address like tcp://HOST:PORT, got {scheduler!r}")
+            distributed = _import_distributed()
+            try:
+                self._client = distributed.Client(scheduler, timeout=float(connect_timeout), set_as_default=False)
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ValueError(
+                    f"scheduler: cannot reach the Dask scheduler at {scheduler!r} within {connect_timeout:g} s "
+                    f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})"
+                ) from None
+            self.address = scheduler
+            self.mode = "remote"
+        elif workers is not None:
+            distributed = _import_distributed()
+            import logging
+
+            self._cluster = distributed.LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+            self._client = distributed.Client(self._cluster, set_as_default=False)
+            self.address = self._cluster.scheduler_address
+            self.mode = "local"
+        else:
+            self.mode = "serial"
+
+    # ------------------------------------------------------------------ lifetime
+    def close(self) -> None:
+        """Disconnect; shut down a local cluster this evaluator started."""
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def __enter__(self) -> "Evaluator":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"Evaluator(mode={self.mode!r}, workers={self.n_workers}, address={self.address!r})"
+
+    @property
+    def n_workers(self) -> int:
+        """Workers available (1 when serial)."""
+        if self._client is None:
+            return 1
+        try:
+            return max(1, len(self._client.scheduler_info().get("workers", {})))
+        except Exception:  # noqa: BLE001 - an unreachable cluster still "has" one slot
+            return 1
+
+    def chunk_size(self, n: int, min_chunk: int | None = None) -> int:
+        """Rows per task for a call on ``n`` rows."""
+        mc = self.min_chunk if min_chunk is None else int(min_chunk)
+        return max(1, mc, math.ceil(n / (self.tasks_per_worker * self.n_workers)))
+
+    # ------------------------------------------------------------------ work
+    def map(self, func, X, *, min_chunk: int | None = None, **kwargs) -> np.ndarray:
+        """``func(X[a:b], **kwargs)`` over chunks of rows, concatenated along axis 0.
+
+        ``func`` must be importable by the workers (a module-level function) and
+        return an array with one leading entry per row.
+        """
+        X = np.ascontiguousarray(np.asarray(X, dtype=np.float64))
+        if X.ndim != 2:
+            raise ValueError(f"X: expected a 2-D array of rows, got shape {X.shape}")
+        n = X.shape[0]
+        fn = functools.partial(func, **kwargs) if kwargs else func
+        if n == 0:
+            return np.asarray(fn(X))
+        c = self.chunk_size(n, min_chunk)
+        bounds = list(range(0, n, c)) + [n]
+        chunks = [X[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+        if self._client is None:
+            parts = []
+            for ch in chunks:
+                parts.append(np.asarray(fn(ch)))
+                if self.progress is not None:
+                    self.progress(sum(len(p) for p in parts), n)
+            return np.concatenate(parts, axis=0)
+        distributed = _import_distributed()
+        futures = self._client.map(fn, chunks, pure=False)
+        if self.progress is not None:
+            size = {f.key: len(ch) for f, ch in zip(futures, chunks)}
+            done = 0
+            for f in distributed.as_completed(futures):
+                done += size[f.key]
+                self.progress(done, n)
+        parts = self._client.gather(futures)
+        return np.concatenate([np.asarray(p) for p in parts], axis=0)
+
+
+def evaluate(func, X, *, workers: int | None = None, scheduler: str | None = None, min_chunk: int = 1000,
+             progress=None, **kwargs) -> np.ndarray:
+    """One-shot :meth:`Evaluator.map` (starts and stops a local cluster when ``workers`` is given)."""
+    with Evaluator(workers, scheduler, min_chunk=min_chunk, progress=progress) as ev:
+        return ev.map(func, X, **kwargs)
