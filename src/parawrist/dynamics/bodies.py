@@ -1,0 +1,143 @@
+"""Mass model of the wrist: platform + payload and, per leg, a cylinder and a piston tube.
+
+From the design's dimensions (``CONVENTIONS.md``): hollow aluminium tubes (the
+paper's §7: cylinder 1.3/1.5 cm radii, piston 1.0/1.25 cm, both 16.866 cm
+long), an aluminium platform disc of radius ``rp`` and thickness 1 cm centred
+at P, and a payload point mass.  Legs do not spin about their own axis, so the
+tubes' axial inertia never enters the dynamics (it is reported for the MJCF
+export).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..design import Design
+
+__all__ = ["Tube", "MassModel", "mass_model", "tube"]
+
+
+@dataclass(frozen=True)
+class Tube:
+    """A hollow cylinder.
+
+    mass : kg ; length : m
+    inertia_axial : kg m^2 about its axis ; inertia_transverse : kg m^2 about a
+    transverse axis through its centre of mass.
+    """
+
+    mass: float
+    length: float
+    inertia_axial: float
+    inertia_transverse: float
+
+
+def tube(inner: float, outer: float, length: float, density: float) -> Tube:
+    """Mass properties of a hollow cylinder (radii and length in m, density kg/m^3).
+
+    ``m = rho pi (ro^2 - ri^2) L``, ``I_axial = m (ro^2 + ri^2) / 2``,
+    ``I_transverse = m (3 (ro^2 + ri^2) + L^2) / 12``.
+    """
+    m = density * math.pi * (outer**2 - inner**2) * length
+    r2 = outer**2 + inner**2
+    return Tube(m, length, 0.5 * m * r2, m * (3.0 * r2 + length**2) / 12.0)
+
+
+@dataclass(frozen=True)
+class MassModel:
+    """Everything the dynamics needs about the bodies of one wrist.
+
+    Attributes
+    ----------
+    cylinder, piston : Tube
+    cylinder_com : float, m
+        Distance of the cylinder's centre of mass from A_i along the leg (``Lc / 2``).
+    piston_com_from_b : float, m
+        Distance of the piston's centre of mass from B_i back along the leg (``Lp / 2``).
+    platform_mass : float, kg
+        Disc plus payload.
+    platform_com : (3,) m
+        Centre of mass of disc plus payload in the platform frame (from P).
+    platform_inertia : (3, 3) kg m^2
+        Inertia of disc plus payload about P, platform frame.
+    gravity : (3,) m/s^2, base frame
+    """
+
+    cylinder: Tube
+    piston: Tube
+    cylinder_com: float
+    piston_com_from_b: float
+    platform_mass: float
+    platform_com: tuple
+    platform_inertia: tuple
+    gravity: tuple
+
+    @property
+    def platform_inertia_matrix(self) -> np.ndarray:
+        """:attr:`platform_inertia` as a (3, 3) array."""
+        return np.array(self.platform_inertia)
+
+    def scaled(self, mass: float = 1.0, inertia: float | None = None) -> "MassModel":
+        """Every mass scaled by ``mass`` and every inertia by ``inertia`` (default: same factor).
+
+        For robustness studies: a controller's model that is off by +-20 % is
+        ``mass_model(design).scaled(1.2)``.  Centres of mass do not move.
+        """
+        inertia = mass if inertia is None else inertia
+        if not (mass > 0 and inertia > 0 and math.isfinite(mass) and math.isfinite(inertia)):
+            raise ValueError(f"mass, inertia: scale factors must be positive and finite, got {mass}, {inertia}")
+
+        def st(t: Tube) -> Tube:
+            return Tube(t.mass * mass, t.length, t.inertia_axial * inertia, t.inertia_transverse * inertia)
+
+        I = tuple(tuple(float(v) * inertia for v in row) for row in self.platform_inertia)
+        return replace(self, cylinder=st(self.cylinder), piston=st(self.piston),
+                       platform_mass=self.platform_mass * mass, platform_inertia=I)
+
+    def packed(self) -> np.ndarray:
+        """Parameters for the compiled kernels (internal layout), float64 (19,).
+
+        [m1, It1, l1, m2, It2, lp2, mP, cP(3), IP(9 row-major)] then gravity (3) -> (22,).
+        """
+        return np.array([
+            self.cylinder.mass, self.cylinder.inertia_transverse, self.cylinder_com,
+            self.piston.mass, self.piston.inertia_transverse, self.piston_com_from_b,
+            self.platform_mass, *self.platform_com, *np.ravel(self.platform_inertia), *self.gravity,
+        ])
+
+
+def mass_model(design: Design) -> MassModel:
+    """The default bodies of a design (``CONVENTIONS.md``).
+
+    Parameters
+    ----------
+    design : Design
+
+    Returns
+    -------
+    MassModel
+    """
+    cyl = tube(design.cylinder_inner_radius, design.cylinder_outer_radius, design.cylinder_length, design.density)
+    pis = tube(design.piston_inner_radius, design.piston_outer_radius, design.piston_length, design.density)
+    r, t = design.rp, design.platform_thickness
+    md = design.density * math.pi * r**2 * t
+    I_disc = np.diag([md * (3 * r**2 + t**2) / 12.0, md * (3 * r**2 + t**2) / 12.0, 0.5 * md * r**2])
+    c = np.array(design.payload_com)
+    mc = design.payload_mass
+    I_pay = mc * (c @ c * np.eye(3) - np.outer(c, c))
+    m_tot = md + mc
+    com = mc * c / m_tot
+    I = I_disc + I_pay
+    return MassModel(
+        cylinder=cyl,
+        piston=pis,
+        cylinder_com=0.5 * design.cylinder_length,
+        piston_com_from_b=0.5 * design.piston_length,
+        platform_mass=float(m_tot),
+        platform_com=tuple(float(v) for v in com),
+        platform_inertia=tuple(tuple(float(v) for v in row) for row in I),
+        gravity=tuple(float(v) for v in design.gravity),
+    )
