@@ -15,6 +15,7 @@ SECTIONS = {
     "kinematics": "benchmarks.kinematics",
     "ann": "benchmarks.ann",
     "workspace": "benchmarks.workspace",
+    "dynamics": "benchmarks.dynamics",
 }
 
 

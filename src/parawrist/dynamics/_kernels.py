@@ -66,12 +66,12 @@ def solve_euler_rate(q, y, x):
 
 
 @nb.njit(**_JIT)
-def omega_dynamics(R, w, a, b, p, mp, M, h, J, d, dd):
+def omega_dynamics(R, w, a, b, p, mp, M, h, J, d, dd, S):
     """Full-model dynamics in angular-velocity form: ``M_w w_dot + h_w = J^T tau``.
 
     Writes the 3x3 inertia ``M`` (kg m^2), the bias ``h`` (velocity and gravity
     terms, N m), the leg Jacobian ``J`` (rows ``b_i x s_i``), the leg lengths
-    ``d`` and speeds ``dd``.
+    ``d`` and speeds ``dd``.  ``S`` is a (15, 3) scratch array.
     """
     m1, It1, l1 = mp[0], mp[1], mp[2]
     m2, It2, lp2 = mp[3], mp[4], mp[5]
@@ -80,7 +80,7 @@ def omega_dynamics(R, w, a, b, p, mp, M, h, J, d, dd):
     It = It1 + It2
     # ---- platform: I_A = R I_B R^T, N_p = I_A w_dot + w x I_A w - (R c) x mP g
     IB = mp[10:19].reshape((3, 3))
-    T = np.empty((3, 3))
+    T, G, A1, A2, Aw = S[0:3], S[3:6], S[6:9], S[9:12], S[12:15]
     for i in range(3):
         for j in range(3):
             T[i, j] = R[i, 0] * IB[0, j] + R[i, 1] * IB[1, j] + R[i, 2] * IB[2, j]
@@ -96,10 +96,6 @@ def omega_dynamics(R, w, a, b, p, mp, M, h, J, d, dd):
     h[0] = w[1] * Iw2 - w[2] * Iw1 - mP * (rc1 * g2 - rc2 * g1)
     h[1] = w[2] * Iw0 - w[0] * Iw2 - mP * (rc2 * g0 - rc0 * g2)
     h[2] = w[0] * Iw1 - w[1] * Iw0 - mP * (rc0 * g1 - rc1 * g0)
-    G = np.empty((3, 3))
-    A1 = np.empty((3, 3))
-    A2 = np.empty((3, 3))
-    Aw = np.empty((3, 3))
     for i in range(3):
         bx = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
         by = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
@@ -192,19 +188,18 @@ def limit_force(tau, dd, fmax, vmax, out):
 
 
 @nb.njit(**_JIT)
-def qdd_full(q, qd, tau, a, b, p, mp, fmax, vmax, limit, qdd, tau_applied):
-    """Euler-angle accelerations of the full model; writes ``qdd`` and the applied forces."""
-    R = np.empty((3, 3))
-    E = np.empty((3, 3))
-    M = np.empty((3, 3))
-    J = np.empty((3, 3))
-    v = np.empty((8, 3))
-    h, w, d, dd, rhs, wd, ed = v[0], v[1], v[2], v[3], v[4], v[5], v[6]
+def qdd_full(q, qd, tau, a, b, p, mp, fmax, vmax, limit, qdd, tau_applied, W):
+    """Euler-angle accelerations of the full model; writes ``qdd`` and the applied forces.
+
+    ``W`` is a (34, 3) scratch array (allocations would dominate this small kernel).
+    """
+    R, E, M, J = W[0:3], W[3:6], W[6:9], W[9:12]
+    h, w, d, dd, rhs, wd, ed = W[12], W[13], W[14], W[15], W[16], W[17], W[18]
     euler_to_matrix(q[0], q[1], q[2], R)
     euler_rate(q, E)
     for i in range(3):
         w[i] = E[i, 0] * qd[0] + E[i, 1] * qd[1] + E[i, 2] * qd[2]
-    omega_dynamics(R, w, a, b, p, mp, M, h, J, d, dd)
+    omega_dynamics(R, w, a, b, p, mp, M, h, J, d, dd, W[19:34])
     if limit:
         limit_force(tau, dd, fmax, vmax, tau_applied)
     else:
@@ -223,8 +218,9 @@ def qdd_full(q, qd, tau, a, b, p, mp, fmax, vmax, limit, qdd, tau_applied):
 def qdd_batch(q, qd, tau, a, b, p, mp, out):
     """:func:`qdd_full` (no actuator limits) for each row of (N, 3) arrays."""
     ta = np.empty(3)
+    W = np.empty((34, 3))
     for k in range(q.shape[0]):
-        qdd_full(q[k], qd[k], tau[k], a, b, p, mp, 0.0, 1.0, False, out[k], ta)
+        qdd_full(q[k], qd[k], tau[k], a, b, p, mp, 0.0, 1.0, False, out[k], ta, W)
 
 
 @nb.njit(**_JIT)
@@ -235,12 +231,13 @@ def omega_terms_batch(q, qd, a, b, p, mp, M_out, h_out, J_out):
     w = np.empty(3)
     d = np.empty(3)
     dd = np.empty(3)
+    S = np.empty((15, 3))
     for k in range(q.shape[0]):
         euler_to_matrix(q[k, 0], q[k, 1], q[k, 2], R)
         euler_rate(q[k], E)
         for i in range(3):
             w[i] = E[i, 0] * qd[k, 0] + E[i, 1] * qd[k, 1] + E[i, 2] * qd[k, 2]
-        omega_dynamics(R, w, a, b, p, mp, M_out[k], h_out[k], J_out[k], d, dd)
+        omega_dynamics(R, w, a, b, p, mp, M_out[k], h_out[k], J_out[k], d, dd, S)
 
 
 @nb.njit(**_JIT)
@@ -249,39 +246,31 @@ def rk4_zoh(q, qd, tau, dt, n_sub, a, b, p, mp, fmax, vmax, limit, tau_mean):
 
     ``tau_mean`` receives the mean applied (limited) force over the interval.
     """
-    k1q = np.empty(3)
-    k1v = np.empty(3)
-    k2q = np.empty(3)
-    k2v = np.empty(3)
-    k3q = np.empty(3)
-    k3v = np.empty(3)
-    k4q = np.empty(3)
-    k4v = np.empty(3)
-    qt = np.empty(3)
-    vt = np.empty(3)
-    ta = np.empty(3)
+    K = np.empty((11, 3))
+    k1q, k1v, k2q, k2v, k3q, k3v, k4q, k4v, qt, vt, ta = K[0], K[1], K[2], K[3], K[4], K[5], K[6], K[7], K[8], K[9], K[10]
+    W = np.empty((34, 3))
     for i in range(3):
         tau_mean[i] = 0.0
     for _ in range(n_sub):
         for i in range(3):
             k1q[i] = qd[i]
-        qdd_full(q, qd, tau, a, b, p, mp, fmax, vmax, limit, k1v, ta)
+        qdd_full(q, qd, tau, a, b, p, mp, fmax, vmax, limit, k1v, ta, W)
         for i in range(3):
             tau_mean[i] += ta[i] / n_sub
             qt[i] = q[i] + 0.5 * dt * k1q[i]
             vt[i] = qd[i] + 0.5 * dt * k1v[i]
             k2q[i] = vt[i]
-        qdd_full(qt, vt, tau, a, b, p, mp, fmax, vmax, limit, k2v, ta)
+        qdd_full(qt, vt, tau, a, b, p, mp, fmax, vmax, limit, k2v, ta, W)
         for i in range(3):
             qt[i] = q[i] + 0.5 * dt * k2q[i]
             vt[i] = qd[i] + 0.5 * dt * k2v[i]
             k3q[i] = vt[i]
-        qdd_full(qt, vt, tau, a, b, p, mp, fmax, vmax, limit, k3v, ta)
+        qdd_full(qt, vt, tau, a, b, p, mp, fmax, vmax, limit, k3v, ta, W)
         for i in range(3):
             qt[i] = q[i] + dt * k3q[i]
             vt[i] = qd[i] + dt * k3v[i]
             k4q[i] = vt[i]
-        qdd_full(qt, vt, tau, a, b, p, mp, fmax, vmax, limit, k4v, ta)
+        qdd_full(qt, vt, tau, a, b, p, mp, fmax, vmax, limit, k4v, ta, W)
         for i in range(3):
             q[i] += dt / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i])
             qd[i] += dt / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])

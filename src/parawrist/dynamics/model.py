@@ -438,10 +438,11 @@ def forward_dynamics(design: Design, q, qd, tau, *, bodies: MassModel | None = N
     out = np.empty_like(qf)
     if limits:
         ta = np.empty(3)
+        W = np.empty((34, 3))
         mp = bm.packed()
         for k in range(qf.shape[0]):
             _kernels.qdd_full(qf[k], qdf[k], tf[k], design.a, design.b, design.p, mp, design.max_force,
-                              design.max_speed, True, out[k], ta)
+                              design.max_speed, True, out[k], ta, W)
     else:
         _kernels.qdd_batch(qf, qdf, tf, design.a, design.b, design.p, bm.packed(), out)
     return out.reshape(shp)

@@ -24,6 +24,7 @@ from ..dynamics.bodies import MassModel, mass_model
 from ..dynamics.model import check_state
 from ..errors import UnreachableError
 from ..kinematics.inverse import ik
+from . import _kernels as _sk
 
 __all__ = ["SimResult", "simulate", "simulate_ivp", "control_substeps"]
 
@@ -123,12 +124,22 @@ def simulate(design: Design, q0, qd0, control, t_end: float, *, physics_dt: floa
     qd = np.empty((n + 1, 3))
     cmd = np.empty((n, 3))
     tau = np.empty((n, 3))
+    t = np.arange(n + 1) * control_dt
+    if series is not None:  # the whole horizon in one compiled call
+        legs = np.empty((n + 1, 3))
+        status, k = _sk.run_series(q0, qd0, np.ascontiguousarray(series), physics_dt, n_sub, design.a, design.b,
+                                   design.p, mp, design.max_force, design.max_speed, limits, design.stroke[0],
+                                   design.stroke[1], check_stroke, q, qd, tau, legs)
+        if status == 1:
+            raise FloatingPointError(f"simulation: the state diverged at t = {t[k + 1]:.4f} s; reduce physics_dt")
+        if status == 2:
+            _check_legs(design, q[k + 1], t[k + 1])
+        return SimResult(t=t, q=q, qd=qd, command=series.copy(), tau=tau, legs=legs)
     q[0], qd[0] = q0, qd0
     qc, vc = q0.copy(), qd0.copy()
     tm = np.empty(3)
-    t = np.arange(n + 1) * control_dt
     for k in range(n):
-        u = series[k] if series is not None else np.asarray(control(t[k], qc.copy(), vc.copy()), dtype=np.float64)
+        u = np.asarray(control(t[k], qc.copy(), vc.copy()), dtype=np.float64)
         if u.shape != (3,) or not np.all(np.isfinite(u)):
             raise ValueError(f"control: returned {u!r} at t = {t[k]:.4f} s; expected 3 finite forces (N)")
         cmd[k] = u
@@ -156,11 +167,12 @@ def simulate_ivp(design: Design, q0, qd0, tau_fn, t_end: float, *, bodies: MassM
     mp = bm.packed()
     out = np.empty(3)
     ta = np.empty(3)
+    W = np.empty((34, 3))
 
     def f(t, y):
         qv, vv = y[:3].copy(), y[3:].copy()
         u = np.asarray(tau_fn(t, qv, vv), dtype=np.float64)
-        dk.qdd_full(qv, vv, u, design.a, design.b, design.p, mp, 0.0, 1.0, False, out, ta)
+        dk.qdd_full(qv, vv, u, design.a, design.b, design.p, mp, 0.0, 1.0, False, out, ta, W)
         return np.concatenate([vv, out])
 
     return solve_ivp(f, (0.0, t_end), np.concatenate([q0, qd0]), method="DOP853", rtol=rtol, atol=atol,
