@@ -16,6 +16,7 @@ SECTIONS = {
     "ann": "benchmarks.ann",
     "workspace": "benchmarks.workspace",
     "dynamics": "benchmarks.dynamics",
+    "optimize": "benchmarks.optimize",
 }
 
 

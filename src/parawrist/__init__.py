@@ -37,6 +37,7 @@ from .dynamics import (
 )
 from .workspace import Feasibility, WorkspaceMap, angle_ranges, feasible, workspace_map
 from .sentry import aim_angles, line_of_sight, pointing_error
+from . import optimize
 from .rotations import euler_from_matrix, euler_rate_matrix, euler_rate_matrix_dot, rotation
 
 __version__ = "0.1.0"

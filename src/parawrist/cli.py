@@ -146,6 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"design of the FK round trip (default {DEFAULT_DESIGN})")
     _add_json(p)
     p.set_defaults(func=cmd_demo)
+    from .optimize.cli import add_parser as _add_optimize
+
+    _add_optimize(sub)
     return ap
 
 

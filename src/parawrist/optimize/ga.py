@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..design import Design
-from .bounds import GA_BOUNDS, Bounds
+from .bounds import Bounds
 from .distributed import Evaluator
 from .fitness import (
     DEFAULT_REFINE_TOL, DEFAULT_STEP, INVALID_FITNESS, PAPER_DESIRED, PAPER_WEIGHTS, Desired, Weights,

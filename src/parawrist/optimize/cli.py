@@ -1,0 +1,282 @@
+"""The ``parawrist optimize`` subcommand: a thin shell over :mod:`parawrist.optimize`.
+
+``parawrist optimize --method ga|nsga2 --seed N [--workers K] [--scheduler ADDR] [--pop-size N]
+[--generations N] --out DIR [--json]``
+
+Writes into DIR (created if missing; every file atomically, via a temporary
+file in DIR and ``os.replace``): ``result.json`` (best design, fitness,
+history, ...) and, for ``nsga2``, ``pareto.csv`` and the figure ``pareto.png``.
+:func:`run` returns the JSON object (keys ``best``, ``fitness``,
+``paper_fitness``, ``initial_fitness``, ``files``, ...); :func:`add_parser`
+registers the subcommand on the main parser's subparsers.  Lengths are
+metres; degrees only where a name says ``_deg``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import os
+import sys
+import tempfile
+
+import numpy as np
+
+__all__ = ["add_parser", "run", "cmd_optimize", "atomic_write_text", "METHODS"]
+
+METHODS = ("ga", "nsga2")
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return v
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``optimize`` subcommand to ``subparsers`` (from ``ArgumentParser.add_subparsers``).
+
+    Sets ``func=cmd_optimize`` (returns ``(json_object, human_lines)``, the convention of
+    :mod:`parawrist.cli`).
+    """
+    p = subparsers.add_parser(
+        "optimize", help="optimise the design: the paper's GA on Eq. 3, or NSGA-II (coverage, dexterity, size)")
+    p.add_argument("--method", default="ga", metavar="METHOD",
+                   help="ga (paper §5.1, Eq. 3) or nsga2 (h, rb, rp, delta; Pareto set) (default ga)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="evaluate on a local Dask cluster of K worker processes (default: serial)")
+    p.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="evaluate on a running Dask cluster, e.g. tcp://HOST:8786")
+    p.add_argument("--connect-timeout", type=_finite, default=10.0, metavar="S",
+                   help="with --scheduler: seconds to try to reach it (default 10)")
+    p.add_argument("--pop-size", type=int, default=None,
+                   help="population size (default: ga 3 as in the paper, nsga2 24)")
+    p.add_argument("--generations", type=int, default=None, help="generations (default: ga 200, nsga2 25)")
+    p.add_argument("--h-bounds", nargs=2, type=_finite, default=None, metavar=("LO", "HI"),
+                   help="bounds of h, m (default 0.15 0.35)")
+    p.add_argument("--rb-bounds", nargs=2, type=_finite, default=None, metavar=("LO", "HI"),
+                   help="bounds of r_b, m (default 0.05 0.25)")
+    p.add_argument("--rp-bounds", nargs=2, type=_finite, default=None, metavar=("LO", "HI"),
+                   help="bounds of r_p, m (default 0.05 0.25)")
+    p.add_argument("--delta-bounds-deg", nargs=2, type=_finite, default=None, metavar=("LO", "HI"),
+                   help="nsga2: bounds of the platform twist delta, deg (default -60 60)")
+    p.add_argument("--grid-step-deg", type=_finite, default=None,
+                   help="nsga2: step of the coarse workspace grid of the objectives, deg (default 8)")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for result.json (and pareto.csv)")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress line on stderr per generation (default: when stderr is a terminal)")
+    p.add_argument("--figure", action=argparse.BooleanOptionalAction, default=True,
+                   help="nsga2: also write pareto.png (default yes)")
+    # SUPPRESS: a subcommand's default must not overwrite ``parawrist --json optimize``.
+    p.add_argument("--json", action="store_true", default=argparse.SUPPRESS, help="print one JSON object on stdout")
+    p.set_defaults(func=cmd_optimize)
+    return p
+
+
+# ---------------------------------------------------------------------------- files
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def atomic_write_text(path: str, text: str) -> str:
+    """Write ``text`` to ``path`` via a temporary file in the same directory and ``os.replace``.
+
+    Nothing half-written is ever at ``path``; the file gets the usual permissions (0666 less the umask).
+    """
+    d = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=d, prefix="." + os.path.basename(path) + ".", suffix=".tmp")
+    try:
+        os.fchmod(fd, _umask_mode())
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
+
+
+def _csv_text(rows: list[dict]) -> str:
+    buf = io.StringIO()
+    if rows:
+        w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: repr(float(v)) if isinstance(v, (float, np.floating)) else v for k, v in r.items()})
+    return buf.getvalue()
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+# ---------------------------------------------------------------------------- run
+def _bounds(args, method: str):
+    from .bounds import Bounds
+
+    kw = {}
+    for name in ("h", "rb", "rp"):
+        v = getattr(args, f"{name}_bounds", None)
+        if v is not None:
+            kw[name] = tuple(v)
+    dv = getattr(args, "delta_bounds_deg", None)
+    if dv is not None:
+        if method != "nsga2":
+            raise ValueError("--delta-bounds-deg: only nsga2 searches the twist (the paper GA keeps delta = 0)")
+        kw["delta"] = tuple(math.radians(v) for v in dv)
+    return Bounds(**kw)
+
+
+def run(args) -> dict:
+    """Run ``parawrist optimize`` for parsed ``args``; write the files; return the JSON object.
+
+    Raises
+    ------
+    ValueError
+        Unknown method, pop size < 2, generations < 1, bad bounds, an unreachable scheduler, ...
+    """
+    from .fitness import fitness as eq3_fitness
+    from .distributed import Evaluator, StderrProgress
+
+    method = getattr(args, "method", "ga")
+    if method not in METHODS:
+        raise ValueError(f"--method: unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    out_dir = getattr(args, "out", None)
+    if not out_dir:
+        raise ValueError("--out: a directory is required")
+    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
+        raise ValueError(f"--out: {out_dir!r} exists and is not a directory")
+    bounds = _bounds(args, method)
+    kw = dict(seed=getattr(args, "seed", 0), bounds=bounds)
+    for key, attr in (("pop_size", "pop_size"), ("generations", "generations")):
+        v = getattr(args, attr, None)
+        if v is not None:
+            kw[key] = v
+    gs = getattr(args, "grid_step_deg", None)
+    if gs is not None:
+        if method != "nsga2":
+            raise ValueError("--grid-step-deg: only nsga2 uses a workspace grid")
+        kw["grid_step"] = math.radians(gs)
+    show = getattr(args, "progress", None)
+    show = sys.stderr.isatty() if show is None else bool(show)
+    progress = StderrProgress(f"optimize {method}, generation") if show else None
+
+    # Validate the cheap options (with the flags' names) before starting a cluster.
+    def _int(flag, v, lo, hi=None):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (hi is not None and v >= hi):
+            rng = f">= {lo}" if hi is None else f"in [{lo}, {hi})"
+            raise ValueError(f"{flag}: must be an integer {rng}, got {v!r}")
+
+    _int("--seed", kw["seed"], 0, 2**32)
+    if "pop_size" in kw:
+        _int("--pop-size", kw["pop_size"], 2)
+    if "generations" in kw:
+        _int("--generations", kw["generations"], 1)
+    workers = getattr(args, "workers", None)
+    scheduler = getattr(args, "scheduler", None)
+    if workers is not None:
+        _int("--workers", workers, 1)
+    if workers is not None and scheduler is not None:
+        raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
+    timeout = getattr(args, "connect_timeout", 10.0)
+
+    os.makedirs(out_dir, exist_ok=True)
+    files: list[str] = []
+    with Evaluator(workers, scheduler, connect_timeout=timeout) as ev:
+        evaluation = {"mode": ev.mode, "workers": ev.n_workers, "scheduler": ev.address}
+        if method == "ga":
+            from .ga import paper_ga
+
+            res = paper_ga(evaluator=ev, progress=progress, **kw)
+            out = res.summary()
+        else:
+            from .multiobjective import delta_finding, nsga2, objectives_array
+
+            res = nsga2(evaluator=ev, progress=progress, **kw)
+            if len(res) == 0:
+                raise ValueError(
+                    f"nsga2: no feasible design in {res.generations} generations of {res.pop_size}; widen the "
+                    "bounds or run more generations")
+            from ..design import Design
+
+            presets = [Design.preset(n) for n in ("paper-optimized", "paper-initial")]
+            pf, inf = eq3_fitness(presets)
+            out = res.summary()
+            i = int(np.argmax(res.eq3_fitness))
+            row = res.rows()[i]
+            out["best"] = {
+                "h": row["h_m"], "rb": row["rb_m"], "rp": row["rp_m"], "delta": float(res.x[i, 3]),
+                "delta_deg": row["delta_deg"], "coverage_sr": row["coverage_sr"], "dexterity": row["dexterity"],
+                "size_deviation_m": row["size_deviation_m"],
+                "range_deg": {"roll": row["D_roll_deg"], "pitch": row["D_pitch_deg"], "yaw": row["D_yaw_deg"]},
+                "home_inverse_condition": row["home_inverse_condition"],
+                "chosen_by": "highest Eq. 3 fitness in the Pareto set",
+            }
+            out["fitness"] = float(res.eq3_fitness[i])
+            out["paper_fitness"] = float(pf)
+            out["initial_fitness"] = float(inf)
+            ref_x = np.array([[p.h, p.rb, p.rp, p.delta] for p in presets])
+            ref = ev.map(objectives_array, ref_x, min_chunk=1, grid_step=res.grid_step,
+                         min_yaw_range=res.min_yaw_range)
+            out["reference"] = {n: {"coverage_sr": float(v[0]), "dexterity": float(v[1]),
+                                    "size_deviation_m": float(v[2])}
+                                for n, v in zip(("paper-optimized", "paper-initial"), ref)}
+            out["delta_finding"] = delta_finding(grid_step=res.grid_step)
+            files.append(atomic_write_text(os.path.join(out_dir, "pareto.csv"), _csv_text(res.rows())))
+            if getattr(args, "figure", True):
+                from ..report.pareto import plot_pareto  # the only plotting import, here in the CLI
+
+                files.append(plot_pareto(res, os.path.join(out_dir, "pareto.png"), reference=out["reference"]))
+    out["evaluation"] = evaluation
+    path = os.path.join(out_dir, "result.json")
+    files.append(path)
+    out["files"] = files
+    atomic_write_text(path, json.dumps(_plain(out), indent=2, allow_nan=False) + "\n")
+    return out
+
+
+def cmd_optimize(args) -> tuple[dict, list[str]]:
+    """:func:`run`, plus human-readable lines (the convention of :mod:`parawrist.cli`)."""
+    out = run(args)
+    b = out["best"]
+    lines = [
+        f"{out['method']}: best h {b['h']:.4f} m, r_b {b['rb']:.4f} m, r_p {b['rp']:.4f} m, "
+        f"delta {math.degrees(b['delta']):.2f} deg; Eq. 3 fitness {out['fitness']:.2f}",
+        f"  D ranges (deg): roll {b['range_deg']['roll']:.2f}, pitch {b['range_deg']['pitch']:.2f}, "
+        f"yaw {b['range_deg']['yaw']:.2f}",
+        f"  Eq. 3 of paper-optimized {out['paper_fitness']:.2f}, of paper-initial {out['initial_fitness']:.2f}",
+    ]
+    if out["method"] == "nsga2":
+        lines.append(f"  Pareto set: {len(out['pareto'])} designs; coverage {b['coverage_sr']:.3f} sr, "
+                     f"dexterity {b['dexterity']:.3f} for the best by Eq. 3")
+        lines.append("  " + out["delta_finding"]["text"])
+    lines.append("  wrote " + ", ".join(out["files"]))
+    return out, lines
