@@ -35,7 +35,7 @@ from .dynamics import (
     MassModel, euler_lagrange, forward_dynamics, forward_dynamics_simplified, inverse_dynamics,
     inverse_dynamics_wrenches, mass_matrix, mass_model, to_mjcf,
 )
-from .workspace import Feasibility, WorkspaceMap, angle_ranges, feasible, workspace_map
+from .workspace import Feasibility, WorkspaceMap, angle_ranges, feasible, workspace_map, workspace_metrics
 from .sentry import aim_angles, line_of_sight, pointing_error
 from . import optimize
 from .rotations import euler_from_matrix, euler_rate_matrix, euler_rate_matrix_dot, rotation

@@ -147,7 +147,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_json(p)
     p.set_defaults(func=cmd_demo)
     from .optimize.cli import add_parser as _add_optimize
+    from .workspace.cli import add_parser as _add_workspace
 
+    _add_workspace(sub)
     _add_optimize(sub)
     return ap
 

@@ -33,8 +33,9 @@ Jacobian is defined everywhere, and a singularity just outside the workspace
 still degrades the conditioning inside it).  The distance of a node is then the
 Euclidean distance, in the **Euler-angle box metric**
 ``sqrt(d_roll^2 + d_pitch^2 + d_yaw^2)`` (rad; roll and yaw wrap around where the
-grid spans the full circle), to the nearest singular node
-(:func:`scipy.ndimage.distance_transform_edt` with ``sampling = step``).  It is
+grid spans the full circle), to the nearest singular node (an exact separable
+distance transform; :func:`scipy.ndimage.distance_transform_edt` with
+``sampling = step`` where no axis wraps).  It is
 *not* the geodesic (rotation-angle) distance on SO(3); the two agree to first
 order near home and differ where ``cos(pitch)`` is far from 1.  The singular
 surface is located to one grid step, so every distance is uncertain by about one
@@ -49,7 +50,6 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numba as nb
 import numpy as np
-from scipy import ndimage
 
 from .._validate import as_vectors
 from ..design import Design
@@ -323,56 +323,131 @@ def singular_nodes(det: np.ndarray, grid: EulerGrid, rp: float, *, singular_tol:
     return sing
 
 
-def singularity_distance(singular: np.ndarray, grid: EulerGrid, region: np.ndarray | None = None) -> np.ndarray:
+def singularity_distance(singular: np.ndarray, grid: EulerGrid, *, workers: int | None = None) -> np.ndarray:
     """Euler-box distance (rad) from every node to the nearest singular node.
 
     The metric is ``sqrt(d_roll^2 + d_pitch^2 + d_yaw^2)`` on the grid (not the
     SO(3) geodesic), with roll / yaw wrapping where the grid spans the full
-    circle; the result is exact on the grid, and within about one step of the
-    distance to the true singular surface.
+    circle.  Exact on the grid (the separable squared-distance transform of
+    Felzenszwalb & Huttenlocher, Theory of Computing 8, 2012, one axis at a time;
+    a periodic axis is transformed on its line repeated three times), so it equals
+    :func:`scipy.ndimage.distance_transform_edt` with ``sampling = step`` where no
+    axis wraps; within about one step of the distance to the true singular surface.
 
     Parameters
     ----------
     singular : ndarray bool, shape grid.shape
     grid : EulerGrid
-    region : ndarray bool, shape grid.shape, optional
-        Nodes whose distance must be exact across the periodic seams (default: all).
+    workers : int, optional
+        Threads (default: every core).
 
     Returns
     -------
     dist : ndarray, shape grid.shape, rad
         ``inf`` everywhere if no node is singular.
     """
+    singular = np.asarray(singular, dtype=bool)
+    if singular.shape != grid.shape:
+        raise ValueError(f"singular: expected shape {grid.shape}, got {singular.shape}")
     if not singular.any():
         return np.full(singular.shape, np.inf)
-    step = grid.step
-    free = ~singular
-    dist = ndimage.distance_transform_edt(free, sampling=step)
-    # Across a periodic seam: a wrapped path from index i is at least step * (min(i, n-1-i) + 1)
-    # long, so the plain transform is exact wherever the distance is below that.  Otherwise pad
-    # the axis by wrapping it, wide enough for the largest distance found, and recompute.
-    region = np.ones(singular.shape, dtype=bool) if region is None else region
-    if not region.any():
-        return dist
-    pads = [(0, 0)] * 3
-    dmax = float(dist[region].max())
-    for ax, periodic in ((0, grid.periodic[0]), (2, grid.periodic[1])):
-        if not periodic:
+    workers = _workers(workers)
+    sq = np.where(singular, 0.0, np.inf)
+    periodic = (grid.periodic[0], False, grid.periodic[1])
+    # Yaw lines first (contiguous), then pitch, then roll; each pass splits its lines among threads.
+    for axis, outer in ((2, 0), (1, 0), (0, 1)):
+        n_outer = sq.shape[outer]
+        nchunk = max(1, min(n_outer, 4 * workers))
+        bounds = np.linspace(0, n_outer, nchunk + 1).astype(int)
+
+        def work(c, axis=axis):
+            _edt_pass(sq, axis, periodic[axis], bounds[c], bounds[c + 1])
+
+        if workers == 1:
+            for c in range(nchunk):
+                work(c)
+        else:
+            with ThreadPoolExecutor(max_workers=workers) as ex:
+                list(ex.map(work, range(nchunk)))
+    np.sqrt(sq, out=sq)
+    sq *= grid.step
+    return sq
+
+
+@nb.njit(**_JIT)
+def _dt1(f, n, d, v, z):
+    """1-D squared distance transform ``d[p] = min_q (p - q)^2 + f[q]`` (lower envelope of parabolas)."""
+    k = -1
+    for q in range(n):
+        fq = f[q]
+        if fq == np.inf:
             continue
-        n = singular.shape[ax]
-        i = np.arange(n)
-        seam = step * (np.minimum(i, n - 1 - i) + 1.0)
-        shape = [1, 1, 1]
-        shape[ax] = n
-        if np.any(dist[region] > np.broadcast_to(seam.reshape(shape), singular.shape)[region]):
-            w = min(n, int(math.ceil(dmax / step)) + 1)
-            pads[ax] = (w, w)
-    if any(p != (0, 0) for p in pads):
-        padded = np.pad(free, pads, mode="wrap")
-        full = ndimage.distance_transform_edt(padded, sampling=step)
-        sl = tuple(slice(p[0], p[0] + n) for p, n in zip(pads, singular.shape))
-        dist = full[sl]
-    return dist
+        if k < 0:
+            k = 0
+            v[0] = q
+            z[0] = -np.inf
+            z[1] = np.inf
+            continue
+        while True:
+            r = v[k]
+            s = ((fq + q * q) - (f[r] + r * r)) / (2.0 * (q - r))
+            if s <= z[k]:
+                k -= 1  # z[0] = -inf stops this at k = 0
+            else:
+                break
+        k += 1
+        v[k] = q
+        z[k] = s
+        z[k + 1] = np.inf
+    if k < 0:
+        for p in range(n):
+            d[p] = np.inf
+        return
+    k = 0
+    for p in range(n):
+        while z[k + 1] < p:
+            k += 1
+        r = v[k]
+        d[p] = (p - r) * (p - r) + f[r]
+
+
+@nb.njit(**_JIT)
+def _edt_pass(sq, axis, periodic, lo, hi):
+    """Transform, in place, every line of ``sq`` along ``axis`` whose outer index lies in [lo, hi)."""
+    n = sq.shape[axis]
+    m = 3 * n if periodic else n
+    f = np.empty(m)
+    d = np.empty(m)
+    v = np.empty(m, dtype=np.int64)
+    z = np.empty(m + 1)
+    n0, n1, n2 = sq.shape
+    if axis == 2:
+        for i in range(lo, hi):
+            for j in range(n1):
+                for t in range(m):
+                    f[t] = sq[i, j, t % n]
+                _dt1(f, m, d, v, z)
+                off = n if periodic else 0
+                for t in range(n):
+                    sq[i, j, t] = d[t + off]
+    elif axis == 1:
+        for i in range(lo, hi):
+            for k in range(n2):
+                for t in range(m):
+                    f[t] = sq[i, t % n, k]
+                _dt1(f, m, d, v, z)
+                off = n if periodic else 0
+                for t in range(n):
+                    sq[i, t, k] = d[t + off]
+    else:
+        for j in range(lo, hi):
+            for k in range(n2):
+                for t in range(m):
+                    f[t] = sq[t % n, j, k]
+                _dt1(f, m, d, v, z)
+                off = n if periodic else 0
+                for t in range(n):
+                    sq[t, j, k] = d[t + off]
 
 
 # ---------------------------------------------------------------------------- the metrics
@@ -425,6 +500,12 @@ def workspace_metrics(wmap: WorkspaceMap, *, singular_tol: float = SINGULAR_TOL,
         ``singular_node_fraction`` (share of the reachable nodes that are singular).
 
         Bookkeeping: ``step`` (rad), ``reachable_nodes``, ``grid_nodes``, ``clear_angle`` (rad).
+
+    Notes
+    -----
+    On a custom grid smaller than the whole box (``EulerGrid.make(step, roll_max=...)``) the
+    fractions are of that grid, singular nodes are looked for inside it only, and the Eq. 3
+    ranges are still walked up to +-180 / +-90 deg.
     """
     if not (np.isfinite(singular_tol) and singular_tol >= 0.0):
         raise ValueError(f"singular_tol: must be a finite number >= 0, got {singular_tol!r}")
@@ -471,7 +552,7 @@ def workspace_metrics(wmap: WorkspaceMap, *, singular_tol: float = SINGULAR_TOL,
     det = det_grid(design, grid, workers=workers)
     sing = singular_nodes(det, grid, design.rp, singular_tol=singular_tol)
     del det
-    dist = singularity_distance(sing, grid, region=reach)
+    dist = singularity_distance(sing, grid, workers=workers)
     d_reach = dist[reach]
     if np.isfinite(d_reach).all() and d_reach.size:
         out["singular_distance_home"] = _f(dist[grid.home_index])

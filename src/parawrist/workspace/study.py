@@ -11,8 +11,10 @@ assuming it (``CONVENTIONS.md``):
   stroke limits ``[stroke_min, stroke_max]`` and reports where the claim holds;
 * :func:`finding_text` states the measured finding in plain words.
 
-Every number is measured on an Euler grid; a sweep uses a coarse one (3-5 deg),
-which it records in its result (``step``).
+Every number is measured on an Euler grid, recorded in each result (``step``).
+The sweep defaults to 2 deg: coarser grids (3-5 deg) cut thin necks of
+``paper-initial``'s workspace and flip some of the comparisons
+(:data:`DEFAULT_SWEEP_STEP`).
 """
 
 from __future__ import annotations
@@ -28,15 +30,21 @@ from .metrics import VOLUME_METRICS, workspace_metrics
 
 __all__ = [
     "paper_designs", "compare_designs", "metric_changes", "stroke_sensitivity", "adapt_tubes", "finding_text",
-    "DEFAULT_STROKE_MIN", "DEFAULT_STROKE_MAX", "HIGHER_IS_BETTER",
+    "DEFAULT_STROKE_MIN", "DEFAULT_STROKE_MAX", "DEFAULT_SWEEP_STEP", "HIGHER_IS_BETTER",
 ]
 
 #: Sweep of the minimum leg length, m.  The defaults span the valid range of the default tubes
 #: (>= piston_length 0.16866 m) and go below it with shorter pistons (see :func:`adapt_tubes`);
 #: paper-initial needs <= 0.200 m (its home legs), so the sweep stops just short of that.
-DEFAULT_STROKE_MIN = (0.10, 0.13, 0.15, 0.17, 0.18, 0.19, 0.195)
-#: Sweep of the maximum leg length, m; paper-optimized needs >= 0.2530 m (its home legs).
-DEFAULT_STROKE_MAX = (0.27, 0.30, 0.33, 0.37, 0.40)
+DEFAULT_STROKE_MIN = (0.13, 0.15, 0.16866, 0.18, 0.19, 0.195, 0.199)
+#: Sweep of the maximum leg length, m; paper-optimized needs >= 0.2530 m (its home legs), the
+#: default tubes allow <= 0.33732 m (cylinder + piston), beyond that the cylinder is lengthened.
+DEFAULT_STROKE_MAX = (0.27, 0.30, 0.33, 0.33732, 0.37, 0.40)
+#: Default grid step of the sweep, rad.  2 deg, not coarser: at 3 and 4 deg the grid cuts thin
+#: necks of paper-initial's workspace (at stroke [0.19, 0.33] m its home-connected fraction
+#: drops from 0.0370 at 2 deg to 0.0263 at 3 deg while its feasible fraction stays 0.037),
+#: which flips the comparison; 2 deg agrees with 1 deg to about 1 per cent.
+DEFAULT_SWEEP_STEP = math.radians(2.0)
 
 #: Metrics where a larger value means a better (bigger or better-conditioned) workspace.  The
 #: others (bookkeeping such as ``step`` and the signed limits ``roll_min`` ...) are not judged.
@@ -46,8 +54,11 @@ HIGHER_IS_BETTER = (
     "D_pitch_refined", "D_yaw_refined", "dexterity_mean", "dexterity_min", "dexterity_p10",
     "dexterity_mean_haar", "singular_distance_home", "singular_distance_mean", "singular_clear_fraction",
 )
-#: Relative change below which a metric counts as unchanged (grid noise of a coarse map).
+#: Relative change below which a metric counts as unchanged.
 _SAME = 1e-9
+#: Absolute change below which a metric counts as unchanged (e.g. a dexterity minimum of 1e-17
+#: against 2e-17: both designs are singular there, the difference is rounding).
+_SAME_ABS = 1e-12
 
 
 def paper_designs(**overrides) -> dict[str, Design]:
@@ -63,7 +74,8 @@ def metric_changes(baseline: Mapping, other: Mapping, keys: Sequence[str] = HIGH
     dict
         ``{metric: {"baseline", "value", "ratio", "change"}}`` with ``ratio = value / baseline``
         (None when the baseline is 0 or a value is missing) and ``change`` one of
-        ``"grows"``, ``"shrinks"``, ``"same"`` (relative change below 1e-9) or ``"n/a"``.
+        ``"grows"``, ``"shrinks"``, ``"same"`` (change below 1e-9 relative or 1e-12
+        absolute) or ``"n/a"``.
     """
     out = {}
     for k in keys:
@@ -74,7 +86,7 @@ def metric_changes(baseline: Mapping, other: Mapping, keys: Sequence[str] = HIGH
         a, b = float(a), float(b)
         ratio = b / a if a != 0.0 else None
         scale = max(abs(a), abs(b))
-        if scale == 0.0 or abs(b - a) <= _SAME * scale:
+        if scale == 0.0 or abs(b - a) <= max(_SAME * scale, _SAME_ABS):
             change = "same"
         else:
             change = "grows" if b > a else "shrinks"
@@ -154,13 +166,14 @@ def _volume_metrics(m: WorkspaceMap) -> dict:
     r = angle_ranges(m.design, step=m.grid.step, refine_tol=0.0)
     return {
         "reachable_fraction": m.reachable_fraction,
+        "feasible_fraction": float(m.feasible.mean()),
         "haar_fraction": m.haar_fraction,
         "pointing_coverage": m.pointing_coverage,
         "D_roll": r["D"][0], "D_pitch": r["D"][1], "D_yaw": r["D"][2],
     }
 
 
-def stroke_sensitivity(designs: Mapping[str, Design] | None = None, *, step: float = math.radians(4.0),
+def stroke_sensitivity(designs: Mapping[str, Design] | None = None, *, step: float = DEFAULT_SWEEP_STEP,
                        stroke_min: Sequence[float] = DEFAULT_STROKE_MIN,
                        stroke_max: Sequence[float] = DEFAULT_STROKE_MAX,
                        workers: int | None = None, full_default: bool = True) -> dict:
@@ -178,7 +191,10 @@ def stroke_sensitivity(designs: Mapping[str, Design] | None = None, *, step: flo
     designs : mapping name -> Design, optional
         Exactly two: baseline first, candidate second (default :func:`paper_designs`).
     step : float, rad
-        Grid step of every map (coarse: 3-5 deg keeps a 35-cell sweep within a minute).
+        Grid step of every map.  Default 2 deg (:data:`DEFAULT_SWEEP_STEP`; a 42-cell sweep
+        takes about two minutes on two cores); coarser grids can break the connectivity
+        of thin parts of a workspace, so check a coarse sweep's ``feasible_fraction``
+        against its ``reachable_fraction``.
     stroke_min, stroke_max : sequences of float, m
     workers : int, optional
     full_default : bool
@@ -290,8 +306,10 @@ def finding_text(result: Mapping) -> str:
     d = result["default"]
     mb, mc = d["metrics"][b], d["metrics"][c]
     lo, hi = d["stroke"]
+    note = ("" if step_deg <= 2.0 + 1e-9 else
+            "; coarser than 2 deg, so thin necks of a workspace may be cut: compare reachable with feasible")
     lines = [
-        f"Measured on a {step_deg:.3g} deg Euler grid (coarse: numbers move by a few per cent at 1 deg).",
+        f"Measured on a {step_deg:.3g} deg Euler grid{note}.",
         f"With the default stroke [{lo:.3f}, {hi:.3f}] m, {c} against {b}:",
     ]
     for k in ("reachable_fraction", "haar_fraction", "pointing_coverage", "D_roll", "D_pitch", "D_yaw"):
@@ -324,6 +342,23 @@ def finding_text(result: Mapping) -> str:
                          f"Haar x{rr['haar_fraction']:.2f}, pointing x{rr['pointing_coverage']:.2f}")
     else:
         lines.append("The claim (bigger by all three volume metrics) holds in none of them.")
+    if valid:
+        lows = sorted({r["stroke_min"] for r in valid})
+        highs = sorted({r["stroke_max"] for r in valid})
+        cell = {(r["stroke_min"], r["stroke_max"]): r for r in valid}
+        lines.append(f"Smallest of the three volume ratios ({c} / {b}; > 1 = the claim holds), "
+                     "rows stroke_min (m), columns stroke_max (m):")
+        lines.append("  " + " " * 8 + "".join(f"{h:>9.4g}" for h in highs))
+        for lo_ in lows:
+            cells = []
+            for h in highs:
+                r = cell.get((lo_, h))
+                if r is None:
+                    cells.append(f"{'-':>9}")
+                else:
+                    v = min(r["ratio"][k] or 0.0 for k in VOLUME_METRICS)
+                    cells.append(f"{v:>8.3f}" + ("*" if r["claim_holds"] else " "))
+            lines.append(f"  {lo_:<8.4g}" + "".join(cells))
     best = result.get("best")
     if best is not None and not holds:
         rr = best["ratio"]

@@ -1,0 +1,305 @@
+"""The ``parawrist workspace`` subcommand: a thin shell over the workspace library.
+
+``parawrist workspace --design NAME --step-deg S --out DIR [--workers K] [--compare] [--svg] [--json]``
+
+Computes the workspace map of one design preset on an Euler grid of ``S`` deg,
+its metrics (:func:`parawrist.workspace.metrics.workspace_metrics`) and the
+figures (:mod:`parawrist.report.workspace_figs`), and writes ``metrics.json`` and
+the PNGs into ``DIR`` (every file atomically).  ``--compare`` adds the paper's
+comparison of ``paper-initial`` and ``paper-optimized`` (§5, Fig. 4) at the same
+step.  Progress goes to stderr for maps of more than two million nodes.
+
+Self-contained: :func:`add_parser` registers the subcommand on an
+``argparse`` subparsers object and sets ``func`` to :func:`command` (which returns
+``(json_object, human_lines)`` like the other ``parawrist`` commands);
+:func:`run` does the work on a namespace with ``design``, ``step_deg``, ``out``,
+``workers``, ``compare``, ``json`` (and optionally ``svg``) and returns the JSON
+object.  Bad options raise :class:`ValueError` with a message naming the option.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+from typing import Any
+
+import numpy as np
+
+from ..design import Design
+from .maps import EulerGrid, workspace_map
+from .metrics import workspace_metrics
+from .study import metric_changes, paper_designs
+
+__all__ = ["add_parser", "run", "command", "DEFAULT_DESIGN", "DEFAULT_STEP_DEG", "MAX_STEP_DEG"]
+
+DEFAULT_DESIGN = "paper-optimized"
+#: Default grid step, deg: the 1 deg map of the whole box (23.5 million poses) takes 5-10 s on two cores.
+DEFAULT_STEP_DEG = 1.0
+#: Coarsest step accepted, deg (the grid's own limit, :meth:`EulerGrid.make`).
+MAX_STEP_DEG = 30.0
+#: Maps with more nodes than this report their progress on stderr.
+_PROGRESS_NODES = 2_000_000
+_KEYS = ("roll", "pitch", "yaw")
+
+
+# ---------------------------------------------------------------------------- argparse
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return v
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``workspace`` subcommand to ``subparsers`` (from ``ArgumentParser.add_subparsers``)."""
+    names = ", ".join(Design.preset_names())
+    p = subparsers.add_parser(
+        "workspace", help="workspace map, metrics and figures of a design (paper §5, Fig. 4)",
+        description="Sample the workspace (feasible orientations connected to home) on an Euler grid, "
+                    "compute its metrics and write metrics.json and figures into --out.")
+    p.add_argument("--design", default=DEFAULT_DESIGN, metavar="NAME",
+                   help=f"design preset, one of {names} (default {DEFAULT_DESIGN})")
+    p.add_argument("--step-deg", type=_finite, default=DEFAULT_STEP_DEG, metavar="S",
+                   help=f"grid step on roll, pitch and yaw, deg, in (0, {MAX_STEP_DEG:g}] "
+                        f"(default {DEFAULT_STEP_DEG:g})")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for metrics.json and the figures")
+    p.add_argument("--workers", type=_int, default=None, metavar="K", help="threads (default: every core)")
+    p.add_argument("--compare", action="store_true",
+                   help="also compare paper-initial with paper-optimized at the same step (§5, Fig. 4)")
+    p.add_argument("--svg", action="store_true", help="also write every figure as SVG")
+    # SUPPRESS: a subcommand's default must not overwrite ``parawrist --json workspace``.
+    p.add_argument("--json", action="store_true", default=argparse.SUPPRESS, help="print one JSON object on stdout")
+    p.set_defaults(func=command)
+    return p
+
+
+# ---------------------------------------------------------------------------- validation and output
+def _check(args) -> tuple[str, float, str, int | None, bool, bool]:
+    name = getattr(args, "design", DEFAULT_DESIGN)
+    if name not in Design.preset_names():
+        raise ValueError(f"--design: unknown design {name!r}; choose one of {', '.join(Design.preset_names())}")
+    step_deg = getattr(args, "step_deg", DEFAULT_STEP_DEG)
+    try:
+        step_deg = float(step_deg)
+    except (TypeError, ValueError):
+        raise ValueError(f"--step-deg: expected a number, got {step_deg!r}") from None
+    if not (math.isfinite(step_deg) and 0.0 < step_deg <= MAX_STEP_DEG):
+        raise ValueError(f"--step-deg: must lie in (0, {MAX_STEP_DEG:g}] deg, got {step_deg:g}")
+    workers = getattr(args, "workers", None)
+    if workers is not None:
+        if isinstance(workers, bool) or int(workers) != workers or int(workers) < 1:
+            raise ValueError(f"--workers: must be an integer >= 1, got {workers!r}")
+        workers = int(workers)
+    out = getattr(args, "out", None)
+    if out is None or str(out) == "":
+        raise ValueError("--out: an output directory is required")
+    out = os.path.abspath(os.fspath(out))
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out: cannot create directory {out!r}: {exc.strerror or exc}") from None
+    if not os.path.isdir(out):
+        raise ValueError(f"--out: {out!r} is not a directory")
+    try:  # the only reliable test of writability
+        fd, probe = tempfile.mkstemp(prefix=".probe-", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ValueError(f"--out: directory {out!r} is not writable: {exc.strerror or exc}") from None
+    return name, step_deg, out, workers, bool(getattr(args, "compare", False)), bool(getattr(args, "svg", False))
+
+
+def _plain(x: Any) -> Any:
+    """JSON-ready copy: numpy scalars and arrays to Python, tuples to lists, non-finite floats to None."""
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+def _umask() -> int:
+    """The process umask (read by setting and restoring it)."""
+    m = os.umask(0o022)
+    os.umask(m)
+    return m
+
+
+def _write_json(path: str, obj) -> str:
+    d = os.path.dirname(path)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=d)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(obj, fh, indent=2, allow_nan=False)
+            fh.write("\n")
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+class _Progress:
+    """Progress of a long map on stderr: a rewritten line on a terminal, a few lines otherwise."""
+
+    def __init__(self, label: str, stream=None):
+        self.label = label
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.last = -1
+
+    def __call__(self, done: int, total: int) -> None:
+        pct = int(100 * done / max(total, 1))
+        if self.tty:
+            end = "\n" if done >= total else ""
+            print(f"\r{self.label}: {pct:3d}% ({done}/{total} slices)", end=end, file=self.stream, flush=True)
+        elif pct // 25 > self.last // 25 or done >= total:
+            self.last = pct
+            print(f"{self.label}: {pct}% ({done}/{total} slices)", file=self.stream, flush=True)
+
+
+def _deg(v):
+    """rad -> deg, rounded to 1e-9 deg (a range walked at 1 deg reads 82.0, not 82.00000000000007)."""
+    return None if v is None else round(math.degrees(v), 9)
+
+
+def _summary(metrics: dict) -> dict:
+    """The JSON view of one design's metrics (degrees labelled ``_deg``; the SI dict under ``metrics``)."""
+    return {
+        "reachable_fraction": metrics["reachable_fraction"],
+        "range_deg": {k: _deg(metrics[f"D_{k}"]) for k in _KEYS},
+        "limits_deg": {k: [_deg(metrics[f"{k}_min"]), _deg(metrics[f"{k}_max"])] for k in _KEYS},
+        "range_refined_deg": {k: _deg(metrics[f"D_{k}_refined"]) for k in _KEYS},
+        "feasible_fraction": metrics["feasible_fraction"],
+        "haar_fraction": metrics["haar_fraction"],
+        "haar_volume": metrics["haar_volume"],
+        "pointing_coverage": metrics["pointing_coverage"],
+        "pointing_fraction": metrics["pointing_fraction"],
+        "dexterity_mean": metrics["dexterity_mean"],
+        "dexterity_min": metrics["dexterity_min"],
+        "dexterity_p10": metrics["dexterity_p10"],
+        "singular_distance_home_deg": _deg(metrics["singular_distance_home"]),
+        "singular_distance_mean_deg": _deg(metrics["singular_distance_mean"]),
+        "singular_clear_fraction": metrics["singular_clear_fraction"],
+        "metrics": metrics,
+    }
+
+
+# ---------------------------------------------------------------------------- the command
+def run(args) -> dict:
+    """Compute the map, metrics and figures of ``args.design`` and write them into ``args.out``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``design`` (preset name), ``step_deg`` (deg), ``out`` (directory), ``workers``
+        (int or None), ``compare`` (bool), ``json`` (bool, unused here), ``svg`` (bool, optional).
+
+    Returns
+    -------
+    dict
+        ``design``, ``step_deg``, ``reachable_fraction`` (home-connected share of the whole
+        roll x pitch x yaw box), ``range_deg`` {roll, pitch, yaw} (the D ranges of Eq. 3 walked
+        at this step, deg), ``limits_deg``, ``range_refined_deg``, the volume, pointing,
+        dexterity and singularity metrics (``*_deg`` in degrees, the rest as in
+        :func:`workspace_metrics`), ``metrics`` (the SI dict), ``comparison`` (with
+        ``--compare``) and ``files`` (every path written, ``metrics.json`` last).
+
+    Raises
+    ------
+    ValueError
+        Unknown design, step outside (0, 30] deg, bad workers, output directory not writable.
+    """
+    name, step_deg, out, workers, compare, svg = _check(args)
+    from ..report import workspace_figs as figs  # plotting only at the edge
+
+    step = math.radians(step_deg)
+    design = Design.preset(name)
+    nodes = int(np.prod(EulerGrid.make(step).shape))
+    long_map = nodes > _PROGRESS_NODES
+    progress = _Progress(f"workspace {name} ({step_deg:g} deg, {nodes:,} poses)") if long_map else None
+    wmap = workspace_map(design, step, workers=workers, progress=progress)
+    if long_map:
+        print(f"workspace {name}: metrics (dexterity, singularity distance) ...", file=sys.stderr, flush=True)
+    metrics = workspace_metrics(wmap, workers=workers)
+
+    files: list[str] = []
+    files += figs.workspace_3d_figure(wmap, os.path.join(out, "workspace_3d.png"), metrics=metrics, svg=svg)
+    files += figs.pointing_figure(wmap, os.path.join(out, "pointing.png"), svg=svg)
+
+    result: dict = {"design": name, "step_deg": step_deg, **_summary(metrics)}
+    if compare:
+        designs = paper_designs()
+        maps, mets = {}, {}
+        for n, d in designs.items():
+            if n == name:
+                maps[n], mets[n] = wmap, metrics
+                continue
+            pr = _Progress(f"workspace {n} ({step_deg:g} deg, {nodes:,} poses)") if long_map else None
+            maps[n] = workspace_map(d, step, workers=workers, progress=pr)
+            mets[n] = workspace_metrics(maps[n], workers=workers)
+        base = next(iter(designs))
+        result["comparison"] = {
+            "baseline": base,
+            "designs": {n: _summary(m) for n, m in mets.items()},
+            "changes": {n: metric_changes(mets[base], mets[n]) for n in designs if n != base},
+        }
+        files += figs.comparison_figure(maps, os.path.join(out, "comparison.png"), metrics=mets, svg=svg)
+
+    path = os.path.join(out, "metrics.json")
+    files.append(path)
+    result["files"] = files
+    result = _plain(result)
+    _write_json(path, result)
+    return result
+
+
+def command(args) -> tuple[dict, list[str]]:
+    """:func:`run` in the ``parawrist`` command convention: ``(json_object, human_lines)``."""
+    r = run(args)
+    rd = r["range_deg"]
+    lines = [
+        f"{r['design']} on a {r['step_deg']:g} deg grid:",
+        f"  reachable fraction {r['reachable_fraction']:.4f} of the roll x pitch x yaw box "
+        f"(Haar {r['haar_fraction']:.4f} of SO(3))",
+        f"  D ranges (Eq. 3): roll {rd['roll']:.1f}, pitch {rd['pitch']:.1f}, yaw {rd['yaw']:.1f} deg",
+        f"  pointing coverage {r['pointing_coverage']:.3f} sr ({r['pointing_fraction']:.3f} of the sphere)",
+        f"  dexterity mean {r['dexterity_mean']:.3f}, worst {r['dexterity_min']:.3g}, "
+        f"10th percentile {r['dexterity_p10']:.3f}",
+    ]
+    dh = r["singular_distance_home_deg"]
+    lines.append("  no singular pose in the box" if dh is None else
+                 f"  singularity distance: home {dh:.1f} deg, mean {r['singular_distance_mean_deg']:.1f} deg, "
+                 f"{r['singular_clear_fraction']:.3f} of the workspace farther than 5 deg")
+    if "comparison" in r:
+        c = r["comparison"]
+        for n, s in c["designs"].items():
+            lines.append(f"  compare {n}: reachable {s['reachable_fraction']:.4f}, Haar {s['haar_fraction']:.4f}, "
+                         f"pointing {s['pointing_coverage']:.3f} sr")
+    lines += [f"  wrote {f}" for f in r["files"]]
+    return r, lines
