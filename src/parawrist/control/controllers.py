@@ -1,0 +1,255 @@
+"""Controllers of the wrist (paper §9): kinematic leg servos, PID, fuzzy PD, fuzzy sliding mode, computed torque.
+
+Every controller is a frozen value with the same interface:
+
+* ``pack(design)`` -> ``(kind, prm, fis, mp_model)`` for the compiled loop
+  (:mod:`._kernels`), and
+* ``step(design, state, q, qd, ref, dt)`` -> ``(tau, state)`` for a Python loop
+  (the same compiled step; the state is a small array, never hidden in the object).
+
+All are sampled-data (one command per control period, held by the plant),
+saturate their leg-force command at ``design.max_force`` (direction-preserving
+scaling), and hold their integrator while saturated (anti-windup).  The
+controllers in joint space map their generalised force ``u`` (N m, Euler-angle
+coordinates) to leg forces through the Euler-rate Jacobian, ``J_q^T tau = u``,
+solved by damped least squares (bounded near singularities).
+
+Tuning (:func:`tuned`) is systematic, not by trial and error: the plant is
+linearised at a nominal pose as three decoupled axes with the inertia
+``M_jj(q_nom)`` of Eq. 18 and every controller is given the same closed-loop
+bandwidth ``omega`` (rad/s): a triple pole at ``-omega`` for the PID,
+``(s + omega)^3`` error dynamics for computed torque, the small-signal gains of
+the PD for the fuzzy PD (its rule table is close to linear near zero) and
+``lambda = omega`` for the sliding surface.  ``omega`` itself is chosen by a
+one-dimensional search on the scenario (:func:`parawrist.sentry.tune_bandwidth`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..design import Design
+from ..dynamics.bodies import MassModel, mass_model
+from ..dynamics.model import mass_matrix
+from ..kinematics.jacobian import jacobian_euler
+from . import _kernels as ck
+from .fuzzy import fuzzy_pd_system, fuzzy_smc_system
+
+__all__ = ["LegServo", "PID", "FuzzyPD", "FuzzySMC", "ComputedTorque", "tuned", "CONTROLLERS",
+           "DEFAULT_DAMPING", "NOMINAL_POSE"]
+
+#: Damping of the least-squares force map (m/rad): negligible against the Jacobian's
+#: smallest singular value (~0.02 m/rad) away from singularities.
+DEFAULT_DAMPING = 2e-3
+#: Linearisation pose for tuning (rad): mid-way along the sentry path.
+NOMINAL_POSE = (0.3, -0.07, 0.5)
+
+_NO_FIS = np.zeros(1)
+
+
+def _v3(x, name):
+    a = np.broadcast_to(np.asarray(x, dtype=np.float64), (3,)).copy()
+    if not np.all(np.isfinite(a)) or np.any(a < 0):
+        raise ValueError(f"{name}: gains must be finite and >= 0, got {x!r}")
+    return tuple(float(v) for v in a)
+
+
+class _Base:
+    name = "base"
+    damping: float
+
+    def init_state(self) -> np.ndarray:
+        """A fresh controller state (integrator (3), saturation flag, spare), (6,)."""
+        return np.zeros(6)
+
+    def step(self, design: Design, state, q, qd, ref, dt: float):
+        """One control step in Python: ``ref = (q_r, qd_r, qdd_r)`` (3,) each; returns ``(tau (3,) N, state)``."""
+        kind, prm, fis, mp = self.pack(design)
+        st = np.array(state, dtype=np.float64, copy=True)
+        tau = np.empty(3)
+        qr, qdr, qddr = (np.ascontiguousarray(np.asarray(x, dtype=np.float64)) for x in ref)
+        ck.controller_step(kind, prm, fis, mp, design.a, design.b, design.p, st,
+                           np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64), qr, qdr, qddr,
+                           float(dt), self.damping, design.max_force, design.max_speed, tau)
+        return tau, st
+
+
+@dataclass(frozen=True)
+class LegServo(_Base):
+    """Kinematic (leg) control for surveillance (§9): IK of the reference, one PID servo per leg.
+
+    ``tau_i = kp (d_ri - d_i) + kd (d_dot_ri - d_dot_i) + ki int(d_ri - d_i)``; the
+    platform's orientation is not fed back (the leg lengths are), so the platform
+    can drift to another assembly mode with the same leg lengths (§9.2).
+
+    kp N/m, kd N s/m, ki N/(m s), i_limit m s.
+    """
+
+    kp: float = 2.0e4
+    kd: float = 300.0
+    ki: float = 1.0e5
+    i_limit: float = 1e-3
+    damping: float = DEFAULT_DAMPING
+    name: str = field(default="kinematic", init=False)
+
+    def pack(self, design: Design):
+        prm = np.array([self.kp, self.kd, self.ki, self.i_limit], dtype=np.float64)
+        if not np.all(np.isfinite(prm)) or np.any(prm < 0):
+            raise ValueError("LegServo: gains must be finite and >= 0")
+        return ck.KINEMATIC, prm, _NO_FIS, np.zeros(22)
+
+
+@dataclass(frozen=True)
+class PID(_Base):
+    """PID on the Euler-angle error (§9.1): ``u = Kp e + Kd e_dot + Ki int e``, diagonal gains.
+
+    kp N m/rad, kd N m s/rad, ki N m/(rad s) per axis (roll, pitch, yaw); i_limit rad s.
+    """
+
+    kp: tuple = (10.0, 10.0, 10.0)
+    kd: tuple = (0.5, 0.5, 0.5)
+    ki: tuple = (50.0, 50.0, 50.0)
+    i_limit: tuple = (0.05, 0.05, 0.05)
+    damping: float = DEFAULT_DAMPING
+    name: str = field(default="pid", init=False)
+
+    def pack(self, design: Design):
+        prm = np.array(_v3(self.kp, "kp") + _v3(self.kd, "kd") + _v3(self.ki, "ki") + _v3(self.i_limit, "i_limit"))
+        return ck.PID, prm, _NO_FIS, np.zeros(22)
+
+
+@dataclass(frozen=True)
+class FuzzyPD(_Base):
+    """Fuzzy PD (§9.2) with the rule base of Tab. 1, one per Euler angle.
+
+    ``u_j = out_gain_j * FIS(clip(e_j / e_scale_j), clip(e_dot_j / de_scale_j))``;
+    e_scale rad, de_scale rad/s (the inputs' saturation points), out_gain N m.
+    """
+
+    e_scale: tuple = (0.2, 0.2, 0.2)
+    de_scale: tuple = (4.0, 4.0, 4.0)
+    out_gain: tuple = (2.0, 2.0, 2.0)
+    n_out: int = 201
+    damping: float = DEFAULT_DAMPING
+    name: str = field(default="fuzzy_pd", init=False)
+
+    def system(self):
+        sysm = fuzzy_pd_system(1.0, 1.0, 1.0, n_out=self.n_out)
+        assert sysm.work_size <= ck.FIS_WORK
+        return sysm
+
+    def pack(self, design: Design):
+        es, ds, g = _v3(self.e_scale, "e_scale"), _v3(self.de_scale, "de_scale"), _v3(self.out_gain, "out_gain")
+        if min(es + ds) <= 0:
+            raise ValueError("FuzzyPD: e_scale and de_scale must be positive")
+        return ck.FUZZY_PD, np.array(es + ds + g), self.system().packed(), np.zeros(22)
+
+
+@dataclass(frozen=True)
+class FuzzySMC(_Base):
+    """Fuzzy sliding-mode P controller (§9.3) with Tab. 3, one per Euler angle.
+
+    Sliding variable ``v_j = e_dot_j + lam_j e_j`` (``lam`` 1/s), ``u_j = out_gain_j FIS(clip(v_j / v_scale_j))``;
+    v_scale rad/s, out_gain N m.
+    """
+
+    lam: tuple = (20.0, 20.0, 20.0)
+    v_scale: tuple = (4.0, 4.0, 4.0)
+    out_gain: tuple = (2.0, 2.0, 2.0)
+    n_out: int = 201
+    damping: float = DEFAULT_DAMPING
+    name: str = field(default="fuzzy_smc", init=False)
+
+    def system(self):
+        sysm = fuzzy_smc_system(1.0, 1.0, n_out=self.n_out)
+        assert sysm.work_size <= ck.FIS_WORK
+        return sysm
+
+    def pack(self, design: Design):
+        lam, vs, g = _v3(self.lam, "lam"), _v3(self.v_scale, "v_scale"), _v3(self.out_gain, "out_gain")
+        if min(vs) <= 0 or min(lam) <= 0:
+            raise ValueError("FuzzySMC: lam and v_scale must be positive")
+        return ck.FUZZY_SMC, np.array(lam + vs + g), self.system().packed(), np.zeros(22)
+
+
+@dataclass(frozen=True)
+class ComputedTorque(_Base):
+    """Model-based control (beyond the paper): computed torque with the controller's own model.
+
+    ``u = M^(q) (q_ddot_r + Kd e_dot + Kp e + Ki int e) + C^(q, q_dot) q_dot + K^(q)`` with the
+    hats from ``model`` (a :class:`MassModel` that may differ from the plant's, e.g.
+    ``mass_model(design).scaled(1.2)``); the reference's acceleration is the feed-forward of
+    the target's predicted motion.  kp 1/s^2, kd 1/s, ki 1/s^3, i_limit rad s.
+    """
+
+    kp: tuple = (1600.0, 1600.0, 1600.0)
+    kd: tuple = (80.0, 80.0, 80.0)
+    ki: tuple = (0.0, 0.0, 0.0)
+    i_limit: tuple = (0.05, 0.05, 0.05)
+    model: MassModel | None = None
+    damping: float = DEFAULT_DAMPING
+    name: str = field(default="computed_torque", init=False)
+
+    def pack(self, design: Design):
+        prm = np.array(_v3(self.kp, "kp") + _v3(self.kd, "kd") + _v3(self.ki, "ki") + _v3(self.i_limit, "i_limit"))
+        model = mass_model(design) if self.model is None else self.model
+        return ck.COMPUTED_TORQUE, prm, _NO_FIS, model.packed()
+
+
+CONTROLLERS = ("kinematic", "pid", "fuzzy_pd", "fuzzy_smc", "computed_torque")
+
+
+def _axis_inertia(design: Design, q_nom, bodies: MassModel | None):
+    M = mass_matrix(design, q_nom, bodies=bodies)
+    return np.diag(M).copy(), M
+
+
+def _fis_slopes(sys2, sys1):
+    h = 1e-3
+    s_e = (sys2.evaluate(h, 0.0) - sys2.evaluate(-h, 0.0)) / (2 * h)
+    s_de = (sys2.evaluate(0.0, h) - sys2.evaluate(0.0, -h)) / (2 * h)
+    s_v = (sys1.evaluate(h) - sys1.evaluate(-h)) / (2 * h)
+    return float(s_e), float(s_de), float(s_v)
+
+
+def tuned(name: str, design: Design, omega: float, *, q_nom=NOMINAL_POSE, bodies: MassModel | None = None,
+          e_scale: float = 0.3):
+    """A controller of family ``name`` tuned for closed-loop bandwidth ``omega`` (rad/s).
+
+    Linearised plant: ``M_jj(q_nom) q_ddot_j = u_j`` per axis.  Gains:
+
+    * ``pid``: triple pole at ``-omega``: ``kp = 3 m omega^2``, ``kd = 3 m omega``, ``ki = m omega^3``;
+    * ``computed_torque``: ``(s + omega)^3``: ``kp = 3 omega^2``, ``kd = 3 omega``, ``ki = omega^3``;
+    * ``fuzzy_pd``: the PD part of the PID above reproduced by the rule base's small-signal
+      slopes; ``e_scale`` (rad) sets where the fuzzy inputs saturate;
+    * ``fuzzy_smc``: ``lam = omega``, the same derivative gain as the PD;
+    * ``kinematic``: the PID design in leg space with the reflected inertia
+      ``diag(J_q^-T M J_q^-1)`` at ``q_nom``.
+    """
+    if not (np.isfinite(omega) and omega > 0):
+        raise ValueError(f"omega: must be positive, got {omega!r} rad/s")
+    m, M = _axis_inertia(design, q_nom, bodies)
+    if name == "pid":
+        return PID(kp=tuple(3 * m * omega**2), kd=tuple(3 * m * omega), ki=tuple(m * omega**3))
+    if name == "computed_torque":
+        return ComputedTorque(kp=(3 * omega**2,) * 3, kd=(3 * omega,) * 3, ki=(omega**3,) * 3,
+                              model=bodies)
+    if name in ("fuzzy_pd", "fuzzy_smc"):
+        s_e, s_de, s_v = _fis_slopes(fuzzy_pd_system(1.0, 1.0, 1.0), fuzzy_smc_system(1.0, 1.0))
+        kp, kd = 3 * m * omega**2, 3 * m * omega
+        if name == "fuzzy_pd":
+            g = kp * e_scale / s_e  # small-signal: g * s_e / e_scale = kp
+            de = g * s_de / kd  # g * s_de / de_scale = kd
+            return FuzzyPD(e_scale=(e_scale,) * 3, de_scale=tuple(de), out_gain=tuple(g))
+        vs = omega * e_scale
+        g = kd * vs / s_v  # small-signal: g * s_v / v_scale = kd
+        return FuzzySMC(lam=(omega,) * 3, v_scale=(vs,) * 3, out_gain=tuple(g))
+    if name == "kinematic":
+        Jq = jacobian_euler(design, q_nom)
+        Jinv = np.linalg.inv(Jq)
+        Md = Jinv.T @ M @ Jinv
+        ml = float(np.mean(np.diag(Md)))
+        return LegServo(kp=3 * ml * omega**2, kd=3 * ml * omega, ki=ml * omega**3)
+    raise ValueError(f"controller: unknown family {name!r}; choose one of {CONTROLLERS}")

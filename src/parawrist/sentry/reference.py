@@ -1,0 +1,307 @@
+"""The aim reference of the sentry: predicted target motion, free roll, rate-limited slews.
+
+Everything here depends on the target only, not on the plant, so the reference
+is computed before the closed-loop simulation:
+
+* **Target fixes**: the true position at the control instants, or noisy fixes
+  at a lower rate (e.g. 0.2 m standard deviation at 25 Hz) filtered by a
+  constant-velocity Kalman filter (:func:`kalman_track`), which also predicts
+  the position ``lead`` seconds ahead so the aim leads instead of lags.
+* **Aim angles** (§9.2): pitch and yaw point the barrel at the (predicted)
+  target; roll about the barrel is free.  The paper fixes roll = 0.01 rad,
+  which passes close to the singular line roll = yaw = 0 where yaw crosses 0
+  (Tab. 2, point 4).  :func:`roll_schedule` instead chooses the roll along the
+  path (dynamic programming over a roll grid) to keep the Jacobian well
+  conditioned, with a penalty on roll rate.
+* **Rate limits**: the reference is passed through a rate- and
+  acceleration-limited filter (:func:`shape_reference`) so that the first slew
+  (34 deg at t = 0) asks for leg speeds and forces the actuators can give.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design import Design
+from ..kinematics.inverse import ik
+from ..kinematics.jacobian import inverse_condition
+from ..workspace.feasibility import feasible
+from .aiming import aim_angles
+from .path import IntruderPath
+
+__all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape_reference", "aim_reference",
+           "AimReference"]
+
+
+def noisy_fixes(path: IntruderPath, *, rate: float = 25.0, sigma: float = 0.2, seed=0):
+    """Position fixes of the target: times (n,) s and positions (n, 2) m with Gaussian noise.
+
+    ``sigma`` m standard deviation on each coordinate, ``rate`` Hz; ``seed`` is an int or a
+    ``numpy.random.Generator``.
+    """
+    if not (np.isfinite(rate) and rate > 0):
+        raise ValueError(f"rate: must be positive, got {rate!r} Hz")
+    if not (np.isfinite(sigma) and sigma >= 0):
+        raise ValueError(f"sigma: must be >= 0, got {sigma!r} m")
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    t = np.arange(0.0, path.duration + 1e-12, 1.0 / rate)
+    return t, path.position(t) + sigma * rng.standard_normal((t.size, 2))
+
+
+@dataclass(frozen=True)
+class KalmanTrack:
+    """Filtered target state at the requested times.
+
+    position, velocity : (n, 2) m, m/s ; covariance : (n, 4, 4) of (X, Y, Vx, Vy)
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    covariance: np.ndarray
+
+
+def kalman_track(fix_t, fix_xy, t, *, sigma: float = 0.2, accel_psd: float = 0.5, lead: float = 0.0) -> KalmanTrack:
+    """Constant-velocity Kalman filter of target fixes, evaluated (predicted) at times ``t``.
+
+    State ``(X, Y, Vx, Vy)``; white-acceleration process noise of spectral density
+    ``accel_psd`` (m^2/s^3) on each axis; measurement noise ``sigma`` (m).  At each
+    output time the estimate uses only the fixes received up to then (causal) and
+    is predicted ``lead`` seconds ahead.
+
+    Parameters
+    ----------
+    fix_t : (m,) s, increasing ; fix_xy : (m, 2) m
+    t : (n,) s, increasing
+    """
+    fix_t = np.asarray(fix_t, dtype=np.float64)
+    fix_xy = np.asarray(fix_xy, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)
+    if fix_t.ndim != 1 or fix_xy.shape != (fix_t.size, 2) or fix_t.size < 1:
+        raise ValueError("fix_t, fix_xy: expected (m,) times and (m, 2) positions")
+    for name, v in (("sigma", sigma), ("accel_psd", accel_psd), ("lead", lead)):
+        if not (np.isfinite(v) and v >= 0):
+            raise ValueError(f"{name}: must be finite and >= 0, got {v!r}")
+    if not (np.all(np.diff(fix_t) > 0) and np.all(np.diff(t) >= 0)):
+        raise ValueError("fix_t, t: times must increase")
+    H = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]])
+    Rm = max(sigma, 1e-9) ** 2 * np.eye(2)
+
+    def F(dt):
+        f = np.eye(4)
+        f[0, 2] = f[1, 3] = dt
+        return f
+
+    def Q(dt):
+        q = accel_psd
+        a = np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]) * q
+        out = np.zeros((4, 4))
+        out[np.ix_([0, 2], [0, 2])] = a
+        out[np.ix_([1, 3], [1, 3])] = a
+        return out
+
+    x = np.array([fix_xy[0, 0], fix_xy[0, 1], 0.0, 0.0])
+    P = np.diag([Rm[0, 0], Rm[1, 1], 4.0, 4.0])  # 2 m/s prior on the speed
+    tk = fix_t[0]
+    pos, vel, cov = np.empty((t.size, 2)), np.empty((t.size, 2)), np.empty((t.size, 4, 4))
+    j = 1
+    for i, ti in enumerate(t):
+        while j < fix_t.size and fix_t[j] <= ti:
+            dt = fix_t[j] - tk
+            x = F(dt) @ x
+            P = F(dt) @ P @ F(dt).T + Q(dt)
+            S = H @ P @ H.T + Rm
+            K = P @ H.T @ np.linalg.inv(S)
+            x = x + K @ (fix_xy[j] - H @ x)
+            P = (np.eye(4) - K @ H) @ P
+            tk = fix_t[j]
+            j += 1
+        dt = max(ti - tk, 0.0) + lead
+        xp = F(dt) @ x
+        pos[i], vel[i] = xp[:2], xp[2:]
+        cov[i] = F(dt) @ P @ F(dt).T + Q(dt)
+    return KalmanTrack(t, pos, vel, cov)
+
+
+def _aim_rates(xy, vxy, mount_height, target_height):
+    """Pitch and yaw rates (and accelerations, at constant target velocity) by the chain rule."""
+    h = 1e-4
+
+    def py(x, y):
+        q = aim_angles(x, y, mount_height=mount_height, target_height=target_height, roll=0.0)
+        return q[..., 1:]
+
+    x, y = xy[:, 0], xy[:, 1]
+    gx = (py(x + h, y) - py(x - h, y)) / (2 * h)
+    gy = (py(x, y + h) - py(x, y - h)) / (2 * h)
+    rate = gx * vxy[:, :1] + gy * vxy[:, 1:]
+    vx, vy = vxy[:, :1], vxy[:, 1:]
+    # second derivative along the (straight) motion: d^2/ds^2 of the angles times speed^2
+    p0 = py(x, y)
+    pp = py(x + h * vx[:, 0], y + h * vy[:, 0])
+    pm = py(x - h * vx[:, 0], y - h * vy[:, 0])
+    acc = (pp - 2 * p0 + pm) / h**2
+    return rate, acc
+
+
+def roll_schedule(design: Design, pitch, yaw, *, roll_max: float = 0.6, n_roll: int = 61, rate_weight: float = 30.0,
+                  decimate: int = 50, stroke_margin: float = 0.02) -> np.ndarray:
+    """A roll angle along an aim sequence that keeps the Jacobian far from singular (beyond the paper).
+
+    Minimises ``sum_k c_k + rate_weight * (roll_k - roll_{k-1})^2`` over a grid of ``n_roll``
+    rolls in ``[-roll_max, roll_max]`` by dynamic programming, on every ``decimate``-th
+    sample (then interpolated), among feasible orientations, with the pose cost
+    ``c = -log(inverse_condition) - log(min(1, m / stroke_margin))``: ``m`` (m) is the
+    smallest distance of a leg from its stroke limits, so poses that leave the legs less
+    than ``stroke_margin`` of travel are avoided (a controller's overshoot must not end the stroke).
+
+    Parameters
+    ----------
+    pitch, yaw : (n,) rad
+
+    Returns
+    -------
+    roll : (n,) rad
+    """
+    pitch = np.asarray(pitch, dtype=np.float64)
+    yaw = np.asarray(yaw, dtype=np.float64)
+    if not (n_roll >= 3 and roll_max > 0 and decimate >= 1 and rate_weight >= 0):
+        raise ValueError("n_roll >= 3, roll_max > 0, decimate >= 1 and rate_weight >= 0 are required")
+    idx = np.unique(np.concatenate([np.arange(0, pitch.size, decimate), [pitch.size - 1]]))
+    rolls = np.linspace(-roll_max, roll_max, n_roll)
+    Q = np.stack(np.broadcast_arrays(rolls[None, :], pitch[idx, None], yaw[idx, None]), axis=-1)
+    ic = inverse_condition(design, Q)
+    ok = feasible(design, Q).ok
+    d = ik(design, Q)
+    margin = np.minimum(d - design.stroke[0], design.stroke[1] - d).min(axis=-1)
+    cost = -np.log(np.maximum(ic, 1e-12)) - np.log(np.clip(margin / stroke_margin, 1e-6, 1.0))
+    cost = np.where(ok, cost, 1e6)
+    trans = rate_weight * (rolls[:, None] - rolls[None, :]) ** 2  # from i to j
+    acc = cost[0].copy()
+    back = np.zeros((idx.size, n_roll), dtype=int)
+    for k in range(1, idx.size):
+        tot = acc[:, None] + trans
+        back[k] = np.argmin(tot, axis=0)
+        acc = tot[back[k], np.arange(n_roll)] + cost[k]
+    path = np.empty(idx.size, dtype=int)
+    path[-1] = int(np.argmin(acc))
+    for k in range(idx.size - 1, 0, -1):
+        path[k - 1] = back[k, path[k]]
+    return np.interp(np.arange(pitch.size), idx, rolls[path])
+
+
+def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: float = 50.0,
+                    design: Design | None = None, leg_speed_max: float | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Follow a target angle sequence with bounded rate and acceleration (a second-order tracker).
+
+    The reference's rate is driven towards ``target rate + sign(e) min(gain |e|, sqrt(2 a_max |e|))``
+    (``e`` the remaining error): far away that is the fastest approach that can still brake
+    in time, close in a first-order convergence at ``gain`` 1/s, with no chatter.  Rates are
+    capped at ``rate_max`` (rad/s, (3,)) and accelerations at ``accel_max`` (rad/s^2, (3,)); with
+    ``design`` and ``leg_speed_max`` (m/s) the rate is also scaled down so that no leg
+    of the reference moves faster than that.  Returns ``(q, qd, qdd)`` (n, 3).
+    """
+    q_target = np.asarray(q_target, dtype=np.float64)
+    n = q_target.shape[0]
+    rmax = np.broadcast_to(np.asarray(rate_max, dtype=np.float64), (3,))
+    amax = np.broadcast_to(np.asarray(accel_max, dtype=np.float64), (3,))
+    if np.any(rmax <= 0) or np.any(amax <= 0):
+        raise ValueError("rate_max, accel_max: must be positive")
+    tgt_rate = np.gradient(q_target, dt, axis=0)
+    q = np.empty_like(q_target)
+    qd = np.zeros_like(q_target)
+    qdd = np.zeros_like(q_target)
+    q[0] = q_target[0] if q0 is None else np.asarray(q0, dtype=np.float64)
+    v = np.zeros(3)
+    guard = design is not None and leg_speed_max is not None
+    if guard:
+        from ..control._kernels import _jq_and_legs
+
+        Jq, dl, dd = np.empty((3, 3)), np.empty(3), np.empty(3)
+        a_, b_, p_ = design.a, design.b, design.p
+    for k in range(1, n):
+        err = q_target[k] - q[k - 1]
+        vt = tgt_rate[k]
+        # the speed from which we can still brake to the target's rate within the remaining distance
+        vdes = vt + np.sign(err) * np.minimum(gain * np.abs(err), np.sqrt(2.0 * amax * np.abs(err)))
+        vdes = np.clip(vdes, -rmax, rmax)
+        if guard:
+            _jq_and_legs(q[k - 1], vdes, a_, b_, p_, Jq, dl, dd)
+            top = np.abs(dd).max()
+            if top > leg_speed_max:
+                vdes = vdes * (leg_speed_max / top)
+        a = np.clip((vdes - v) / dt, -amax, amax)
+        v = v + a * dt
+        q[k] = q[k - 1] + v * dt
+        qd[k] = v
+        qdd[k] = a
+    return q, qd, qdd
+
+
+@dataclass(frozen=True)
+class AimReference:
+    """The reference handed to every controller, sampled at the control rate.
+
+    t : (n,) s ; q, qd, qdd : (n, 3) rad, rad/s, rad/s^2 ; target_xy : (n, 2) m (true position)
+    aim_xy : (n, 2) m (the position the aim uses: true, or filtered and predicted)
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    target_xy: np.ndarray
+    aim_xy: np.ndarray
+
+
+def aim_reference(design: Design, path: IntruderPath, dt: float, *, roll="schedule", fixes=None,
+                  kalman: dict | None = None, mount_height: float = 3.0, target_height: float = 1.5,
+                  rate_max=(3.0, 3.0, 3.0), accel_max=(60.0, 60.0, 60.0), q0=(0.01, 0.0, 0.0),
+                  leg_speed_fraction: float = 0.5) -> AimReference:
+    """Build the sentry's aim reference at the control rate.
+
+    Parameters
+    ----------
+    design : Design
+    path : IntruderPath
+    dt : float, s
+        Control period.
+    roll : ``"schedule"`` | float
+        The free roll about the barrel: a conditioning-aware schedule (:func:`roll_schedule`)
+        or a constant (the paper's 0.01 rad).
+    fixes : (times, positions) or None
+        Noisy target fixes; None uses the true position (perfect tracking sensor).
+    kalman : dict, optional
+        Options of :func:`kalman_track` (``sigma``, ``accel_psd``, ``lead``).
+    rate_max, accel_max : (3,) rad/s, rad/s^2
+        Limits of the reference shaping.
+    leg_speed_fraction : float
+        The reference never asks a leg to move faster than this fraction of
+        ``design.max_speed`` (margin for the feedback's own corrections).
+    q0 : (3,) rad
+        The initial orientation (the reference starts there and slews).
+    """
+    n = int(np.floor(path.duration / dt)) + 1
+    t = np.arange(n) * dt
+    true_xy = path.position(t)
+    if fixes is None:
+        xy, vxy = true_xy, path.velocity(t)
+    else:
+        kt = kalman_track(fixes[0], fixes[1], t, **(kalman or {}))
+        xy, vxy = kt.position, kt.velocity
+    q_aim = aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=target_height, roll=0.0)
+    q_aim[:, 2] = np.unwrap(q_aim[:, 2])
+    if isinstance(roll, str):
+        if roll != "schedule":
+            raise ValueError(f"roll: expected 'schedule' or a number, got {roll!r}")
+        q_aim[:, 0] = roll_schedule(design, q_aim[:, 1], q_aim[:, 2])
+    else:
+        if not np.isfinite(roll):
+            raise ValueError("roll: must be finite")
+        q_aim[:, 0] = float(roll)
+    q, qd, qdd = shape_reference(q_aim, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
+                                 leg_speed_max=leg_speed_fraction * design.max_speed)
+    return AimReference(t, q, qd, qdd, true_xy, xy)

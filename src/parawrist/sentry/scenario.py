@@ -1,0 +1,224 @@
+"""The sentry scenario (paper §9.2, ``CONVENTIONS.md``): aim at an intruder walking the Tab. 2 path.
+
+The device is ``paper-optimized`` with the default bodies, hanging inverted
+(gravity +z in the base frame) with P at 3 m; it aims at a point 1.5 m above
+the ground, starts at (0.01, 0, 0) rad and the full dynamics is the plant.
+Variants (:class:`Scenario` fields): a running intruder (``speed=5``), noisy
+position fixes (``noise=0.2`` m at ``fix_rate=25`` Hz, filtered by a Kalman
+filter), and plant masses and inertias off the controller's model
+(``mass_error=+-0.2``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..control import _kernels as ck
+from ..control.controllers import CONTROLLERS, tuned
+from ..design import Design
+from ..dynamics.bodies import mass_model
+from ..errors import UnreachableError
+from ..kinematics.inverse import ik
+from ..kinematics.jacobian import inverse_condition, jacobian_euler
+from ..sim.integrate import control_substeps
+from .aiming import line_of_sight, pointing_error
+from .path import tab2_path
+from .reference import AimReference, aim_reference, noisy_fixes
+
+__all__ = ["Scenario", "ScenarioRun", "run_scenario", "scenario_metrics", "sentry_design", "FOV_HALF_ANGLE",
+           "DEFAULT_BANDWIDTH"]
+
+#: Half field of view of a 30x zoom camera, rad (+-1.1 deg).
+FOV_HALF_ANGLE = math.radians(1.1)
+#: Closed-loop bandwidth (rad/s) every controller is tuned for by default (see :func:`tune_bandwidth`).
+DEFAULT_BANDWIDTH = {"kinematic": 40.0, "pid": 40.0, "fuzzy_pd": 40.0, "fuzzy_smc": 40.0, "computed_torque": 40.0}
+
+
+def sentry_design() -> Design:
+    """``paper-optimized`` hanging inverted: gravity +9.81 m/s^2 along the base z axis."""
+    return Design.preset("paper-optimized", gravity=(0.0, 0.0, 9.81))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One sentry scenario.
+
+    speed : m/s (1.4 walking, 5 running) ; noise : m (0 = perfect fixes at every control step)
+    fix_rate : Hz ; mass_error : relative error of the plant's masses and inertias against the
+    controller's model (the plant is ``mass_model(design).scaled(1 + mass_error)``) ;
+    roll : "schedule" or a constant (rad; the paper's 0.01) ; control_dt, physics_dt : s ;
+    kalman : options of the Kalman filter ; seed : noise seed.
+    """
+
+    speed: float = 1.4
+    noise: float = 0.0
+    fix_rate: float = 25.0
+    mass_error: float = 0.0
+    roll: object = "schedule"
+    control_dt: float = 1e-3
+    physics_dt: float = 1e-3
+    mount_height: float = 3.0
+    target_height: float = 1.5
+    q0: tuple = (0.01, 0.0, 0.0)
+    kalman: dict = field(default_factory=lambda: {"sigma": 0.2, "accel_psd": 2.0, "lead": 0.0})
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.speed) and self.speed > 0):
+            raise ValueError(f"speed: must be positive, got {self.speed!r} m/s")
+        if not (math.isfinite(self.noise) and self.noise >= 0):
+            raise ValueError(f"noise: must be >= 0, got {self.noise!r} m")
+        if not (math.isfinite(self.mass_error) and -0.9 < self.mass_error < 10):
+            raise ValueError(f"mass_error: must lie in (-0.9, 10), got {self.mass_error!r}")
+        control_substeps(self.control_dt, self.physics_dt)
+
+    def summary(self) -> dict:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True)
+class ScenarioRun:
+    """One controller on one scenario, sampled at the control rate (SI units).
+
+    t (n,) ; q, qd (n, 3) ; cmd, tau (n, 3) commanded / mean applied leg forces (N) ;
+    legs (n, 3) m ; leg_speed (n, 3) m/s ; saturated (n,) ; reference : AimReference ;
+    pointing_error (n,) rad ; metrics : dict ; status : str
+    """
+
+    controller: str
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    cmd: np.ndarray
+    tau: np.ndarray
+    legs: np.ndarray
+    leg_speed: np.ndarray
+    saturated: np.ndarray
+    reference: AimReference
+    pointing_error: np.ndarray
+    metrics: dict
+    status: str
+
+
+def build_reference(design: Design, scenario: Scenario) -> AimReference:
+    """The aim reference of a scenario (target fixes, Kalman filter, roll, shaping)."""
+    path = tab2_path(scenario.speed)
+    fixes = None
+    if scenario.noise > 0:
+        fixes = noisy_fixes(path, rate=scenario.fix_rate, sigma=scenario.noise, seed=scenario.seed)
+    kal = dict(scenario.kalman)
+    kal["sigma"] = max(scenario.noise, 1e-3)
+    return aim_reference(design, path, scenario.control_dt, roll=scenario.roll, fixes=fixes, kalman=kal,
+                         mount_height=scenario.mount_height, target_height=scenario.target_height,
+                         q0=scenario.q0)
+
+
+def run_scenario(controller, scenario: Scenario = Scenario(), *, design: Design | None = None,
+                 reference: AimReference | None = None) -> ScenarioRun:
+    """Simulate one controller on a scenario (compiled closed loop, full dynamics as the plant).
+
+    Parameters
+    ----------
+    controller : a controller value (``parawrist.control``) or a family name, tuned at
+        :data:`DEFAULT_BANDWIDTH` by :func:`parawrist.control.tuned`.
+    scenario : Scenario
+    design : Design, optional
+        Default :func:`sentry_design`.
+    reference : AimReference, optional
+        Reuse a precomputed reference (it depends on the scenario only).
+    """
+    design = sentry_design() if design is None else design
+    if isinstance(controller, str):
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller: unknown {controller!r}; choose one of {CONTROLLERS}")
+        controller = tuned(controller, design, DEFAULT_BANDWIDTH[controller])
+    ref = build_reference(design, scenario) if reference is None else reference
+    n_sub = control_substeps(scenario.control_dt, scenario.physics_dt)
+    kind, prm, fis, mp_model = controller.pack(design)
+    plant = mass_model(design).scaled(1.0 + scenario.mass_error)
+    n = ref.t.size
+    q, qd, cmd, tau, legs = (np.zeros((n, 3)) for _ in range(5))
+    sat = np.zeros(n, dtype=np.bool_)
+    status, k = ck.run_loop(kind, prm, fis, mp_model, plant.packed(), design.a, design.b, design.p, ref.q, ref.qd,
+                            ref.qdd, np.asarray(scenario.q0, dtype=np.float64), np.zeros(3), scenario.control_dt,
+                            n_sub, controller.damping, design.max_force, design.max_speed, design.stroke[0],
+                            design.stroke[1], q, qd, cmd, tau, legs, sat)
+    if status != 0:
+        what = "diverged" if status == 1 else "drove a leg out of its stroke"
+        msg = f"{controller.name}: the closed loop {what} at t = {ref.t[k]:.3f} s"
+        # keep the run up to the failure: the report shows it
+        n = k
+        q, qd, cmd, tau, legs, sat = q[:n], qd[:n], cmd[:n], tau[:n], legs[:n], sat[:n]
+        ref = AimReference(ref.t[:n], ref.q[:n], ref.qd[:n], ref.qdd[:n], ref.target_xy[:n], ref.aim_xy[:n])
+    else:
+        msg = "ok"
+    t = ref.t
+    los = line_of_sight(ref.target_xy[:, 0], ref.target_xy[:, 1], mount_height=scenario.mount_height,
+                        target_height=scenario.target_height)
+    perr = pointing_error(q, los) if n else np.zeros(0)
+    leg_speed = np.einsum("nij,nj->ni", jacobian_euler(design, q), qd) if n else np.zeros((0, 3))
+    run = ScenarioRun(controller.name, t, q, qd, cmd, tau, legs, leg_speed, sat, ref, perr, {}, msg)
+    metrics = scenario_metrics(design, run) if n else {"status": msg}
+    metrics["status"] = msg
+    return ScenarioRun(controller.name, t, q, qd, cmd, tau, legs, leg_speed, sat, ref, perr, metrics, msg)
+
+
+def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_ANGLE, hold: float = 0.5,
+                     settle: float | None = None) -> dict:
+    """Metrics of one run (SI; angles also in degrees where the key says ``_deg``).
+
+    * acquisition time: the first instant after which the pointing error stays
+      below ``settle`` (default a tenth of the field of view, 0.11 deg) for at
+      least ``hold`` s; also the first entry into the camera's field of view
+      (``fov`` = 1.1 deg half-angle of a 30x zoom);
+    * pointing error RMS and max after acquisition; the fraction of the whole run
+      (and of the time after acquisition) with the target inside the field of view;
+    * peak applied leg force (N) and leg speed (m/s) and whether the actuator
+      limits were respected; the worst Jacobian condition number met (``1 / inverse
+      condition``); RMS Euler-angle and leg-length errors against the reference.
+    """
+    t, e = run.t, run.pointing_error
+    dt = t[1] - t[0] if t.size > 1 else 0.0
+    inside = e < fov
+    settle = fov / 10 if settle is None else settle
+    settled = e < settle
+    need = max(1, int(round(hold / dt))) if dt > 0 else 1
+    acq_idx = None
+    run_len = 0
+    for k in range(e.size):
+        run_len = run_len + 1 if settled[k] else 0
+        if run_len >= need:
+            acq_idx = k - need + 1
+            break
+    after = slice(acq_idx, None) if acq_idx is not None else slice(e.size, None)
+    ea = e[after]
+    ic = inverse_condition(design, run.q)
+    q_err = run.reference.q - run.q
+    leg_err = ik(design, run.reference.q) - run.legs
+    first_fov = np.flatnonzero(inside)
+    ic_after = ic[after]
+    out = {
+        "acquisition_time_s": float(t[acq_idx]) if acq_idx is not None else None,
+        "fov_entry_time_s": float(t[first_fov[0]]) if first_fov.size else None,
+        "rms_pointing_error_deg": float(np.degrees(np.sqrt(np.mean(ea**2)))) if ea.size else None,
+        "max_pointing_error_deg": float(np.degrees(ea.max())) if ea.size else None,
+        "rms_pointing_error_mrad": float(1e3 * np.sqrt(np.mean(ea**2))) if ea.size else None,
+        "fov_fraction": float(inside.mean()) if e.size else 0.0,
+        "fov_fraction_after_acquisition": float(np.mean(ea < fov)) if ea.size else 0.0,
+        "peak_leg_force_N": float(np.abs(run.tau).max()) if run.tau.size else 0.0,
+        "peak_command_N": float(np.abs(run.cmd).max()) if run.cmd.size else 0.0,
+        "peak_leg_speed_m_s": float(np.abs(run.leg_speed).max()) if run.leg_speed.size else 0.0,
+        "saturated_fraction": float(run.saturated.mean()) if run.saturated.size else 0.0,
+        "force_limit_respected": bool(np.abs(run.tau).max() <= design.max_force + 1e-9) if run.tau.size else True,
+        "speed_limit_respected": bool(np.abs(run.leg_speed).max() <= design.max_speed * 1.0 + 1e-9)
+        if run.leg_speed.size else True,
+        "worst_condition_number": float(1.0 / max(ic.min(), 1e-300)) if ic.size else None,
+        "worst_condition_number_after_acquisition": float(1.0 / max(ic_after.min(), 1e-300)) if ic_after.size else None,
+        "rms_euler_error_deg": [float(v) for v in np.degrees(np.sqrt(np.mean(q_err**2, axis=0)))],
+        "rms_leg_error_mm": [float(v) for v in 1e3 * np.sqrt(np.mean(leg_err**2, axis=0))],
+        "duration_s": float(t[-1]) if t.size else 0.0,
+    }
+    return out
