@@ -63,7 +63,7 @@ class Scenario:
     mount_height: float = 3.0
     target_height: float = 1.5
     q0: tuple = (0.01, 0.0, 0.0)
-    kalman: dict = field(default_factory=lambda: {"sigma": 0.2, "accel_psd": 2.0, "lead": 0.0})
+    kalman: dict = field(default_factory=lambda: {"sigma": 0.2, "accel_psd": 0.1, "lead": 0.0})
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -166,46 +166,62 @@ def run_scenario(controller, scenario: Scenario = Scenario(), *, design: Design 
     return ScenarioRun(controller.name, t, q, qd, cmd, tau, legs, leg_speed, sat, ref, perr, metrics, msg)
 
 
-def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_ANGLE, hold: float = 0.5,
-                     settle: float | None = None) -> dict:
-    """Metrics of one run (SI; angles also in degrees where the key says ``_deg``).
-
-    * acquisition time: the first instant after which the pointing error stays
-      below ``settle`` (default a tenth of the field of view, 0.11 deg) for at
-      least ``hold`` s; also the first entry into the camera's field of view
-      (``fov`` = 1.1 deg half-angle of a 30x zoom);
-    * pointing error RMS and max after acquisition; the fraction of the whole run
-      (and of the time after acquisition) with the target inside the field of view;
-    * peak applied leg force (N) and leg speed (m/s) and whether the actuator
-      limits were respected; the worst Jacobian condition number met (``1 / inverse
-      condition``); RMS Euler-angle and leg-length errors against the reference.
-    """
-    t, e = run.t, run.pointing_error
-    dt = t[1] - t[0] if t.size > 1 else 0.0
-    inside = e < fov
-    settle = fov / 10 if settle is None else settle
-    settled = e < settle
-    need = max(1, int(round(hold / dt))) if dt > 0 else 1
-    acq_idx = None
+def _acquisition_index(e: np.ndarray, threshold: float, need: int):
     run_len = 0
     for k in range(e.size):
-        run_len = run_len + 1 if settled[k] else 0
+        run_len = run_len + 1 if e[k] < threshold else 0
         if run_len >= need:
-            acq_idx = k - need + 1
-            break
-    after = slice(acq_idx, None) if acq_idx is not None else slice(e.size, None)
-    ea = e[after]
+            return k - need + 1
+    return None
+
+
+def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_ANGLE, hold: float = 0.5,
+                     turn_window: float = 1.0) -> dict:
+    """Metrics of one run (SI; angles also in degrees or mrad where the key says so).
+
+    * acquisition time: the first instant at which the pointing error enters the
+      camera's field of view (``fov`` = 1.1 deg, the half-angle of a 30x zoom) and
+      stays inside it for ``hold`` s;
+    * tracking (after acquisition): RMS and maximum pointing error from the end of that
+      hold window on; the fraction of time inside the field of view, over the whole
+      run and after acquisition; RMS and maximum within ``turn_window`` s of each
+      waypoint where the intruder turns (Tab. 2 points 2-11);
+    * effort: peak applied leg force (N) and leg speed (m/s), whether the actuator
+      limits were respected, the fraction of saturated commands;
+    * conditioning: the worst Jacobian condition number met (``1 / inverse
+      condition``), over the run and after acquisition;
+    * the paper's plots: RMS Euler-angle errors (deg) and leg-length errors (mm)
+      against the reference.
+    """
+    t, e = run.t, run.pointing_error
+    dt = t[1] - t[0] if t.size > 1 else 1.0
+    need = max(1, int(round(hold / dt)))
+    inside = e < fov
+    acq = _acquisition_index(e, fov, need)
+    start = acq + need if acq is not None else e.size
+    ea = e[start:]
     ic = inverse_condition(design, run.q)
     q_err = run.reference.q - run.q
     leg_err = ik(design, run.reference.q) - run.legs
-    first_fov = np.flatnonzero(inside)
-    ic_after = ic[after]
-    out = {
-        "acquisition_time_s": float(t[acq_idx]) if acq_idx is not None else None,
-        "fov_entry_time_s": float(t[first_fov[0]]) if first_fov.size else None,
-        "rms_pointing_error_deg": float(np.degrees(np.sqrt(np.mean(ea**2)))) if ea.size else None,
-        "max_pointing_error_deg": float(np.degrees(ea.max())) if ea.size else None,
-        "rms_pointing_error_mrad": float(1e3 * np.sqrt(np.mean(ea**2))) if ea.size else None,
+    # the turns: waypoints 2..11 of the path the reference was built on
+    path = tab2_path(run.metrics.get("speed", None) or _path_speed(run))
+    tw = path.waypoint_times[1:-1]
+    near = np.zeros(e.size, dtype=bool)
+    for tk in tw:
+        near |= np.abs(t - tk) <= turn_window
+    near[:start] = False
+    et = e[near]
+
+    def fl(x):
+        return float(x) if x is not None else None
+
+    return {
+        "acquisition_time_s": fl(t[acq]) if acq is not None else None,
+        "rms_pointing_error_deg": fl(np.degrees(np.sqrt(np.mean(ea**2)))) if ea.size else None,
+        "rms_pointing_error_mrad": fl(1e3 * np.sqrt(np.mean(ea**2))) if ea.size else None,
+        "max_pointing_error_deg": fl(np.degrees(ea.max())) if ea.size else None,
+        "rms_error_at_turns_mrad": fl(1e3 * np.sqrt(np.mean(et**2))) if et.size else None,
+        "max_error_at_turns_deg": fl(np.degrees(et.max())) if et.size else None,
         "fov_fraction": float(inside.mean()) if e.size else 0.0,
         "fov_fraction_after_acquisition": float(np.mean(ea < fov)) if ea.size else 0.0,
         "peak_leg_force_N": float(np.abs(run.tau).max()) if run.tau.size else 0.0,
@@ -213,12 +229,21 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
         "peak_leg_speed_m_s": float(np.abs(run.leg_speed).max()) if run.leg_speed.size else 0.0,
         "saturated_fraction": float(run.saturated.mean()) if run.saturated.size else 0.0,
         "force_limit_respected": bool(np.abs(run.tau).max() <= design.max_force + 1e-9) if run.tau.size else True,
-        "speed_limit_respected": bool(np.abs(run.leg_speed).max() <= design.max_speed * 1.0 + 1e-9)
+        "speed_limit_respected": bool(np.abs(run.leg_speed).max() <= design.max_speed + 1e-9)
         if run.leg_speed.size else True,
-        "worst_condition_number": float(1.0 / max(ic.min(), 1e-300)) if ic.size else None,
-        "worst_condition_number_after_acquisition": float(1.0 / max(ic_after.min(), 1e-300)) if ic_after.size else None,
+        "worst_condition_number": fl(1.0 / max(ic.min(), 1e-300)) if ic.size else None,
+        "worst_condition_number_after_acquisition": fl(1.0 / max(ic[start:].min(), 1e-300)) if ic[start:].size
+        else None,
         "rms_euler_error_deg": [float(v) for v in np.degrees(np.sqrt(np.mean(q_err**2, axis=0)))],
         "rms_leg_error_mm": [float(v) for v in 1e3 * np.sqrt(np.mean(leg_err**2, axis=0))],
         "duration_s": float(t[-1]) if t.size else 0.0,
     }
-    return out
+
+
+def _path_speed(run: ScenarioRun) -> float:
+    """The intruder's speed, recovered from the reference's true target track."""
+    xy = run.reference.target_xy
+    if xy.shape[0] < 2:
+        return 1.4
+    v = np.linalg.norm(np.diff(xy, axis=0), axis=1) / np.diff(run.reference.t)
+    return float(np.median(v[v > 0])) if np.any(v > 0) else 1.4
