@@ -17,6 +17,7 @@ SECTIONS = {
     "workspace": "benchmarks.workspace",
     "dynamics": "benchmarks.dynamics",
     "optimize": "benchmarks.optimize",
+    "fuzzy": "benchmarks.fuzzy",
 }
 
 

@@ -1,7 +1,23 @@
 """Control (paper §9): sampled-data controllers with actuator limits and a compiled fuzzy engine."""
 
 from .controllers import CONTROLLERS, PID, ComputedTorque, FuzzyPD, FuzzySMC, LegServo, tuned
-from .fuzzy import FuzzySystem, fuzzy_pd_system, fuzzy_smc_system
+from .fuzzy import (
+    PD_LABELS,
+    SMC_LABELS,
+    TAB1,
+    TAB3,
+    FuzzySystem,
+    FuzzyVariable,
+    fis_eval1,
+    fis_eval2,
+    fuzzy_pd_system,
+    fuzzy_smc_system,
+    rule_table,
+    uniform_sets,
+)
 
-__all__ = ["CONTROLLERS", "PID", "ComputedTorque", "FuzzyPD", "FuzzySMC", "LegServo", "tuned", "FuzzySystem",
-           "fuzzy_pd_system", "fuzzy_smc_system"]
+__all__ = [
+    "CONTROLLERS", "PID", "ComputedTorque", "FuzzyPD", "FuzzySMC", "LegServo", "tuned",
+    "FuzzySystem", "FuzzyVariable", "fis_eval1", "fis_eval2", "fuzzy_pd_system", "fuzzy_smc_system",
+    "rule_table", "uniform_sets", "TAB1", "TAB3", "PD_LABELS", "SMC_LABELS",
+]
