@@ -1,6 +1,7 @@
 """Control (paper §9): sampled-data controllers with actuator limits and a compiled fuzzy engine."""
 
 from .controllers import CONTROLLERS, PID, ComputedTorque, FuzzyPD, FuzzySMC, LegServo, tuned
+from .loop import ClosedLoopResult, closed_loop
 from .fuzzy import (
     PD_LABELS,
     SMC_LABELS,
@@ -17,6 +18,7 @@ from .fuzzy import (
 )
 
 __all__ = [
+    "ClosedLoopResult", "closed_loop",
     "CONTROLLERS", "PID", "ComputedTorque", "FuzzyPD", "FuzzySMC", "LegServo", "tuned",
     "FuzzySystem", "FuzzyVariable", "fis_eval1", "fis_eval2", "fuzzy_pd_system", "fuzzy_smc_system",
     "rule_table", "uniform_sets", "TAB1", "TAB3", "PD_LABELS", "SMC_LABELS",

@@ -16,14 +16,14 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from ..control import _kernels as ck
+from ..control.loop import closed_loop
+from ..sim.integrate import control_substeps
 from ..control.controllers import CONTROLLERS, tuned
 from ..design import Design
 from ..dynamics.bodies import mass_model
 from ..errors import UnreachableError
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition, jacobian_euler
-from ..sim.integrate import control_substeps
 from .aiming import line_of_sight, pointing_error
 from .path import tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes
@@ -136,25 +136,16 @@ def run_scenario(controller, scenario: Scenario = Scenario(), *, design: Design 
             raise ValueError(f"controller: unknown {controller!r}; choose one of {CONTROLLERS}")
         controller = tuned(controller, design, DEFAULT_BANDWIDTH[controller])
     ref = build_reference(design, scenario) if reference is None else reference
-    n_sub = control_substeps(scenario.control_dt, scenario.physics_dt)
-    kind, prm, fis, mp_model = controller.pack(design)
     plant = mass_model(design).scaled(1.0 + scenario.mass_error)
-    n = ref.t.size
-    q, qd, cmd, tau, legs = (np.zeros((n, 3)) for _ in range(5))
-    sat = np.zeros(n, dtype=np.bool_)
-    status, k = ck.run_loop(kind, prm, fis, mp_model, plant.packed(), design.a, design.b, design.p, ref.q, ref.qd,
-                            ref.qdd, np.asarray(scenario.q0, dtype=np.float64), np.zeros(3), scenario.control_dt,
-                            n_sub, controller.damping, design.max_force, design.max_speed, design.stroke[0],
-                            design.stroke[1], q, qd, cmd, tau, legs, sat)
-    if status != 0:
-        what = "diverged" if status == 1 else "drove a leg out of its stroke"
-        msg = f"{controller.name}: the closed loop {what} at t = {ref.t[k]:.3f} s"
-        # keep the run up to the failure: the report shows it
-        n = k
+    res = closed_loop(design, controller, ref.q, ref.qd, ref.qdd, q0=scenario.q0, qd0=np.zeros(3),
+                      control_dt=scenario.control_dt, physics_dt=scenario.physics_dt, plant=plant)
+    q, qd, cmd, tau, legs, sat = res.q, res.qd, res.cmd, res.tau, res.legs, res.saturated
+    msg = "ok" if res.status == 0 else f"{controller.name}: {res.message}"
+    if res.status:
+        n = res.n_valid  # keep the run up to the failure: the report shows it
         q, qd, cmd, tau, legs, sat = q[:n], qd[:n], cmd[:n], tau[:n], legs[:n], sat[:n]
         ref = AimReference(ref.t[:n], ref.q[:n], ref.qd[:n], ref.qdd[:n], ref.target_xy[:n], ref.aim_xy[:n])
-    else:
-        msg = "ok"
+    n = ref.t.size
     t = ref.t
     los = line_of_sight(ref.target_xy[:, 0], ref.target_xy[:, 1], mount_height=scenario.mount_height,
                         target_height=scenario.target_height)
