@@ -18,6 +18,7 @@ SECTIONS = {
     "dynamics": "benchmarks.dynamics",
     "optimize": "benchmarks.optimize",
     "fuzzy": "benchmarks.fuzzy",
+    "sentry": "benchmarks.sentry",
 }
 
 

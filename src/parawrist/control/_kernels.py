@@ -37,15 +37,16 @@ _JIT = dict(cache=True, nogil=True)
 KINEMATIC, PID, FUZZY_PD, FUZZY_SMC, COMPUTED_TORQUE = 0, 1, 2, 3, 4
 #: Fraction of the speed limit above which the speed guard acts.
 GUARD = 0.8
-#: Length of the fuzzy engine's scratch array allocated per step.
+#: Length of the fuzzy engine's scratch array.
 FIS_WORK = 64
+#: Rows of the controller's (rows, 3) scratch array.
+SCRATCH = 52
 
 
 @nb.njit(**_JIT)
-def _jq_and_legs(q, qd, a, b, p, Jq, d, dd):
-    """Euler-rate Jacobian J_q = J E at q, leg lengths and speeds."""
-    R = np.empty((3, 3))
-    E = np.empty((3, 3))
+def _jq_and_legs(q, qd, a, b, p, Jq, d, dd, RE):
+    """Euler-rate Jacobian J_q = J E at q, leg lengths and speeds (``RE``: (6, 3) scratch)."""
+    R, E = RE[0:3], RE[3:6]
     euler_to_matrix(q[0], q[1], q[2], R)
     euler_rate(q, E)
     for i in range(3):
@@ -132,31 +133,26 @@ def _speed_guard(tau, dd, fmax, vmax):
 
 
 @nb.njit(**_JIT)
-def controller_step(kind, prm, fis, mp_model, a, b, p, st, q, qd, qr, qdr, qddr, dt, damping, fmax, vmax, tau):
+def controller_step(kind, prm, fis, mp_model, a, b, p, st, q, qd, qr, qdr, qddr, dt, damping, fmax, vmax, tau, W,
+                    work):
     """One sampled control step: leg forces ``tau`` (N) from the measured state and the reference.
 
     ``st`` (integrator, saturation flag) is updated in place.  Anti-windup: the
     integrator holds while the previous command was saturated (conditional
     integration) and is clamped to ``i_limit``.  Every command passes the leg-speed guard
-    (:func:`_speed_guard`) and the force saturation.
+    (:func:`_speed_guard`) and the force saturation.  ``W`` (SCRATCH, 3) and ``work``
+    (FIS_WORK,) are scratch arrays (no allocation in the loop).
     """
-    e = np.empty(3)
-    ed = np.empty(3)
-    u = np.empty(3)
-    Jq = np.empty((3, 3))
-    d = np.empty(3)
-    dd = np.empty(3)
-    work = np.empty(FIS_WORK)  # fuzzy scratch (FuzzySystem.work_size <= FIS_WORK, checked on packing)
+    e, ed, u, d, dd, dr, ddr, w, h, dl, ddl, v, ev = (W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7], W[8], W[9],
+                                                     W[10], W[11], W[12])
+    Jq, Jr, R, E, M, J, S = W[13:16], W[16:19], W[19:22], W[22:25], W[25:28], W[28:31], W[31:46]
     for i in range(3):
         e[i] = qr[i] - q[i]
         ed[i] = qdr[i] - qd[i]
     saturated_before = st[3] > 0.5
-    _jq_and_legs(q, qd, a, b, p, Jq, d, dd)
+    _jq_and_legs(q, qd, a, b, p, Jq, d, dd, W[46:52])
     if kind == KINEMATIC:
-        Jr = np.empty((3, 3))
-        dr = np.empty(3)
-        ddr = np.empty(3)
-        _jq_and_legs(qr, qdr, a, b, p, Jr, dr, ddr)
+        _jq_and_legs(qr, qdr, a, b, p, Jr, dr, ddr, W[46:52])
         kp, kd, ki, il = prm[0], prm[1], prm[2], prm[3]
         for i in range(3):
             el = dr[i] - d[i]
@@ -179,17 +175,6 @@ def controller_step(kind, prm, fis, mp_model, a, b, p, st, q, qd, qr, qdr, qddr,
                 v = ed[i] + prm[i] * e[i]
                 u[i] = prm[6 + i] * fis_eval1(fis, min(max(v / prm[3 + i], -1.0), 1.0), work)
         else:  # COMPUTED_TORQUE with the controller's own model
-            R = np.empty((3, 3))
-            E = np.empty((3, 3))
-            M = np.empty((3, 3))
-            J = np.empty((3, 3))
-            S = np.empty((15, 3))
-            w = np.empty(3)
-            h = np.empty(3)
-            dl = np.empty(3)
-            ddl = np.empty(3)
-            v = np.empty(3)
-            ev = np.empty(3)
             euler_to_matrix(q[0], q[1], q[2], R)
             euler_rate(q, E)
             for i in range(3):
@@ -228,6 +213,8 @@ def run_loop(kind, prm, fis, mp_model, mp_plant, a, b, p, qr, qdr, qddr, q0, qd0
     tau = np.empty(3)
     tm = np.empty(3)
     dl = np.empty(3)
+    W = np.empty((SCRATCH, 3))
+    work = np.empty(FIS_WORK)
     for k in range(n):
         for i in range(3):
             q_out[k, i] = qc[i]
@@ -238,7 +225,7 @@ def run_loop(kind, prm, fis, mp_model, mp_plant, a, b, p, qr, qdr, qddr, q0, qd0
             if dl[i] < dmin - 1e-9 or dl[i] > dmax + 1e-9:
                 return 2, k
         controller_step(kind, prm, fis, mp_model, a, b, p, st, qc, vc, qr[k], qdr[k], qddr[k], dt, damping,
-                        fmax, vmax, tau)
+                        fmax, vmax, tau, W, work)
         sat_out[k] = st[3] > 0.5
         rk4_zoh(qc, vc, tau, dt / n_sub, n_sub, a, b, p, mp_plant, fmax, vmax, True, tm)
         for i in range(3):

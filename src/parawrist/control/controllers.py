@@ -72,7 +72,8 @@ class _Base:
         qr, qdr, qddr = (np.ascontiguousarray(np.asarray(x, dtype=np.float64)) for x in ref)
         ck.controller_step(kind, prm, fis, mp, design.a, design.b, design.p, st,
                            np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64), qr, qdr, qddr,
-                           float(dt), self.damping, design.max_force, design.max_speed, tau)
+                           float(dt), self.damping, design.max_force, design.max_speed, tau,
+                           np.empty((ck.SCRATCH, 3)), np.empty(ck.FIS_WORK))
         return tau, st
 
 

@@ -220,7 +220,7 @@ def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: 
     if guard:
         from ..control._kernels import _jq_and_legs
 
-        Jq, dl, dd = np.empty((3, 3)), np.empty(3), np.empty(3)
+        Jq, dl, dd, RE = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty((6, 3))
         a_, b_, p_ = design.a, design.b, design.p
     for k in range(1, n):
         err = q_target[k] - q[k - 1]
@@ -229,7 +229,7 @@ def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: 
         vdes = vt + np.sign(err) * np.minimum(gain * np.abs(err), np.sqrt(2.0 * amax * np.abs(err)))
         vdes = np.clip(vdes, -rmax, rmax)
         if guard:
-            _jq_and_legs(q[k - 1], vdes, a_, b_, p_, Jq, dl, dd)
+            _jq_and_legs(q[k - 1], vdes, a_, b_, p_, Jq, dl, dd, RE)
             top = np.abs(dd).max()
             if top > leg_speed_max:
                 vdes = vdes * (leg_speed_max / top)

@@ -23,7 +23,8 @@ from ..design import Design
 from ..dynamics.bodies import mass_model
 from ..errors import UnreachableError
 from ..kinematics.inverse import ik
-from ..kinematics.jacobian import inverse_condition, jacobian_euler
+from ..kinematics.jacobian import jacobian_euler
+from ..workspace.metrics import jacobian_measures
 from .aiming import line_of_sight, pointing_error
 from .path import tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes
@@ -191,7 +192,7 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
     acq = _acquisition_index(e, fov, need)
     start = acq + need if acq is not None else e.size
     ea = e[start:]
-    ic = inverse_condition(design, run.q)
+    ic = jacobian_measures(design, run.q)[1] if run.q.size else np.zeros(0)
     q_err = run.reference.q - run.q
     leg_err = ik(design, run.reference.q) - run.legs
     # the turns: waypoints 2..11 of the path the reference was built on

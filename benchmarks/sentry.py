@@ -1,0 +1,59 @@
+"""Sentry benchmarks: simulated seconds per wall second per controller, and the whole study.
+
+The closed loop (controller + full-dynamics plant, RK4 at the 1 kHz control rate)
+runs in one compiled call per controller; the baseline is the same plant stepped
+from a Python loop with a Python controller (``Controller.step``), measured on a
+short stretch in the same run.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from parawrist.control import CONTROLLERS, tuned
+from parawrist.dynamics import _kernels as dk
+from parawrist.dynamics import mass_model
+from parawrist.sentry.scenario import DEFAULT_BANDWIDTH, Scenario, build_reference, run_scenario, sentry_design
+from parawrist.sentry.study import run_study
+
+from ._util import row
+
+
+def run(quick: bool = False) -> list[dict]:
+    rows = []
+    d = sentry_design()
+    sc = Scenario()
+    t0 = time.perf_counter()
+    ref = build_reference(d, sc)
+    rows.append(row("reference (roll schedule, shaping)", time.perf_counter() - t0, "s"))
+    for c in CONTROLLERS:
+        run_scenario(c, sc, design=d, reference=ref)  # compile / warm the cache
+        t0 = time.perf_counter()
+        r = run_scenario(c, sc, design=d, reference=ref)
+        wall = time.perf_counter() - t0
+        rows.append(row(f"{c}: {r.t[-1]:.1f} s simulated", r.t[-1] / wall, "x realtime", target=">= 200x"))
+    # baseline: a Python loop over the same plant and controller
+    ctrl = tuned("pid", d, DEFAULT_BANDWIDTH["pid"])
+    mp = mass_model(d).packed()
+    n = 2000
+    q, qd, st, tm = np.array(sc.q0, dtype=float), np.zeros(3), ctrl.init_state(), np.empty(3)
+    t0 = time.perf_counter()
+    for k in range(n):
+        tau, st = ctrl.step(d, st, q, qd, (ref.q[k], ref.qd[k], ref.qdd[k]), sc.control_dt)
+        dk.rk4_zoh(q, qd, tau, sc.physics_dt, 1, d.a, d.b, d.p, mp, d.max_force, d.max_speed, True, tm)
+    py = (time.perf_counter() - t0) / n
+    t0 = time.perf_counter()
+    r = run_scenario("pid", sc, design=d, reference=ref)
+    comp = (time.perf_counter() - t0) / r.t.size
+    rows.append(row("pid closed loop: compiled vs Python loop per step", comp * 1e6, "us/step", ratio=py / comp,
+                    vs="Python loop"))
+    if not quick:
+        t0 = time.perf_counter()
+        s = run_study()
+        wall = time.perf_counter() - t0
+        n_runs = sum(len(v) for v in s.runs.values())
+        rows.append(row(f"whole study ({len(s.runs)} variants x {len(CONTROLLERS)} controllers = {n_runs} runs)",
+                        wall, "s", target="sentry run < 60 s"))
+    return rows
