@@ -212,6 +212,11 @@ class Design:
         """Rotation centre ``P = (0, 0, h)`` in the base frame, ``(3,)`` m."""
         return _readonly(np.array([0.0, 0.0, self.h]))
 
+    @cached_property
+    def packed_geometry(self) -> np.ndarray:
+        """``a`` (rows 0-2), ``b`` (rows 3-5) and ``p`` (row 6) as one read-only (7, 3) array (compiled kernels)."""
+        return _readonly(np.concatenate([self.a, self.b, self.p[None]], axis=0))
+
     @property
     def home_leg_length(self) -> float:
         """Leg length at the home pose (identity rotation), m (all three legs are equal)."""

@@ -287,3 +287,25 @@ def fk_one(l0, l1, l2, g0, g1, g2, a, b, p, tol, max_iter, max_step, sing_tol, m
     ok, it, res = newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0)
     matrix_to_euler(R, g0, g2, qk)
     return qk[0], qk[1], qk[2], ok, it, res
+
+
+@nb.njit(**_JIT)
+def fk_one_checked(legs, guess, geom, opt, q):
+    """One local solve on arrays (the low-overhead path of ``fk``), validating its own input.
+
+    ``geom`` (7, 3) = a, b, p; ``opt`` = [tol, max_iter, max_step, sing_tol, mu0].
+    Writes the angles into ``q`` (3,) and returns ``(status, iterations, residual)``: status 0
+    converged, 1 not converged, -1 invalid input (non-finite guess or non-positive /
+    non-finite legs).
+    """
+    for i in range(3):
+        if not (legs[i] > 0.0 and legs[i] < np.inf and abs(guess[i]) < np.inf):
+            return -1, 0, 0.0
+    W = np.empty((4, 3))
+    R, target = W[0:3], W[3]
+    for i in range(3):
+        target[i] = legs[i]
+    euler_to_matrix(guess[0], guess[1], guess[2], R)
+    ok, it, res = newton_so3(R, target, geom[0:3], geom[3:6], geom[6], opt[0], int(opt[1]), opt[2], opt[3], opt[4])
+    matrix_to_euler(R, guess[0], guess[2], q)
+    return 0 if ok else 1, it, res

@@ -38,29 +38,32 @@ def check_legs(legs) -> np.ndarray:
 def _fk_single(design: Design, legs, guess, o: NewtonOptions):
     """Low-overhead path for one leg set and one guess (tracking loops call ``fk`` per sample).
 
-    Returns None (use the batched path) unless both are plain 3-vectors of valid
-    numbers and the local solve converges.
+    Returns None (use the checked, batched path, which also raises the errors) unless
+    both are 3-vectors, the compiled kernel accepts them and the local solve converges.
     """
-    try:
-        if len(legs) != 3 or (guess is not None and len(guess) != 3):
-            return None
-        l0, l1, l2 = legs.tolist() if type(legs) is np.ndarray else (float(v) for v in legs)
-        g0, g1, g2 = (0.0, 0.0, 0.0) if guess is None else (
-            guess.tolist() if type(guess) is np.ndarray else (float(v) for v in guess))
-        l0 + l1 + l2 + g0 + g1 + g2  # noqa: B018 -- nested sequences / non-numbers fail here
-    except (TypeError, ValueError):
+    if type(legs) is not np.ndarray or legs.dtype != np.float64:
+        legs = np.asarray(legs, dtype=np.float64) if _plain(legs) else None
+    if guess is None:
+        guess = _HOME
+    elif type(guess) is not np.ndarray or guess.dtype != np.float64:
+        guess = np.asarray(guess, dtype=np.float64) if _plain(guess) else None
+    if legs is None or guess is None or legs.shape != (3,) or guess.shape != (3,):
         return None
-    # NaN fails every comparison, inf fails the upper bound: both go to the checked path.
-    if not (0.0 < l0 < math.inf and 0.0 < l1 < math.inf and 0.0 < l2 < math.inf):
+    q = np.empty(3)
+    status, it, res = _kernels.fk_one_checked(legs, guess, design.packed_geometry, o.packed, q)
+    if status != 0:
         return None
-    if not (-math.inf < g0 < math.inf and -math.inf < g1 < math.inf and -math.inf < g2 < math.inf):
-        return None
-    q0, q1, q2, ok, it, res = _kernels.fk_one(
-        l0, l1, l2, g0, g1, g2, design.a, design.b, design.p, o.tol, o.max_iter, o.max_step, o.sing_tol, o.mu0
-    )
-    if not ok:
-        return None
-    return FKResult._single(q0, q1, q2, it, res)
+    q.setflags(write=False)
+    return FKResult._single(q, it, res)
+
+
+_HOME = np.zeros(3)
+_HOME.setflags(write=False)
+
+
+def _plain(x) -> bool:
+    """A flat list/tuple of three real numbers (anything else takes the checked path)."""
+    return isinstance(x, (list, tuple)) and len(x) == 3 and all(isinstance(v, (int, float)) for v in x)
 
 
 def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -> FKResult:

@@ -37,6 +37,11 @@ class NewtonOptions:
     mu0: float = 1e-6
     fallback: bool = True
 
+    @property
+    def packed(self) -> np.ndarray:
+        """[tol, max_iter, max_step, sing_tol, mu0] for the compiled kernels (cached, read-only)."""
+        return self._packed
+
     def __post_init__(self) -> None:
         for name in ("tol", "max_step", "sing_tol", "mu0"):
             v = getattr(self, name)
@@ -44,6 +49,9 @@ class NewtonOptions:
                 raise ValueError(f"{name}: must be a positive finite number, got {v!r}")
         if not (isinstance(self.max_iter, (int, np.integer)) and self.max_iter >= 1):
             raise ValueError(f"max_iter: must be a positive integer, got {self.max_iter!r}")
+        packed = np.array([self.tol, self.max_iter, self.max_step, self.sing_tol, self.mu0], dtype=np.float64)
+        packed.setflags(write=False)
+        object.__setattr__(self, "_packed", packed)
 
 
 @dataclass(frozen=True)
@@ -78,14 +86,12 @@ class FKResult:
             getattr(self, name).setflags(write=False)
 
     @classmethod
-    def _single(cls, q0: float, q1: float, q2: float, iterations: int, residual: float) -> "FKResult":
+    def _single(cls, q: np.ndarray, iterations: int, residual: float) -> "FKResult":
         """A converged single solve, built without the per-field checks (hot path of ``fk``).
 
         ``q`` is a read-only (3,) array; the status fields are immutable scalars
         (``converged`` and ``fallback`` NumPy booleans, ``iterations`` int, ``residual`` float).
         """
-        q = np.array((q0, q1, q2))
-        q.setflags(write=False)
         self = object.__new__(cls)
         self.__dict__.update(q=q, converged=np.True_, iterations=iterations, residual=residual,
                              fallback=np.False_, reason="converged")
