@@ -1,6 +1,6 @@
 # parawrist: install into a local virtualenv and run the main job, the tests or the benchmarks.
 #
-#   make demo    create $(VENV) if missing, install the package, run `parawrist demo`
+#   make demo    create $(VENV) if missing, install the package, run the sentry scenario (out/sentry/)
 #   make test    create $(VENV) if missing, install the package with its `test` extra, run pytest
 #   make bench   run the benchmarks (`python -m benchmarks`)
 #   make clean   remove build leftovers, caches and the install stamps (keeps $(VENV))
@@ -38,8 +38,10 @@ $(VENV)/.stamp-test: pyproject.toml | $(BIN)/python
 	$(PIP) install -e '.[test]'
 	@touch $@
 
+# The main job: every controller on every sentry scenario variant (paper §9), under a minute.
 demo: $(VENV)/.stamp-install
-	$(BIN)/parawrist demo
+	$(BIN)/parawrist sentry --out out/sentry --progress
+	@echo "report: out/sentry/report.html"
 
 # pytest's own exit status is make's (5 = no tests collected is a failure).
 test: $(VENV)/.stamp-test

@@ -149,8 +149,11 @@ def build_parser() -> argparse.ArgumentParser:
     from .optimize.cli import add_parser as _add_optimize
     from .workspace.cli import add_parser as _add_workspace
 
+    from .sentry.cli import add_parser as _add_sentry
+
     _add_workspace(sub)
     _add_optimize(sub)
+    _add_sentry(sub)
     return ap
 
 

@@ -36,7 +36,9 @@ _JIT = dict(cache=True, nogil=True)
 
 KINEMATIC, PID, FUZZY_PD, FUZZY_SMC, COMPUTED_TORQUE = 0, 1, 2, 3, 4
 #: Fraction of the speed limit above which the speed guard acts.
-GUARD = 0.8
+GUARD = 0.7
+#: Fraction of the speed limit at which the guard brakes with the full force.
+BRAKE_FULL = 1.0
 #: Length of the fuzzy engine's scratch array.
 FIS_WORK = 64
 #: Rows of the controller's (rows, 3) scratch array.
@@ -114,22 +116,26 @@ def _saturate(tau, fmax):
 
 @nb.njit(**_JIT)
 def _speed_guard(tau, dd, fmax, vmax):
-    """Respect the leg-speed limit: above ``GUARD * vmax`` a leg's force may not push it faster
-    (tapering to zero at ``vmax``) and it brakes, reaching the full ``fmax`` at ``vmax``
-    (applied after the saturation, per leg).  Returns True if it changed the command."""
+    """Respect the leg-speed limit (applied after the saturation).
+
+    When a leg moves faster than ``GUARD * vmax`` the whole command is scaled down
+    (every leg's force drives the others through the platform), tapering to zero at
+    ``BRAKE_FULL * vmax``, and that leg brakes, with the full ``fmax`` from
+    ``BRAKE_FULL * vmax`` on.  Returns True if it changed the command.
+    """
     vg = GUARD * vmax
-    acted = False
+    top = max(abs(dd[0]), abs(dd[1]), abs(dd[2]))
+    if top <= vg:
+        return False
+    scale = max(0.0, (BRAKE_FULL * vmax - top) / (BRAKE_FULL * vmax - vg))
     for i in range(3):
+        tau[i] *= scale
         s = abs(dd[i])
-        if s > vg and tau[i] * dd[i] > 0.0:
-            tau[i] *= max(0.0, (vmax - s) / (vmax - vg))
-            acted = True
         if s > vg:
-            brake = fmax * min(1.0, (s - vg) / ((1.0 - GUARD) * vmax))
+            brake = fmax * min(1.0, (s - vg) / ((BRAKE_FULL - GUARD) * vmax))
             tau[i] -= brake if dd[i] > 0.0 else -brake
             tau[i] = min(max(tau[i], -fmax), fmax)
-            acted = True
-    return acted
+    return True
 
 
 @nb.njit(**_JIT)

@@ -21,7 +21,8 @@ bandwidth ``omega`` (rad/s): a triple pole at ``-omega`` for the PID,
 ``(s + omega)^3`` error dynamics for computed torque, the small-signal gains of
 the PD for the fuzzy PD (its rule table is close to linear near zero) and
 ``lambda = omega`` for the sliding surface.  ``omega`` itself is chosen by a
-one-dimensional search on the scenario (:func:`parawrist.sentry.tune_bandwidth`).
+one-dimensional search on the scenario (:func:`parawrist.sentry.tuning.tune_bandwidth`; the
+chosen values and the scan behind them are ``parawrist.sentry.scenario.DEFAULT_BANDWIDTH``).
 """
 
 from __future__ import annotations

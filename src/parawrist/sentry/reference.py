@@ -147,7 +147,7 @@ def _aim_rates(xy, vxy, mount_height, target_height):
 
 
 def roll_schedule(design: Design, pitch, yaw, *, roll_max: float = 0.6, n_roll: int = 61, rate_weight: float = 30.0,
-                  decimate: int = 50, stroke_margin: float = 0.02) -> np.ndarray:
+                  decimate: int = 50, stroke_margin: float = 0.02, smooth_samples: float = 4.0) -> np.ndarray:
     """A roll angle along an aim sequence that keeps the Jacobian far from singular (beyond the paper).
 
     Minimises ``sum_k c_k + rate_weight * (roll_k - roll_{k-1})^2`` over a grid of ``n_roll``
@@ -156,6 +156,8 @@ def roll_schedule(design: Design, pitch, yaw, *, roll_max: float = 0.6, n_roll: 
     ``c = -log(inverse_condition) - log(min(1, m / stroke_margin))``: ``m`` (m) is the
     smallest distance of a leg from its stroke limits, so poses that leave the legs less
     than ``stroke_margin`` of travel are avoided (a controller's overshoot must not end the stroke).
+    The grid path is smoothed (Gaussian, ``smooth_samples`` decimated samples) and
+    interpolated by a cubic spline.
 
     Parameters
     ----------
@@ -189,7 +191,15 @@ def roll_schedule(design: Design, pitch, yaw, *, roll_max: float = 0.6, n_roll: 
     path[-1] = int(np.argmin(acc))
     for k in range(idx.size - 1, 0, -1):
         path[k - 1] = back[k, path[k]]
-    return np.interp(np.arange(pitch.size), idx, rolls[path])
+    # The grid path steps by one roll cell at a time: smooth it (Gaussian, ``smooth`` s) and
+    # interpolate with a cubic spline so the roll reference has no kinks for the controllers.
+    from scipy.interpolate import CubicSpline
+    from scipy.ndimage import gaussian_filter1d
+
+    sm = gaussian_filter1d(rolls[path], sigma=max(smooth_samples, 1e-9), mode="nearest")
+    if idx.size < 4:
+        return np.interp(np.arange(pitch.size), idx, sm)
+    return np.clip(CubicSpline(idx, sm)(np.arange(pitch.size)), -roll_max, roll_max)
 
 
 def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: float = 50.0,

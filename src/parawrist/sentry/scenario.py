@@ -34,8 +34,15 @@ __all__ = ["Scenario", "ScenarioRun", "run_scenario", "scenario_metrics", "sentr
 
 #: Half field of view of a 30x zoom camera, rad (+-1.1 deg).
 FOV_HALF_ANGLE = math.radians(1.1)
-#: Closed-loop bandwidth (rad/s) every controller is tuned for by default (see :func:`tune_bandwidth`).
-DEFAULT_BANDWIDTH = {"kinematic": 40.0, "pid": 40.0, "fuzzy_pd": 40.0, "fuzzy_smc": 40.0, "computed_torque": 40.0}
+#: Closed-loop bandwidth (rad/s) of each controller family, chosen by
+#: :func:`parawrist.sentry.tuning.tune_bandwidth` on the walking scenario over 10-120 rad/s
+#: (RMS pointing error after acquisition, mrad, at 10/20/30/40/60/80/100/120 rad/s; "-" = a limit
+#: exceeded, or acquisition later than 1 s):
+#: pid - 0.12 0.089 0.076 0.065 0.060 0.058 0.060; computed_torque - 0.12 0.088 0.076 0.065 0.060 0.058 0.057;
+#: fuzzy_pd 7.4 1.8 0.79 0.44 0.19 0.11 0.077 0.061; fuzzy_smc 7.6 1.8 0.78 0.44 0.19 0.11 0.076 0.061;
+#: kinematic (acquires only after about 23 s at every bandwidth: the wrong assembly mode first)
+#: 0.41 - 0.21 - 0.064 - 0.054 -.
+DEFAULT_BANDWIDTH = {"kinematic": 100.0, "pid": 100.0, "fuzzy_pd": 120.0, "fuzzy_smc": 120.0, "computed_torque": 120.0}
 
 
 def sentry_design() -> Design:

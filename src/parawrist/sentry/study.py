@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import time
+
+import numpy as np
 from dataclasses import dataclass
 
 from ..control.controllers import CONTROLLERS
@@ -61,30 +63,48 @@ def _best(runs: dict[str, ScenarioRun], key: str, lower=True):
     return c, vals[c]
 
 
+def _paper_claim(runs: dict, label: str) -> str | None:
+    m = {c: r.metrics for c, r in runs.items()}
+    paper = [c for c in ("pid", "fuzzy_pd", "fuzzy_smc") if c in m]
+    if len(paper) < 3:
+        return None
+    acq = {c: m[c]["acquisition_time_s"] for c in paper}
+    rms = {c: m[c]["rms_pointing_error_mrad"] for c in paper}
+    turns = {c: m[c]["rms_error_at_turns_mrad"] for c in paper}
+
+    def fmt(d, u):
+        return ", ".join(f"{c} {v:.3g} {u}" if v is not None else f"{c} n/a" for c, v in d.items())
+
+    def pick(d, fn):
+        ok = [c for c in d if d[c] is not None]
+        return fn(ok, key=lambda c: d[c]) if ok else None
+
+    fastest, poorest, best_turn = pick(acq, min), pick(rms, max), pick(turns, min)
+
+    def verdict(got, want):
+        return "holds" if got == want else "does not hold"
+
+    return (
+        f"The paper's claim (§10: PID poorest, fuzzy PD fastest, fuzzy sliding mode most accurate when the "
+        f"intruder turns), {label}: acquisition {fmt(acq, 's')}; RMS pointing error after acquisition "
+        f"{fmt(rms, 'mrad')}; RMS error within 1 s of the turns {fmt(turns, 'mrad')}. PID poorest: "
+        f"{verdict(poorest, 'pid')} (poorest: {poorest}); fuzzy PD fastest: {verdict(fastest, 'fuzzy_pd')} "
+        f"(fastest: {fastest}); fuzzy sliding mode most accurate at the turns: {verdict(best_turn, 'fuzzy_smc')} "
+        f"(most accurate: {best_turn})."
+    )
+
+
 def findings(study: SentryStudy) -> list[str]:
     """Plain-language findings measured by the study (each sentence quotes its numbers)."""
     out = []
+    for vname, label in (("walking", "walking intruder"), ("running", "running intruder (5 m/s)")):
+        if vname in study.runs:
+            claim = _paper_claim(study.runs[vname], label)
+            if claim:
+                out.append(claim)
     w = study.runs.get("walking")
     if w:
         m = {c: r.metrics for c, r in w.items()}
-        paper = [c for c in ("pid", "fuzzy_pd", "fuzzy_smc") if c in m]
-        if paper:
-            acq = {c: m[c]["acquisition_time_s"] for c in paper}
-            rms = {c: m[c]["rms_pointing_error_mrad"] for c in paper}
-            turns = {c: m[c]["rms_error_at_turns_mrad"] for c in paper}
-            fmt = lambda d, u: ", ".join(f"{c} {v:.3g} {u}" if v is not None else f"{c} n/a" for c, v in d.items())  # noqa: E731
-            fastest = min((c for c in acq if acq[c] is not None), key=lambda c: acq[c], default=None)
-            poorest = max((c for c in rms if rms[c] is not None), key=lambda c: rms[c], default=None)
-            best_turn = min((c for c in turns if turns[c] is not None), key=lambda c: turns[c], default=None)
-            out.append(
-                "Paper's claim (§10: PID poorest, fuzzy PD fastest, fuzzy sliding mode most accurate when the "
-                f"intruder turns), walking intruder: acquisition {fmt(acq, 's')}; RMS pointing error after "
-                f"acquisition {fmt(rms, 'mrad')}; RMS error within 1 s of the turns {fmt(turns, 'mrad')}. "
-                f"Fastest: {fastest} (paper: fuzzy_pd) - {'holds' if fastest == 'fuzzy_pd' else 'does not hold'}; "
-                f"poorest: {poorest} (paper: pid) - {'holds' if poorest == 'pid' else 'does not hold'}; "
-                f"most accurate at the turns: {best_turn} (paper: fuzzy_smc) - "
-                f"{'holds' if best_turn == 'fuzzy_smc' else 'does not hold'}."
-            )
         quick = {k: x for k, x in w.items() if (x.metrics.get("acquisition_time_s") or 1e9) < 1.0}
         c, v = _best(quick, "rms_pointing_error_mrad")
         if c:
@@ -130,12 +150,20 @@ def findings(study: SentryStudy) -> list[str]:
                        f"Plant masses off by 20 % ({var}): computed torque did not acquire.")
     pr = study.runs.get("paper_roll")
     if pr and w:
-        worst_p = max((x.metrics["peak_leg_speed_m_s"] for x in pr.values()), default=0.0)
-        worst_w = max((x.metrics["peak_leg_speed_m_s"] for x in w.values()), default=0.0)
+        from ..workspace.metrics import jacobian_measures
+
+        design = sentry_design()
+        any_w, any_p = next(iter(w.values())), next(iter(pr.values()))
+        ic_w = jacobian_measures(design, any_w.reference.q[1000:])[1]
+        ic_p = jacobian_measures(design, any_p.reference.q[1000:])[1]
+        rms_w = min(x.metrics["rms_pointing_error_mrad"] or 1e9 for x in w.values())
+        rms_p = min(x.metrics["rms_pointing_error_mrad"] or 1e9 for x in pr.values())
         out.append(
-            "The free roll: every roll crosses the singular surface between Tab. 2 points 3 and 5 (det J changes "
-            "sign there for any roll with delta = 0), so the schedule cannot avoid it, only cross it briskly and "
-            f"keep the legs off their stroke ends; peak leg speed {worst_w:.3g} m/s with the schedule against "
-            f"{worst_p:.3g} m/s with the paper's constant 0.01 rad."
+            "The free roll: with delta = 0 every roll crosses the singular surface between Tab. 2 points 3 and 5 "
+            "(det J changes sign there whatever the roll), so no schedule avoids it; the schedule keeps the "
+            f"Jacobian better conditioned elsewhere (median inverse condition number along the path after 1 s: "
+            f"{np.median(ic_w):.3g} with the schedule, {np.median(ic_p):.3g} with the paper's 0.01 rad) and the "
+            f"legs off their stroke ends; best RMS pointing error {rms_w:.3g} mrad with the schedule, "
+            f"{rms_p:.3g} mrad with 0.01 rad."
         )
     return out

@@ -1,0 +1,314 @@
+"""The ``parawrist sentry`` command (paper §9, Tab. 2): outputs, units, report, errors, determinism.
+
+Runs in-process through ``parawrist.cli.main`` once the command is registered there, else through a
+parser built with :func:`parawrist.sentry.cli.add_parser` (same namespace, same ``run``).  The end-to-end
+run uses the walking variant only (every controller, figures on); the other runs use the short running
+variant (15.5 s of path) with one controller.
+"""
+
+import argparse
+import base64
+import contextlib
+import html
+import io
+import json
+import math
+import os
+import re
+
+import numpy as np
+import pytest
+
+import parawrist as pw
+from parawrist.control.controllers import CONTROLLERS
+from parawrist.sentry import cli as scli
+from parawrist.sentry.path import tab2_path
+from parawrist.sentry.scenario import Scenario, run_scenario, sentry_design
+
+HEADER = ("t,roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,tau_1,tau_2,tau_3,leg_1,leg_2,leg_3,"
+          "ref_roll,ref_pitch,ref_yaw,target_x,target_y,pointing_error")
+COL = {name: j for j, name in enumerate(HEADER.split(","))}
+PNG = b"\x89PNG\r\n\x1a\n"
+METRICS_KEYS = {"scenario", "primary_variant", "controllers", "variants", "targets", "findings", "wall_s",
+                "csv_columns", "files"}
+FIGURES = ("fig6_pid.png", "fig8_ground_map.png", "fig9_fuzzy_pd.png", "fig11_fuzzy_smc.png",
+           "pointing_error.png", "variants.png")
+
+
+def _registered() -> bool:
+    from parawrist.cli import UsageError, build_parser
+
+    try:
+        build_parser().parse_args(["sentry", "--out", "x"])
+    except UsageError:
+        return False
+    return True
+
+
+REGISTERED = _registered()
+
+
+def sentry(argv):
+    """Run ``sentry ARGV --json``; return (status, parsed stdout or None, stderr)."""
+    argv = ["sentry", *argv, "--json"]
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        if REGISTERED:
+            from parawrist.cli import main
+
+            code = main(argv)
+        else:
+            ap = argparse.ArgumentParser()
+            scli.add_parser(ap.add_subparsers(dest="command"))
+            args = ap.parse_args(argv)
+            try:
+                res, _ = args.func(args)
+                print(json.dumps(res, allow_nan=False))
+                code = 0
+            except ValueError as exc:
+                print(json.dumps({"error": f"parawrist sentry: {exc}"}), file=err)
+                code = 2
+    text = out.getvalue()
+    return code, (json.loads(text) if code == 0 else text), err.getvalue()
+
+
+def load_csv(path):
+    with open(path, encoding="utf-8") as fh:
+        header = fh.readline().rstrip("\n")
+    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+
+
+@pytest.fixture(scope="module")
+def walking(tmp_path_factory):
+    """The real command end to end on the walking variant: every controller, figures on."""
+    out = tmp_path_factory.mktemp("sentry") / "out" / "sub"  # created by the command
+    code, res, err = sentry(["--out", str(out), "--variants", "walking"])
+    assert code == 0, err
+    assert err == ""  # stderr is not a terminal here: no progress
+    return out, res
+
+
+# ---------------------------------------------------------------------------- JSON and metrics.json
+def test_json_keys_and_metrics_file(walking):
+    out, res = walking
+    assert METRICS_KEYS <= set(res)
+    assert set(res["controllers"]) == set(CONTROLLERS)
+    assert set(res["variants"]) == {"walking"}
+    assert res["primary_variant"] == "walking"
+    for c, m in res["controllers"].items():
+        assert m == res["variants"]["walking"][c]
+        for key in ("acquisition_time_s", "rms_pointing_error_mrad", "rms_pointing_error_deg",
+                    "max_pointing_error_deg", "rms_error_at_turns_mrad", "fov_fraction", "peak_leg_force_N",
+                    "peak_leg_speed_m_s", "force_limit_respected", "speed_limit_respected",
+                    "worst_condition_number_after_acquisition", "status"):
+            assert key in m, (c, key)
+        assert m["status"] == "ok"
+    assert res["scenario"]["walking"] == Scenario().summary()
+    assert isinstance(res["findings"], list) and all(isinstance(f, str) for f in res["findings"])
+    assert res["csv_columns"]["pointing_error"] == "rad" and list(res["csv_columns"]) == HEADER.split(",")
+    # every file written exists, metrics.json is last, nothing staged is left behind
+    assert res["files"][-1] == str(out / "metrics.json")
+    assert all(os.path.isfile(f) for f in res["files"])
+    assert sorted(os.listdir(out)) == sorted(os.path.basename(f) for f in res["files"])
+    with open(out / "metrics.json", encoding="utf-8") as fh:
+        assert json.load(fh) == res  # the printed object is the file's content
+
+
+def test_csv_files_one_per_controller(walking):
+    out, res = walking
+    csvs = sorted(os.path.basename(f) for f in res["files"] if f.endswith(".csv"))
+    assert csvs == sorted(f"trajectory_{c}.csv" for c in CONTROLLERS)
+
+
+# ---------------------------------------------------------------------------- CSV columns and units
+@pytest.fixture(scope="module")
+def pid_csv(walking):
+    out, _ = walking
+    header, a = load_csv(out / "trajectory_pid.csv")
+    return header, a
+
+
+def test_csv_header_and_time_axis(pid_csv):
+    header, a = pid_csv
+    assert header == HEADER
+    assert a.shape[1] == 19
+    t = a[:, COL["t"]]
+    dt = 1e-3  # control period (Scenario.control_dt), s
+    np.testing.assert_allclose(np.diff(t), dt, rtol=0, atol=1e-9)
+    assert t[0] == 0.0
+    duration = tab2_path(1.4).duration  # 77.5 m at 1.4 m/s, s
+    assert a.shape[0] == math.floor(duration / dt) + 1
+    # SI: the path starts at Tab. 2 point 1 (m), the reference at the initial roll 0.01 rad
+    assert a[0, COL["target_x"]] == pytest.approx(30.8) and a[0, COL["target_y"]] == pytest.approx(20.8)
+    assert a[-1, COL["target_x"]] == pytest.approx(2.0, abs=2e-3) and a[-1, COL["target_y"]] == pytest.approx(-3.0, abs=3e-3)
+    assert a[0, COL["ref_roll"]] == pytest.approx(0.01) and a[0, COL["roll"]] == pytest.approx(0.01)
+
+
+def test_csv_pointing_error_is_the_barrel_line_of_sight_angle(pid_csv):
+    _, a = pid_csv
+    roll, pitch, yaw = a[:, COL["roll"]], a[:, COL["pitch"]], a[:, COL["yaw"]]
+    # barrel u = R e_x with R = Rz(yaw) Ry(pitch) Rx(roll) (CONVENTIONS.md)
+    u = np.stack([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), -np.sin(pitch)], axis=-1)
+    # line of sight from P (3 m) to the aim point 1.5 m above the target: (X, -Y, 1.5) in the base frame
+    los = np.stack([a[:, COL["target_x"]], -a[:, COL["target_y"]], np.full(a.shape[0], 1.5)], axis=-1)
+    ang = np.arctan2(np.linalg.norm(np.cross(u, los), axis=-1), np.sum(u * los, axis=-1))
+    np.testing.assert_allclose(a[:, COL["pointing_error"]], ang, rtol=0, atol=1e-8)
+    # rad, not deg or mrad: the start is off by the 34 deg (0.6 rad) slew, the tracking well under the FOV
+    assert a[0, COL["pointing_error"]] == pytest.approx(0.595, abs=0.01)
+    assert np.median(a[:, COL["pointing_error"]]) < math.radians(1.1)
+
+
+def test_csv_legs_are_the_ik_of_the_angles(pid_csv):
+    _, a = pid_csv
+    q = a[:, [COL["roll"], COL["pitch"], COL["yaw"]]]
+    legs = a[:, [COL["leg_1"], COL["leg_2"], COL["leg_3"]]]
+    np.testing.assert_allclose(legs, pw.ik(sentry_design(), q), rtol=0, atol=1e-8)
+    assert np.all((legs >= 0.17 - 1e-9) & (legs <= 0.33 + 1e-9))  # metres, inside the stroke
+
+
+def test_csv_matches_the_library_run_and_uses_the_held_command(pid_csv):
+    _, a = pid_csv
+    run = run_scenario("pid", Scenario())
+    cols = lambda *names: a[:, [COL[n] for n in names]]  # noqa: E731
+    np.testing.assert_allclose(cols("roll", "pitch", "yaw"), run.q, rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(cols("roll_rate", "pitch_rate", "yaw_rate"), run.qd, rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(cols("ref_roll", "ref_pitch", "ref_yaw"), run.reference.q, rtol=1e-8, atol=1e-12)
+    tau = cols("tau_1", "tau_2", "tau_3")
+    np.testing.assert_allclose(tau, run.cmd, rtol=1e-8, atol=1e-7)  # N, the command held until the next row
+    assert np.abs(tau).max() <= 100.0 + 1e-6  # the actuator limit
+    assert not np.allclose(run.cmd, run.tau, rtol=0, atol=1e-7)  # (not the mean applied force)
+
+
+# ---------------------------------------------------------------------------- figures and report
+def test_figures_are_png(walking):
+    out, res = walking
+    pngs = [f for f in res["files"] if f.endswith(".png")]
+    assert sorted(os.path.basename(f) for f in pngs) == sorted(FIGURES)
+    for f in pngs:
+        with open(f, "rb") as fh:
+            data = fh.read()
+        assert data.startswith(PNG) and len(data) > 10_000, f
+
+
+def test_report_is_self_contained(walking):
+    out, res = walking
+    with open(out / "report.html", encoding="utf-8") as fh:
+        page = fh.read()
+    assert page.startswith("<!DOCTYPE html>") and page.rstrip().endswith("</html>")
+    assert not re.search(r"""(src|href)\s*=\s*["']?\s*(https?:|//)""", page, re.I)
+    text = re.sub(r"base64,[A-Za-z0-9+/=]+", "base64,", page).lower()  # the markup, without the image data
+    assert "http" not in text and "<link" not in text and "<script" not in text and "url(" not in text
+    imgs = re.findall(r'<img[^>]*src="([^"]+)"', page)
+    assert len(imgs) == len(FIGURES)
+    for src in imgs:
+        assert src.startswith("data:image/png;base64,")
+        assert base64.b64decode(src.split(",", 1)[1]).startswith(PNG)
+    # the metrics table: every controller with its RMS pointing error as printed in metrics.json
+    assert "acquisition (s)" in page and "RMS after acq. (mrad)" in page
+    for c, m in res["controllers"].items():
+        assert f'<td class="l">{c}</td><td>{m["acquisition_time_s"]:.3f}</td>' in page
+        assert f"<td>{m['rms_pointing_error_mrad']:.3g}</td>" in page
+    assert "Targets" in page and ("PASS" in page or "FAIL" in page)
+    assert "How the controllers were tuned" in page
+    assert res["findings"] and all(html.escape(f, quote=True) in page for f in res["findings"])
+
+
+# ---------------------------------------------------------------------------- errors
+@pytest.mark.parametrize("argv, option", [
+    (["--variants", "walking", "sprinting"], "--variants"),
+    (["--controllers", "pid", "lqr"], "--controllers"),
+])
+def test_unknown_names_are_errors(tmp_path, argv, option):
+    out = tmp_path / "never"
+    code, stdout, err = sentry(["--out", str(out), *argv])
+    assert code == 2 and stdout == ""
+    lines = err.splitlines()
+    assert len(lines) == 1 and "Traceback" not in err
+    msg = json.loads(lines[0])["error"]
+    assert option in msg and ("sprinting" in msg or "lqr" in msg)
+    assert not out.exists()  # nothing created for a bad option
+    with pytest.raises(ValueError, match=option):
+        scli.run(argparse.Namespace(out=str(out), variants=argv[1:] if option == "--variants" else None,
+                                    controllers=argv[1:] if option == "--controllers" else None))
+
+
+def test_out_not_writable_is_an_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    code, stdout, err = sentry(["--out", str(blocker / "out"), "--variants", "running", "--controllers", "pid"])
+    assert code == 2 and stdout == ""
+    assert "--out" in json.loads(err.splitlines()[0])["error"]
+    with pytest.raises(ValueError, match="--out"):
+        scli.run(argparse.Namespace(out=str(blocker)))
+
+
+def test_failure_leaves_nothing_half_written(tmp_path, monkeypatch):
+    from parawrist.report import sentry as rep
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(rep, "write_html_report", boom)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("x")
+    with pytest.raises(RuntimeError, match="disk full"):
+        scli.run(argparse.Namespace(out=str(out), variants=["running"], controllers=["pid"], figures=False))
+    assert os.listdir(out) == ["keep.txt"]  # the CSV already made was staged, never moved in
+
+
+# ---------------------------------------------------------------------------- determinism, progress, options
+def test_two_runs_give_identical_csv_bytes(tmp_path):
+    args = ["--variants", "running", "--controllers", "pid", "fuzzy_smc", "--no-figures"]
+    code1, r1, err1 = sentry(["--out", str(tmp_path / "a"), *args, "--progress"])
+    code2, r2, err2 = sentry(["--out", str(tmp_path / "b"), *args])
+    assert code1 == code2 == 0
+    # progress: one line per run on stderr with --progress, nothing otherwise (stderr is not a terminal)
+    assert [ln.split()[1:3] for ln in err1.splitlines()] == [["1/2", "running/pid"], ["2/2", "running/fuzzy_smc"]]
+    assert err2 == ""
+    for name in ("trajectory_running_pid.csv", "trajectory_running_fuzzy_smc.csv"):
+        with open(tmp_path / "a" / name, "rb") as fa, open(tmp_path / "b" / name, "rb") as fb:
+            da, db = fa.read(), fb.read()
+        assert da == db and da.startswith(HEADER.encode() + b"\n")
+    # no walking variant: `controllers` reports the first variant run; no figures drawn
+    assert r1["primary_variant"] == "running" and set(r1["controllers"]) == {"pid", "fuzzy_smc"}
+    assert not [f for f in r1["files"] if f.endswith(".png")]
+    assert os.path.isfile(tmp_path / "a" / "report.html")
+    assert r1["variants"] == r2["variants"]
+    _, a = load_csv(tmp_path / "a" / "trajectory_running_pid.csv")
+    assert a.shape[0] == math.floor(tab2_path(5.0).duration / 1e-3) + 1
+
+
+# ---------------------------------------------------------------------------- targets from the numbers
+def test_targets_pass_and_fail_from_the_metrics():
+    from types import SimpleNamespace
+
+    from parawrist.report.sentry import targets
+    from parawrist.sentry.study import SentryStudy
+
+    def run(rms_deg, acq, force=True, speed=True):
+        return SimpleNamespace(metrics={
+            "rms_pointing_error_deg": rms_deg, "rms_pointing_error_mrad": None if rms_deg is None else
+            1e3 * math.radians(rms_deg), "acquisition_time_s": acq, "force_limit_respected": force,
+            "speed_limit_respected": speed})
+
+    runs = {
+        # the fastest-acquiring accurate controller is "b": "a" is more accurate but acquires too late
+        "walking": {"a": run(0.01, 1.5), "b": run(0.08, 0.6), "c": run(None, None)},
+        "running": {"a": run(0.2, 1.5), "b": run(0.6, 0.6), "c": run(None, None)},
+        "noisy_fixes": {"a": run(0.3, 0.5), "b": run(0.3, 0.5, speed=False), "c": run(None, None)},
+        "paper_roll": {"a": run(0.3, 0.5, force=False), "b": run(0.3, 0.5, force=False), "c": run(0.3, 0.5)},
+    }
+    variants = {"walking": Scenario(), "running": Scenario(speed=5.0), "noisy_fixes": Scenario(noise=0.2),
+                "paper_roll": Scenario(roll=0.01)}
+    tg = targets(SentryStudy(runs, {}, {}, variants))
+    assert tg["walking_rms"]["controller"] == "b" and tg["walking_rms"]["passed"] is True   # 0.08 <= 0.1 deg
+    assert tg["running_rms"]["controller"] == "b" and tg["running_rms"]["passed"] is False  # 0.6 > 0.5 deg
+    assert tg["acquisition"]["measured"] == 0.6 and tg["acquisition"]["passed"] is True     # 0.6 < 1 s
+    # limits: judged where the device uses its roll schedule (not paper_roll), listed everywhere
+    assert tg["limits"]["passed"] is False and tg["limits"]["measured"]["runs_exceeding"] == ["noisy_fixes"]
+    assert tg["limits"]["variant"] == ["walking", "running", "noisy_fixes"]
+    assert tg["limits"]["all_runs_exceeding"] == ["noisy_fixes/b", "paper_roll/a", "paper_roll/b"]
+    # a variant not run: not judged
+    tg = targets(SentryStudy({"walking": runs["walking"]}, {}, {}, {"walking": Scenario()}))
+    assert tg["running_rms"]["passed"] is None and tg["limits"]["passed"] is True
