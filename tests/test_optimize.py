@@ -17,7 +17,7 @@ import pytest
 
 import parawrist as pw
 from parawrist.optimize import (
-    INVALID_FITNESS, Bounds, Evaluator, Weights, delta_finding, fitness, fitness_array, fitness_from_ranges,
+    INVALID_FITNESS, Evaluator, Weights, delta_finding, fitness, fitness_array, fitness_from_ranges,
     non_dominated, nsga2, objectives_array, paper_ga,
 )
 from parawrist.optimize.cli import add_parser, run

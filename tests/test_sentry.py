@@ -133,3 +133,13 @@ def test_walking_targets(design):
         assert m["acquisition_time_s"] < 1.0
         assert m["rms_pointing_error_deg"] < 0.1
         assert m["force_limit_respected"] and m["speed_limit_respected"]
+
+
+def test_bandwidth_search_picks_the_best_admissible():
+    from parawrist.sentry.tuning import tune_bandwidth
+
+    scan = tune_bandwidth("pid", omegas=(10.0, 40.0))
+    # 10 rad/s is too slow to acquire within 1 s; 40 rad/s is admissible and chosen
+    assert not np.isfinite(scan.rms_mrad[0]) and np.isfinite(scan.rms_mrad[1]) and scan.best == 40.0
+    with pytest.raises(ValueError, match="omegas"):
+        tune_bandwidth("pid", omegas=(-1.0,))

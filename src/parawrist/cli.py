@@ -18,10 +18,11 @@ import json
 import math
 import re
 import sys
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
+from ._jsonable import plain as _plain
 from . import __version__
 from .design import FIG2_LEGS, Design
 from .errors import ParawristError
@@ -158,22 +159,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # ---------------------------------------------------------------------------- output helpers
-def _plain(x: Any) -> Any:
-    """``x`` with numpy values turned into Python ones and non-finite floats into None."""
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _plain(x.tolist())
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    return x
 
 
 def _deg(q) -> list:

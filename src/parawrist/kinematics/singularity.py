@@ -426,7 +426,6 @@ def find_singularities(
         A = np.abs(D)
         pad = np.pad(A, 1, mode="constant", constant_values=np.inf)
         is_min = ~zero & ~crossed
-        c = (slice(1, -1),) * 3
         for ax in range(3):
             for sh in (-1, 1):
                 nb = [slice(1, -1)] * 3

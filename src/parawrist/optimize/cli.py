@@ -24,6 +24,7 @@ import sys
 import tempfile
 
 import numpy as np
+from .._jsonable import plain as _plain
 
 __all__ = ["add_parser", "run", "cmd_optimize", "atomic_write_text", "METHODS"]
 
@@ -121,21 +122,6 @@ def _csv_text(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def _plain(x):
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _plain(x.tolist())
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    return x
 
 
 # ---------------------------------------------------------------------------- run

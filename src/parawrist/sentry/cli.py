@@ -34,16 +34,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import shutil
 import sys
 import tempfile
 import time
-from typing import Any
 
-import numpy as np
 
+from .._jsonable import plain as _plain
 from ..control.controllers import CONTROLLERS
 from .study import VARIANTS, findings, run_study
 
@@ -122,22 +120,6 @@ def _check(args):
 
 
 # ---------------------------------------------------------------------------- output helpers
-def _plain(x: Any) -> Any:
-    """JSON-ready copy: numpy scalars and arrays to Python, tuples to lists, non-finite floats to None."""
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _plain(x.tolist())
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    return x
 
 
 def _csv_name(variant: str, controller: str) -> str:

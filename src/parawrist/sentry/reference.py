@@ -125,27 +125,6 @@ def kalman_track(fix_t, fix_xy, t, *, sigma: float = 0.2, accel_psd: float = 0.5
     return KalmanTrack(t, pos, vel, cov)
 
 
-def _aim_rates(xy, vxy, mount_height, target_height):
-    """Pitch and yaw rates (and accelerations, at constant target velocity) by the chain rule."""
-    h = 1e-4
-
-    def py(x, y):
-        q = aim_angles(x, y, mount_height=mount_height, target_height=target_height, roll=0.0)
-        return q[..., 1:]
-
-    x, y = xy[:, 0], xy[:, 1]
-    gx = (py(x + h, y) - py(x - h, y)) / (2 * h)
-    gy = (py(x, y + h) - py(x, y - h)) / (2 * h)
-    rate = gx * vxy[:, :1] + gy * vxy[:, 1:]
-    vx, vy = vxy[:, :1], vxy[:, 1:]
-    # second derivative along the (straight) motion: d^2/ds^2 of the angles times speed^2
-    p0 = py(x, y)
-    pp = py(x + h * vx[:, 0], y + h * vy[:, 0])
-    pm = py(x - h * vx[:, 0], y - h * vy[:, 0])
-    acc = (pp - 2 * p0 + pm) / h**2
-    return rate, acc
-
-
 def roll_schedule(design: Design, pitch, yaw, *, roll_max: float = 0.6, n_roll: int = 61, rate_weight: float = 30.0,
                   decimate: int = 50, stroke_margin: float = 0.02, smooth_samples: float = 4.0) -> np.ndarray:
     """A roll angle along an aim sequence that keeps the Jacobian far from singular (beyond the paper).
@@ -297,11 +276,12 @@ def aim_reference(design: Design, path: IntruderPath, dt: float, *, roll="schedu
     n = int(np.floor(path.duration / dt)) + 1
     t = np.arange(n) * dt
     true_xy = path.position(t)
+    # The aim angles' rates come from the shaping filter (differences of the aimed angles), so
+    # with noisy fixes the filter's velocity estimate enters through the predicted positions.
     if fixes is None:
-        xy, vxy = true_xy, path.velocity(t)
+        xy = true_xy
     else:
-        kt = kalman_track(fixes[0], fixes[1], t, **(kalman or {}))
-        xy, vxy = kt.position, kt.velocity
+        xy = kalman_track(fixes[0], fixes[1], t, **(kalman or {})).position
     q_aim = aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=target_height, roll=0.0)
     q_aim[:, 2] = np.unwrap(q_aim[:, 2])
     if isinstance(roll, str):

@@ -21,7 +21,6 @@ from ..sim.integrate import control_substeps
 from ..control.controllers import CONTROLLERS, tuned
 from ..design import Design
 from ..dynamics.bodies import mass_model
-from ..errors import UnreachableError
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
 from ..workspace.metrics import jacobian_measures

@@ -25,10 +25,10 @@ import math
 import os
 import sys
 import tempfile
-from typing import Any
 
 import numpy as np
 
+from .._jsonable import plain as _plain
 from ..design import Design
 from .maps import EulerGrid, workspace_map
 from .metrics import workspace_metrics
@@ -123,22 +123,6 @@ def _check(args) -> tuple[str, float, str, int | None, bool, bool]:
     return name, step_deg, out, workers, bool(getattr(args, "compare", False)), bool(getattr(args, "svg", False))
 
 
-def _plain(x: Any) -> Any:
-    """JSON-ready copy: numpy scalars and arrays to Python, tuples to lists, non-finite floats to None."""
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _plain(x.tolist())
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    return x
 
 
 def _umask() -> int:

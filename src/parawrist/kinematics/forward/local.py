@@ -11,7 +11,6 @@ modes is taken (:mod:`.polynomial`).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
