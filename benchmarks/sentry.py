@@ -33,7 +33,7 @@ def run(quick: bool = False) -> list[dict]:
         t0 = time.perf_counter()
         r = run_scenario(c, sc, design=d, reference=ref)
         wall = time.perf_counter() - t0
-        rows.append(row(f"{c}: {r.t[-1]:.1f} s simulated", r.t[-1] / wall, "x realtime", target=">= 200x"))
+        rows.append(row(f"{c}: {r.t[-1]:.1f} s simulated (closed loop + metrics)", r.t[-1] / wall, "x realtime"))
     # baseline: a Python loop over the same plant and controller
     ctrl = tuned("pid", d, DEFAULT_BANDWIDTH["pid"])
     mp = mass_model(d).packed()

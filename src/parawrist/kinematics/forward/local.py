@@ -40,11 +40,11 @@ def _fk_single(design: Design, legs, guess, o: NewtonOptions):
     Returns None (use the checked, batched path, which also raises the errors) unless
     both are 3-vectors, the compiled kernel accepts them and the local solve converges.
     """
-    if type(legs) is not np.ndarray or legs.dtype != np.float64:
+    if type(legs) is not np.ndarray or legs.dtype is not _F64:
         legs = np.asarray(legs, dtype=np.float64) if _plain(legs) else None
     if guess is None:
         guess = _HOME
-    elif type(guess) is not np.ndarray or guess.dtype != np.float64:
+    elif type(guess) is not np.ndarray or guess.dtype is not _F64:
         guess = np.asarray(guess, dtype=np.float64) if _plain(guess) else None
     if legs is None or guess is None or legs.shape != (3,) or guess.shape != (3,):
         return None
@@ -58,6 +58,7 @@ def _fk_single(design: Design, legs, guess, o: NewtonOptions):
 
 _HOME = np.zeros(3)
 _HOME.setflags(write=False)
+_F64 = np.dtype(np.float64)
 
 
 def _plain(x) -> bool:

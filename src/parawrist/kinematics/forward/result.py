@@ -93,8 +93,8 @@ class FKResult:
         (``converged`` and ``fallback`` NumPy booleans, ``iterations`` int, ``residual`` float).
         """
         self = object.__new__(cls)
-        self.__dict__.update(q=q, converged=np.True_, iterations=iterations, residual=residual,
-                             fallback=np.False_, reason="converged")
+        object.__setattr__(self, "__dict__", {"q": q, "converged": np.True_, "iterations": iterations,
+                                              "residual": residual, "fallback": np.False_, "reason": "converged"})
         return self
 
 
