@@ -305,10 +305,10 @@ def test_targets_pass_and_fail_from_the_metrics():
     assert tg["walking_rms"]["controller"] == "b" and tg["walking_rms"]["passed"] is True   # 0.08 <= 0.1 deg
     assert tg["running_rms"]["controller"] == "b" and tg["running_rms"]["passed"] is False  # 0.6 > 0.5 deg
     assert tg["acquisition"]["measured"] == 0.6 and tg["acquisition"]["passed"] is True     # 0.6 < 1 s
-    # limits: judged where the device uses its roll schedule (not paper_roll), listed everywhere
-    assert tg["limits"]["passed"] is False and tg["limits"]["measured"]["runs_exceeding"] == ["noisy_fixes"]
-    assert tg["limits"]["variant"] == ["walking", "running", "noisy_fixes"]
-    assert tg["limits"]["all_runs_exceeding"] == ["noisy_fixes/b", "paper_roll/a", "paper_roll/b"]
+    # limits: every controller in every variant
+    assert tg["limits"]["passed"] is False
+    assert tg["limits"]["measured"]["runs_exceeding"] == ["noisy_fixes/b", "paper_roll/a", "paper_roll/b"]
+    assert tg["limits"]["variant"] == ["walking", "running", "noisy_fixes", "paper_roll"]
     # a variant not run: not judged
     tg = targets(SentryStudy({"walking": runs["walking"]}, {}, {}, {"walking": Scenario()}))
     assert tg["running_rms"]["passed"] is None and tg["limits"]["passed"] is True

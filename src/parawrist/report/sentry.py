@@ -72,8 +72,8 @@ TARGETS = {
                     0.5, "deg"),
     "acquisition": ("best controller, walking intruder: acquisition time (error inside the 1.1 deg FOV "
                     "for 0.5 s)", 1.0, "s"),
-    "limits": ("best controller, every variant run with the device's roll schedule: actuator force (100 N) "
-               "and speed (0.5 m/s) limits never exceeded", None, ""),
+    "limits": ("every controller in every variant: actuator force (100 N) and speed (0.5 m/s) limits never "
+               "exceeded", None, ""),
 }
 
 #: Colours of the controllers in every figure.
@@ -413,8 +413,8 @@ def targets(study) -> dict:
     """The sentry's targets (:data:`TARGETS`) measured on the study: key -> dict.
 
     Each entry: ``description``, ``threshold`` and ``unit``, ``controller`` (the best one, see
-    :func:`best_controller`), ``variant`` (for ``limits`` the list of variants judged: those with the
-    device's roll schedule), ``measured`` (None when not measured) and ``passed`` (True, False, or
+    :func:`best_controller`), ``variant`` (for ``limits`` the list of variants judged: all of them),
+    ``measured`` (None when not measured) and ``passed`` (True, False, or
     None when the variant was not run).  ``limits`` also lists ``all_runs_exceeding`` ("variant/controller").
     """
     out = {}
@@ -436,19 +436,12 @@ def targets(study) -> dict:
     out["running_rms"] = entry("running_rms", "running", br, v, None if not r else (v is not None and v <= 0.5))
     v = m.get("acquisition_time_s")
     out["acquisition"] = entry("acquisition", "walking", bw, v, None if not w else (v is not None and v < 1.0))
-    # judged on the device's own configuration (roll schedule); variants that change it (paper_roll:
-    # the paper's constant roll, shown for comparison) are listed, not judged
-    judged = [vn for vn, sc in study.variants.items() if vn in study.runs and sc.roll == "schedule"]
-    if bw:
-        bad = [vn for vn in judged if bw in study.runs[vn]
-               and not (study.runs[vn][bw].metrics.get("force_limit_respected", False)
-                        and study.runs[vn][bw].metrics.get("speed_limit_respected", False))]
-        e = entry("limits", judged, bw, {"runs_exceeding": bad}, not bad)
-    else:
-        e = entry("limits", judged, None, None, None)
-    e["all_runs_exceeding"] = [f"{vn}/{c}" for vn, runs in study.runs.items() for c, x in runs.items()
-                               if not (x.metrics.get("force_limit_respected", False)
-                                       and x.metrics.get("speed_limit_respected", False))]
+    judged = [vn for vn in study.variants if vn in study.runs]
+    exceeding = [f"{vn}/{c}" for vn, runs in study.runs.items() for c, x in runs.items()
+                 if not (x.metrics.get("force_limit_respected", False)
+                         and x.metrics.get("speed_limit_respected", False))]
+    e = entry("limits", judged, bw, {"runs_exceeding": exceeding}, not exceeding if study.runs else None)
+    e["all_runs_exceeding"] = exceeding
     out["limits"] = e
     return out
 
