@@ -52,6 +52,7 @@ def run(quick: bool = False) -> list[dict]:
     rows.append(row("RK4 step, compiled full model (exact loop closure)", t_ours * 1e6, "us/step"))
     try:
         import mujoco
+
         from parawrist.dynamics.mjcf import mujoco_state
 
         m = mujoco.MjModel.from_xml_string(pw.to_mjcf(d, timestep=dt, integrator="RK4"))

@@ -13,7 +13,12 @@ import warnings
 import numba as nb
 import numpy as np
 
-from parawrist.control.fuzzy import fis_eval1, fis_eval2, fuzzy_pd_system, fuzzy_smc_system
+from parawrist.control.fuzzy import (
+    fis_eval1,
+    fis_eval2,
+    fuzzy_pd_system,
+    fuzzy_smc_system,
+)
 
 from ._util import best_time, row
 

@@ -13,7 +13,13 @@ import time
 import numpy as np
 
 import parawrist as pw
-from parawrist.optimize import Evaluator, fitness, fitness_array, objectives_array, paper_ga
+from parawrist.optimize import (
+    Evaluator,
+    fitness,
+    fitness_array,
+    objectives_array,
+    paper_ga,
+)
 
 from ._util import best_time, row
 

@@ -15,7 +15,13 @@ import numpy as np
 from parawrist.control import CONTROLLERS, tuned
 from parawrist.dynamics import _kernels as dk
 from parawrist.dynamics import mass_model
-from parawrist.sentry.scenario import DEFAULT_BANDWIDTH, Scenario, build_reference, run_scenario, sentry_design
+from parawrist.sentry.scenario import (
+    DEFAULT_BANDWIDTH,
+    Scenario,
+    build_reference,
+    run_scenario,
+    sentry_design,
+)
 from parawrist.sentry.study import run_study
 
 from ._util import row

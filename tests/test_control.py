@@ -6,7 +6,16 @@ import numpy as np
 import pytest
 
 import parawrist as pw
-from parawrist.control import CONTROLLERS, PID, ComputedTorque, FuzzyPD, FuzzySMC, LegServo, closed_loop, tuned
+from parawrist.control import (
+    CONTROLLERS,
+    PID,
+    ComputedTorque,
+    FuzzyPD,
+    FuzzySMC,
+    LegServo,
+    closed_loop,
+    tuned,
+)
 from parawrist.sentry.scenario import sentry_design
 
 DT = 1e-3
@@ -45,7 +54,7 @@ def test_tracks_a_step(design, name):
     assert r.status == 0
     final = np.abs(r.q[-300:] - target).max()
     assert final < math.radians(0.15 if name in ("fuzzy_pd", "fuzzy_smc") else 0.05), np.degrees(final)
-    assert np.abs(r.tau).max() <= design.max_force + 1e-9
+    assert np.abs(r.tau).max() <= design.max_force
     speeds = np.abs(np.einsum("nij,nj->ni", pw.jacobian_euler(design, r.q), r.qd))
     assert speeds.max() <= design.max_speed
 
@@ -69,7 +78,7 @@ def test_saturation_and_anti_windup(design):
     overshoot = (r.q[:, 2] - target[2]).max()
     assert overshoot < 0.25 * math.radians(20.0)
     assert abs(r.q[-1, 2] - target[2]) < math.radians(0.01)
-    assert np.abs(r.cmd).max() <= design.max_force + 1e-12
+    assert np.abs(r.cmd).max() <= design.max_force
 
 
 def test_python_step_equals_compiled_loop(design):

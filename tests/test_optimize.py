@@ -17,8 +17,17 @@ import pytest
 
 import parawrist as pw
 from parawrist.optimize import (
-    INVALID_FITNESS, Evaluator, Weights, delta_finding, fitness, fitness_array, fitness_from_ranges,
-    non_dominated, nsga2, objectives_array, paper_ga,
+    INVALID_FITNESS,
+    Evaluator,
+    Weights,
+    delta_finding,
+    fitness,
+    fitness_array,
+    fitness_from_ranges,
+    non_dominated,
+    nsga2,
+    objectives_array,
+    paper_ga,
 )
 from parawrist.optimize.cli import add_parser, run
 

@@ -7,10 +7,22 @@ import pytest
 
 import parawrist as pw
 from parawrist.sentry.path import tab2_path
-from parawrist.sentry.reference import (AimReference, kalman_track, noisy_fixes, roll_schedule,
-                                        shape_reference)
-from parawrist.sentry.scenario import (FOV_HALF_ANGLE, Scenario, ScenarioRun, build_reference, run_scenario,
-                                       scenario_metrics, sentry_design)
+from parawrist.sentry.reference import (
+    AimReference,
+    kalman_track,
+    noisy_fixes,
+    roll_schedule,
+    shape_reference,
+)
+from parawrist.sentry.scenario import (
+    FOV_HALF_ANGLE,
+    Scenario,
+    ScenarioRun,
+    build_reference,
+    run_scenario,
+    scenario_metrics,
+    sentry_design,
+)
 
 
 @pytest.fixture(scope="module")

@@ -23,7 +23,12 @@ from parawrist.workspace.metrics import (
     singularity_distance,
     workspace_metrics,
 )
-from parawrist.workspace.study import compare_designs, finding_text, paper_designs, stroke_sensitivity
+from parawrist.workspace.study import (
+    compare_designs,
+    finding_text,
+    paper_designs,
+    stroke_sensitivity,
+)
 
 STEP = math.radians(6.0)
 PRESETS = ("paper-initial", "paper-optimized")

@@ -18,12 +18,13 @@ import json
 import math
 import re
 import sys
+import warnings
 from typing import Sequence
 
 import numpy as np
 
-from ._jsonable import plain as _plain
 from . import __version__
+from ._jsonable import plain as _plain
 from .design import FIG2_LEGS, Design
 from .errors import ParawristError
 from .kinematics import (
@@ -148,9 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_json(p)
     p.set_defaults(func=cmd_demo)
     from .optimize.cli import add_parser as _add_optimize
-    from .workspace.cli import add_parser as _add_workspace
-
     from .sentry.cli import add_parser as _add_sentry
+    from .workspace.cli import add_parser as _add_workspace
 
     _add_workspace(sub)
     _add_optimize(sub)
@@ -358,10 +358,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0
     as_json = bool(getattr(args, "json", False))
     try:
-        out, lines = args.func(args)
+        # one line on stderr on failure, so numerical warnings are not printed (the library raises instead)
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            out, lines = args.func(args)
         text = json.dumps(_plain(out), allow_nan=False) if as_json else "\n".join(lines)
-    except (ValueError, ParawristError) as exc:
+    except (ValueError, ParawristError, np.linalg.LinAlgError) as exc:
         return _fail(f"{PROG} {args.command}", str(exc), as_json)
+    except OSError as exc:
+        return _fail(f"{PROG} {args.command}", f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "), as_json)
     print(text)
     return 0
 

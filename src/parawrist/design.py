@@ -106,6 +106,8 @@ class Design:
         # Normalise sequences to tuples of floats so the value stays hashable/immutable.
         for fname, n in (("stroke", 2), ("beta", 2), ("payload_com", 3), ("gravity", 3)):
             raw = getattr(self, fname)
+            if isinstance(raw, (str, bytes)) or any(isinstance(v, (bool, str, bytes)) for v in np.atleast_1d(raw)):
+                raise ValueError(f"{fname}: expected {n} numbers, got {raw!r}")
             try:
                 vals = tuple(float(v) for v in raw)
             except (TypeError, ValueError) as exc:
@@ -124,6 +126,8 @@ class Design:
         nonneg = ("cylinder_inner_radius", "piston_inner_radius", "payload_mass")
         for fname in positive + nonneg + ("delta",):
             raw = getattr(self, fname)
+            if isinstance(raw, (bool, str, bytes)):
+                raise ValueError(f"{fname}: expected a number, got {raw!r}")
             try:
                 v = float(raw)
             except (TypeError, ValueError) as exc:

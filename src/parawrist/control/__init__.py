@@ -1,7 +1,14 @@
 """Control (paper §9): sampled-data controllers with actuator limits and a compiled fuzzy engine."""
 
-from .controllers import CONTROLLERS, PID, ComputedTorque, FuzzyPD, FuzzySMC, LegServo, tuned
-from .loop import ClosedLoopResult, closed_loop
+from .controllers import (
+    CONTROLLERS,
+    PID,
+    ComputedTorque,
+    FuzzyPD,
+    FuzzySMC,
+    LegServo,
+    tuned,
+)
 from .fuzzy import (
     PD_LABELS,
     SMC_LABELS,
@@ -16,6 +23,7 @@ from .fuzzy import (
     rule_table,
     uniform_sets,
 )
+from .loop import ClosedLoopResult, closed_loop
 
 __all__ = [
     "ClosedLoopResult", "closed_loop",

@@ -27,7 +27,12 @@ import math
 import numba as nb
 import numpy as np
 
-from ..dynamics._kernels import euler_rate, euler_rate_dot_times, omega_dynamics, rk4_zoh
+from ..dynamics._kernels import (
+    euler_rate,
+    euler_rate_dot_times,
+    omega_dynamics,
+    rk4_zoh,
+)
 from ..kinematics._kernels import euler_to_matrix
 from ..sim._kernels import leg_lengths
 from .fuzzy import fis_eval1, fis_eval2
@@ -107,9 +112,8 @@ def _saturate(tau, fmax):
     m = max(abs(tau[0]), abs(tau[1]), abs(tau[2]))
     if m > fmax:
         s = fmax / m
-        tau[0] *= s
-        tau[1] *= s
-        tau[2] *= s
+        for i in range(3):
+            tau[i] = min(max(tau[i] * s, -fmax), fmax)  # the clip removes the last-ulp overshoot
         return True
     return False
 

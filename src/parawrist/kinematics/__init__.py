@@ -1,15 +1,38 @@
 """Kinematics of the 3-SPS-1S wrist: inverse (Eq. 1-2), Jacobian (Eq. 4-5), forward (§4)."""
 
 from .forward import (
-    AnnFK, GeometricResult, fk_ann, fk_geometric, train_ann, validate_ann,
+    AnnFK,
+    AssemblyModes,
+    FKResult,
+    GeometricResult,
+    NewtonOptions,
+    fk,
+    fk_all,
+    fk_all_batch,
+    fk_ann,
+    fk_geometric,
+    fk_track,
+    mode_polynomial,
+    train_ann,
+    validate_ann,
 )
-from .forward import AssemblyModes, FKResult, NewtonOptions, fk, fk_all, fk_track, fk_all_batch, mode_polynomial
 from .inverse import LegGeometry, ik, leg_geometry
+from .jacobian import (
+    inverse_condition,
+    jacobian,
+    jacobian_cond,
+    jacobian_det,
+    jacobian_euler,
+)
 from .singularity import (
-    SingularCurve, SingularSet, find_singularities, singular_curve, singular_line, singular_line_check,
+    SingularCurve,
+    SingularSet,
+    find_singularities,
+    singular_curve,
+    singular_line,
+    singular_line_check,
     singularity_measure,
 )
-from .jacobian import inverse_condition, jacobian, jacobian_cond, jacobian_det, jacobian_euler
 
 __all__ = [
     "AnnFK", "GeometricResult", "fk_ann", "fk_geometric", "train_ann", "validate_ann",

@@ -295,11 +295,11 @@ def fk_one_checked(legs, guess, geom, opt, q):
 
     ``geom`` (7, 3) = a, b, p; ``opt`` = [tol, max_iter, max_step, sing_tol, mu0].
     Writes the angles into ``q`` (3,) and returns ``(status, iterations, residual)``: status 0
-    converged, 1 not converged, -1 invalid input (non-finite guess or non-positive /
-    non-finite legs).
+    converged, 1 not converged, -1 input for the checked path (a guess beyond +-1e6 rad or
+    non-finite, non-positive or non-finite legs).
     """
     for i in range(3):
-        if not (legs[i] > 0.0 and legs[i] < np.inf and abs(guess[i]) < np.inf):
+        if not (legs[i] > 0.0 and legs[i] < np.inf and abs(guess[i]) <= 1e6):
             return -1, 0, 0.0
     W = np.empty((4, 3))
     R, target = W[0:3], W[3]

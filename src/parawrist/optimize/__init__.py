@@ -13,12 +13,27 @@ runs or a cluster is used; this package never imports matplotlib.
 from .bounds import GA_BOUNDS, NSGA2_BOUNDS, Bounds
 from .distributed import Evaluator, StderrProgress, evaluate
 from .fitness import (
-    INVALID_FITNESS, PAPER_DESIRED, PAPER_WEIGHTS, Desired, Weights, designs_from_array, fitness, fitness_array,
-    fitness_from_ranges, ranges_array, size_deviation,
+    INVALID_FITNESS,
+    PAPER_DESIRED,
+    PAPER_WEIGHTS,
+    Desired,
+    Weights,
+    designs_from_array,
+    fitness,
+    fitness_array,
+    fitness_from_ranges,
+    ranges_array,
+    size_deviation,
 )
 from .ga import GAResult, paper_ga
 from .multiobjective import (
-    OBJECTIVE_COLUMNS, ParetoResult, delta_finding, delta_study, non_dominated, nsga2, objectives_array,
+    OBJECTIVE_COLUMNS,
+    ParetoResult,
+    delta_finding,
+    delta_study,
+    non_dominated,
+    nsga2,
+    objectives_array,
 )
 
 __all__ = [

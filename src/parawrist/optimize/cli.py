@@ -24,6 +24,8 @@ import sys
 import tempfile
 
 import numpy as np
+
+from .._io import ensure_out_dir
 from .._jsonable import plain as _plain
 
 __all__ = ["add_parser", "run", "cmd_optimize", "atomic_write_text", "METHODS"]
@@ -149,8 +151,8 @@ def run(args) -> dict:
     ValueError
         Unknown method, pop size < 2, generations < 1, bad bounds, an unreachable scheduler, ...
     """
-    from .fitness import fitness as eq3_fitness
     from .distributed import Evaluator, StderrProgress
+    from .fitness import fitness as eq3_fitness
 
     method = getattr(args, "method", "ga")
     if method not in METHODS:
@@ -194,7 +196,7 @@ def run(args) -> dict:
         raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
     timeout = getattr(args, "connect_timeout", 10.0)
 
-    os.makedirs(out_dir, exist_ok=True)
+    out_dir = ensure_out_dir(out_dir)
     files: list[str] = []
     with Evaluator(workers, scheduler, connect_timeout=timeout) as ev:
         evaluation = {"mode": ev.mode, "workers": ev.n_workers, "scheduler": ev.address}
@@ -238,7 +240,9 @@ def run(args) -> dict:
             out["delta_finding"] = delta_finding(grid_step=res.grid_step)
             files.append(atomic_write_text(os.path.join(out_dir, "pareto.csv"), _csv_text(res.rows())))
             if getattr(args, "figure", True):
-                from ..report.pareto import plot_pareto  # the only plotting import, here in the CLI
+                from ..report.pareto import (
+                    plot_pareto,  # the only plotting import, here in the CLI
+                )
 
                 files.append(plot_pareto(res, os.path.join(out_dir, "pareto.png"), reference=out["reference"]))
     out["evaluation"] = evaluation

@@ -34,8 +34,17 @@ from ..design import Design
 from .bounds import Bounds
 from .distributed import Evaluator
 from .fitness import (
-    DEFAULT_REFINE_TOL, DEFAULT_STEP, INVALID_FITNESS, PAPER_DESIRED, PAPER_WEIGHTS, Desired, Weights,
-    default_base, fitness, fitness_array, ranges_array,
+    DEFAULT_REFINE_TOL,
+    DEFAULT_STEP,
+    INVALID_FITNESS,
+    PAPER_DESIRED,
+    PAPER_WEIGHTS,
+    Desired,
+    Weights,
+    default_base,
+    fitness,
+    fitness_array,
+    ranges_array,
 )
 
 __all__ = ["GAResult", "paper_ga", "DEFAULT_GENERATIONS", "DEFAULT_POP_SIZE"]
@@ -204,7 +213,11 @@ def paper_ga(*, seed: int = 0, pop_size: int = DEFAULT_POP_SIZE, generations: in
     if evaluator is not None and (workers is not None or scheduler is not None):
         raise ValueError("evaluator: give an evaluator or workers / scheduler, not both")
 
-    from pymoo.algorithms.soo.nonconvex.ga import GA, FitnessSurvival, comp_by_cv_and_fitness
+    from pymoo.algorithms.soo.nonconvex.ga import (
+        GA,
+        FitnessSurvival,
+        comp_by_cv_and_fitness,
+    )
     from pymoo.core.callback import Callback
     from pymoo.operators.crossover.sbx import SBX
     from pymoo.operators.mutation.pm import PM

@@ -43,7 +43,13 @@ from ..workspace.maps import EulerGrid, ranges_many, workspace_map
 from .bounds import Bounds
 from .distributed import Evaluator
 from .fitness import (
-    DEFAULT_REFINE_TOL, DEFAULT_STEP, PAPER_DESIRED, PAPER_WEIGHTS, Desired, default_base, fitness_from_ranges,
+    DEFAULT_REFINE_TOL,
+    DEFAULT_STEP,
+    PAPER_DESIRED,
+    PAPER_WEIGHTS,
+    Desired,
+    default_base,
+    fitness_from_ranges,
 )
 from .ga import _check_int, _check_seed, _readonly
 

@@ -40,7 +40,14 @@ from ..design import Design
 from ..kinematics.inverse import ik
 from ..rotations import rotation
 from ..sentry.path import tab2_path
-from ..sentry.scenario import DEFAULT_BANDWIDTH, FOV_HALF_ANGLE, Scenario, ScenarioRun, sentry_design
+from ..sentry.scenario import (
+    DEFAULT_BANDWIDTH,
+    FOV_HALF_ANGLE,
+    Scenario,
+    ScenarioRun,
+    sentry_design,
+)
+from ..sentry.study import best_controller
 
 __all__ = [
     "TRAJECTORY_COLUMNS", "TRAJECTORY_UNITS", "TARGETS", "trajectory_table", "write_trajectory_csv",
@@ -396,19 +403,6 @@ def study_figures(study, out_dir, *, variant: str = "walking") -> list[str]:
 
 
 # ---------------------------------------------------------------------------- targets
-def best_controller(runs: Mapping[str, ScenarioRun], *, acquire_within: float = 1.0) -> str | None:
-    """The controller of lowest RMS pointing error after acquisition among those acquiring within
-    ``acquire_within`` s (as :func:`parawrist.sentry.study.findings`); among all when none does."""
-    def rms(c):
-        return runs[c].metrics.get("rms_pointing_error_mrad")
-
-    have = [c for c in runs if rms(c) is not None]
-    quick = [c for c in have if (runs[c].metrics.get("acquisition_time_s") is not None
-                                 and runs[c].metrics["acquisition_time_s"] < acquire_within)]
-    pool = quick or have
-    return min(pool, key=rms) if pool else None
-
-
 def targets(study) -> dict:
     """The sentry's targets (:data:`TARGETS`) measured on the study: key -> dict.
 

@@ -39,8 +39,12 @@ TAB2_POINTS.setflags(write=False)
 
 def _heights(mount_height: float, target_height: float) -> float:
     for name, v in (("mount_height", mount_height), ("target_height", target_height)):
-        if not np.isfinite(v):
-            raise ValueError(f"{name}: must be finite, got {v}")
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
+            raise ValueError(f"{name}: must be a finite number of metres, got {v!r}")
+    if mount_height <= 0:
+        raise ValueError(f"mount_height: the rotation centre must be above the ground, got {mount_height} m")
+    if target_height < 0:
+        raise ValueError(f"target_height: the aim point cannot be below the ground, got {target_height} m")
     return float(mount_height) - float(target_height)
 
 
@@ -70,10 +74,11 @@ def line_of_sight(x, y, *, mount_height: float = 3.0, target_height: float = 1.5
         raise ValueError("x, y: target coordinates must be finite")
     x, y = np.broadcast_arrays(x, y)
     v = np.stack([x, -y, np.full(x.shape, dz)], axis=-1)
-    n = np.linalg.norm(v, axis=-1)
-    if np.any(n == 0.0):
+    big = np.max(np.abs(v), axis=-1)
+    if np.any(big == 0.0):
         raise UnreachableError("target: the aim point coincides with the rotation centre P; no direction to aim")
-    return v / n[..., None]
+    v = v / big[..., None]  # scale first: the norm of a far target must not overflow
+    return v / np.linalg.norm(v, axis=-1)[..., None]
 
 
 def aim_angles(x, y, *, mount_height: float = 3.0, target_height: float = 1.5, roll=0.01) -> np.ndarray:
@@ -97,17 +102,23 @@ def aim_angles(x, y, *, mount_height: float = 3.0, target_height: float = 1.5, r
     """
     los = line_of_sight(x, y, mount_height=mount_height, target_height=target_height)
     rho = np.hypot(los[..., 0], los[..., 1])
-    if np.any(rho == 0.0):
+    if np.any(rho <= 1e-12):  # within 1e-12 rad of the vertical: yaw is not determined
         raise UnreachableError(
             "target: straight below (or above) the mount, pitch = +-90 deg is the Euler-angle singularity; "
             "yaw is undefined there"
         )
-    roll = np.asarray(roll, dtype=np.float64)
+    try:
+        roll = np.asarray(roll, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"roll: expected a number or an array of numbers (rad), got {roll!r}") from exc
     if not np.all(np.isfinite(roll)):
         raise ValueError("roll: must be finite")
     pitch = np.arctan2(-los[..., 2], rho)
     yaw = np.arctan2(los[..., 1], los[..., 0])
-    roll = np.broadcast_to(roll, pitch.shape)
+    try:
+        roll = np.broadcast_to(roll, pitch.shape)
+    except ValueError:
+        raise ValueError(f"roll: shape {roll.shape} does not match the targets' shape {pitch.shape}") from None
     return np.stack([roll, pitch, yaw], axis=-1)
 
 

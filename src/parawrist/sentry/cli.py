@@ -40,7 +40,7 @@ import sys
 import tempfile
 import time
 
-
+from .._io import ensure_out_dir
 from .._jsonable import plain as _plain
 from ..control.controllers import CONTROLLERS
 from .study import VARIANTS, findings, run_study
@@ -91,29 +91,10 @@ def _names(value, known, option: str, what: str) -> list[str]:
     return list(dict.fromkeys(value))  # keep the order, drop repeats
 
 
-def _out_dir(out) -> str:
-    if out is None or str(out) == "":
-        raise ValueError("--out: an output directory is required")
-    out = os.path.abspath(os.fspath(out))
-    try:
-        os.makedirs(out, exist_ok=True)
-    except OSError as exc:
-        raise ValueError(f"--out: cannot create directory {out!r}: {exc.strerror or exc}") from None
-    if not os.path.isdir(out):
-        raise ValueError(f"--out: {out!r} is not a directory")
-    try:  # the only reliable test of writability
-        fd, probe = tempfile.mkstemp(prefix=".probe-", dir=out)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise ValueError(f"--out: directory {out!r} is not writable: {exc.strerror or exc}") from None
-    return out
-
-
 def _check(args):
     variants = _names(getattr(args, "variants", None), tuple(VARIANTS), "--variants", "variant")
     controllers = _names(getattr(args, "controllers", None), CONTROLLERS, "--controllers", "controller")
-    out = _out_dir(getattr(args, "out", None))
+    out = ensure_out_dir(getattr(args, "out", None))
     show = getattr(args, "progress", None)
     show = bool(getattr(sys.stderr, "isatty", lambda: False)()) if show is None else bool(show)
     return variants, controllers, out, bool(getattr(args, "figures", True)), show

@@ -12,23 +12,23 @@ filter), and plant masses and inertias off the controller's model
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..control.loop import closed_loop
-from ..sim.integrate import control_substeps
 from ..control.controllers import CONTROLLERS, tuned
+from ..control.loop import closed_loop
 from ..design import Design
 from ..dynamics.bodies import mass_model
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
+from ..sim.integrate import control_substeps
 from ..workspace.metrics import jacobian_measures
 from .aiming import line_of_sight, pointing_error
 from .path import tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes
 
-__all__ = ["Scenario", "ScenarioRun", "run_scenario", "scenario_metrics", "sentry_design", "FOV_HALF_ANGLE",
+__all__ = ["KalmanOptions", "Scenario", "ScenarioRun", "run_scenario", "scenario_metrics", "sentry_design", "FOV_HALF_ANGLE",
            "DEFAULT_BANDWIDTH"]
 
 #: Half field of view of a 30x zoom camera, rad (+-1.1 deg).
@@ -50,6 +50,24 @@ def sentry_design() -> Design:
 
 
 @dataclass(frozen=True)
+class KalmanOptions:
+    """The target filter of a scenario: measurement noise ``sigma`` (m; None = the scenario's fix
+    noise), white-acceleration density ``accel_psd`` (m^2/s^3) and prediction ``lead`` (s)."""
+
+    sigma: float | None = None
+    accel_psd: float = 0.1
+    lead: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("sigma", "accel_psd", "lead"):
+            v = getattr(self, name)
+            if v is None and name == "sigma":
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ValueError(f"kalman.{name}: must be a finite number >= 0, got {v!r}")
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One sentry scenario.
 
@@ -57,7 +75,7 @@ class Scenario:
     fix_rate : Hz ; mass_error : relative error of the plant's masses and inertias against the
     controller's model (the plant is ``mass_model(design).scaled(1 + mass_error)``) ;
     roll : "schedule" or a constant (rad; the paper's 0.01) ; control_dt, physics_dt : s ;
-    kalman : options of the Kalman filter ; seed : noise seed.
+    kalman : KalmanOptions of the target filter ; seed : noise seed.
     """
 
     speed: float = 1.4
@@ -70,10 +88,25 @@ class Scenario:
     mount_height: float = 3.0
     target_height: float = 1.5
     q0: tuple = (0.01, 0.0, 0.0)
-    kalman: dict = field(default_factory=lambda: {"sigma": 0.2, "accel_psd": 0.1, "lead": 0.0})
+    kalman: KalmanOptions = KalmanOptions()
     seed: int = 0
 
     def __post_init__(self) -> None:
+        for name in ("speed", "noise", "fix_rate", "mass_error", "control_dt", "physics_dt", "mount_height",
+                     "target_height"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ValueError(f"{name}: expected a number, got {v!r}")
+        if not (isinstance(self.roll, str) and self.roll == "schedule") and not (
+                isinstance(self.roll, (int, float)) and not isinstance(self.roll, bool) and math.isfinite(self.roll)):
+            raise ValueError(f"roll: expected 'schedule' or a finite angle in rad, got {self.roll!r}")
+        q0 = np.asarray(self.q0, dtype=np.float64) if np.ndim(self.q0) == 1 else np.zeros(0)
+        if q0.shape != (3,) or not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0: expected three finite angles (rad), got {self.q0!r}")
+        if not isinstance(self.kalman, KalmanOptions):
+            raise ValueError(f"kalman: expected KalmanOptions, got {type(self.kalman).__name__}")
+        if not (math.isfinite(self.fix_rate) and self.fix_rate > 0):
+            raise ValueError(f"fix_rate: must be positive, got {self.fix_rate!r} Hz")
         if not (math.isfinite(self.speed) and self.speed > 0):
             raise ValueError(f"speed: must be positive, got {self.speed!r} m/s")
         if not (math.isfinite(self.noise) and self.noise >= 0):
@@ -116,8 +149,9 @@ def build_reference(design: Design, scenario: Scenario) -> AimReference:
     fixes = None
     if scenario.noise > 0:
         fixes = noisy_fixes(path, rate=scenario.fix_rate, sigma=scenario.noise, seed=scenario.seed)
-    kal = dict(scenario.kalman)
-    kal["sigma"] = max(scenario.noise, 1e-3)
+    k = scenario.kalman
+    kal = {"sigma": max(scenario.noise, 1e-3) if k.sigma is None else k.sigma, "accel_psd": k.accel_psd,
+           "lead": k.lead}
     return aim_reference(design, path, scenario.control_dt, roll=scenario.roll, fixes=fixes, kalman=kal,
                          mount_height=scenario.mount_height, target_height=scenario.target_height,
                          q0=scenario.q0)

@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import time
-
-import numpy as np
 from dataclasses import dataclass
 
-from ..control.controllers import CONTROLLERS
-from .scenario import Scenario, ScenarioRun, build_reference, run_scenario, sentry_design
+import numpy as np
 
-__all__ = ["VARIANTS", "SentryStudy", "run_study", "findings"]
+from ..control.controllers import CONTROLLERS
+from .scenario import (
+    Scenario,
+    ScenarioRun,
+    build_reference,
+    run_scenario,
+    sentry_design,
+)
+
+__all__ = ["VARIANTS", "SentryStudy", "run_study", "findings", "best_controller", "TIE_ACQUISITION", "TIE_RMS"]
 
 #: The scenario variants of the sentry study (name -> Scenario).
 VARIANTS = {
@@ -21,6 +27,12 @@ VARIANTS = {
     "mass_minus_20": Scenario(mass_error=-0.2),
     "paper_roll": Scenario(roll=0.01),
 }
+
+
+#: Differences below these are reported as ties: two control steps of acquisition time (s), and 5 %
+#: of RMS pointing error.
+TIE_ACQUISITION = 2e-3
+TIE_RMS = 0.05
 
 
 @dataclass(frozen=True)
@@ -55,6 +67,19 @@ def run_study(variants: dict | None = None, controllers=CONTROLLERS, *, progress
     return SentryStudy(runs, wall, rwall, dict(variants))
 
 
+def best_controller(runs: dict[str, ScenarioRun], *, acquire_within: float = 1.0) -> str | None:
+    """The controller of lowest RMS pointing error after acquisition among those acquiring within
+    ``acquire_within`` s; among all that acquire when none does; None if none acquires."""
+    def rms(c):
+        return runs[c].metrics.get("rms_pointing_error_mrad")
+
+    have = [c for c in runs if rms(c) is not None]
+    quick = [c for c in have if (runs[c].metrics.get("acquisition_time_s") is not None
+                                 and runs[c].metrics["acquisition_time_s"] < acquire_within)]
+    pool = quick or have
+    return min(pool, key=rms) if pool else None
+
+
 def _best(runs: dict[str, ScenarioRun], key: str, lower=True):
     vals = {c: r.metrics.get(key) for c, r in runs.items() if r.metrics.get(key) is not None}
     if not vals:
@@ -81,15 +106,24 @@ def _paper_claim(runs: dict, label: str) -> str | None:
 
     fastest, poorest, best_turn = pick(acq, min), pick(rms, max), pick(turns, min)
 
-    def verdict(got, want):
-        return "holds" if got == want else "does not hold"
+    def verdict(d, got, want, rel, tol):
+        """'holds' / 'does not hold' / 'tie' (the claimed one within ``tol`` of the best)."""
+        if got is None or d.get(want) is None:
+            return "not measured"
+        if got == want:
+            return "holds"
+        gap = abs(d[want] - d[got])
+        if (gap <= tol * abs(d[got])) if rel else (gap <= tol + 1e-9):
+            return f"a tie (within {tol * 100:.0f} %)" if rel else f"a tie (within {tol * 1e3:.0f} ms)"
+        return "does not hold"
 
     return (
         f"The paper's claim (§10: PID poorest, fuzzy PD fastest, fuzzy sliding mode most accurate when the "
         f"intruder turns), {label}: acquisition {fmt(acq, 's')}; RMS pointing error after acquisition "
         f"{fmt(rms, 'mrad')}; RMS error within 1 s of the turns {fmt(turns, 'mrad')}. PID poorest: "
-        f"{verdict(poorest, 'pid')} (poorest: {poorest}); fuzzy PD fastest: {verdict(fastest, 'fuzzy_pd')} "
-        f"(fastest: {fastest}); fuzzy sliding mode most accurate at the turns: {verdict(best_turn, 'fuzzy_smc')} "
+        f"{verdict(rms, poorest, 'pid', True, TIE_RMS)} (poorest: {poorest}); fuzzy PD fastest: "
+        f"{verdict(acq, fastest, 'fuzzy_pd', False, TIE_ACQUISITION)} (fastest: {fastest}); fuzzy sliding mode "
+        f"most accurate at the turns: {verdict(turns, best_turn, 'fuzzy_smc', True, TIE_RMS)} "
         f"(most accurate: {best_turn})."
     )
 
@@ -156,14 +190,15 @@ def findings(study: SentryStudy) -> list[str]:
         any_w, any_p = next(iter(w.values())), next(iter(pr.values()))
         ic_w = jacobian_measures(design, any_w.reference.q[1000:])[1]
         ic_p = jacobian_measures(design, any_p.reference.q[1000:])[1]
-        rms_w = min(x.metrics["rms_pointing_error_mrad"] or 1e9 for x in w.values())
-        rms_p = min(x.metrics["rms_pointing_error_mrad"] or 1e9 for x in pr.values())
+        bw_, bp_ = best_controller(w), best_controller(pr)
+        rms_w = w[bw_].metrics["rms_pointing_error_mrad"] if bw_ else float("nan")
+        rms_p = pr[bp_].metrics["rms_pointing_error_mrad"] if bp_ else float("nan")
         out.append(
             "The free roll: with delta = 0 every roll crosses the singular surface between Tab. 2 points 3 and 5 "
             "(det J changes sign there whatever the roll), so no schedule avoids it; the schedule keeps the "
             f"Jacobian better conditioned elsewhere (median inverse condition number along the path after 1 s: "
             f"{np.median(ic_w):.3g} with the schedule, {np.median(ic_p):.3g} with the paper's 0.01 rad) and the "
-            f"legs off their stroke ends; best RMS pointing error {rms_w:.3g} mrad with the schedule, "
-            f"{rms_p:.3g} mrad with 0.01 rad."
+            f"legs off their stroke ends; best RMS pointing error {rms_w:.3g} mrad with the schedule ({bw_}), "
+            f"{rms_p:.3g} mrad with 0.01 rad ({bp_})."
         )
     return out

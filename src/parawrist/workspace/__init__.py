@@ -1,9 +1,9 @@
 """Workspace analysis (paper §5): feasibility of orientations, maps and metrics."""
 
 from .feasibility import Feasibility, feasible, joint_angles, segment_distance
+from .maps import EulerGrid, WorkspaceMap, angle_ranges, ranges_many, workspace_map
 from .metrics import dexterity, jacobian_measures, singular_values3, workspace_metrics
 from .study import compare_designs, finding_text, paper_designs, stroke_sensitivity
-from .maps import EulerGrid, WorkspaceMap, angle_ranges, ranges_many, workspace_map
 
 __all__ = [
     "Feasibility", "feasible", "joint_angles", "segment_distance",

@@ -27,13 +27,16 @@ from .feasibility import limits_vector
 
 __all__ = ["EulerGrid", "WorkspaceMap", "workspace_map", "angle_ranges", "ranges_many", "pack_geometry"]
 
+#: Largest grid a map may hold (bool map + labels + distance work, about 6 bytes a node: 6 GB).
+MAX_NODES = 1e9
+
 #: SO(3) volume in ZYX Euler coordinates: int cos(pitch) d(roll) d(pitch) d(yaw) = 8 pi^2.
 SO3_VOLUME = 8.0 * math.pi**2
 
 
 def pack_geometry(design: Design) -> np.ndarray:
     """a (rows 0-2), b (rows 3-5) and p (row 6) of a design as one (7, 3) array (kernel input)."""
-    return np.concatenate([design.a, design.b, design.p[None]], axis=0)
+    return design.packed_geometry
 
 
 def _axis(step: float, half: float, periodic: bool) -> np.ndarray:
@@ -70,6 +73,11 @@ class EulerGrid:
                              ("yaw_max", yaw_max, math.pi)):
             if not (np.isfinite(v) and 0.0 < v <= top + 1e-12):
                 raise ValueError(f"{name}: must lie in (0, {top:.6g}] rad, got {v!r}")
+        nodes = (2 * roll_max / step + 1) * (2 * pitch_max / step + 1) * (2 * yaw_max / step + 1)
+        if nodes > MAX_NODES:
+            raise ValueError(
+                f"step: a {math.degrees(step):.3g} deg grid has {nodes:.3g} nodes, more than the {MAX_NODES:.0e} "
+                "a map may hold (about 6 bytes per node); use a coarser step or a smaller box")
         return cls(float(step), _axis(step, roll_max, roll_max >= math.pi - 1e-12),
                    _axis(step, pitch_max, False), _axis(step, yaw_max, yaw_max >= math.pi - 1e-12))
 

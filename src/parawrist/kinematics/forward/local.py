@@ -11,7 +11,6 @@ modes is taken (:mod:`.polynomial`).
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from ..._validate import as_vectors
@@ -56,6 +55,9 @@ def _fk_single(design: Design, legs, guess, o: NewtonOptions):
     return FKResult._single(q, it, res)
 
 
+#: Largest |guess| (rad): beyond it an angle's float64 spacing exceeds ~1e-10 rad.
+MAX_GUESS = 1e6
+
 _HOME = np.zeros(3)
 _HOME.setflags(write=False)
 _F64 = np.dtype(np.float64)
@@ -96,6 +98,9 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
         return single
     legs = check_legs(legs)
     guess = np.zeros(3) if guess is None else as_vectors(guess, "guess")
+    if np.any(np.abs(guess) > MAX_GUESS):
+        raise ValueError(f"guess: angles beyond +-{MAX_GUESS:g} rad cannot be unwrapped to 1e-12 rad in float64; "
+                         "reduce them modulo 2 pi")
     legs, guess = np.broadcast_arrays(legs, guess)
     shape = legs.shape
     L = np.ascontiguousarray(legs.reshape(-1, 3))
@@ -112,7 +117,9 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
     fallback = np.zeros(n, dtype=np.bool_)
     failed = np.flatnonzero(~conv)
     if failed.size and o.fallback:
-        from .polynomial import fk_all_batch  # local import: polynomial builds on this module
+        from .polynomial import (
+            fk_all_batch,  # local import: polynomial builds on this module
+        )
 
         modes = fk_all_batch(design, L[failed], options=o)
         none = failed[modes.count == 0]

@@ -195,6 +195,19 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
     if legs.ndim != 2:
         raise ValueError(f"legs: expected shape (N, 3), got {legs.shape}")
     n = legs.shape[0]
+    # A leg longer than |p - a_i| + rp (or shorter than ||p - a_i| - rp|) cannot reach the platform
+    # sphere; such rows (even absurd ones, 1e308 m) are no assembly, before any squaring overflows.
+    nu = np.linalg.norm(design.p - design.a, axis=1)
+    slack = 1e-9 * (nu + design.rp)
+    possible = np.all((legs <= nu + design.rp + slack) & (legs >= np.abs(nu - design.rp) - slack), axis=1)
+    if not possible.all():
+        out = AssemblyModes(q=np.zeros((n, 8, 3)), count=np.zeros(n, dtype=np.int64),
+                            valid=np.zeros((n, 8), dtype=bool), residual=np.zeros((n, 8)))
+        if possible.any():
+            sub = fk_all_batch(design, legs[possible], options=options)
+            out.q[possible], out.count[possible] = sub.q, sub.count
+            out.valid[possible], out.residual[possible] = sub.valid, sub.residual
+        return out
     # The elimination parametrises circles C_1 and C_2; a circle shrunk to a point (a leg at
     # its reach limit, d_i = |p - a_i| +- rp) makes P(t) vanish identically.  So each leg set
     # is relabelled cyclically to put its smallest circle last (C_3 enters only linearly).
