@@ -1,9 +1,19 @@
-"""Output helpers shared by the commands (internal): the output directory and atomic writes."""
+"""Helpers shared by the commands and the report writers (internal).
+
+JSON-ready values, finite-number arguments, the output directory, and atomic writes (nothing
+half-written is ever left at a path).
+"""
 
 from __future__ import annotations
 
+import argparse
+import contextlib
+import math
 import os
 import tempfile
+from typing import Any
+
+import numpy as np
 
 
 def ensure_out_dir(out, flag: str = "--out") -> str:
@@ -27,3 +37,68 @@ def ensure_out_dir(out, flag: str = "--out") -> str:
     except OSError as exc:
         raise ValueError(f"{flag}: directory {out!r} is not writable: {exc.strerror or exc}") from None
     return out
+
+
+def finite(text: str) -> float:
+    """argparse type: a finite float."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return v
+
+
+def _umask() -> int:
+    """The process umask (read by setting and restoring it)."""
+    m = os.umask(0o022)
+    os.umask(m)
+    return m
+
+
+@contextlib.contextmanager
+def atomic_open(path, mode: str = "wb", **kw):
+    """Open a temporary file next to ``path`` for writing; on success it replaces ``path``.
+
+    The file gets the usual permissions (0666 less the umask); on any failure the temporary
+    file is removed and ``path`` is untouched.
+    """
+    path = os.fspath(path)
+    d = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=d)
+    try:
+        with os.fdopen(fd, mode, **kw) as fh:
+            yield fh
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path, text: str) -> str:
+    """Write ``text`` (UTF-8) to ``path`` atomically; return the path."""
+    with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
+        fh.write(text)
+    return os.fspath(path)
+
+
+def plain(x: Any) -> Any:
+    """A copy of ``x`` with NumPy scalars and arrays turned into Python ones, tuples into lists
+    and non-finite floats into None (JSON has no NaN or infinity)."""
+    if isinstance(x, dict):
+        return {str(k): plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return plain(x.tolist())
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x

@@ -24,7 +24,8 @@ from typing import Sequence
 import numpy as np
 
 from . import __version__
-from ._jsonable import plain as _plain
+from ._io import finite as _finite
+from ._io import plain as _plain
 from .design import FIG2_LEGS, Design
 from .errors import ParawristError
 from .kinematics import (
@@ -78,16 +79,6 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # noqa: D401 - argparse API
         raise UsageError(self.prog, message)
 
-
-def _finite(text: str) -> float:
-    """argparse type: a finite float."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    return v
 
 
 def _add_json(p: argparse.ArgumentParser) -> None:

@@ -21,26 +21,17 @@ import json
 import math
 import os
 import sys
-import tempfile
 
 import numpy as np
 
-from .._io import ensure_out_dir
-from .._jsonable import plain as _plain
+from .._io import atomic_write_text, ensure_out_dir
+from .._io import finite as _finite
+from .._io import plain as _plain
 
 __all__ = ["add_parser", "run", "cmd_optimize", "atomic_write_text", "METHODS"]
 
 METHODS = ("ga", "nsga2")
 
-
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    return v
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -85,34 +76,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 # ---------------------------------------------------------------------------- files
-def _umask_mode() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def atomic_write_text(path: str, text: str) -> str:
-    """Write ``text`` to ``path`` via a temporary file in the same directory and ``os.replace``.
-
-    Nothing half-written is ever at ``path``; the file gets the usual permissions (0666 less the umask).
-    """
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, prefix="." + os.path.basename(path) + ".", suffix=".tmp")
-    try:
-        os.fchmod(fd, _umask_mode())
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
-
 
 def _csv_text(rows: list[dict]) -> str:
     buf = io.StringIO()

@@ -8,10 +8,9 @@ Uses matplotlib's object API (no pyplot, no global backend state).
 
 from __future__ import annotations
 
-import os
-import tempfile
-
 import numpy as np
+
+from .._io import atomic_open
 
 __all__ = ["plot_pareto"]
 
@@ -56,19 +55,6 @@ def plot_pareto(result, path: str, *, reference: dict | None = None, dpi: int = 
     fig.suptitle(f"NSGA-II Pareto set: {len(cov)} designs (seed {result.seed}, {result.generations} generations "
                  f"of {result.pop_size}, {np.degrees(result.grid_step):g} deg grid)", fontsize=10)
 
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, prefix="." + os.path.basename(path) + ".", suffix=".png")
-    os.close(fd)
-    try:
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        fig.savefig(tmp, dpi=dpi, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    with atomic_open(path, "wb") as fh:
+        fig.savefig(fh, dpi=dpi, format="png")
     return path

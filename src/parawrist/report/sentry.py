@@ -30,12 +30,12 @@ import base64
 import html
 import math
 import os
-import tempfile
 from dataclasses import fields
 from typing import Mapping, Sequence
 
 import numpy as np
 
+from .._io import atomic_open
 from ..design import Design
 from ..kinematics.inverse import ik
 from ..rotations import rotation
@@ -91,28 +91,12 @@ _MRAD_PER_DEG = 1e3 * math.pi / 180.0
 
 
 # ---------------------------------------------------------------------------- writing
-def _umask() -> int:
-    """The process umask (read by setting and restoring it)."""
-    m = os.umask(0o022)
-    os.umask(m)
-    return m
-
 
 def _write_bytes(path, data: bytes) -> str:
-    """Write ``data`` to ``path`` atomically (temporary name in the same directory, then ``os.replace``)."""
-    path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=d)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    """Write ``data`` to ``path`` atomically; return the path."""
+    with atomic_open(path, "wb") as fh:
+        fh.write(data)
+    return os.fspath(path)
 
 
 def write_text(path, text: str) -> str:

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from typing import Mapping
 
 import numpy as np
@@ -23,6 +22,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 
+from .._io import atomic_open
 from ..workspace.maps import WorkspaceMap
 from ..workspace.metrics import dexterity
 
@@ -35,12 +35,6 @@ DEX_CMAP = "viridis"
 #: Colour map of the roll freedom of a pointing direction.
 ROLL_CMAP = "magma"
 
-
-def _umask() -> int:
-    """The process umask (read by setting and restoring it)."""
-    m = os.umask(0o022)
-    os.umask(m)
-    return m
 
 
 # ---------------------------------------------------------------------------- writing
@@ -58,18 +52,9 @@ def save_figure(fig: Figure, path, *, svg: bool = False) -> list[str]:
     FigureCanvasAgg(fig)  # make sure the figure has an Agg canvas
     written = []
     for target, fmt in targets:
-        d = os.path.dirname(os.path.abspath(target))
-        os.makedirs(d, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix="." + fmt, dir=d)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fig.savefig(fh, format=fmt, dpi=DPI, bbox_inches="tight")
-            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
+        with atomic_open(target, "wb") as fh:
+            fig.savefig(fh, format=fmt, dpi=DPI, bbox_inches="tight")
         written.append(target)
     return written
 

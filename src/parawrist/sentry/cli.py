@@ -41,7 +41,7 @@ import tempfile
 import time
 
 from .._io import ensure_out_dir
-from .._jsonable import plain as _plain
+from .._io import plain as _plain
 from ..control.controllers import CONTROLLERS
 from .study import VARIANTS, findings, run_study
 

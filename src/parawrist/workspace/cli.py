@@ -24,11 +24,12 @@ import json
 import math
 import os
 import sys
-import tempfile
 
 import numpy as np
 
-from .._jsonable import plain as _plain
+from .._io import atomic_write_text, ensure_out_dir
+from .._io import finite as _finite
+from .._io import plain as _plain
 from ..design import Design
 from .maps import EulerGrid, workspace_map
 from .metrics import workspace_metrics
@@ -47,15 +48,6 @@ _KEYS = ("roll", "pitch", "yaw")
 
 
 # ---------------------------------------------------------------------------- argparse
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    return v
-
 
 def _int(text: str) -> int:
     try:
@@ -104,48 +96,19 @@ def _check(args) -> tuple[str, float, str, int | None, bool, bool]:
         if isinstance(workers, bool) or int(workers) != workers or int(workers) < 1:
             raise ValueError(f"--workers: must be an integer >= 1, got {workers!r}")
         workers = int(workers)
-    out = getattr(args, "out", None)
-    if out is None or str(out) == "":
-        raise ValueError("--out: an output directory is required")
-    out = os.path.abspath(os.fspath(out))
     try:
-        os.makedirs(out, exist_ok=True)
-    except OSError as exc:
-        raise ValueError(f"--out: cannot create directory {out!r}: {exc.strerror or exc}") from None
-    if not os.path.isdir(out):
-        raise ValueError(f"--out: {out!r} is not a directory")
-    try:  # the only reliable test of writability
-        fd, probe = tempfile.mkstemp(prefix=".probe-", dir=out)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise ValueError(f"--out: directory {out!r} is not writable: {exc.strerror or exc}") from None
+        EulerGrid.make(math.radians(step_deg))  # refuses grids too large to hold
+    except ValueError as exc:
+        raise ValueError(f"--step-deg: {str(exc).split(': ', 1)[-1]}") from None
+    out = ensure_out_dir(getattr(args, "out", None))
     return name, step_deg, out, workers, bool(getattr(args, "compare", False)), bool(getattr(args, "svg", False))
 
 
 
 
-def _umask() -> int:
-    """The process umask (read by setting and restoring it)."""
-    m = os.umask(0o022)
-    os.umask(m)
-    return m
-
 
 def _write_json(path: str, obj) -> str:
-    d = os.path.dirname(path)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=d)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(obj, fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 
 class _Progress:
