@@ -61,6 +61,7 @@ MAX_GUESS = 1e6
 _HOME = np.zeros(3)
 _HOME.setflags(write=False)
 _F64 = np.dtype(np.float64)
+_S3 = (3,)
 
 
 def _plain(x) -> bool:
@@ -93,9 +94,18 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
     NoAssemblyError
         Some leg set has no real assembly (the fallback found no mode).
     """
-    single = _fk_single(design, legs, guess, options)
-    if single is not None:
-        return single
+    # Hot path (a tracking loop calls fk once per sample): one pose as float64 arrays.
+    if (type(legs) is np.ndarray and type(guess) is np.ndarray and legs.shape == _S3 and guess.shape == _S3
+            and legs.dtype is _F64 and guess.dtype is _F64):
+        q = np.empty(3)
+        status, it, res = _kernels.fk_one_checked(legs, guess, design.packed_geometry, options._packed, q)
+        if status == 0:
+            q.setflags(write=False)
+            return FKResult._single(q, it, res)
+    else:
+        single = _fk_single(design, legs, guess, options)
+        if single is not None:
+            return single
     legs = check_legs(legs)
     guess = np.zeros(3) if guess is None else as_vectors(guess, "guess")
     if np.any(np.abs(guess) > MAX_GUESS):
