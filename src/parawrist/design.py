@@ -192,10 +192,16 @@ class Design:
         return sorted(_PRESETS)
 
     def replace(self, **fields) -> "Design":
-        """A validated copy with some fields changed."""
+        """A validated copy with some fields changed.
+
+        Unless ``name`` is given, the copy of a named design is called ``"<name> (modified)"``
+        so that messages do not attribute it to the preset.
+        """
         unknown = set(fields) - {f.name for f in dataclasses.fields(self)}
         if unknown:
             raise ValueError(f"design: unknown field(s) {sorted(unknown)}")
+        if "name" not in fields and self.name != "custom" and not self.name.endswith(" (modified)"):
+            fields["name"] = f"{self.name} (modified)"
         return dataclasses.replace(self, **fields)
 
     # ------------------------------------------------------------------ derived geometry
