@@ -199,6 +199,36 @@ def test_workspace_metrics_basic(optimized):
     assert m.grid.shape == full.shape and full.home_index == (36, 18, 36)
 
 
+def _independent_ok(design, q):
+    """Feasibility from first principles: stroke and joint angles in NumPy, collisions by dense sampling."""
+    g = pw.leg_geometry(design, q)
+    if np.any(g.d < design.stroke[0]) or np.any(g.d > design.stroke[1]):
+        return False
+    nrm = (np.array([0.0, 0.0, 1.0]), g.R[:, 2])
+    for j in range(2):
+        alpha = np.pi / 2 - np.arcsin(np.clip(np.abs(g.s @ nrm[j]), 0, 1))
+        if np.any(alpha > design.beta[j]):
+            return False
+    legleg, mast = _leg_leg_and_mast_gaps(design, q)
+    return legleg > 0 and mast > 0
+
+
+def test_d_range_limits_checked_from_first_principles(preset):
+    # The walk's last feasible angle passes an independent check and one step further fails it.
+    step = math.radians(0.5)
+    r = pw.angle_ranges(preset, step=step, refine_tol=0.0)
+    for i, k in enumerate(("roll", "pitch", "yaw")):
+        top = math.pi / 2 if k == "pitch" else math.pi
+        for j, sign in ((0, -1), (1, 1)):
+            lim = r[k][j]
+            q = np.zeros(3)
+            q[i] = lim
+            assert _independent_ok(preset, q), (k, sign, lim)
+            if abs(lim) + step <= top:
+                q[i] = lim + sign * step
+                assert not _independent_ok(preset, q), (k, sign, lim)
+
+
 def test_d_ranges_against_an_independent_scan(preset):
     # Walk each angle from home at 0.25 deg with pw.feasible until it fails.
     step = math.radians(0.25)
