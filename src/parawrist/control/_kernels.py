@@ -33,7 +33,7 @@ from ..dynamics._kernels import (
     omega_dynamics,
     rk4_zoh,
 )
-from ..kinematics._kernels import euler_to_matrix
+from ..kinematics._kernels import _solve3, euler_to_matrix
 from ..sim._kernels import leg_lengths
 from .fuzzy import fis_eval1, fis_eval2
 
@@ -72,23 +72,6 @@ def _jq_and_legs(q, qd, a, b, p, Jq, d, dd, RE):
 
 
 @nb.njit(**_JIT)
-def _solve_sym3(A, r, x):
-    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
-    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
-    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
-    det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
-    c10 = A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]
-    c11 = A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]
-    c12 = A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]
-    c20 = A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]
-    c21 = A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]
-    c22 = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-    x[0] = (c00 * r[0] + c10 * r[1] + c20 * r[2]) / det
-    x[1] = (c01 * r[0] + c11 * r[1] + c21 * r[2]) / det
-    x[2] = (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det
-
-
-@nb.njit(**_JIT)
 def map_to_legs(Jq, u, damping, tau):
     """Leg forces for the generalised force ``u`` (N m): ``J_q^T tau = u`` by damped least squares.
 
@@ -101,7 +84,7 @@ def map_to_legs(Jq, u, damping, tau):
         for j in range(3):
             A[i, j] = Jq[0, i] * Jq[0, j] + Jq[1, i] * Jq[1, j] + Jq[2, i] * Jq[2, j]
         A[i, i] += damping * damping
-    _solve_sym3(A, u, y)
+    _solve3(A, u, y)  # A = J_q^T J_q + damping^2 I is positive definite
     for i in range(3):
         tau[i] = Jq[i, 0] * y[0] + Jq[i, 1] * y[1] + Jq[i, 2] * y[2]
 
