@@ -37,7 +37,9 @@ def test_joint_positions(optimized):
 
 
 def test_design_is_immutable(optimized):
-    with pytest.raises(Exception):
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
         optimized.h = 0.3
     with pytest.raises(ValueError):
         optimized.a[0, 0] = 1.0  # derived arrays are read-only

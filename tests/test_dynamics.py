@@ -67,7 +67,6 @@ def test_mass_matrix_spd_and_skew_property(optimized, rng):
     Mdot = (pw.mass_matrix(optimized, q + eps * qd) - pw.mass_matrix(optimized, q - eps * qd)) / (2 * eps)
     S = Mdot - 2 * C
     np.testing.assert_allclose(S, -np.swapaxes(S, -1, -2), atol=1e-8 * np.abs(Mdot).max())
-    # the kinetic energy is 1/2 qd^T M qd of the bodies' velocities: check one body by finite differences
     T = D.kinetic_energy(optimized, q, qd)
     assert np.all(T > 0)
 

@@ -33,7 +33,7 @@ from ..dynamics._kernels import (
     omega_dynamics,
     rk4_zoh,
 )
-from ..kinematics._kernels import _solve3, euler_to_matrix
+from ..kinematics._kernels import _solve3, euler_to_matrix, leg_jacobian
 from ..sim._kernels import leg_lengths
 from .fuzzy import fis_eval1, fis_eval2
 
@@ -47,26 +47,19 @@ BRAKE_FULL = 1.0
 #: Length of the fuzzy engine's scratch array.
 FIS_WORK = 64
 #: Rows of the controller's (rows, 3) scratch array.
-SCRATCH = 52
+SCRATCH = 55
 
 
 @nb.njit(**_JIT)
 def _jq_and_legs(q, qd, a, b, p, Jq, d, dd, RE):
-    """Euler-rate Jacobian J_q = J E at q, leg lengths and speeds (``RE``: (6, 3) scratch)."""
-    R, E = RE[0:3], RE[3:6]
+    """Euler-rate Jacobian J_q = J E at q, leg lengths and speeds (``RE``: (9, 3) scratch)."""
+    R, E, J = RE[0:3], RE[3:6], RE[6:9]
     euler_to_matrix(q[0], q[1], q[2], R)
     euler_rate(q, E)
+    leg_jacobian(R, a, b, p, J, d)
     for i in range(3):
-        bx = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
-        by = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
-        bz = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
-        lx, ly, lz = p[0] + bx - a[i, 0], p[1] + by - a[i, 1], p[2] + bz - a[i, 2]
-        di = math.sqrt(lx * lx + ly * ly + lz * lz)
-        s0, s1, s2 = lx / di, ly / di, lz / di
-        j0, j1, j2 = by * s2 - bz * s1, bz * s0 - bx * s2, bx * s1 - by * s0
         for k in range(3):
-            Jq[i, k] = j0 * E[0, k] + j1 * E[1, k] + j2 * E[2, k]
-        d[i] = di
+            Jq[i, k] = J[i, 0] * E[0, k] + J[i, 1] * E[1, k] + J[i, 2] * E[2, k]
     for i in range(3):
         dd[i] = Jq[i, 0] * qd[0] + Jq[i, 1] * qd[1] + Jq[i, 2] * qd[2]
 
@@ -143,9 +136,9 @@ def controller_step(kind, prm, fis, mp_model, a, b, p, st, q, qd, qr, qdr, qddr,
         e[i] = qr[i] - q[i]
         ed[i] = qdr[i] - qd[i]
     saturated_before = st[3] > 0.5
-    _jq_and_legs(q, qd, a, b, p, Jq, d, dd, W[46:52])
+    _jq_and_legs(q, qd, a, b, p, Jq, d, dd, W[46:55])
     if kind == KINEMATIC:
-        _jq_and_legs(qr, qdr, a, b, p, Jr, dr, ddr, W[46:52])
+        _jq_and_legs(qr, qdr, a, b, p, Jr, dr, ddr, W[46:55])
         kp, kd, ki, il = prm[0], prm[1], prm[2], prm[3]
         for i in range(3):
             el = dr[i] - d[i]

@@ -16,7 +16,6 @@ closed loop is held to about 1e-4 of the constraint force.
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -166,6 +165,3 @@ def mujoco_state(design: Design, q, qd):
         qvel[kv + 3] = dd
     return qpos, qvel
 
-
-def _deg(x):  # pragma: no cover - helper for interactive use
-    return math.degrees(x)

@@ -43,6 +43,8 @@ import numpy as np
 from .._validate import as_vectors
 from ..design import Design
 from ..errors import SingularPoseError, UnreachableError
+from ..kinematics.inverse import ik, leg_geometry
+from ..rotations import euler_rate_matrix_dot
 from . import _kernels
 from .bodies import MassModel, mass_model
 
@@ -62,10 +64,11 @@ def _bodies(design: Design, bodies: MassModel | None) -> MassModel:
     return mass_model(design) if bodies is None else bodies
 
 
-def check_state(design: Design, q, qd=None, *, stroke: bool = True):
+def check_state(design: Design, q, qd=None, *, stroke: bool = True, **more):
     """Validate a state: finite ``(..., 3)`` arrays, away from gimbal lock, legs within the stroke.
 
-    Returns the float64 arrays (``qd`` broadcast to ``q``).
+    Returns ``q``, or ``(q, qd, *more)`` broadcast together: ``more`` are further named
+    ``(..., 3)`` arrays of the state (``qdd=...``, ``tau=...``), validated under their names.
 
     Raises
     ------
@@ -80,8 +83,6 @@ def check_state(design: Design, q, qd=None, *, stroke: bool = True):
     if np.any(np.abs(np.cos(q[..., 1])) < EULER_LOCK):
         raise SingularPoseError("q: pitch is at +-90 deg, where the ZYX Euler angles (and E(q)) are singular")
     if stroke:
-        from ..kinematics.inverse import ik
-
         d = ik(design, q)
         lo, hi = design.stroke
         bad = (d < lo - 1e-12) | (d > hi + 1e-12)
@@ -92,9 +93,8 @@ def check_state(design: Design, q, qd=None, *, stroke: bool = True):
             )
     if qd is None:
         return q
-    qd = as_vectors(qd, "qd")
-    q, qd = np.broadcast_arrays(q, qd)
-    return q, qd
+    arrays = [q, as_vectors(qd, "qd")] + [as_vectors(v, name) for name, v in more.items()]
+    return tuple(np.broadcast_arrays(*arrays))
 
 
 # ------------------------------------------------------------------ complex-safe NumPy reference
@@ -334,15 +334,12 @@ def inverse_dynamics_wrenches(design: Design, q, qd, qdd, *, bodies: MassModel |
     UnreachableError
         A leg outside the stroke.
     """
-    q = check_state(design, q, stroke=check_stroke)
-    q, qd = check_state(design, q, qd, stroke=False)
-    qdd = as_vectors(qdd, "qdd")
-    q, qd, qdd = np.broadcast_arrays(q, qd, qdd)
+    q, qd, qdd = check_state(design, q, qd, stroke=check_stroke, qdd=qdd)
     bm = _bodies(design, bodies)
     R = _rot(q)
     E = _E(q)
     w = np.einsum("...ij,...j->...i", E, qd)
-    Ed = _kernels_Ed(q, qd)
+    Ed = euler_rate_matrix_dot(q, qd)
     wd = np.einsum("...ij,...j->...i", E, qdd) + np.einsum("...ij,...j->...i", Ed, qd)
     J1, J2, Jw, b, s, d = _velocity_maps(design, bm, R)
     g = np.array(bm.gravity)
@@ -379,12 +376,6 @@ def inverse_dynamics_wrenches(design: Design, q, qd, qdd, *, bodies: MassModel |
         )
     tau = np.linalg.solve(T(J), gen[..., None])[..., 0]  # Eq. 10: tau = -J^{-T}(F_p + sum J_i^T F_i)
     return LegWrenches(tau=tau, platform=Fp, cylinder_force=F1, piston_force=F2, leg_torque=N, generalized=gen)
-
-
-def _kernels_Ed(q, qd):
-    from ..rotations import euler_rate_matrix_dot
-
-    return euler_rate_matrix_dot(q, qd)
 
 
 def inverse_dynamics(design: Design, q, qd, qdd, *, bodies: MassModel | None = None) -> np.ndarray:
@@ -428,10 +419,7 @@ def forward_dynamics(design: Design, q, qd, tau, *, bodies: MassModel | None = N
     ------
     ValueError, SingularPoseError (gimbal lock), UnreachableError (outside the stroke)
     """
-    q = check_state(design, q)
-    q, qd = check_state(design, q, qd, stroke=False)
-    tau = as_vectors(tau, "tau")
-    q, qd, tau = np.broadcast_arrays(q, qd, tau)
+    q, qd, tau = check_state(design, q, qd, tau=tau)
     bm = _bodies(design, bodies)
     shp = q.shape
     qf, qdf, tf = (np.ascontiguousarray(x.reshape(-1, 3)) for x in (q, qd, tau))
@@ -468,18 +456,11 @@ def forward_dynamics_simplified(design: Design, q, qd, tau, *, bodies: MassModel
 
     Parameters and returns as :func:`forward_dynamics` (``qdd`` rad/s^2).
     """
-    q = check_state(design, q)
-    q, qd = check_state(design, q, qd, stroke=False)
-    tau = as_vectors(tau, "tau")
-    q, qd, tau = np.broadcast_arrays(q, qd, tau)
+    q, qd, tau = check_state(design, q, qd, tau=tau)
     bm = _bodies(design, bodies)
-    R = _rot(q)
+    R, b, _, d, s = leg_geometry(design, q)
     E = _E(q)
     w = np.einsum("...ij,...j->...i", E, qd)
-    b = np.einsum("...jk,ik->...ij", R, design.b)
-    L = design.p + b - design.a
-    d = np.linalg.norm(L, axis=-1)
-    s = L / d[..., None]
     l2 = d - bm.piston_com_from_b
     Ji = (bm.cylinder.inertia_transverse + bm.cylinder.mass * bm.cylinder_com**2
           + bm.piston.inertia_transverse + bm.piston.mass * l2**2)  # about A_i
@@ -496,7 +477,7 @@ def forward_dynamics_simplified(design: Design, q, qd, tau, *, bodies: MassModel
     rc = np.einsum("...ij,j->...i", R, np.array(bm.platform_com))
     rhs = np.einsum("...ji,...j->...i", J, tau) + np.cross(rc, bm.platform_mass * g) - T2 + V2
     wd = np.linalg.solve(Ip - V1, rhs[..., None])[..., 0]
-    Ed = _kernels_Ed(q, qd)
+    Ed = euler_rate_matrix_dot(q, qd)
     return np.linalg.solve(E, (wd - np.einsum("...ij,...j->...i", Ed, qd))[..., None])[..., 0]
 
 
@@ -511,12 +492,8 @@ def potential_energy(design: Design, q, *, bodies: MassModel | None = None) -> n
     """Gravitational potential ``V = -sum m g . x_com`` (J, zero at the base origin), ``(..., 3) -> (...)``."""
     q = check_state(design, q, stroke=False)
     bm = _bodies(design, bodies)
-    R = _rot(q)
+    R, _, _, d, s = leg_geometry(design, q)
     g = np.array(bm.gravity)
-    b = np.einsum("...jk,ik->...ij", R, design.b)
-    L = design.p + b - design.a
-    d = np.linalg.norm(L, axis=-1)
-    s = L / d[..., None]
     x1 = design.a + bm.cylinder_com * s
     x2 = design.a + (d - bm.piston_com_from_b)[..., None] * s
     xp = design.p + np.einsum("...ij,j->...i", R, np.array(bm.platform_com))

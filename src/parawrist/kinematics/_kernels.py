@@ -17,7 +17,7 @@ import numpy as np
 _JIT = dict(cache=True, nogil=True, fastmath=False)
 
 
-@nb.njit(**_JIT)
+@nb.njit(inline="always", **_JIT)
 def euler_to_matrix(roll, pitch, yaw, R):
     """Write ``Rz(yaw) Ry(pitch) Rx(roll)`` into ``R`` (3, 3)."""
     cr, sr = math.cos(roll), math.sin(roll)
@@ -80,9 +80,13 @@ def ik_batch(q, a, b, p, out):
             out[k, i] = math.sqrt(lx * lx + ly * ly + lz * lz)
 
 
-@nb.njit(**_JIT)
-def _legs_and_jacobian(R, a, b, p, target, r, J):
-    """Residual ``r_i = d_i(R) - target_i`` and Jacobian rows ``(R b_i) x s_i``."""
+@nb.njit(inline="always", **_JIT)
+def leg_jacobian(R, a, b, p, J, d):
+    """Leg lengths ``d`` (3,) and the Jacobian of Eq. 5 at rotation ``R``: row i = ``(R b_i) x s_i``.
+
+    The one per-leg loop every compiled kernel shares (IK-based Newton, conditioning
+    maps, the controllers' Euler-rate Jacobian).
+    """
     for i in range(3):
         bx = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
         by = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
@@ -90,12 +94,20 @@ def _legs_and_jacobian(R, a, b, p, target, r, J):
         lx = p[0] + bx - a[i, 0]
         ly = p[1] + by - a[i, 1]
         lz = p[2] + bz - a[i, 2]
-        d = math.sqrt(lx * lx + ly * ly + lz * lz)
-        r[i] = d - target[i]
-        sx, sy, sz = lx / d, ly / d, lz / d
+        di = math.sqrt(lx * lx + ly * ly + lz * lz)
+        d[i] = di
+        sx, sy, sz = lx / di, ly / di, lz / di
         J[i, 0] = by * sz - bz * sy
         J[i, 1] = bz * sx - bx * sz
         J[i, 2] = bx * sy - by * sx
+
+
+@nb.njit(**_JIT)
+def _legs_and_jacobian(R, a, b, p, target, r, J):
+    """Residual ``r_i = d_i(R) - target_i`` and Jacobian rows ``(R b_i) x s_i``."""
+    leg_jacobian(R, a, b, p, J, r)
+    for i in range(3):
+        r[i] -= target[i]
 
 
 @nb.njit(**_JIT)

@@ -43,8 +43,42 @@ DEFAULT_REFINE_TOL = 1e-6
 INVALID_FITNESS = -1.0e4
 
 
+class _NumberFields:
+    """Frozen dataclasses of plain numbers: validated on construction, built from a mapping or a sequence."""
+
+    _label = ""
+    _positive = False
+    _unit = ""
+
+    def __post_init__(self) -> None:
+        for fl in fields(self):
+            v = getattr(self, fl.name)
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"{self._label}.{fl.name}: expected a number, got {v!r}") from None
+            if not math.isfinite(v) or (self._positive and v <= 0):
+                want = f"a positive {self._unit}" if self._positive else "finite"
+                raise ValueError(f"{self._label}.{fl.name}: must be {want}, got {v}")
+            object.__setattr__(self, fl.name, v)
+
+    @classmethod
+    def coerce(cls, x):
+        """An instance from itself, a mapping of its fields or a sequence of its values in order."""
+        if isinstance(x, cls):
+            return x
+        if isinstance(x, dict):
+            return cls(**x)
+        vals = tuple(x)
+        names = [fl.name for fl in fields(cls)]
+        if len(vals) != len(names):
+            count = {3: "three", 6: "six"}.get(len(names), str(len(names)))
+            raise ValueError(f"{cls._label}: expected {count} numbers ({', '.join(names)}), got {len(vals)}")
+        return cls(*vals)
+
+
 @dataclass(frozen=True)
-class Weights:
+class Weights(_NumberFields):
     """Weights of Eq. 3: per degree of D range (a, b, c) and per centimetre of size error (d, e, f).
 
     Defaults are the paper's (§5.1): a = 2 (pitch), b = 2 (yaw), c = 0.05 (roll),
@@ -58,60 +92,18 @@ class Weights:
     e: float = 5.0
     f: float = 5.0
 
-    def __post_init__(self) -> None:
-        for fl in fields(self):
-            v = getattr(self, fl.name)
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise ValueError(f"weights.{fl.name}: expected a number, got {v!r}") from None
-            if not math.isfinite(v):
-                raise ValueError(f"weights.{fl.name}: must be finite, got {v}")
-            object.__setattr__(self, fl.name, v)
-
-    @classmethod
-    def coerce(cls, w) -> "Weights":
-        """A :class:`Weights` from itself, a mapping ``{"a": ..}`` or a sequence of six numbers."""
-        if isinstance(w, cls):
-            return w
-        if isinstance(w, dict):
-            return cls(**w)
-        vals = tuple(w)
-        if len(vals) != 6:
-            raise ValueError(f"weights: expected six numbers (a, b, c, d, e, f), got {len(vals)}")
-        return cls(*vals)
+    _label = "weights"
 
 
 @dataclass(frozen=True)
-class Desired:
+class Desired(_NumberFields):
     """Desired sizes of Eq. 3, m.  Defaults: the paper's h_d = 20 cm, r_bd = r_pd = 15 cm (§5.1)."""
 
     h: float = 0.20
     rb: float = 0.15
     rp: float = 0.15
 
-    def __post_init__(self) -> None:
-        for fl in fields(self):
-            v = getattr(self, fl.name)
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise ValueError(f"desired.{fl.name}: expected a number, got {v!r}") from None
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"desired.{fl.name}: must be a positive length in m, got {v}")
-            object.__setattr__(self, fl.name, v)
-
-    @classmethod
-    def coerce(cls, d) -> "Desired":
-        """A :class:`Desired` from itself, a mapping ``{"h": ..}`` or a sequence ``(h, rb, rp)``."""
-        if isinstance(d, cls):
-            return d
-        if isinstance(d, dict):
-            return cls(**d)
-        vals = tuple(d)
-        if len(vals) != 3:
-            raise ValueError(f"desired: expected three lengths (h, rb, rp) in m, got {len(vals)}")
-        return cls(*vals)
+    _label, _positive, _unit = "desired", True, "length in m"
 
 
 PAPER_WEIGHTS = Weights()

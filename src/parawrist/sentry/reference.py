@@ -209,7 +209,7 @@ def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: 
     if guard:
         from ..control._kernels import _jq_and_legs
 
-        Jq, dl, dd, RE = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty((6, 3))
+        Jq, dl, dd, RE = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty((9, 3))
         a_, b_, p_ = design.a, design.b, design.p
     for k in range(1, n):
         err = q_target[k] - q[k - 1]

@@ -236,7 +236,7 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
     q_err = run.reference.q - run.q
     leg_err = ik(design, run.reference.q) - run.legs
     # the turns: waypoints 2..11 of the path the reference was built on
-    path = tab2_path(run.metrics.get("speed", None) or _path_speed(run))
+    path = tab2_path(_path_speed(run))
     tw = path.waypoint_times[1:-1]
     near = np.zeros(e.size, dtype=bool)
     for tk in tw:

@@ -25,18 +25,13 @@ from ..errors import UnreachableError
 from . import _kernels
 from .feasibility import limits_vector
 
-__all__ = ["EulerGrid", "WorkspaceMap", "workspace_map", "angle_ranges", "ranges_many", "pack_geometry"]
+__all__ = ["EulerGrid", "WorkspaceMap", "workspace_map", "angle_ranges", "ranges_many", "run_chunks"]
 
 #: Largest grid a map may hold (bool map + labels + distance work, about 6 bytes a node: 6 GB).
 MAX_NODES = 1e9
 
 #: SO(3) volume in ZYX Euler coordinates: int cos(pitch) d(roll) d(pitch) d(yaw) = 8 pi^2.
 SO3_VOLUME = 8.0 * math.pi**2
-
-
-def pack_geometry(design: Design) -> np.ndarray:
-    """a (rows 0-2), b (rows 3-5) and p (row 6) of a design as one (7, 3) array (kernel input)."""
-    return design.packed_geometry
 
 
 def _axis(step: float, half: float, periodic: bool) -> np.ndarray:
@@ -155,30 +150,42 @@ class WorkspaceMap:
         return {k: (float(pts[:, i].min()), float(pts[:, i].max())) for i, k in enumerate(("roll", "pitch", "yaw"))}
 
 
-def _evaluate_grid(design: Design, grid: EulerGrid, workers: int, progress) -> np.ndarray:
-    ok = np.zeros(grid.shape, dtype=np.bool_)
-    geom_a, geom_b, geom_p, lims = design.a, design.b, design.p, limits_vector(design)
-    # Chunks of roll slices; the kernel releases the GIL, so threads use every core.
-    nchunk = max(1, min(grid.roll.size, 8 * workers))
-    bounds = np.linspace(0, grid.roll.size, nchunk + 1).astype(int)
+def run_chunks(n: int, work, *, workers: int, per_worker: int = 8, progress=None) -> None:
+    """Split ``range(n)`` into contiguous chunks and call ``work(lo, hi)`` on each.
+
+    The compiled kernels release the GIL, so with ``workers > 1`` the chunks run on a
+    thread pool and use every core; ``per_worker`` chunks per thread balance the load;
+    ``progress(done, total)`` is called after each chunk.
+    """
+    nchunk = max(1, min(n, per_worker * workers))
+    bounds = np.linspace(0, n, nchunk + 1).astype(int)
     done = [0]
 
-    def work(c):
-        lo, hi = bounds[c], bounds[c + 1]
-        out = np.zeros((hi - lo, grid.pitch.size, grid.yaw.size), dtype=np.bool_)
-        _kernels.grid_ok(np.ascontiguousarray(grid.roll[lo:hi]), grid.pitch, grid.yaw, geom_a, geom_b, geom_p,
-                         lims, out)
-        ok[lo:hi] = out
+    def one(c):
+        work(int(bounds[c]), int(bounds[c + 1]))
         done[0] += 1
         if progress is not None:
             progress(done[0], nchunk)
 
     if workers == 1:
         for c in range(nchunk):
-            work(c)
+            one(c)
     else:
         with ThreadPoolExecutor(max_workers=workers) as ex:
-            list(ex.map(work, range(nchunk)))
+            list(ex.map(one, range(nchunk)))
+
+
+def _evaluate_grid(design: Design, grid: EulerGrid, workers: int, progress) -> np.ndarray:
+    ok = np.zeros(grid.shape, dtype=np.bool_)
+    geom_a, geom_b, geom_p, lims = design.a, design.b, design.p, limits_vector(design)
+
+    def work(lo, hi):  # a block of roll slices
+        out = np.zeros((hi - lo, grid.pitch.size, grid.yaw.size), dtype=np.bool_)
+        _kernels.grid_ok(np.ascontiguousarray(grid.roll[lo:hi]), grid.pitch, grid.yaw, geom_a, geom_b, geom_p,
+                         lims, out)
+        ok[lo:hi] = out
+
+    run_chunks(grid.roll.size, work, workers=workers, progress=progress)
     return ok
 
 
@@ -277,7 +284,7 @@ def ranges_many(designs, *, step: float = math.radians(1.0), refine_tol: float =
     if not (np.isfinite(refine_tol) and refine_tol >= 0):
         raise ValueError(f"refine_tol: must be >= 0, got {refine_tol!r}")
     designs = list(designs)
-    geoms = np.stack([pack_geometry(d) for d in designs]) if designs else np.zeros((0, 7, 3))
+    geoms = np.stack([d.packed_geometry for d in designs]) if designs else np.zeros((0, 7, 3))
     lims = np.stack([limits_vector(d) for d in designs]) if designs else np.zeros((0, 9))
     out = np.zeros((len(designs), 3, 2))
     _kernels.ranges_batch(geoms, lims, float(step), np.asarray(limits, dtype=np.float64), float(refine_tol), out)

@@ -46,14 +46,14 @@ from __future__ import annotations
 
 import math
 import os
-from concurrent.futures import ThreadPoolExecutor
 
 import numba as nb
 import numpy as np
 
 from .._validate import as_vectors
 from ..design import Design
-from .maps import SO3_VOLUME, EulerGrid, WorkspaceMap, angle_ranges
+from ..kinematics._kernels import euler_to_matrix, leg_jacobian
+from .maps import SO3_VOLUME, EulerGrid, WorkspaceMap, angle_ranges, run_chunks
 
 __all__ = [
     "workspace_metrics", "singular_values3", "jacobian_measures", "dexterity",
@@ -141,40 +141,19 @@ def _sv3_batch(Js, out_sv, out_det):
 
 
 @nb.njit(**_JIT)
-def _jacobian_at(roll, pitch, yaw, a, b, p, J):
-    """Fill ``J`` (3, 3) with Eq. 5 at one pose: row i = ``b_i x s_i``, ``b_i = R b_i^P`` from P."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    r00 = cy * cp
-    r01 = cy * sp * sr - sy * cr
-    r02 = cy * sp * cr + sy * sr
-    r10 = sy * cp
-    r11 = sy * sp * sr + cy * cr
-    r12 = sy * sp * cr - cy * sr
-    r20 = -sp
-    r21 = cp * sr
-    r22 = cp * cr
-    for i in range(3):
-        bx = r00 * b[i, 0] + r01 * b[i, 1] + r02 * b[i, 2]
-        by = r10 * b[i, 0] + r11 * b[i, 1] + r12 * b[i, 2]
-        bz = r20 * b[i, 0] + r21 * b[i, 1] + r22 * b[i, 2]
-        lx = p[0] + bx - a[i, 0]
-        ly = p[1] + by - a[i, 1]
-        lz = p[2] + bz - a[i, 2]
-        d = math.sqrt(lx * lx + ly * ly + lz * lz)
-        sx, sy_, sz = lx / d, ly / d, lz / d
-        J[i, 0] = by * sz - bz * sy_
-        J[i, 1] = bz * sx - bx * sz
-        J[i, 2] = bx * sy_ - by * sx
+def _jacobian_at(roll, pitch, yaw, a, b, p, J, S):
+    """Fill ``J`` (3, 3) with Eq. 5 at one pose (``S``: (4, 3) scratch)."""
+    euler_to_matrix(roll, pitch, yaw, S[0:3])
+    leg_jacobian(S[0:3], a, b, p, J, S[3])
 
 
 @nb.njit(**_JIT)
 def _measures_points(q, a, b, p, out_det, out_ic):
     """det J and sigma_min / sigma_max at poses ``q`` (n, 3)."""
     J = np.empty((3, 3))
+    S = np.empty((4, 3))
     for k in range(q.shape[0]):
-        _jacobian_at(q[k, 0], q[k, 1], q[k, 2], a, b, p, J)
+        _jacobian_at(q[k, 0], q[k, 1], q[k, 2], a, b, p, J, S)
         s1, s2, s3, d = _sv3(J)
         out_det[k] = d
         out_ic[k] = s3 / s1 if s1 > 0.0 else 0.0
@@ -184,10 +163,11 @@ def _measures_points(q, a, b, p, out_det, out_ic):
 def _det_grid(roll, pitch, yaw, a, b, p, out):
     """det J on the grid ``roll x pitch x yaw`` into ``out`` (nr, np, ny)."""
     J = np.empty((3, 3))
+    S = np.empty((4, 3))
     for i in range(roll.size):
         for j in range(pitch.size):
             for k in range(yaw.size):
-                _jacobian_at(roll[i], pitch[j], yaw[k], a, b, p, J)
+                _jacobian_at(roll[i], pitch[j], yaw[k], a, b, p, J, S)
                 out[i, j, k] = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
                                 - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
                                 + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
@@ -256,22 +236,14 @@ def det_grid(design: Design, grid: EulerGrid, *, workers: int | None = None) -> 
     """``det J`` (m^3) on every node of ``grid``, shape ``grid.shape`` (threads over roll slices)."""
     workers = _workers(workers)
     out = np.empty(grid.shape)
-    nchunk = max(1, min(grid.roll.size, 4 * workers))
-    bounds = np.linspace(0, grid.roll.size, nchunk + 1).astype(int)
     a, b, p = design.a, design.b, design.p
 
-    def work(c):
-        lo, hi = bounds[c], bounds[c + 1]
+    def work(lo, hi):  # a block of roll slices
         blk = np.empty((hi - lo,) + grid.shape[1:])
         _det_grid(np.ascontiguousarray(grid.roll[lo:hi]), grid.pitch, grid.yaw, a, b, p, blk)
         out[lo:hi] = blk
 
-    if workers == 1:
-        for c in range(nchunk):
-            work(c)
-    else:
-        with ThreadPoolExecutor(max_workers=workers) as ex:
-            list(ex.map(work, range(nchunk)))
+    run_chunks(grid.roll.size, work, workers=workers, per_worker=4)
     return out
 
 
@@ -356,19 +328,10 @@ def singularity_distance(singular: np.ndarray, grid: EulerGrid, *, workers: int 
     periodic = (grid.periodic[0], False, grid.periodic[1])
     # Yaw lines first (contiguous), then pitch, then roll; each pass splits its lines among threads.
     for axis, outer in ((2, 0), (1, 0), (0, 1)):
-        n_outer = sq.shape[outer]
-        nchunk = max(1, min(n_outer, 4 * workers))
-        bounds = np.linspace(0, n_outer, nchunk + 1).astype(int)
+        def work(lo, hi, axis=axis):
+            _edt_pass(sq, axis, periodic[axis], lo, hi)
 
-        def work(c, axis=axis):
-            _edt_pass(sq, axis, periodic[axis], bounds[c], bounds[c + 1])
-
-        if workers == 1:
-            for c in range(nchunk):
-                work(c)
-        else:
-            with ThreadPoolExecutor(max_workers=workers) as ex:
-                list(ex.map(work, range(nchunk)))
+        run_chunks(sq.shape[outer], work, workers=workers, per_worker=4)
     np.sqrt(sq, out=sq)
     sq *= grid.step
     return sq

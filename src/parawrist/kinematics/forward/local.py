@@ -33,11 +33,11 @@ def check_legs(legs) -> np.ndarray:
     return legs
 
 
-def _fk_single(design: Design, legs, guess, o: NewtonOptions):
-    """Low-overhead path for one leg set and one guess (tracking loops call ``fk`` per sample).
+def _single_pose(legs, guess):
+    """``(legs, guess)`` as two float64 (3,) arrays if they are one pose, else None.
 
-    Returns None (use the checked, batched path, which also raises the errors) unless
-    both are 3-vectors, the compiled kernel accepts them and the local solve converges.
+    One pose is what a tracking loop passes once per sample; anything else (batches,
+    bad input) takes the checked, batched path, which also raises the errors.
     """
     if type(legs) is not np.ndarray or legs.dtype is not _F64:
         legs = np.asarray(legs, dtype=np.float64) if _plain(legs) else None
@@ -45,14 +45,9 @@ def _fk_single(design: Design, legs, guess, o: NewtonOptions):
         guess = _HOME
     elif type(guess) is not np.ndarray or guess.dtype is not _F64:
         guess = np.asarray(guess, dtype=np.float64) if _plain(guess) else None
-    if legs is None or guess is None or legs.shape != (3,) or guess.shape != (3,):
+    if legs is None or guess is None or legs.shape != _S3 or guess.shape != _S3:
         return None
-    q = np.empty(3)
-    status, it, res = _kernels.fk_one_checked(legs, guess, design.packed_geometry, o.packed, q)
-    if status != 0:
-        return None
-    q.setflags(write=False)
-    return FKResult._single(q, it, res)
+    return legs, guess
 
 
 #: Largest |guess| (rad): beyond it an angle's float64 spacing exceeds ~1e-10 rad.
@@ -94,18 +89,19 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
     NoAssemblyError
         Some leg set has no real assembly (the fallback found no mode).
     """
-    # Hot path (a tracking loop calls fk once per sample): one pose as float64 arrays.
+    # One pose: one compiled call (the kernel validates the numbers and reports failure,
+    # which falls through to the checked path below).  Float64 arrays skip the conversion.
     if (type(legs) is np.ndarray and type(guess) is np.ndarray and legs.shape == _S3 and guess.shape == _S3
             and legs.dtype is _F64 and guess.dtype is _F64):
+        pose = legs, guess
+    else:
+        pose = _single_pose(legs, guess)
+    if pose is not None:
         q = np.empty(3)
-        status, it, res = _kernels.fk_one_checked(legs, guess, design.packed_geometry, options._packed, q)
+        status, it, res = _kernels.fk_one_checked(pose[0], pose[1], design.packed_geometry, options._packed, q)
         if status == 0:
             q.setflags(write=False)
             return FKResult._single(q, it, res)
-    else:
-        single = _fk_single(design, legs, guess, options)
-        if single is not None:
-            return single
     legs = check_legs(legs)
     guess = np.zeros(3) if guess is None else as_vectors(guess, "guess")
     if np.any(np.abs(guess) > MAX_GUESS):
