@@ -33,11 +33,11 @@ from ..dynamics._kernels import (
     omega_dynamics,
     rk4_zoh,
 )
-from ..kinematics._kernels import _solve3, euler_to_matrix, leg_jacobian
-from ..sim._kernels import leg_lengths
+from .._core.legs import leg_jacobian, leg_lengths
+from .._core.so3 import euler_to_matrix, solve3
 from .fuzzy import fis_eval1, fis_eval2
 
-_JIT = dict(cache=True, nogil=True)
+from .._core.jit import JIT as _JIT
 
 KINEMATIC, PID, FUZZY_PD, FUZZY_SMC, COMPUTED_TORQUE = 0, 1, 2, 3, 4
 #: Fraction of the speed limit above which the speed guard acts.
@@ -77,7 +77,7 @@ def map_to_legs(Jq, u, damping, tau):
         for j in range(3):
             A[i, j] = Jq[0, i] * Jq[0, j] + Jq[1, i] * Jq[1, j] + Jq[2, i] * Jq[2, j]
         A[i, i] += damping * damping
-    _solve3(A, u, y)  # A = J_q^T J_q + damping^2 I is positive definite
+    solve3(A, u, y)  # A = J_q^T J_q + damping^2 I is positive definite
     for i in range(3):
         tau[i] = Jq[i, 0] * y[0] + Jq[i, 1] * y[1] + Jq[i, 2] * y[2]
 
@@ -205,7 +205,7 @@ def run_loop(kind, prm, fis, mp_model, mp_plant, a, b, p, qr, qdr, qddr, q0, qd0
         for i in range(3):
             q_out[k, i] = qc[i]
             qd_out[k, i] = vc[i]
-        leg_lengths(qc, a, b, p, dl)
+        leg_lengths(qc[0], qc[1], qc[2], a, b, p, dl)
         for i in range(3):
             legs_out[k, i] = dl[i]
             if dl[i] < dmin - 1e-9 or dl[i] > dmax + 1e-9:

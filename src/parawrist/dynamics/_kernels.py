@@ -17,52 +17,13 @@ import math
 import numba as nb
 import numpy as np
 
-from ..kinematics._kernels import _solve3, euler_to_matrix
+from .._core.legs import leg_jacobian  # noqa: F401
+from .._core.so3 import euler_rate, euler_rate_dot_times, euler_to_matrix, solve3, solve_euler_rate
 
-_JIT = dict(cache=True, nogil=True)
-
-
-@nb.njit(**_JIT)
-def euler_rate(q, E):
-    """E(q) with w = E q_dot (columns Rz Ry x, Rz y, z)."""
-    cp, sp = math.cos(q[1]), math.sin(q[1])
-    cy, sy = math.cos(q[2]), math.sin(q[2])
-    E[0, 0] = cy * cp
-    E[1, 0] = sy * cp
-    E[2, 0] = -sp
-    E[0, 1] = -sy
-    E[1, 1] = cy
-    E[2, 1] = 0.0
-    E[0, 2] = 0.0
-    E[1, 2] = 0.0
-    E[2, 2] = 1.0
+from .._core.jit import JIT as _JIT
 
 
-@nb.njit(**_JIT)
-def euler_rate_dot_times(q, qd, out):
-    """``E_dot(q, qd) @ qd`` into ``out`` (3,)."""
-    cp, sp = math.cos(q[1]), math.sin(q[1])
-    cy, sy = math.cos(q[2]), math.sin(q[2])
-    pd, yd = qd[1], qd[2]
-    e00 = -sy * yd * cp - cy * sp * pd
-    e10 = cy * yd * cp - sy * sp * pd
-    e20 = -cp * pd
-    e01 = -cy * yd
-    e11 = -sy * yd
-    out[0] = e00 * qd[0] + e01 * qd[1]
-    out[1] = e10 * qd[0] + e11 * qd[1]
-    out[2] = e20 * qd[0]
 
-
-@nb.njit(**_JIT)
-def solve_euler_rate(q, y, x):
-    """Solve ``E(q) x = y`` (closed form; ``det E = cos(pitch)``)."""
-    cp, sp = math.cos(q[1]), math.sin(q[1])
-    cy, sy = math.cos(q[2]), math.sin(q[2])
-    x0 = (cy * y[0] + sy * y[1]) / cp
-    x[1] = -sy * y[0] + cy * y[1]
-    x[2] = y[2] + sp * x0
-    x[0] = x0
 
 
 @nb.njit(**_JIT)
@@ -207,7 +168,7 @@ def qdd_full(q, qd, tau, a, b, p, mp, fmax, vmax, limit, qdd, tau_applied, W):
             tau_applied[i] = tau[i]
     for i in range(3):
         rhs[i] = J[0, i] * tau_applied[0] + J[1, i] * tau_applied[1] + J[2, i] * tau_applied[2] - h[i]
-    _solve3(M, rhs, wd)
+    solve3(M, rhs, wd)
     euler_rate_dot_times(q, qd, ed)
     for i in range(3):
         wd[i] -= ed[i]

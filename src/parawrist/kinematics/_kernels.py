@@ -14,43 +14,12 @@ import math
 import numba as nb
 import numpy as np
 
-_JIT = dict(cache=True, nogil=True, fastmath=False)
+from .._core.legs import leg_jacobian, leg_lengths
+from .._core.so3 import cayley_left, euler_to_matrix, matrix_to_euler, solve3
+
+from .._core.jit import JIT as _JIT
 
 
-@nb.njit(inline="always", **_JIT)
-def euler_to_matrix(roll, pitch, yaw, R):
-    """Write ``Rz(yaw) Ry(pitch) Rx(roll)`` into ``R`` (3, 3)."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    R[0, 0] = cy * cp
-    R[0, 1] = cy * sp * sr - sy * cr
-    R[0, 2] = cy * sp * cr + sy * sr
-    R[1, 0] = sy * cp
-    R[1, 1] = sy * sp * sr + cy * cr
-    R[1, 2] = sy * sp * cr - cy * sr
-    R[2, 0] = -sp
-    R[2, 1] = cp * sr
-    R[2, 2] = cp * cr
-
-
-@nb.njit(**_JIT)
-def matrix_to_euler(R, near_roll, near_yaw, out):
-    """ZYX Euler angles of ``R`` into ``out`` (3,), roll/yaw unwrapped towards ``near_*``."""
-    cp = math.hypot(R[2, 1], R[2, 2])
-    if cp < 1e-12:
-        roll = 0.0
-        yaw = math.atan2(-R[0, 1], R[1, 1])
-    else:
-        roll = math.atan2(R[2, 1], R[2, 2])
-        yaw = math.atan2(R[1, 0], R[0, 0])
-    pitch = math.atan2(-R[2, 0], cp)
-    two_pi = 2.0 * math.pi
-    roll += two_pi * math.floor((near_roll - roll) / two_pi + 0.5)
-    yaw += two_pi * math.floor((near_yaw - yaw) / two_pi + 0.5)
-    out[0] = roll
-    out[1] = pitch
-    out[2] = yaw
 
 
 @nb.njit(**_JIT)
@@ -60,46 +29,8 @@ def ik_batch(q, a, b, p, out):
     Only the first two columns of R are needed because the platform joints lie
     in the plane w = 0.
     """
-    n = q.shape[0]
-    for k in range(n):
-        cr, sr = math.cos(q[k, 0]), math.sin(q[k, 0])
-        cp, sp = math.cos(q[k, 1]), math.sin(q[k, 1])
-        cy, sy = math.cos(q[k, 2]), math.sin(q[k, 2])
-        r00 = cy * cp
-        r10 = sy * cp
-        r20 = -sp
-        r01 = cy * sp * sr - sy * cr
-        r11 = sy * sp * sr + cy * cr
-        r21 = cp * sr
-        for i in range(3):
-            bx = b[i, 0]
-            by = b[i, 1]
-            lx = p[0] + r00 * bx + r01 * by - a[i, 0]
-            ly = p[1] + r10 * bx + r11 * by - a[i, 1]
-            lz = p[2] + r20 * bx + r21 * by - a[i, 2]
-            out[k, i] = math.sqrt(lx * lx + ly * ly + lz * lz)
-
-
-@nb.njit(inline="always", **_JIT)
-def leg_jacobian(R, a, b, p, J, d):
-    """Leg lengths ``d`` (3,) and the Jacobian of Eq. 5 at rotation ``R``: row i = ``(R b_i) x s_i``.
-
-    The one per-leg loop every compiled kernel shares (IK-based Newton, conditioning
-    maps, the controllers' Euler-rate Jacobian).
-    """
-    for i in range(3):
-        bx = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
-        by = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
-        bz = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
-        lx = p[0] + bx - a[i, 0]
-        ly = p[1] + by - a[i, 1]
-        lz = p[2] + bz - a[i, 2]
-        di = math.sqrt(lx * lx + ly * ly + lz * lz)
-        d[i] = di
-        sx, sy, sz = lx / di, ly / di, lz / di
-        J[i, 0] = by * sz - bz * sy
-        J[i, 1] = bz * sx - bx * sz
-        J[i, 2] = bx * sy - by * sx
+    for k in range(q.shape[0]):
+        leg_lengths(q[k, 0], q[k, 1], q[k, 2], a, b, p, out[k])
 
 
 @nb.njit(**_JIT)
@@ -110,50 +41,6 @@ def _legs_and_jacobian(R, a, b, p, target, r, J):
         r[i] -= target[i]
 
 
-@nb.njit(**_JIT)
-def _solve3(A, rhs, x):
-    """Solve the 3x3 system ``A x = rhs`` by the adjugate; return ``det A``."""
-    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
-    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
-    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
-    det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
-    if det == 0.0:
-        return 0.0
-    c10 = A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]
-    c11 = A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]
-    c12 = A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]
-    c20 = A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]
-    c21 = A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]
-    c22 = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-    x[0] = (c00 * rhs[0] + c10 * rhs[1] + c20 * rhs[2]) / det
-    x[1] = (c01 * rhs[0] + c11 * rhs[1] + c21 * rhs[2]) / det
-    x[2] = (c02 * rhs[0] + c12 * rhs[1] + c22 * rhs[2]) / det
-    return det
-
-
-@nb.njit(**_JIT)
-def _cayley_left(v0, v1, v2, R, out):
-    """``out = cay(v) @ R`` with the Cayley map of the rotation vector ``v`` (exact rotation).
-
-    cay(v) = I + 2 / (1 + |v/2|^2) (K + K^2),  K = skew(v / 2); it agrees with exp(v)
-    to second order, which keeps Newton's quadratic convergence without trig.
-    """
-    x, y, z = 0.5 * v0, 0.5 * v1, 0.5 * v2
-    f = 2.0 / (1.0 + x * x + y * y + z * z)
-    c00 = 1.0 + f * (-(y * y) - z * z)
-    c11 = 1.0 + f * (-(x * x) - z * z)
-    c22 = 1.0 + f * (-(x * x) - y * y)
-    c01 = f * (-z + x * y)
-    c10 = f * (z + x * y)
-    c02 = f * (y + x * z)
-    c20 = f * (-y + x * z)
-    c12 = f * (-x + y * z)
-    c21 = f * (x + y * z)
-    for j in range(3):
-        r0, r1, r2 = R[0, j], R[1, j], R[2, j]
-        out[0, j] = c00 * r0 + c01 * r1 + c02 * r2
-        out[1, j] = c10 * r0 + c11 * r1 + c12 * r2
-        out[2, j] = c20 * r0 + c21 * r1 + c22 * r2
 
 
 @nb.njit(**_JIT)
@@ -188,7 +75,7 @@ def newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
             g[0] = -r[0]
             g[1] = -r[1]
             g[2] = -r[2]
-            det = _solve3(J, g, dphi)
+            det = solve3(J, g, dphi)
             if abs(det) < sing_tol * rp3:
                 mu = mu_base
         if mu > 0.0:
@@ -197,7 +84,7 @@ def newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
                 for j in range(3):
                     A[i, j] = J[0, i] * J[0, j] + J[1, i] * J[1, j] + J[2, i] * J[2, j]
                 A[i, i] += mu
-            det = _solve3(A, g, dphi)
+            det = solve3(A, g, dphi)
             if det == 0.0:
                 mu *= 10.0
                 continue
@@ -207,7 +94,7 @@ def newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
             dphi[0] *= sc
             dphi[1] *= sc
             dphi[2] *= sc
-        _cayley_left(dphi[0], dphi[1], dphi[2], R, Rn)
+        cayley_left(dphi[0], dphi[1], dphi[2], R, Rn)
         _legs_and_jacobian(Rn, a, b, p, target, rn, Jn)
         new_res = max(abs(rn[0]), abs(rn[1]), abs(rn[2]))
         new_res2 = rn[0] * rn[0] + rn[1] * rn[1] + rn[2] * rn[2]

@@ -1,0 +1,17 @@
+"""The JIT options every compiled kernel uses (internal).
+
+``cache=True`` writes the compiled code next to the sources, so only the first import of a
+fresh install pays the compilation; ``nogil=True`` lets the chunked thread runners use both
+cores; ``fastmath=False`` keeps IEEE semantics (the identities the tests check hold to 1e-15).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+
+JIT = dict(cache=True, nogil=True, fastmath=False)
+
+njit = nb.njit(**JIT)
+njit_inline = nb.njit(inline="always", **JIT)
+
+__all__ = ["JIT", "njit", "njit_inline"]
