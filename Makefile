@@ -3,6 +3,8 @@
 #   make demo    create $(VENV) if missing, install the package, run the sentry scenario (out/sentry/)
 #   make test    create $(VENV) if missing, install the package with its `test` extra, run pytest
 #   make bench   run the benchmarks (`python -m benchmarks`)
+#   make lint    ruff (style and errors) and mypy (types), configured in pyproject.toml
+#   make smoke   the benchmarks and studies in --quick mode: they run, nothing is timed against a target
 #   make clean   remove build leftovers, caches and the install stamps (keeps $(VENV))
 #   make distclean   clean, and remove $(VENV) too
 #
@@ -19,7 +21,7 @@ PIP := $(BIN)/python -m pip
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 export PIP_ROOT_USER_ACTION := ignore
 
-.PHONY: all demo test bench clean distclean
+.PHONY: all demo test bench lint smoke check clean distclean
 .DEFAULT_GOAL := demo
 
 all: test demo
@@ -49,6 +51,17 @@ test: $(VENV)/.stamp-test
 
 bench: $(VENV)/.stamp-install
 	$(BIN)/python -m benchmarks
+
+lint: $(VENV)/.stamp-test
+	$(BIN)/ruff check src tests benchmarks studies
+	$(BIN)/mypy
+
+smoke: $(VENV)/.stamp-test
+	$(BIN)/python -m benchmarks --quick
+	$(BIN)/python -m studies --all --quick
+
+# What CI runs: lint and types, the tests, then the smoke runs.
+check: lint test smoke
 
 clean:
 	rm -rf build dist .pytest_cache .hypothesis src/*.egg-info
