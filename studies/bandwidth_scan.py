@@ -32,8 +32,9 @@ def run(quick: bool = False) -> Result:
         scan = tune_bandwidth(name, omegas, Scenario())
         acq = [float(a) for a in scan.acquisition_s if np.isfinite(a)]
         rows.append([name, *[float(v) for v in scan.rms_mrad], f"{scan.best:g}", f"{DEFAULT_BANDWIDTH[name]:g}",
-                     max(acq) if acq else None])
-    headers = ["family", *[f"{w:g}" for w in omegas], "best (rad/s)", "DEFAULT_BANDWIDTH", "latest acquisition (s)"]
+                     f"{min(acq):.3g} - {max(acq):.3g}" if acq else None])
+    headers = ["family", *[f"{w:g}" for w in omegas], "best (rad/s)", "DEFAULT_BANDWIDTH",
+               "acquisition, all bandwidths (s)"]
     res = Result("Bandwidth scan (walking scenario; RMS pointing error after acquisition, mrad)")
     res.tables.append(Table("RMS pointing error (mrad) at each bandwidth (rad/s); - = limit exceeded / failed / "
                             "acquired later than 1 s", headers, rows, ".2g"))

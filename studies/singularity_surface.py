@@ -72,6 +72,7 @@ def run(quick: bool = False) -> Result:
     res.tables.append(Table("The singular surface as a graph yaw = g(roll, pitch), delta = 0",
                             ["roll (rad)", "pitch (rad)", "g (rad)"], rows, ".5g"))
     res.values["det J / rp^3 at (0.1, 0, 0)"] = float(singularity_measure(d, [0.1, 0.0, 0.0]))
+    res.values["det J / rp^3 at (1 deg, 0, 0)"] = float(singularity_measure(d, [math.radians(1.0), 0.0, 0.0]))
     rows = []
     for delta in (0.05, 0.1, 0.3):
         dd = d.replace(delta=delta)
