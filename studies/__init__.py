@@ -91,9 +91,9 @@ class Result:
 
     def to_json(self) -> dict:
         """A JSON-serialisable dict (tables as lists of row dicts)."""
-        return {"title": self.title,
-                "tables": [{"caption": t.caption, "rows": [dict(zip(t.headers, r)) for r in t.rows]} for t in self.tables],
-                "values": self.values, "notes": self.notes}
+        tables = [{"caption": t.caption, "rows": [dict(zip(t.headers, r, strict=True)) for r in t.rows]}
+                  for t in self.tables]
+        return {"title": self.title, "tables": tables, "values": self.values, "notes": self.notes}
 
 
 def study_main(run: Callable[[bool], Result], doc: str | None, argv: Sequence[str] | None = None) -> int:

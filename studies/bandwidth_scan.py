@@ -5,7 +5,7 @@ by pole placement at each bandwidth of 10-120 rad/s and runs the walking scenari
 pointing error after acquisition is reported, ``-`` where a limit was exceeded, the loop failed
 or (for the families that acquire within 1 s at some bandwidth) acquisition took longer than 1 s.
 Quoted in the comment above ``DEFAULT_BANDWIDTH`` and in docs/sentry.md.  Full: 5 families x 8
-bandwidths, about 40 s; ``--quick``: pid at 60 and 120 rad/s.
+bandwidths, 20-40 s; ``--quick``: pid at 60 and 120 rad/s.
 """
 
 from __future__ import annotations

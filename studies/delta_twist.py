@@ -2,7 +2,7 @@
 
 :func:`parawrist.optimize.delta_study` over delta = -60 ... 60 deg, written up by
 :func:`parawrist.optimize.delta_finding`.  Quoted in docs/optimize.md ("What delta does").
-Full: 15 twists, about 10 s; ``--quick``: delta = 0, 10, 30 deg.
+Full: 15 twists, a few seconds; ``--quick``: delta = 0, 10, 30 deg.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@
 * the platform angular acceleration of ``mujoco.mj_forward`` on :func:`parawrist.to_mjcf` against
   ours, at random states for two designs, and its dependence on the equality impedance ``solimp``.
 
-Quoted in docs/dynamics.md.  Full: about 10 s; ``--quick``: fewer states.  The MuJoCo part is
+Quoted in docs/dynamics.md.  Full: a few seconds; ``--quick``: fewer states.  The MuJoCo part is
 skipped when ``mujoco`` is not installed.
 """
 
@@ -55,7 +55,8 @@ def run(quick: bool = False) -> Result:
     bm = pw.mass_model(d)
     res = Result("Dynamics checks (paper-optimized)")
     res.tables.append(Table("Body masses (kg)", ["body", "mass"], [
-        ["platform + payload", bm.platform_mass], ["cylinder i", bm.cylinder.mass], ["piston i", bm.piston.mass]],
+        ["platform disc", bm.platform_mass - d.payload_mass], ["payload", d.payload_mass],
+        ["cylinder i", bm.cylinder.mass], ["piston i", bm.piston.mass]],
         ".4g"))
     q, qd, tau = random_states(np.random.default_rng(0), 100 if quick else 10_000)
     full = pw.forward_dynamics(d, q, qd, tau)
@@ -74,13 +75,15 @@ def run(quick: bool = False) -> Result:
         return res
     n = 10 if quick else 100
     rows = []
-    for label, des in (("paper-optimized", d), ("inverted, delta = 0.3", d.replace(gravity=(0, 0, 9.81), delta=0.3))):
+    twisted = d.replace(gravity=(0, 0, 9.81), delta=0.3)
+    for label, des in (("paper-optimized", d), ("inverted, delta = 0.3", twisted)):
         e = mujoco_errors(des, n, 1)
-        rows.append([label, "default export (0.9999, 0.9999)", n, float(np.median(e)), float(e.max())])
+        rows.append([label, "default export (0.9999, 0.9999)", str(n), float(np.median(e)), float(e.max())])
     n = 10 if quick else 50
     for imp in ((0.99, 0.99, 0.001, 0.5, 2), (0.9, 0.95, 0.001, 0.5, 2)):
         e = mujoco_errors(d, n, 2, solimp=imp)
-        rows.append(["paper-optimized", f"solimp ({imp[0]:g}, {imp[1]:g})", n, float(np.median(e)), float(e.max())])
+        rows.append(["paper-optimized", f"solimp ({imp[0]:g}, {imp[1]:g})", str(n), float(np.median(e)),
+                     float(e.max())])
     res.tables.append(Table("Platform angular acceleration, MuJoCo mj_forward vs ours (relative error)",
                             ["design", "equality impedance", "states", "median", "worst"], rows, ".2g"))
     return res

@@ -5,8 +5,8 @@ fixes with a constant-velocity Kalman filter (``parawrist.sentry.reference.kalma
 can predict ``lead`` s ahead.  The aim error here is offline (no plant): the angle, seen from P,
 between the line of sight to the filtered (predicted) position and to the true target, RMS from
 t = 1 s (after the first slew) over all control instants of all seeds (5 seeds, 0-4).
-Quoted in docs/sentry.md ("How the reference is made").  Full: about 30 s; ``--quick``: seed 0,
-the lead scan only.
+Quoted in docs/sentry.md ("How the reference is made").  Full: 30-50 s (25 filter runs); ``--quick``: seed 0,
+leads 0 and 50 ms only.
 """
 
 from __future__ import annotations
@@ -50,8 +50,10 @@ def run(quick: bool = False) -> Result:
     """The lead table (accel_psd 0.1) and, in full mode, the accel_psd scan (lead 0)."""
     seeds = range(1) if quick else range(5)
     res = Result("Kalman lead (noisy fixes, 0.2 m at 25 Hz; offline aim error)")
-    rows = [[1e3 * lead, aim_error_rms(lead, 0.1, seeds)] for lead in LEADS_S]
-    res.tables.append(Table(f"RMS aim error from t = 1 s, accel_psd 0.1 m^2/s^3, seeds 0-{len(seeds) - 1}",
+    leads = (0.0, 0.05) if quick else LEADS_S
+    rows = [[1e3 * lead, aim_error_rms(lead, 0.1, seeds)] for lead in leads]
+    which = "seed 0" if len(seeds) == 1 else f"seeds 0-{len(seeds) - 1}"
+    res.tables.append(Table(f"RMS aim error from t = 1 s, accel_psd 0.1 m^2/s^3, {which}",
                             ["lead (ms)", "RMS aim error (mrad)"], rows, ".3g"))
     if not quick:
         rows = [[q, aim_error_rms(0.0, q, seeds)] for q in ACCEL_PSDS]

@@ -20,8 +20,7 @@ from . import Result, Table, study_main
 
 def run(quick: bool = False) -> Result:
     """The front's best member by Eq. 3 and by coverage; paper-optimized's coverage for scale."""
-    kw = {"pop_size": 8, "generations": 3} if quick else {}
-    r = nsga2(seed=0, **kw)
+    r = nsga2(seed=0, pop_size=8, generations=3) if quick else nsga2(seed=0)
     res = Result(f"NSGA-II front (seed 0, {r.pop_size} designs x {r.generations} generations, "
                  f"{math.degrees(r.grid_step):g} deg maps)")
     rows = []

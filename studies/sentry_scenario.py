@@ -41,7 +41,7 @@ def run(quick: bool = False) -> Result:
     res.tables.append(Table("Metrics (acquisition: the error enters the 1.1 deg field of view and stays 0.5 s)",
                             ["variant", "controller", *[h for _, h, _ in COLUMNS]], rows))
     res.notes += [f"- {s}" for s in findings(study)]
-    res.values["simulated wall time, sum over runs (s)"] = sum(sum(w.values()) for w in study.wall.values()) + sum(
+    res.values["wall time of the references and runs (s)"] = sum(sum(w.values()) for w in study.wall.values()) + sum(
         study.reference_wall.values())
     return res
 

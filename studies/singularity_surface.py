@@ -13,7 +13,7 @@ Recomputes the numbers of docs/singularity.md (formerly the notes at the top of
 * the distance from home to the nearest singular node of a 2 deg workspace map at delta = 0.4
   (docs/workspace.md).
 
-Full: about 30 s; ``--quick`` skips the workspace map and uses three pitches.
+Full: about 5-10 s; ``--quick`` skips the workspace map and uses three pitches.
 """
 
 from __future__ import annotations
@@ -33,7 +33,10 @@ GRAPH_POINTS = ((0.3, 0.3), (0.6, -0.5), (0.1, 0.0))
 
 
 def surface_yaw(design: pw.Design, roll: float, pitch: float, *, span: float = 0.8, n: int = 1601) -> float:
-    """The yaw (rad) nearest to 0 where ``det J / rp^3`` changes sign at ``(roll, pitch)``; NaN if none in ``+-span``."""
+    """The yaw (rad) nearest to 0 where ``det J / rp^3`` changes sign at ``(roll, pitch)``.
+
+    Scans ``n`` yaws over ``+-span`` rad, then bisects the crossing to 1e-15 rad; NaN if none.
+    """
     yaw = np.linspace(-span, span, n)
     D = singularity_measure(design, np.stack([np.full(n, roll), np.full(n, pitch), yaw], axis=-1))
     idx = np.nonzero(np.sign(D[:-1]) != np.sign(D[1:]))[0]
@@ -83,7 +86,8 @@ def run(quick: bool = False) -> Result:
     pitches = (-0.8, 0.0, 0.8) if quick else PITCHES
     for delta in (0.3, -0.3, 0.05):
         c = singular_curve(d.replace(delta=delta), np.array(pitches))
-        rows = [[p, float(qq[0]), float(qq[2]), float(dist)] for p, qq, dist in zip(pitches, c.q, c.distance)]
+        rows = [[p, float(qq[0]), float(qq[2]), float(dist)]
+                for p, qq, dist in zip(pitches, c.q, c.distance, strict=True)]
         res.tables.append(Table(f"Nearest singular point per pitch, delta = {delta:g}",
                                 ["pitch (rad)", "roll (rad)", "yaw (rad)", "distance (rad)"], rows, ".4f"))
     if not quick:

@@ -5,7 +5,7 @@
 three volume metrics (reachable fraction, Haar fraction, pointing coverage).  Then the cells where
 the claim holds are re-measured at 1 deg, and the grid-step check of docs/workspace.md
 (``paper-initial`` at stroke [0.19, 0.33] m on 3, 2 and 1 deg grids).  Quoted in
-docs/workspace.md ("Stroke limits and the claim").  Full: about 3 minutes (84 maps at 2 deg, 10 at
+docs/workspace.md ("Stroke limits and the claim").  Full: 3-4 minutes (84 maps at 2 deg, 10 at
 1 deg); ``--quick``: 4 deg, a 2 x 2 sweep, no 1 deg checks.
 """
 
@@ -35,8 +35,11 @@ def volumes(design: pw.Design, step: float) -> dict:
 def run(quick: bool = False) -> Result:
     """The sweep table, the ratios where the claim holds, the 1 deg checks and the grid-step check."""
     step_deg = 4.0 if quick else 2.0
-    kw = {"stroke_min": (0.16866, 0.199), "stroke_max": (0.33, 0.40)} if quick else {}
-    s = stroke_sensitivity(step=math.radians(step_deg), full_default=False, **kw)
+    if quick:
+        s = stroke_sensitivity(step=math.radians(step_deg), full_default=False, stroke_min=(0.16866, 0.199),
+                               stroke_max=(0.33, 0.40))
+    else:
+        s = stroke_sensitivity(step=math.radians(step_deg), full_default=False)
     lows = sorted({r["stroke_min"] for r in s["sweep"]})
     highs = sorted({r["stroke_max"] for r in s["sweep"]})
     cell = {(r["stroke_min"], r["stroke_max"]): r for r in s["sweep"]}
