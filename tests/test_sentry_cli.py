@@ -1,8 +1,6 @@
 """The ``parawrist sentry`` command (paper §9, Tab. 2): outputs, units, report, errors, determinism.
 
-Runs in-process through ``parawrist.cli.main`` once the command is registered there, else through a
-parser built with :func:`parawrist.sentry.cli.add_parser` (same namespace, same ``run``).  The end-to-end
-run uses the walking variant only (every controller, figures on); the other runs use the short running
+Runs in-process through ``parawrist.cli.main``.  The end-to-end run uses the walking variant only (every controller, figures on); the other runs use the short running
 variant (15.5 s of path) with one controller.
 """
 
@@ -21,7 +19,8 @@ import pytest
 
 import parawrist as pw
 from parawrist.control.controllers import CONTROLLERS
-from parawrist.sentry import cli as scli
+from parawrist.cli import main
+from parawrist.cli import sentry as scli
 from parawrist.sentry.path import tab2_path
 from parawrist.sentry.scenario import Scenario, run_scenario, sentry_design
 
@@ -35,39 +34,12 @@ FIGURES = ("fig6_pid.png", "fig8_ground_map.png", "fig9_fuzzy_pd.png", "fig11_fu
            "pointing_error.png", "variants.png")
 
 
-def _registered() -> bool:
-    from parawrist.cli import UsageError, build_parser
-
-    try:
-        build_parser().parse_args(["sentry", "--out", "x"])
-    except UsageError:
-        return False
-    return True
-
-
-REGISTERED = _registered()
-
-
 def sentry(argv):
     """Run ``sentry ARGV --json``; return (status, parsed stdout or None, stderr)."""
     argv = ["sentry", *argv, "--json"]
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        if REGISTERED:
-            from parawrist.cli import main
-
-            code = main(argv)
-        else:
-            ap = argparse.ArgumentParser()
-            scli.add_parser(ap.add_subparsers(dest="command"))
-            args = ap.parse_args(argv)
-            try:
-                res, _ = args.func(args)
-                print(json.dumps(res, allow_nan=False))
-                code = 0
-            except ValueError as exc:
-                print(json.dumps({"error": f"parawrist sentry: {exc}"}), file=err)
-                code = 2
+        code = main(argv)
     text = out.getvalue()
     return code, (json.loads(text) if code == 0 else text), err.getvalue()
 
@@ -243,7 +215,7 @@ def test_out_not_writable_is_an_error(tmp_path):
 
 
 def test_failure_leaves_nothing_half_written(tmp_path, monkeypatch):
-    from parawrist.report import sentry as rep
+    from parawrist.report import html as rep
 
     def boom(*args, **kwargs):
         raise RuntimeError("disk full")
@@ -283,7 +255,7 @@ def test_two_runs_give_identical_csv_bytes(tmp_path):
 def test_targets_pass_and_fail_from_the_metrics():
     from types import SimpleNamespace
 
-    from parawrist.report.sentry import targets
+    from parawrist.assessment import targets
     from parawrist.sentry.study import SentryStudy
 
     def run(rms_deg, acq, force=True, speed=True):

@@ -1,22 +1,23 @@
 """Helpers shared by the commands and the report writers (internal).
 
-JSON-ready values, finite-number arguments, the output directory, and atomic writes (nothing
-half-written is ever left at a path).
+JSON-ready values, the output directory, and atomic writes (nothing half-written is ever left
+at a path).
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
+import json
 import math
 import os
 import tempfile
-from typing import Any
+from collections.abc import Iterator, Mapping
+from typing import IO, Any
 
 import numpy as np
 
 
-def ensure_out_dir(out, flag: str = "--out") -> str:
+def ensure_out_dir(out: str | os.PathLike | None, flag: str = "--out") -> str:
     """Create ``out`` if needed and check it is a writable directory; return its absolute path.
 
     Raises ``ValueError`` naming ``flag`` with the reason (what the command line turns into exit 2).
@@ -39,17 +40,6 @@ def ensure_out_dir(out, flag: str = "--out") -> str:
     return out
 
 
-def finite(text: str) -> float:
-    """argparse type: a finite float."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    return v
-
-
 def _umask() -> int:
     """The process umask (read by setting and restoring it)."""
     m = os.umask(0o022)
@@ -58,7 +48,7 @@ def _umask() -> int:
 
 
 @contextlib.contextmanager
-def atomic_open(path, mode: str = "wb", **kw):
+def atomic_open(path: str | os.PathLike, mode: str = "wb", **kw: Any) -> Iterator[IO[Any]]:
     """Open a temporary file next to ``path`` for writing; on success it replaces ``path``.
 
     The file gets the usual permissions (0666 less the umask); on any failure the temporary
@@ -78,17 +68,28 @@ def atomic_open(path, mode: str = "wb", **kw):
         raise
 
 
-def atomic_write_text(path, text: str) -> str:
-    """Write ``text`` (UTF-8) to ``path`` atomically; return the path."""
+def atomic_write_text(path: str | os.PathLike, text: str) -> str:
+    """Write ``text`` (UTF-8, line ends as given) to ``path`` atomically; return the path."""
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
         fh.write(text)
     return os.fspath(path)
 
 
+def write_json(path: str | os.PathLike, obj: Any) -> str:
+    """Write ``obj`` (already :func:`plain`) as indented JSON plus a newline, atomically; return the path."""
+    return atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+
+
 def plain(x: Any) -> Any:
     """A copy of ``x`` with NumPy scalars and arrays turned into Python ones, tuples into lists
-    and non-finite floats into None (JSON has no NaN or infinity)."""
-    if isinstance(x, dict):
+    and non-finite floats into None (JSON has no NaN or infinity).
+
+    Result objects with a ``to_dict()`` (the typed metrics) and other read-only mappings are
+    turned into dicts first, so they serialise to the same keys as the dicts they replace.
+    """
+    if hasattr(x, "to_dict") and callable(x.to_dict):
+        x = x.to_dict()
+    if isinstance(x, Mapping):
         return {str(k): plain(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [plain(v) for v in x]

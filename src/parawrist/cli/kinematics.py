@@ -1,34 +1,19 @@
-"""The ``parawrist`` command: a thin shell over the library.
+"""The kinematics commands: ``ik``, ``fk``, ``jacobian``, ``aim`` and ``demo`` (paper §4, §9.2).
 
-Each subcommand parses its arguments, calls library functions and prints the
-result.  With ``--json`` it prints exactly one JSON object on stdout; without,
-a short human-readable form.  Degrees appear only here, and every flag or key
-that holds degrees says so (``_deg``); lengths are metres.
-
-A bad argument (argparse error, unknown preset, wrong count of numbers, a
-non-finite number, or a ``ValueError`` / :class:`parawrist.ParawristError` from
-the library) exits with status 2 and one line on stderr -- a JSON object
-``{"error": ...}`` when ``--json`` is given -- and nothing on stdout.
+Each command returns ``(json_object, human_lines)``; degrees only here, labelled ``_deg``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import re
-import sys
-import warnings
-from typing import Sequence
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
-from . import __version__
-from ._io import finite as _finite
-from ._io import plain as _plain
-from .design import FIG2_LEGS, Design
-from .errors import ParawristError
-from .kinematics import (
+from ..design import FIG2_LEGS, Design
+from ..kinematics import (
     fk,
     fk_all,
     ik,
@@ -38,12 +23,11 @@ from .kinematics import (
     jacobian_det,
     jacobian_euler,
 )
-from .sentry import TAB2_POINTS, aim_angles, line_of_sight
+from ..sentry import TAB2_POINTS, aim_angles, line_of_sight
+from ._common import DEFAULT_DESIGN, add_design, add_json, finite
 
-__all__ = ["main"]
+__all__ = ["add_parsers", "cmd_ik", "cmd_fk", "cmd_jacobian", "cmd_aim", "cmd_demo"]
 
-PROG = "parawrist"
-DEFAULT_DESIGN = "paper-optimized"
 #: Roll of the aiming pose when none is given: 0.01 rad, the paper's choice (§9.2).
 DEFAULT_AIM_ROLL = 0.01
 #: Below this inverse condition number (sigma_min / sigma_max) the Jacobian is reported
@@ -54,113 +38,61 @@ SINGULAR_INVERSE_CONDITION = 1e-9
 DEMO_ROUNDTRIP_DEG = (5.0, -10.0, 20.0)
 
 
-# ---------------------------------------------------------------------------- argparse plumbing
-class UsageError(Exception):
-    """A bad command line; ``prog`` is the (sub)command and ``message`` says what is wrong."""
-
-    def __init__(self, prog: str, message: str):
-        super().__init__(message)
-        self.prog = prog
-        self.message = message
-
-
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser that raises :class:`UsageError` instead of printing usage and exiting."""
-
-    # Numbers such as -1e-3, -.5 or -inf are values, not options (argparse's own pattern
-    # only knows -12 and -1.5).
-    _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
-
-    def __init__(self, *args, **kwargs):
-        kwargs.setdefault("allow_abbrev", False)
-        super().__init__(*args, **kwargs)
-        self._negative_number_matcher = self._NEGATIVE_NUMBER
-
-    def error(self, message: str):  # noqa: D401 - argparse API
-        raise UsageError(self.prog, message)
-
-
-
-def _add_json(p: argparse.ArgumentParser) -> None:
-    # SUPPRESS: a subcommand's default must not overwrite ``parawrist --json CMD``.
-    p.add_argument("--json", action="store_true", default=argparse.SUPPRESS,
-                   help="print one JSON object on stdout")
-
-
-def _add_design(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--design", default=DEFAULT_DESIGN, choices=Design.preset_names(), metavar="NAME",
-                   help=f"design preset, one of {', '.join(Design.preset_names())} (default {DEFAULT_DESIGN})")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``parawrist`` command."""
-    ap = _Parser(prog=PROG, description="Kinematics of the 3-SPS-1S parallel wrist (SI units; degrees labelled _deg).")
-    ap.add_argument("--version", action="version", version=f"{PROG} {__version__}")
-    ap.add_argument("--json", action="store_true", default=False, help="print one JSON object on stdout")
-    sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
-
+def add_parsers(sub: Any) -> None:
+    """Add ``ik``, ``fk``, ``jacobian``, ``aim`` and ``demo`` to ``sub`` (from ``add_subparsers``)."""
     p = sub.add_parser("ik", help="inverse kinematics: leg lengths (m) of an orientation")
-    _add_design(p)
-    p.add_argument("--angles-deg", nargs=3, type=_finite, required=True, metavar=("ROLL", "PITCH", "YAW"),
+    add_design(p)
+    p.add_argument("--angles-deg", nargs=3, type=finite, required=True, metavar=("ROLL", "PITCH", "YAW"),
                    help="orientation [roll, pitch, yaw], deg")
-    _add_json(p)
+    add_json(p)
     p.set_defaults(func=cmd_ik)
 
     p = sub.add_parser("fk", help="forward kinematics: orientation of leg lengths (local, or all modes)")
-    _add_design(p)
-    p.add_argument("--legs", nargs=3, type=_finite, required=True, metavar=("D1", "D2", "D3"),
+    add_design(p)
+    p.add_argument("--legs", nargs=3, type=finite, required=True, metavar=("D1", "D2", "D3"),
                    help="leg lengths, m")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--guess-deg", nargs=3, type=_finite, default=None, metavar=("ROLL", "PITCH", "YAW"),
+    g.add_argument("--guess-deg", nargs=3, type=finite, default=None, metavar=("ROLL", "PITCH", "YAW"),
                    help="starting orientation of the local solve, deg (default 0 0 0)")
     g.add_argument("--all", action="store_true", help="every real assembly mode instead of a local solve")
-    _add_json(p)
+    add_json(p)
     p.set_defaults(func=cmd_fk)
 
     p = sub.add_parser("jacobian", help="velocity Jacobian d_dot = J w at an orientation")
-    _add_design(p)
-    p.add_argument("--angles-deg", nargs=3, type=_finite, required=True, metavar=("ROLL", "PITCH", "YAW"),
+    add_design(p)
+    p.add_argument("--angles-deg", nargs=3, type=finite, required=True, metavar=("ROLL", "PITCH", "YAW"),
                    help="orientation [roll, pitch, yaw], deg")
-    _add_json(p)
+    add_json(p)
     p.set_defaults(func=cmd_jacobian)
 
     p = sub.add_parser("aim", help="Euler angles that aim the barrel at a ground target (paper §9.2)")
-    p.add_argument("--x", type=_finite, required=True, help="target X on the ground map (forward), m")
-    p.add_argument("--y", type=_finite, required=True, help="target Y on the ground map (left), m")
-    p.add_argument("--mount-height", type=_finite, default=3.0, help="height of the rotation centre P, m (default 3.0)")
-    p.add_argument("--target-height", type=_finite, default=1.5, help="height of the aim point, m (default 1.5)")
-    p.add_argument("--roll-deg", type=_finite, default=None,
+    p.add_argument("--x", type=finite, required=True, help="target X on the ground map (forward), m")
+    p.add_argument("--y", type=finite, required=True, help="target Y on the ground map (left), m")
+    p.add_argument("--mount-height", type=finite, default=3.0, help="height of the rotation centre P, m (default 3.0)")
+    p.add_argument("--target-height", type=finite, default=1.5, help="height of the aim point, m (default 1.5)")
+    p.add_argument("--roll-deg", type=finite, default=None,
                    help=f"free roll about the barrel, deg (default {math.degrees(DEFAULT_AIM_ROLL):.4f} = 0.01 rad)")
-    _add_json(p)
+    add_json(p)
     p.set_defaults(func=cmd_aim)
 
     p = sub.add_parser("demo", help="kinematics demonstration: Fig. 2 modes, Tab. 2 aim angles, FK round trip")
-    p.add_argument("--design", default=DEFAULT_DESIGN, choices=Design.preset_names(), metavar="NAME",
-                   help=f"design of the FK round trip (default {DEFAULT_DESIGN})")
-    _add_json(p)
+    add_design(p, help=f"design of the FK round trip (default {DEFAULT_DESIGN})")
+    add_json(p)
     p.set_defaults(func=cmd_demo)
-    from .optimize.cli import add_parser as _add_optimize
-    from .sentry.cli import add_parser as _add_sentry
-    from .workspace.cli import add_parser as _add_workspace
-
-    _add_workspace(sub)
-    _add_optimize(sub)
-    _add_sentry(sub)
-    return ap
 
 
 # ---------------------------------------------------------------------------- output helpers
 
 
-def _deg(q) -> list:
+def _deg(q: npt.ArrayLike) -> list:
     return np.degrees(np.asarray(q, dtype=np.float64)).tolist()
 
 
-def _fmt(v, spec: str = ".6f") -> str:
+def _fmt(v: npt.ArrayLike, spec: str = ".6f") -> str:
     return " ".join(format(float(x), spec) for x in np.ravel(v))
 
 
-def _matrix_lines(name: str, M, unit: str) -> list[str]:
+def _matrix_lines(name: str, M: npt.ArrayLike, unit: str) -> list[str]:
     rows = [f"  [{_fmt(r, '+.6f')}]" for r in np.asarray(M)]
     return [f"{name} ({unit}):", *rows]
 
@@ -169,7 +101,8 @@ def _matrix_lines(name: str, M, unit: str) -> list[str]:
 # Each command returns (json_object, human_lines).
 
 
-def cmd_ik(args) -> tuple[dict, list[str]]:
+def cmd_ik(args: argparse.Namespace) -> tuple[dict, list[str]]:
+    """``parawrist ik``: ``(json_object, human_lines)``."""
     design = Design.preset(args.design)
     q = np.radians(args.angles_deg)
     legs = ik(design, q)
@@ -177,7 +110,8 @@ def cmd_ik(args) -> tuple[dict, list[str]]:
     return out, [f"legs (m): {_fmt(legs)}"]
 
 
-def cmd_fk(args) -> tuple[dict, list[str]]:
+def cmd_fk(args: argparse.Namespace) -> tuple[dict, list[str]]:
+    """``parawrist fk``: ``(json_object, human_lines)``."""
     design = Design.preset(args.design)
     legs = np.asarray(args.legs, dtype=np.float64)
     if args.all:
@@ -207,7 +141,8 @@ def cmd_fk(args) -> tuple[dict, list[str]]:
     return out, lines
 
 
-def cmd_jacobian(args) -> tuple[dict, list[str]]:
+def cmd_jacobian(args: argparse.Namespace) -> tuple[dict, list[str]]:
+    """``parawrist jacobian``: ``(json_object, human_lines)``."""
     design = Design.preset(args.design)
     q = np.radians(args.angles_deg)
     J = jacobian(design, q)
@@ -231,7 +166,8 @@ def cmd_jacobian(args) -> tuple[dict, list[str]]:
     return out, lines
 
 
-def cmd_aim(args) -> tuple[dict, list[str]]:
+def cmd_aim(args: argparse.Namespace) -> tuple[dict, list[str]]:
+    """``parawrist aim``: ``(json_object, human_lines)``."""
     roll = DEFAULT_AIM_ROLL if args.roll_deg is None else math.radians(args.roll_deg)
     kw = {"mount_height": args.mount_height, "target_height": args.target_height}
     q = aim_angles(args.x, args.y, roll=roll, **kw)
@@ -251,7 +187,8 @@ def cmd_aim(args) -> tuple[dict, list[str]]:
     return out, [f"roll {r:.4f} deg, pitch {p:.4f} deg, yaw {y:.4f} deg"]
 
 
-def cmd_demo(args) -> tuple[dict, list[str]]:
+def cmd_demo(args: argparse.Namespace) -> tuple[dict, list[str]]:
+    """``parawrist demo``: ``(json_object, human_lines)``."""
     lines: list[str] = []
 
     # 1. Fig. 2 (§4.1): all assembly modes of the example legs, each checked by IK.
@@ -319,48 +256,3 @@ def cmd_demo(args) -> tuple[dict, list[str]]:
         "roundtrip": roundtrip,
     }
     return out, lines
-
-
-# ---------------------------------------------------------------------------- entry point
-def _one_line(msg: str) -> str:
-    return " ".join(str(msg).split()) or "error"
-
-
-def _fail(prog: str, msg: str, as_json: bool) -> int:
-    """Report a bad argument: one line on stderr (a JSON object with ``as_json``); status 2."""
-    msg = _one_line(msg)
-    if as_json:
-        print(json.dumps({"error": f"{prog}: {msg}"}), file=sys.stderr)
-    else:
-        print(f"{prog}: error: {msg}", file=sys.stderr)
-    return 2
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``parawrist`` command; return the exit status (0 ok, 2 bad argument)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    want_json = "--json" in argv
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except UsageError as exc:
-        return _fail(exc.prog, exc.message, want_json)
-    except SystemExit as exc:  # --help / --version
-        return exc.code if isinstance(exc.code, int) else 0
-    as_json = bool(getattr(args, "json", False))
-    try:
-        # one line on stderr on failure, so numerical warnings are not printed (the library raises instead)
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            out, lines = args.func(args)
-        text = json.dumps(_plain(out), allow_nan=False) if as_json else "\n".join(lines)
-    except (ValueError, ParawristError, np.linalg.LinAlgError) as exc:
-        return _fail(f"{PROG} {args.command}", str(exc), as_json)
-    except OSError as exc:
-        return _fail(f"{PROG} {args.command}", f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "), as_json)
-    print(text)
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -1,43 +1,36 @@
-"""The ``parawrist workspace`` subcommand: a thin shell over the workspace library.
+"""``parawrist workspace``: map, metrics and figures of a design (paper §5, Fig. 4).
 
 ``parawrist workspace --design NAME --step-deg S --out DIR [--workers K] [--compare] [--svg] [--json]``
 
-Computes the workspace map of one design preset on an Euler grid of ``S`` deg,
-its metrics (:func:`parawrist.workspace.metrics.workspace_metrics`) and the
-figures (:mod:`parawrist.report.workspace_figs`), and writes ``metrics.json`` and
-the PNGs into ``DIR`` (every file atomically).  ``--compare`` adds the paper's
-comparison of ``paper-initial`` and ``paper-optimized`` (§5, Fig. 4) at the same
-step.  Progress goes to stderr for maps of more than two million nodes.
-
-Self-contained: :func:`add_parser` registers the subcommand on an
-``argparse`` subparsers object and sets ``func`` to :func:`command` (which returns
-``(json_object, human_lines)`` like the other ``parawrist`` commands);
-:func:`run` does the work on a namespace with ``design``, ``step_deg``, ``out``,
-``workers``, ``compare``, ``json`` (and optionally ``svg``) and returns the JSON
-object.  Bad options raise :class:`ValueError` with a message naming the option.
+Computes the workspace map of one design preset on an Euler grid of ``S`` deg, its metrics
+(:func:`parawrist.workspace.metrics.workspace_metrics`) and the figures
+(:mod:`parawrist.report.workspace_figs`), and writes ``metrics.json`` and the PNGs into ``DIR``
+(every file atomically).  ``--compare`` adds the paper's comparison of ``paper-initial`` and
+``paper-optimized`` (§5, Fig. 4) at the same step.  Progress goes to stderr for maps of more
+than two million nodes.  Bad options raise :class:`ValueError` naming the option.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, TextIO
 
 import numpy as np
 
-from .._io import atomic_write_text, ensure_out_dir
-from .._io import finite as _finite
-from .._io import plain as _plain
+from .._io import ensure_out_dir, plain, write_json
 from ..design import Design
-from .maps import EulerGrid, workspace_map
-from .metrics import workspace_metrics
-from .study import metric_changes, paper_designs
+from ..workspace.maps import EulerGrid, workspace_map
+from ..workspace.metrics import workspace_metrics
+from ..workspace.study import metric_changes, paper_designs
+from ._common import DEFAULT_DESIGN, add_design, add_json, add_out, finite, integer, options
 
-__all__ = ["add_parser", "run", "command", "DEFAULT_DESIGN", "DEFAULT_STEP_DEG", "MAX_STEP_DEG"]
+__all__ = ["add_parser", "run", "command", "WorkspaceOptions", "DEFAULT_STEP_DEG", "MAX_STEP_DEG"]
 
-DEFAULT_DESIGN = "paper-optimized"
 #: Default grid step, deg: the 1 deg map of the whole box (23.5 million poses) takes 5-10 s on two cores.
 DEFAULT_STEP_DEG = 1.0
 #: Coarsest step accepted, deg (the grid's own limit, :meth:`EulerGrid.make`).
@@ -47,51 +40,50 @@ _PROGRESS_NODES = 2_000_000
 _KEYS = ("roll", "pitch", "yaw")
 
 
-# ---------------------------------------------------------------------------- argparse
+@dataclass(frozen=True)
+class WorkspaceOptions:
+    """The options of ``parawrist workspace`` (defaults as on the command line)."""
 
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    out: str | None = None
+    design: str = DEFAULT_DESIGN
+    step_deg: Any = DEFAULT_STEP_DEG
+    workers: Any = None
+    compare: bool = False
+    svg: bool = False
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``workspace`` subcommand to ``subparsers`` (from ``ArgumentParser.add_subparsers``)."""
-    names = ", ".join(Design.preset_names())
     p = subparsers.add_parser(
         "workspace", help="workspace map, metrics and figures of a design (paper §5, Fig. 4)",
         description="Sample the workspace (feasible orientations connected to home) on an Euler grid, "
                     "compute its metrics and write metrics.json and figures into --out.")
-    p.add_argument("--design", default=DEFAULT_DESIGN, metavar="NAME",
-                   help=f"design preset, one of {names} (default {DEFAULT_DESIGN})")
-    p.add_argument("--step-deg", type=_finite, default=DEFAULT_STEP_DEG, metavar="S",
+    add_design(p, choices=False)
+    p.add_argument("--step-deg", type=finite, default=DEFAULT_STEP_DEG, metavar="S",
                    help=f"grid step on roll, pitch and yaw, deg, in (0, {MAX_STEP_DEG:g}] "
                         f"(default {DEFAULT_STEP_DEG:g})")
-    p.add_argument("--out", required=True, metavar="DIR", help="directory for metrics.json and the figures")
-    p.add_argument("--workers", type=_int, default=None, metavar="K", help="threads (default: every core)")
+    add_out(p, "directory for metrics.json and the figures")
+    p.add_argument("--workers", type=integer, default=None, metavar="K", help="threads (default: every core)")
     p.add_argument("--compare", action="store_true",
                    help="also compare paper-initial with paper-optimized at the same step (§5, Fig. 4)")
     p.add_argument("--svg", action="store_true", help="also write every figure as SVG")
-    # SUPPRESS: a subcommand's default must not overwrite ``parawrist --json workspace``.
-    p.add_argument("--json", action="store_true", default=argparse.SUPPRESS, help="print one JSON object on stdout")
+    add_json(p)
     p.set_defaults(func=command)
     return p
 
 
 # ---------------------------------------------------------------------------- validation and output
-def _check(args) -> tuple[str, float, str, int | None, bool, bool]:
-    name = getattr(args, "design", DEFAULT_DESIGN)
+def _check(o: WorkspaceOptions) -> tuple[str, float, str, int | None]:
+    name = o.design
     if name not in Design.preset_names():
         raise ValueError(f"--design: unknown design {name!r}; choose one of {', '.join(Design.preset_names())}")
-    step_deg = getattr(args, "step_deg", DEFAULT_STEP_DEG)
     try:
-        step_deg = float(step_deg)
+        step_deg = float(o.step_deg)
     except (TypeError, ValueError):
-        raise ValueError(f"--step-deg: expected a number, got {step_deg!r}") from None
+        raise ValueError(f"--step-deg: expected a number, got {o.step_deg!r}") from None
     if not (math.isfinite(step_deg) and 0.0 < step_deg <= MAX_STEP_DEG):
         raise ValueError(f"--step-deg: must lie in (0, {MAX_STEP_DEG:g}] deg, got {step_deg:g}")
-    workers = getattr(args, "workers", None)
+    workers = o.workers
     if workers is not None:
         if isinstance(workers, bool) or int(workers) != workers or int(workers) < 1:
             raise ValueError(f"--workers: must be an integer >= 1, got {workers!r}")
@@ -100,21 +92,14 @@ def _check(args) -> tuple[str, float, str, int | None, bool, bool]:
         EulerGrid.make(math.radians(step_deg))  # refuses grids too large to hold
     except ValueError as exc:
         raise ValueError(f"--step-deg: {str(exc).split(': ', 1)[-1]}") from None
-    out = ensure_out_dir(getattr(args, "out", None))
-    return name, step_deg, out, workers, bool(getattr(args, "compare", False)), bool(getattr(args, "svg", False))
-
-
-
-
-
-def _write_json(path: str, obj) -> str:
-    return atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+    out = ensure_out_dir(o.out)
+    return name, step_deg, out, workers
 
 
 class _Progress:
     """Progress of a long map on stderr: a rewritten line on a terminal, a few lines otherwise."""
 
-    def __init__(self, label: str, stream=None):
+    def __init__(self, label: str, stream: TextIO | None = None):
         self.label = label
         self.stream = sys.stderr if stream is None else stream
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
@@ -130,12 +115,12 @@ class _Progress:
             print(f"{self.label}: {pct}% ({done}/{total} slices)", file=self.stream, flush=True)
 
 
-def _deg(v):
+def _deg(v: float | None) -> float | None:
     """rad -> deg, rounded to 1e-9 deg (a range walked at 1 deg reads 82.0, not 82.00000000000007)."""
     return None if v is None else round(math.degrees(v), 9)
 
 
-def _summary(metrics: dict) -> dict:
+def _summary(metrics: Mapping) -> dict:
     """The JSON view of one design's metrics (degrees labelled ``_deg``; the SI dict under ``metrics``)."""
     return {
         "reachable_fraction": metrics["reachable_fraction"],
@@ -158,14 +143,14 @@ def _summary(metrics: dict) -> dict:
 
 
 # ---------------------------------------------------------------------------- the command
-def run(args) -> dict:
+def run(args: Any) -> dict:
     """Compute the map, metrics and figures of ``args.design`` and write them into ``args.out``.
 
     Parameters
     ----------
-    args : argparse.Namespace
+    args : argparse.Namespace or WorkspaceOptions
         ``design`` (preset name), ``step_deg`` (deg), ``out`` (directory), ``workers``
-        (int or None), ``compare`` (bool), ``json`` (bool, unused here), ``svg`` (bool, optional).
+        (int or None), ``compare`` (bool), ``svg`` (bool); missing ones take their defaults.
 
     Returns
     -------
@@ -182,7 +167,8 @@ def run(args) -> dict:
     ValueError
         Unknown design, step outside (0, 30] deg, bad workers, output directory not writable.
     """
-    name, step_deg, out, workers, compare, svg = _check(args)
+    o = args if isinstance(args, WorkspaceOptions) else options(WorkspaceOptions, args)
+    name, step_deg, out, workers = _check(o)
     from ..report import workspace_figs as figs  # plotting only at the edge
 
     step = math.radians(step_deg)
@@ -196,11 +182,11 @@ def run(args) -> dict:
     metrics = workspace_metrics(wmap, workers=workers)
 
     files: list[str] = []
-    files += figs.workspace_3d_figure(wmap, os.path.join(out, "workspace_3d.png"), metrics=metrics, svg=svg)
-    files += figs.pointing_figure(wmap, os.path.join(out, "pointing.png"), svg=svg)
+    files += figs.workspace_3d_figure(wmap, os.path.join(out, "workspace_3d.png"), metrics=metrics, svg=o.svg)
+    files += figs.pointing_figure(wmap, os.path.join(out, "pointing.png"), svg=o.svg)
 
     result: dict = {"design": name, "step_deg": step_deg, **_summary(metrics)}
-    if compare:
+    if o.compare:
         designs = paper_designs()
         maps, mets = {}, {}
         for n, d in designs.items():
@@ -216,17 +202,17 @@ def run(args) -> dict:
             "designs": {n: _summary(m) for n, m in mets.items()},
             "changes": {n: metric_changes(mets[base], mets[n]) for n in designs if n != base},
         }
-        files += figs.comparison_figure(maps, os.path.join(out, "comparison.png"), metrics=mets, svg=svg)
+        files += figs.comparison_figure(maps, os.path.join(out, "comparison.png"), metrics=mets, svg=o.svg)
 
     path = os.path.join(out, "metrics.json")
     files.append(path)
     result["files"] = files
-    result = _plain(result)
-    _write_json(path, result)
+    result = plain(result)
+    write_json(path, result)
     return result
 
 
-def command(args) -> tuple[dict, list[str]]:
+def command(args: Any) -> tuple[dict, list[str]]:
     """:func:`run` in the ``parawrist`` command convention: ``(json_object, human_lines)``."""
     r = run(args)
     rd = r["range_deg"]

@@ -1,15 +1,14 @@
-"""The ``parawrist optimize`` subcommand: a thin shell over :mod:`parawrist.optimize`.
+"""``parawrist optimize``: the paper's GA on Eq. 3, or NSGA-II (:mod:`parawrist.optimize`).
 
 ``parawrist optimize --method ga|nsga2 --seed N [--workers K] [--scheduler ADDR] [--pop-size N]
 [--generations N] --out DIR [--json]``
 
-Writes into DIR (created if missing; every file atomically, via a temporary
-file in DIR and ``os.replace``): ``result.json`` (best design, fitness,
-history, ...) and, for ``nsga2``, ``pareto.csv`` and the figure ``pareto.png``.
-:func:`run` returns the JSON object (keys ``best``, ``fitness``,
-``paper_fitness``, ``initial_fitness``, ``files``, ...); :func:`add_parser`
-registers the subcommand on the main parser's subparsers.  Lengths are
-metres; degrees only where a name says ``_deg``.
+Writes into DIR (created if missing; every file atomically, via a temporary file in DIR and
+``os.replace``): ``result.json`` (best design, fitness, history, ...) and, for ``nsga2``,
+``pareto.csv`` and the figure ``pareto.png``.  :func:`run` returns the JSON object (keys
+``best``, ``fitness``, ``paper_fitness``, ``initial_fitness``, ``files``, ...).  Lengths are
+metres; degrees only where a name says ``_deg``.  Bad options raise :class:`ValueError`
+naming the option.
 """
 
 from __future__ import annotations
@@ -17,29 +16,44 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import json
 import math
 import os
-import sys
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from .._io import atomic_write_text, ensure_out_dir
-from .._io import finite as _finite
-from .._io import plain as _plain
+from .._io import atomic_write_text, ensure_out_dir, plain, write_json
+from ._common import add_json, add_out, add_progress, finite, options, show_progress
 
-__all__ = ["add_parser", "run", "cmd_optimize", "atomic_write_text", "METHODS"]
+__all__ = ["add_parser", "run", "command", "OptimizeOptions", "METHODS"]
 
 METHODS = ("ga", "nsga2")
 
 
+@dataclass(frozen=True)
+class OptimizeOptions:
+    """The options of ``parawrist optimize`` (defaults as on the command line; None = the method's own)."""
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``optimize`` subcommand to ``subparsers`` (from ``ArgumentParser.add_subparsers``).
+    out: str | None = None
+    method: str = "ga"
+    seed: Any = 0
+    workers: Any = None
+    scheduler: str | None = None
+    connect_timeout: float = 10.0
+    pop_size: Any = None
+    generations: Any = None
+    h_bounds: Any = None
+    rb_bounds: Any = None
+    rp_bounds: Any = None
+    delta_bounds_deg: Any = None
+    grid_step_deg: float | None = None
+    progress: bool | None = None
+    figure: bool = True
 
-    Sets ``func=cmd_optimize`` (returns ``(json_object, human_lines)``, the convention of
-    :mod:`parawrist.cli`).
-    """
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``optimize`` subcommand to ``subparsers`` (from ``ArgumentParser.add_subparsers``)."""
     p = subparsers.add_parser(
         "optimize", help="optimise the design: the paper's GA on Eq. 3, or NSGA-II (coverage, dexterity, size)")
     p.add_argument("--method", default="ga", metavar="METHOD",
@@ -49,34 +63,31 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="evaluate on a local Dask cluster of K worker processes (default: serial)")
     p.add_argument("--scheduler", default=None, metavar="ADDR",
                    help="evaluate on a running Dask cluster, e.g. tcp://HOST:8786")
-    p.add_argument("--connect-timeout", type=_finite, default=10.0, metavar="S",
+    p.add_argument("--connect-timeout", type=finite, default=10.0, metavar="S",
                    help="with --scheduler: seconds to try to reach it (default 10)")
     p.add_argument("--pop-size", type=int, default=None,
                    help="population size (default: ga 3 as in the paper, nsga2 24)")
     p.add_argument("--generations", type=int, default=None, help="generations (default: ga 200, nsga2 25)")
-    p.add_argument("--h-bounds", nargs=2, type=_finite, default=None, metavar=("LO", "HI"),
+    p.add_argument("--h-bounds", nargs=2, type=finite, default=None, metavar=("LO", "HI"),
                    help="bounds of h, m (default 0.15 0.35)")
-    p.add_argument("--rb-bounds", nargs=2, type=_finite, default=None, metavar=("LO", "HI"),
+    p.add_argument("--rb-bounds", nargs=2, type=finite, default=None, metavar=("LO", "HI"),
                    help="bounds of r_b, m (default 0.05 0.25)")
-    p.add_argument("--rp-bounds", nargs=2, type=_finite, default=None, metavar=("LO", "HI"),
+    p.add_argument("--rp-bounds", nargs=2, type=finite, default=None, metavar=("LO", "HI"),
                    help="bounds of r_p, m (default 0.05 0.25)")
-    p.add_argument("--delta-bounds-deg", nargs=2, type=_finite, default=None, metavar=("LO", "HI"),
+    p.add_argument("--delta-bounds-deg", nargs=2, type=finite, default=None, metavar=("LO", "HI"),
                    help="nsga2: bounds of the platform twist delta, deg (default -60 60)")
-    p.add_argument("--grid-step-deg", type=_finite, default=None,
+    p.add_argument("--grid-step-deg", type=finite, default=None,
                    help="nsga2: step of the coarse workspace grid of the objectives, deg (default 8)")
-    p.add_argument("--out", required=True, metavar="DIR", help="directory for result.json (and pareto.csv)")
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress line on stderr per generation (default: when stderr is a terminal)")
+    add_out(p, "directory for result.json (and pareto.csv)")
+    add_progress(p, "progress line on stderr per generation (default: when stderr is a terminal)")
     p.add_argument("--figure", action=argparse.BooleanOptionalAction, default=True,
                    help="nsga2: also write pareto.png (default yes)")
-    # SUPPRESS: a subcommand's default must not overwrite ``parawrist --json optimize``.
-    p.add_argument("--json", action="store_true", default=argparse.SUPPRESS, help="print one JSON object on stdout")
-    p.set_defaults(func=cmd_optimize)
+    add_json(p)
+    p.set_defaults(func=command)
     return p
 
 
 # ---------------------------------------------------------------------------- files
-
 def _csv_text(rows: list[dict]) -> str:
     buf = io.StringIO()
     if rows:
@@ -87,89 +98,82 @@ def _csv_text(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-
-
 # ---------------------------------------------------------------------------- run
-def _bounds(args, method: str):
-    from .bounds import Bounds
+def _bounds(o: OptimizeOptions) -> Any:
+    from ..optimize.bounds import Bounds
 
     kw = {}
-    for name in ("h", "rb", "rp"):
-        v = getattr(args, f"{name}_bounds", None)
+    for name, v in (("h", o.h_bounds), ("rb", o.rb_bounds), ("rp", o.rp_bounds)):
         if v is not None:
             kw[name] = tuple(v)
-    dv = getattr(args, "delta_bounds_deg", None)
-    if dv is not None:
-        if method != "nsga2":
+    if o.delta_bounds_deg is not None:
+        if o.method != "nsga2":
             raise ValueError("--delta-bounds-deg: only nsga2 searches the twist (the paper GA keeps delta = 0)")
-        kw["delta"] = tuple(math.radians(v) for v in dv)
+        kw["delta"] = tuple(math.radians(v) for v in o.delta_bounds_deg)
     return Bounds(**kw)
 
 
-def run(args) -> dict:
-    """Run ``parawrist optimize`` for parsed ``args``; write the files; return the JSON object.
+def _check_int(flag: str, v: Any, lo: int, hi: int | None = None) -> None:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (hi is not None and v >= hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi})"
+        raise ValueError(f"{flag}: must be an integer {rng}, got {v!r}")
+
+
+def run(args: Any) -> dict:
+    """Run ``parawrist optimize`` for parsed ``args`` (a namespace or :class:`OptimizeOptions`); write the
+    files; return the JSON object.
 
     Raises
     ------
     ValueError
         Unknown method, pop size < 2, generations < 1, bad bounds, an unreachable scheduler, ...
     """
-    from .distributed import Evaluator, StderrProgress
-    from .fitness import fitness as eq3_fitness
+    from ..optimize.distributed import Evaluator, StderrProgress
+    from ..optimize.fitness import fitness as eq3_fitness
 
-    method = getattr(args, "method", "ga")
+    o = args if isinstance(args, OptimizeOptions) else options(OptimizeOptions, args)
+    method = o.method
     if method not in METHODS:
         raise ValueError(f"--method: unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    out_dir = getattr(args, "out", None)
+    out_dir = o.out
     if not out_dir:
         raise ValueError("--out: a directory is required")
     if os.path.exists(out_dir) and not os.path.isdir(out_dir):
         raise ValueError(f"--out: {out_dir!r} exists and is not a directory")
-    bounds = _bounds(args, method)
-    kw = dict(seed=getattr(args, "seed", 0), bounds=bounds)
-    for key, attr in (("pop_size", "pop_size"), ("generations", "generations")):
-        v = getattr(args, attr, None)
-        if v is not None:
-            kw[key] = v
-    gs = getattr(args, "grid_step_deg", None)
-    if gs is not None:
+    kw: dict[str, Any] = dict(seed=o.seed, bounds=_bounds(o))
+    if o.pop_size is not None:
+        kw["pop_size"] = o.pop_size
+    if o.generations is not None:
+        kw["generations"] = o.generations
+    if o.grid_step_deg is not None:
         if method != "nsga2":
             raise ValueError("--grid-step-deg: only nsga2 uses a workspace grid")
-        kw["grid_step"] = math.radians(gs)
-    show = getattr(args, "progress", None)
-    show = sys.stderr.isatty() if show is None else bool(show)
-    progress = StderrProgress(f"optimize {method}, generation") if show else None
+        kw["grid_step"] = math.radians(o.grid_step_deg)
+    progress = StderrProgress(f"optimize {method}, generation") if show_progress(o.progress) else None
 
     # Validate the cheap options (with the flags' names) before starting a cluster.
-    def _int(flag, v, lo, hi=None):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (hi is not None and v >= hi):
-            rng = f">= {lo}" if hi is None else f"in [{lo}, {hi})"
-            raise ValueError(f"{flag}: must be an integer {rng}, got {v!r}")
-
-    _int("--seed", kw["seed"], 0, 2**32)
+    _check_int("--seed", kw["seed"], 0, 2**32)
     if "pop_size" in kw:
-        _int("--pop-size", kw["pop_size"], 2)
+        _check_int("--pop-size", kw["pop_size"], 2)
     if "generations" in kw:
-        _int("--generations", kw["generations"], 1)
-    workers = getattr(args, "workers", None)
-    scheduler = getattr(args, "scheduler", None)
+        _check_int("--generations", kw["generations"], 1)
+    workers, scheduler = o.workers, o.scheduler
     if workers is not None:
-        _int("--workers", workers, 1)
+        _check_int("--workers", workers, 1)
     if workers is not None and scheduler is not None:
         raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
-    timeout = getattr(args, "connect_timeout", 10.0)
 
     out_dir = ensure_out_dir(out_dir)
     files: list[str] = []
-    with Evaluator(workers, scheduler, connect_timeout=timeout) as ev:
+    with Evaluator(workers, scheduler, connect_timeout=o.connect_timeout) as ev:
         evaluation = {"mode": ev.mode, "workers": ev.n_workers, "scheduler": ev.address}
         if method == "ga":
-            from .ga import paper_ga
+            from ..optimize.ga import paper_ga
 
             res = paper_ga(evaluator=ev, progress=progress, **kw)
             out = res.summary()
         else:
-            from .multiobjective import delta_finding, nsga2, objectives_array
+            from ..optimize.multiobjective import delta_finding, nsga2, objectives_array
 
             res = nsga2(evaluator=ev, progress=progress, **kw)
             if len(res) == 0:
@@ -202,22 +206,20 @@ def run(args) -> dict:
                                 for n, v in zip(("paper-optimized", "paper-initial"), ref)}
             out["delta_finding"] = delta_finding(grid_step=res.grid_step)
             files.append(atomic_write_text(os.path.join(out_dir, "pareto.csv"), _csv_text(res.rows())))
-            if getattr(args, "figure", True):
-                from ..report.pareto import (
-                    plot_pareto,  # the only plotting import, here in the CLI
-                )
+            if o.figure:
+                from ..report.pareto import plot_pareto  # plotting only at the edge
 
                 files.append(plot_pareto(res, os.path.join(out_dir, "pareto.png"), reference=out["reference"]))
     out["evaluation"] = evaluation
     path = os.path.join(out_dir, "result.json")
     files.append(path)
     out["files"] = files
-    atomic_write_text(path, json.dumps(_plain(out), indent=2, allow_nan=False) + "\n")
+    write_json(path, plain(out))
     return out
 
 
-def cmd_optimize(args) -> tuple[dict, list[str]]:
-    """:func:`run`, plus human-readable lines (the convention of :mod:`parawrist.cli`)."""
+def command(args: Any) -> tuple[dict, list[str]]:
+    """:func:`run`, plus human-readable lines: ``(json_object, human_lines)``."""
     out = run(args)
     b = out["best"]
     lines = [

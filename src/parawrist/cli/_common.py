@@ -1,0 +1,125 @@
+"""What every ``parawrist`` command shares: the parser, the shared options, typed options, errors.
+
+A bad argument (argparse error, unknown preset, wrong count of numbers, a non-finite number, or
+a ``ValueError`` / :class:`parawrist.ParawristError` from the library) exits with status 2 and
+one line on stderr -- a JSON object ``{"error": ...}`` when ``--json`` is given -- and nothing
+on stdout (:func:`fail`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import re
+import sys
+from typing import Any, TypeVar
+
+from ..design import Design
+
+PROG = "parawrist"
+#: The design preset of every command that takes ``--design``.
+DEFAULT_DESIGN = "paper-optimized"
+
+T = TypeVar("T")
+
+
+class UsageError(Exception):
+    """A bad command line; ``prog`` is the (sub)command and ``message`` says what is wrong."""
+
+    def __init__(self, prog: str, message: str):
+        super().__init__(message)
+        self.prog = prog
+        self.message = message
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser that raises :class:`UsageError` instead of printing usage and exiting."""
+
+    # Numbers such as -1e-3, -.5 or -inf are values, not options (argparse's own pattern
+    # only knows -12 and -1.5).
+    _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+    def __init__(self, *args: Any, **kwargs: Any):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self._NEGATIVE_NUMBER
+
+    def error(self, message: str):  # type: ignore[override]  # noqa: D401 - argparse API
+        raise UsageError(self.prog, message)
+
+
+# ---------------------------------------------------------------------------- argument types
+def finite(text: str) -> float:
+    """argparse type: a finite float."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return v
+
+
+def integer(text: str) -> int:
+    """argparse type: an integer."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+
+
+# ---------------------------------------------------------------------------- shared options
+def add_json(p: argparse.ArgumentParser) -> None:
+    """``--json`` on a subcommand (also accepted before it: ``parawrist --json CMD``)."""
+    # SUPPRESS: a subcommand's default must not overwrite ``parawrist --json CMD``.
+    p.add_argument("--json", action="store_true", default=argparse.SUPPRESS,
+                   help="print one JSON object on stdout")
+
+
+def add_design(p: argparse.ArgumentParser, *, help: str | None = None, choices: bool = True) -> None:
+    """``--design NAME`` (a preset, default :data:`DEFAULT_DESIGN`).
+
+    ``choices=False`` leaves the check to the command (a ``ValueError`` naming ``--design``).
+    """
+    names = Design.preset_names()
+    p.add_argument("--design", default=DEFAULT_DESIGN, choices=names if choices else None, metavar="NAME",
+                   help=help or f"design preset, one of {', '.join(names)} (default {DEFAULT_DESIGN})")
+
+
+def add_out(p: argparse.ArgumentParser, help: str) -> None:
+    """``--out DIR`` (required)."""
+    p.add_argument("--out", required=True, metavar="DIR", help=help)
+
+
+def add_progress(p: argparse.ArgumentParser, help: str) -> None:
+    """``--progress`` / ``--no-progress`` (default None: when stderr is a terminal, :func:`show_progress`)."""
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help=help)
+
+
+def show_progress(flag: bool | None) -> bool:
+    """Whether to print progress: ``flag``, or when it is None whether stderr is a terminal."""
+    return bool(getattr(sys.stderr, "isatty", lambda: False)()) if flag is None else bool(flag)
+
+
+def options(cls: type[T], args: Any) -> T:
+    """The options dataclass ``cls`` from a parsed namespace (fields it lacks keep their defaults)."""
+    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    return cls(**{k: v for k, v in vars(args).items() if k in names})
+
+
+# ---------------------------------------------------------------------------- errors
+def one_line(msg: str) -> str:
+    """``msg`` on one line (whitespace runs collapsed); "error" when empty."""
+    return " ".join(str(msg).split()) or "error"
+
+
+def fail(prog: str, msg: str, as_json: bool) -> int:
+    """Report a bad argument: one line on stderr (a JSON object with ``as_json``); return status 2."""
+    msg = one_line(msg)
+    if as_json:
+        print(json.dumps({"error": f"{prog}: {msg}"}), file=sys.stderr)
+    else:
+        print(f"{prog}: error: {msg}", file=sys.stderr)
+    return 2

@@ -1,0 +1,303 @@
+"""Figures of the sentry study (paper §9, Figs. 6, 8, 9, 11; Tab. 2).
+
+Every function takes result objects of :mod:`parawrist.sentry` (a
+:class:`~parawrist.sentry.scenario.ScenarioRun`, a mapping controller ->
+ScenarioRun, or a :class:`~parawrist.sentry.study.SentryStudy`) and an output
+path, writes PNG at dpi 150 atomically (:func:`parawrist.report.workspace_figs.save_figure`)
+and returns the written paths.  Figures are drawn on :class:`matplotlib.figure.Figure`
+objects with the Agg canvas (no ``pyplot``); matplotlib is imported only when a figure is
+drawn.  Angles are shown in degrees, mrad and mm, always labelled.
+
+Figures (the file names :func:`study_figures` uses):
+
+* ``fig6_pid.png`` -- Fig. 6: PID, Euler-angle errors and leg-length errors against time;
+* ``fig8_ground_map.png`` -- Fig. 8: the intruder's path on the ground map, the 12 points
+  of Tab. 2 numbered, the mount at the origin and where each controller's barrel points;
+* ``fig9_fuzzy_pd.png`` -- Fig. 9: fuzzy PD, Euler-angle errors (omega, phi, psi);
+* ``fig11_fuzzy_smc.png`` -- Fig. 11: fuzzy sliding mode, Euler-angle errors;
+* ``pointing_error.png`` -- the pointing error of every controller (log scale, mrad) with
+  the 1.1 deg field of view, the 0.1 deg target and the waypoint times;
+* ``variants.png`` -- RMS pointing error after acquisition per controller per variant.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ..assessment import TARGETS
+from ..design import Design
+from ..kinematics.inverse import ik
+from ..rotations import rotation
+from ..sentry.path import tab2_path
+from ..sentry.scenario import FOV_HALF_ANGLE, Scenario, ScenarioRun, sentry_design
+from .text import fmt
+from .workspace_figs import save_figure
+
+__all__ = [
+    "COLORS", "euler_error_figure", "ground_map_figure", "pointing_comparison_figure", "variant_comparison_figure",
+    "study_figures",
+]
+
+#: Colours of the controllers in every figure.
+COLORS = {"kinematic": "tab:gray", "pid": "tab:blue", "fuzzy_pd": "tab:orange", "fuzzy_smc": "tab:green",
+          "computed_torque": "tab:red"}
+_ANGLE_LABELS = ("ω (roll)", "φ (pitch)", "ψ (yaw)")
+_MRAD_PER_DEG = 1e3 * math.pi / 180.0
+#: The hold of the acquisition (``scenario_metrics``' default ``hold``), s: tracking starts after it.
+_ACQUISITION_HOLD = 0.5
+
+
+def _figure(figsize: tuple[float, float]) -> Any:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _hold_start(run: ScenarioRun, hold: float = _ACQUISITION_HOLD) -> float | None:
+    """Start of the tracking phase (acquisition time + the hold of ``scenario_metrics``), s."""
+    acq = run.metrics.get("acquisition_time_s")
+    return None if acq is None else float(acq) + hold
+
+
+def _aim_ground(q: npt.NDArray[np.float64], *, mount_height: float, target_height: float
+                ) -> npt.NDArray[np.float64]:
+    """Where the barrel ``u = R(q) e_x`` meets the plane at ``target_height``: (n, 2) ground X, Y (m).
+
+    Base frame ``x = X, y = -Y, z = -Z`` with P at ``mount_height``: the point is ``s u`` with
+    ``s u_z = mount_height - target_height``; NaN where the barrel does not point below the horizon.
+    """
+    u = rotation(q)[..., :, 0]
+    dz = mount_height - target_height
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(u[:, 2] > 1e-6, dz / u[:, 2], np.nan)
+    return np.column_stack([s * u[:, 0], -s * u[:, 1]])
+
+
+def _mark_waypoints(ax: Any, times: Sequence[float], *, label_top: bool = True) -> None:
+    for k, tk in enumerate(times):
+        ax.axvline(tk, color="0.6", lw=0.6, ls=":", zorder=0)
+        if label_top:
+            ax.text(tk, 1.0, str(k + 1), transform=ax.get_xaxis_transform(), ha="center", va="bottom",
+                    fontsize=6.5, color="0.35")
+
+
+# ---------------------------------------------------------------------------- figures
+def euler_error_figure(run: ScenarioRun, path: str | os.PathLike, *, legs: bool = False, design: Design | None = None,
+                       title: str | None = None, window: float = 5.0) -> list[str]:
+    """Figs. 6, 9, 11: Euler-angle errors ``q_ref - q`` (and with ``legs`` the leg errors) against time.
+
+    Left: the first ``window`` s (the slew from (0.01, 0, 0) rad onto the target), angles in deg, legs
+    in mm; right: the tracking phase after acquisition (mrad, mm), where the errors are small.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+    path : path-like (PNG)
+    legs : bool
+        Add a row of leg-length errors ``ik(q_ref) - d`` (Fig. 6's "error of actuators").
+    design : Design, optional
+        For the leg errors; default :func:`sentry_design`.
+    title : str, optional
+    window : float, s
+    """
+    design = sentry_design() if design is None else design
+    t = run.t
+    e = run.reference.q - run.q
+    rows = 2 if legs else 1
+    fig = _figure((11.0, 3.6 * rows + 0.6))
+    axes = fig.subplots(rows, 2, squeeze=False)
+    start = _hold_start(run)
+    early = t <= window
+    late = t >= (start if start is not None else 0.0)
+    series = [(e, np.degrees(1.0), 1e3, "Euler-angle error", "deg", "mrad", _ANGLE_LABELS)]
+    if legs:
+        de = ik(design, run.reference.q) - run.legs if t.size else np.zeros((0, 3))
+        series.append((de, 1e3, 1e3, "leg-length error", "mm", "mm", ("d_1", "d_2", "d_3")))
+    for i, (err, k_early, k_late, what, u_early, u_late, labels) in enumerate(series):
+        ax0, ax1 = axes[i]
+        for j in range(3):
+            ax0.plot(t[early], k_early * err[early, j], lw=1.0, label=labels[j])
+            ax1.plot(t[late], k_late * err[late, j], lw=0.6, label=labels[j])
+        ax0.set_ylabel(f"{what} ({u_early})")
+        ax1.set_ylabel(f"{what} ({u_late})")
+        ax0.set_title(f"{what}, first {window:g} s", fontsize=9)
+        ax1.set_title(f"{what}, tracking (t ≥ {start:.2f} s)" if start is not None else
+                      f"{what}, whole run (never acquired)", fontsize=9)
+        for ax, loc in ((ax0, "lower right"), (ax1, "upper right")):
+            ax.axhline(0.0, color="k", lw=0.5)
+            ax.grid(True, lw=0.3, alpha=0.6)
+            ax.legend(fontsize=7, loc=loc)
+        if start is not None:
+            ax0.axvline(start, color="k", lw=0.6, ls="--")
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle(title or f"{run.controller}: errors against the aim reference (status: {run.status})",
+                 fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, *, scenario: Scenario | None = None,
+                      title: str | None = None) -> list[str]:
+    """Fig. 8: the intruder's path on the ground map (X forward up, Y left to the left), the 12 points of
+    Tab. 2 numbered, the mount at the origin, and where each controller's barrel points.
+
+    The aim point is the barrel's intersection with the plane of the aim point (1.5 m above the
+    ground), shown over the whole run where it lies on the map (during the first slew the barrel
+    is above the horizon or far off the path).
+
+    Parameters
+    ----------
+    runs : mapping controller -> ScenarioRun (one variant)
+    path : path-like (PNG)
+    scenario : Scenario, optional
+        For the mount and aim heights and the speed (default walking).
+    """
+    scenario = Scenario() if scenario is None else scenario
+    tp = tab2_path(scenario.speed)
+    pts = tp.points
+    fig = _figure((7.4, 7.6))
+    ax = fig.add_subplot(111)
+    # top view: X up, Y to the left (horizontal axis = Y, inverted)
+    ax.plot(pts[:, 1], pts[:, 0], color="k", lw=2.2, label=f"intruder's path ({tp.length:.1f} m)", zorder=2)
+    lo = np.minimum(pts.min(axis=0), 0.0)
+    hi = pts.max(axis=0)
+    pad = 0.12 * (hi - lo)
+    box_lo, box_hi = lo - pad, hi + pad
+    for name, run in runs.items():
+        if run.t.size == 0:
+            continue
+        g = _aim_ground(run.q, mount_height=scenario.mount_height, target_height=scenario.target_height)
+        inside = np.all((g >= box_lo) & (g <= box_hi), axis=1)
+        g = np.where(inside[:, None], g, np.nan)
+        start = _hold_start(run)
+        k = run.t.size if start is None else int(np.searchsorted(run.t, start))
+        color = COLORS.get(name)
+        ax.plot(g[:k + 1, 1], g[:k + 1, 0], lw=0.7, ls=":", alpha=0.8, color=color, zorder=3)
+        ax.plot(g[k:, 1], g[k:, 0], lw=1.0, alpha=0.85, color=color, zorder=3,
+                label=f"aim point, {name}" + (" (dotted: before acquisition)" if name == next(iter(runs)) else ""))
+    ax.scatter(pts[:, 1], pts[:, 0], s=110, facecolor="white", edgecolor="k", zorder=4)
+    for k, (x, y) in enumerate(pts):
+        ax.text(y, x, str(k + 1), ha="center", va="center", fontsize=7, zorder=5)
+    ax.plot([0.0], [0.0], marker="^", ms=11, color="tab:purple", mec="k", ls="none",
+            label=f"mount (P at {scenario.mount_height:g} m)", zorder=5)
+    ax.set_xlim(box_hi[1], box_lo[1])  # Y positive to the left
+    ax.set_ylim(box_lo[0], box_hi[0])
+    ax.set_aspect("equal")
+    ax.set_xlabel("Y, left (m)")
+    ax.set_ylabel("X, forward (m)")
+    ax.grid(True, lw=0.3, alpha=0.6)
+    ax.legend(fontsize=7, loc="lower left")
+    ax.set_title(title or f"Intruder's path (Tab. 2) at {scenario.speed:g} m/s, {tp.duration:.1f} s; "
+                 f"aim {scenario.target_height:g} m above the ground", fontsize=9)
+    return save_figure(fig, path)
+
+
+def pointing_comparison_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, *,
+                               waypoint_times: Sequence[float] | None = None,
+                               title: str | None = None) -> list[str]:
+    """The pointing error of every controller against time (log scale, mrad).
+
+    Horizontal lines: the camera's field of view (1.1 deg half-angle) and the 0.1 deg target;
+    dotted verticals: the times the intruder reaches the Tab. 2 points (numbered on top).
+    """
+    fig = _figure((11.0, 5.0))
+    ax = fig.add_subplot(111)
+    floor = 1e-4  # mrad: exact zeros cannot be drawn on a log scale
+    for name, run in runs.items():
+        if run.t.size == 0:
+            continue
+        rms = run.metrics.get("rms_pointing_error_mrad")
+        ax.plot(run.t, np.maximum(1e3 * run.pointing_error, floor), lw=0.6, color=COLORS.get(name),
+                label=f"{name} (RMS after acquisition {fmt(rms)} mrad)")
+    ax.set_yscale("log")
+    fov = 1e3 * FOV_HALF_ANGLE
+    ax.axhline(fov, color="k", lw=1.0, ls="--", label=f"field of view, {math.degrees(FOV_HALF_ANGLE):.1f} deg "
+               f"= {fov:.1f} mrad")
+    walk = TARGETS["walking_rms"].threshold
+    ax.axhline(walk * _MRAD_PER_DEG, color="tab:purple", lw=1.0, ls="-.",
+               label=f"target, {walk:g} deg = {walk * _MRAD_PER_DEG:.2f} mrad")
+    if waypoint_times is not None:
+        _mark_waypoints(ax, waypoint_times)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("pointing error (mrad, log scale)")
+    ax.grid(True, which="major", lw=0.3, alpha=0.6)
+    ax.legend(fontsize=7, loc="upper right", ncol=2)
+    ax.set_title(title or "Pointing error: angle between the barrel R(q) e_x and the line of sight "
+                 "(numbers: Tab. 2 points)", fontsize=9, pad=14)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def variant_comparison_figure(study: Any, path: str | os.PathLike, *, title: str | None = None) -> list[str]:
+    """RMS pointing error after acquisition (mrad, log scale) per controller (bars) per variant (groups).
+
+    Runs that never acquire have no tracking phase: a hatched stub marked "n/a".
+    """
+    variants = list(study.runs)
+    controllers = list(dict.fromkeys(c for v in variants for c in study.runs[v]))
+    fig = _figure((max(7.0, 1.6 * len(variants) + 3.0), 4.8))
+    ax = fig.add_subplot(111)
+    width = 0.8 / max(len(controllers), 1)
+    vals = [[study.runs[v][c].metrics.get("rms_pointing_error_mrad") if c in study.runs[v] else None
+             for v in variants] for c in controllers]
+    finite = [x for row in vals for x in row if x is not None and x > 0]
+    bottom = (min(finite) / 3.0) if finite else 1e-2
+    for i, c in enumerate(controllers):
+        x = np.arange(len(variants)) - 0.4 + (i + 0.5) * width
+        h = np.array([np.nan if y is None else y for y in vals[i]], dtype=float)
+        ok = np.isfinite(h)
+        ax.bar(x[ok], h[ok] - bottom, width, bottom=bottom, color=COLORS.get(c), label=c)
+        for k, v in enumerate(variants):
+            if not ok[k] and c in study.runs[v]:  # run, but never acquired: no tracking phase
+                ax.bar([x[k]], [bottom * 0.6], width, bottom=bottom, color="white", edgecolor=COLORS.get(c),
+                       hatch="///")
+                ax.text(x[k], bottom * 1.7, "never acquired", rotation=90, ha="center", va="bottom", fontsize=6)
+    ax.set_yscale("log")
+    walk, run_ = TARGETS["walking_rms"].threshold, TARGETS["running_rms"].threshold
+    ax.axhline(walk * _MRAD_PER_DEG, color="tab:purple", lw=1.0, ls="-.", label=f"{walk:g} deg target (walking)")
+    ax.axhline(run_ * _MRAD_PER_DEG, color="tab:brown", lw=1.0, ls=":", label=f"{run_:g} deg target (running)")
+    ax.set_xticks(np.arange(len(variants)))
+    ax.set_xticklabels(variants, fontsize=8)
+    ax.set_ylabel("RMS pointing error after acquisition (mrad, log scale)")
+    ax.grid(True, axis="y", which="major", lw=0.3, alpha=0.6)
+    ax.legend(fontsize=7, ncol=2, loc="upper left")
+    ax.set_title(title or "RMS pointing error per controller and scenario variant", fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def study_figures(study: Any, out_dir: str | os.PathLike, *, variant: str = "walking") -> list[str]:
+    """Every figure of the study into ``out_dir`` (see the module docstring); returns the written paths.
+
+    Figs. 6, 8, 9, 11 and the pointing comparison use ``variant``; Figs. 6, 9, 11 are drawn only
+    when their controller (pid, fuzzy_pd, fuzzy_smc) was run.
+    """
+    out_dir = os.fspath(out_dir)
+    runs = study.runs[variant]
+    sc = study.variants[variant]
+    files: list[str] = []
+    spec = (("pid", "fig6_pid.png", True, "Fig. 6 (PID, §9.1)"),
+            ("fuzzy_pd", "fig9_fuzzy_pd.png", False, "Fig. 9 (fuzzy PD, §9.2)"),
+            ("fuzzy_smc", "fig11_fuzzy_smc.png", False, "Fig. 11 (fuzzy sliding mode, §9.3)"))
+    for c, name, legs, fig_title in spec:
+        if c in runs:
+            files += euler_error_figure(runs[c], os.path.join(out_dir, name), legs=legs,
+                                        title=f"{fig_title}: errors against the aim reference, {variant} intruder")
+    files += ground_map_figure(runs, os.path.join(out_dir, "fig8_ground_map.png"), scenario=sc,
+                               title=f"Fig. 8: intruder's path (Tab. 2) at {sc.speed:g} m/s and the aim points "
+                                     f"({variant})")
+    files += pointing_comparison_figure(runs, os.path.join(out_dir, "pointing_error.png"),
+                                        waypoint_times=tab2_path(sc.speed).waypoint_times,
+                                        title=f"Pointing error, {variant} intruder (numbers: Tab. 2 points)")
+    files += variant_comparison_figure(study, os.path.join(out_dir, "variants.png"))
+    return files
