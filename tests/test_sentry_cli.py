@@ -119,7 +119,7 @@ def test_csv_header_and_time_axis(pid_csv):
 def test_csv_pointing_error_is_the_barrel_line_of_sight_angle(pid_csv):
     _, a = pid_csv
     pitch, yaw = a[:, COL["pitch"]], a[:, COL["yaw"]]  # the barrel does not depend on roll
-    # barrel u = R e_x with R = Rz(yaw) Ry(pitch) Rx(roll) (CONVENTIONS.md)
+    # barrel u = R e_x with R = Rz(yaw) Ry(pitch) Rx(roll) (docs/conventions.md)
     u = np.stack([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), -np.sin(pitch)], axis=-1)
     # line of sight from P (3 m) to the aim point 1.5 m above the target: (X, -Y, 1.5) in the base frame
     los = np.stack([a[:, COL["target_x"]], -a[:, COL["target_y"]], np.full(a.shape[0], 1.5)], axis=-1)

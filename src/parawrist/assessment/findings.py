@@ -56,10 +56,11 @@ class ClaimVerdict:
 @dataclass(frozen=True)
 class PaperClaim:
     """The paper's claim (§10: PID poorest, fuzzy PD fastest, fuzzy sliding mode most accurate at the
-    turns) on one variant: the measured values per controller (s, mrad; None = not measured) and the
+    turns) on one variant (intruder ``speed``, m/s): the measured values per controller (s, mrad; None = not measured) and the
     three verdicts (``pid_poorest``, ``fuzzy_pd_fastest``, ``fuzzy_smc_most_accurate_at_turns``)."""
 
     variant: str
+    speed: float
     acquisition_s: Mapping[str, float | None]
     rms_mrad: Mapping[str, float | None]
     rms_at_turns_mrad: Mapping[str, float | None]
@@ -169,7 +170,7 @@ def _pick(d: Mapping[str, float | None], fn: Any) -> str | None:
     return fn(ok, key=lambda c: d[c]) if ok else None
 
 
-def _paper_claim(variant: str, runs: Mapping[str, Any]) -> PaperClaim | None:
+def _paper_claim(variant: str, speed: float, runs: Mapping[str, Any]) -> PaperClaim | None:
     if not all(c in runs for c in PAPER_CONTROLLERS):
         return None
     acq = {c: _m(runs[c])["acquisition_time_s"] for c in PAPER_CONTROLLERS}
@@ -182,7 +183,7 @@ def _paper_claim(variant: str, runs: Mapping[str, Any]) -> PaperClaim | None:
         claim_verdict("fuzzy_smc_most_accurate_at_turns", turns, _pick(turns, min), "fuzzy_smc", relative=True,
                       tolerance=TIE_RMS),
     )
-    return PaperClaim(variant, acq, rms, turns, verdicts)
+    return PaperClaim(variant, speed, acq, rms, turns, verdicts)
 
 
 def _lowest(runs: Mapping[str, Any], key: str) -> tuple[str | None, float | None]:
@@ -220,7 +221,7 @@ def findings(study: Any) -> list[Finding]:
     out: list[Finding] = []
     for vname in ("walking", "running"):
         if vname in study.runs:
-            claim = _paper_claim(vname, study.runs[vname])
+            claim = _paper_claim(vname, study.variants[vname].speed, study.runs[vname])
             if claim:
                 out.append(claim)
     w = study.runs.get("walking")

@@ -8,6 +8,8 @@ Uses matplotlib's object API (no pyplot, no global backend state).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .._io import atomic_open
@@ -15,7 +17,7 @@ from .._io import atomic_open
 __all__ = ["plot_pareto"]
 
 
-def plot_pareto(result, path: str, *, reference: dict | None = None, dpi: int = 120) -> str:
+def plot_pareto(result: Any, path: str, *, reference: dict | None = None, dpi: int = 120) -> str:
     """Write the Pareto-front figure of ``result`` to ``path`` (PNG, atomically); return ``path``.
 
     Parameters

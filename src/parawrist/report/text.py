@@ -48,14 +48,12 @@ def _verdict(v: ClaimVerdict) -> str:
     return v.outcome
 
 
-_VARIANT_LABEL = {"walking": "walking intruder", "running": "running intruder (5 m/s)"}
-
-
 def _paper_claim(f: PaperClaim) -> str:
     pid, fpd, fsmc = f.verdicts
+    label = "walking intruder" if f.variant == "walking" else f"{f.variant} intruder ({f.speed:g} m/s)"
     return (
         f"The paper's claim (§10: PID poorest, fuzzy PD fastest, fuzzy sliding mode most accurate when the "
-        f"intruder turns), {_VARIANT_LABEL.get(f.variant, f.variant)}: acquisition {_values(f.acquisition_s, 's')}; "
+        f"intruder turns), {label}: acquisition {_values(f.acquisition_s, 's')}; "
         f"RMS pointing error after acquisition {_values(f.rms_mrad, 'mrad')}; RMS error within 1 s of the turns "
         f"{_values(f.rms_at_turns_mrad, 'mrad')}. PID poorest: {_verdict(pid)} (poorest: {pid.winner}); fuzzy PD "
         f"fastest: {_verdict(fpd)} (fastest: {fpd.winner}); fuzzy sliding mode most accurate at the turns: "

@@ -18,6 +18,7 @@ import os
 from typing import Mapping
 
 import numpy as np
+import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
@@ -36,9 +37,8 @@ DEX_CMAP = "viridis"
 ROLL_CMAP = "magma"
 
 
-
 # ---------------------------------------------------------------------------- writing
-def save_figure(fig: Figure, path, *, svg: bool = False) -> list[str]:
+def save_figure(fig: Figure, path: str | os.PathLike, *, svg: bool = False) -> list[str]:
     """Write ``fig`` to ``path`` (PNG, dpi :data:`DPI`) and, with ``svg``, next to it as SVG; atomically.
 
     Returns the written paths.
@@ -60,7 +60,7 @@ def save_figure(fig: Figure, path, *, svg: bool = False) -> list[str]:
 
 
 # ---------------------------------------------------------------------------- data helpers
-def boundary_mask(wmap: WorkspaceMap) -> np.ndarray:
+def boundary_mask(wmap: WorkspaceMap) -> npt.NDArray[np.bool_]:
     """Reachable nodes with at least one face neighbour outside the workspace (roll / yaw wrap)."""
     r = wmap.reachable
     inner = r.copy()
@@ -148,7 +148,7 @@ def _panel_pointing_rect(fig, spec, wmap: WorkspaceMap, *, vmax=None):
 
 
 # ---------------------------------------------------------------------------- figures
-def workspace_3d_figure(wmap: WorkspaceMap, path, *, metrics: Mapping | None = None, max_points: int = 25000,
+def workspace_3d_figure(wmap: WorkspaceMap, path: str | os.PathLike, *, metrics: Mapping | None = None, max_points: int = 25000,
                         seed: int = 0, svg: bool = False) -> list[str]:
     """Fig. 4-like 3-D view of the reachable Euler angles.
 
@@ -183,7 +183,7 @@ def workspace_3d_figure(wmap: WorkspaceMap, path, *, metrics: Mapping | None = N
     return save_figure(fig, path, svg=svg)
 
 
-def pointing_figure(wmap: WorkspaceMap, path, *, projection: str = "mollweide", svg: bool = False) -> list[str]:
+def pointing_figure(wmap: WorkspaceMap, path: str | os.PathLike, *, projection: str = "mollweide", svg: bool = False) -> list[str]:
     """Pointing-coverage map: the barrel directions ``u = R e_x`` the wrist reaches.
 
     A direction depends on pitch and yaw only; its colour is the roll freedom, the
@@ -228,7 +228,7 @@ def pointing_figure(wmap: WorkspaceMap, path, *, projection: str = "mollweide", 
     return save_figure(fig, path, svg=svg)
 
 
-def comparison_figure(maps: Mapping[str, WorkspaceMap], path, *, metrics: Mapping[str, Mapping] | None = None,
+def comparison_figure(maps: Mapping[str, WorkspaceMap], path: str | os.PathLike, *, metrics: Mapping[str, Mapping] | None = None,
                       max_points: int = 15000, seed: int = 0, svg: bool = False) -> list[str]:
     """Designs side by side (the paper's §5 comparison): 3-D boundary view above, pointing map below.
 

@@ -3,7 +3,7 @@
 §5.1 says of the GA result (``paper-optimized``) that "it is clear that the
 optimized workspace is bigger than the original" (``paper-initial``).  The paper
 does not give every limit it used, so the project measures the claim instead of
-assuming it (``CONVENTIONS.md``):
+assuming it (``docs/conventions.md``):
 
 * :func:`compare_designs` computes every metric of :func:`~.metrics.workspace_metrics`
   for several designs and how each one changes against the first (the baseline);
@@ -20,7 +20,8 @@ The sweep defaults to 2 deg: coarser grids (3-5 deg) cut thin necks of
 from __future__ import annotations
 
 import math
-from typing import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -61,7 +62,7 @@ _SAME = 1e-9
 _SAME_ABS = 1e-12
 
 
-def paper_designs(**overrides) -> dict[str, Design]:
+def paper_designs(**overrides: Any) -> dict[str, Design]:
     """The paper's comparison of §5 / Fig. 4: ``paper-initial`` (baseline) and ``paper-optimized``."""
     return {n: Design.preset(n, **overrides) for n in ("paper-initial", "paper-optimized")}
 
@@ -289,7 +290,7 @@ _LABEL = {
 }
 
 
-def _fmt_metric(k: str, v) -> str:
+def _fmt_metric(k: str, v: float | None) -> str:
     if v is None:
         return "n/a"
     if k.startswith("D_") or k.startswith("singular_distance"):
