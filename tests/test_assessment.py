@@ -171,3 +171,34 @@ def test_report_and_assessment_import_only_downwards_and_no_private_names():
                 assert not any(x in mod for x in forbidden), (path, mod)
                 if mod.startswith("..") and mod != ".._io":  # another package: public names only
                     assert not [n for n in names if n.startswith("_")], (path, mod, names)
+
+
+# ---------------------------------------------------------------------------- JSON of typed metrics
+def test_plain_serialises_typed_metrics_like_dicts():
+    from collections.abc import Mapping
+    from dataclasses import asdict, dataclass
+
+    import numpy as np
+
+    from parawrist._io import plain
+
+    @dataclass(frozen=True)
+    class Metrics(Mapping):
+        rms: float
+        q: tuple
+
+        def __getitem__(self, k):
+            return getattr(self, k)
+
+        def __iter__(self):
+            return iter(asdict(self))
+
+        def __len__(self):
+            return 2
+
+    class WithToDict:
+        def to_dict(self):
+            return {"a": np.float64(1.5), "b": float("inf")}
+
+    m = Metrics(np.float64(0.25), (1, np.int64(2)))
+    assert plain({"m": m, "t": WithToDict()}) == {"m": {"rms": 0.25, "q": [1, 2]}, "t": {"a": 1.5, "b": None}}
