@@ -1,7 +1,8 @@
 """The ``parawrist sentry`` command (paper §9, Tab. 2): outputs, units, report, errors, determinism.
 
-Runs in-process through ``parawrist.cli.main``.  The end-to-end run uses the walking variant only (every controller, figures on); the other runs use the short running
-variant (15.5 s of path) with one controller.
+Runs in-process through ``parawrist.cli.main``.  The end-to-end run uses the walking variant only
+(every controller, figures on); the other runs use the short running variant (15.5 s of path) with
+one controller.
 """
 
 import argparse
@@ -18,9 +19,9 @@ import numpy as np
 import pytest
 
 import parawrist as pw
-from parawrist.control.controllers import CONTROLLERS
 from parawrist.cli import main
 from parawrist.cli import sentry as scli
+from parawrist.control.controllers import CONTROLLERS
 from parawrist.sentry.path import tab2_path
 from parawrist.sentry.scenario import Scenario, run_scenario, sentry_design
 
@@ -112,7 +113,8 @@ def test_csv_header_and_time_axis(pid_csv):
     assert a.shape[0] == math.floor(duration / dt) + 1
     # SI: the path starts at Tab. 2 point 1 (m), the reference at the initial roll 0.01 rad
     assert a[0, COL["target_x"]] == pytest.approx(30.8) and a[0, COL["target_y"]] == pytest.approx(20.8)
-    assert a[-1, COL["target_x"]] == pytest.approx(2.0, abs=2e-3) and a[-1, COL["target_y"]] == pytest.approx(-3.0, abs=3e-3)
+    assert a[-1, COL["target_x"]] == pytest.approx(2.0, abs=2e-3)
+    assert a[-1, COL["target_y"]] == pytest.approx(-3.0, abs=3e-3)
     assert a[0, COL["ref_roll"]] == pytest.approx(0.01) and a[0, COL["roll"]] == pytest.approx(0.01)
 
 

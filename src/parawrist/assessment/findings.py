@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
@@ -56,8 +56,9 @@ class ClaimVerdict:
 @dataclass(frozen=True)
 class PaperClaim:
     """The paper's claim (§10: PID poorest, fuzzy PD fastest, fuzzy sliding mode most accurate at the
-    turns) on one variant (intruder ``speed``, m/s): the measured values per controller (s, mrad; None = not measured) and the
-    three verdicts (``pid_poorest``, ``fuzzy_pd_fastest``, ``fuzzy_smc_most_accurate_at_turns``)."""
+    turns) on one variant (intruder ``speed``, m/s): the measured values per controller (s, mrad;
+    None = not measured) and the three verdicts (``pid_poorest``, ``fuzzy_pd_fastest``,
+    ``fuzzy_smc_most_accurate_at_turns``)."""
 
     variant: str
     speed: float
@@ -140,14 +141,14 @@ class FreeRoll:
     rms_paper_mrad: float
 
 
-Finding = Union[PaperClaim, BestController, LegServoAcquisition, NoisyFixes, ModelError, FreeRoll]
+Finding = PaperClaim | BestController | LegServoAcquisition | NoisyFixes | ModelError | FreeRoll
 
 
-def _m(run: Any) -> Mapping:
+def _m(run: Any) -> Mapping[str, Any]:
     return run.metrics
 
 
-def claim_verdict(claim: str, values: Mapping[str, float | None], winner: str | None, expected: str, *,
+def claim_verdict(claim: str, values: Mapping[str, Any], winner: str | None, expected: str, *,
                   relative: bool, tolerance: float) -> ClaimVerdict:
     """Judge "``expected`` is the one" against the measured ``winner`` of ``values``, tie-aware.
 
@@ -165,7 +166,7 @@ def claim_verdict(claim: str, values: Mapping[str, float | None], winner: str | 
     return ClaimVerdict(claim, expected, winner, outcome, tolerance, relative)
 
 
-def _pick(d: Mapping[str, float | None], fn: Any) -> str | None:
+def _pick(d: Mapping[str, Any], fn: Any) -> str | None:
     ok = [c for c in d if d[c] is not None]
     return fn(ok, key=lambda c: d[c]) if ok else None
 
@@ -186,11 +187,11 @@ def _paper_claim(variant: str, speed: float, runs: Mapping[str, Any]) -> PaperCl
     return PaperClaim(variant, speed, acq, rms, turns, verdicts)
 
 
-def _lowest(runs: Mapping[str, Any], key: str) -> tuple[str | None, float | None]:
-    vals = {c: _m(r).get(key) for c, r in runs.items() if _m(r).get(key) is not None}
+def _lowest(runs: Mapping[str, Any], key: str) -> tuple[str | None, Any]:
+    vals: dict[str, Any] = {c: _m(r).get(key) for c, r in runs.items() if _m(r).get(key) is not None}
     if not vals:
         return None, None
-    c = min(vals, key=vals.get)
+    c = min(vals, key=lambda k: vals[k])
     return c, vals[c]
 
 
@@ -204,7 +205,7 @@ def _best_quick(study: Any, variant: str, target_key: str) -> BestController | N
     if not c:
         return None
     a = _m(runs[c])
-    thr = TARGETS[target_key].threshold
+    thr: Any = TARGETS[target_key].threshold
     return BestController(
         variant, study.variants[variant].speed, c, v, math.degrees(v / 1e3), thr, 1e3 * math.radians(thr),
         ACQUIRE_WITHIN, a["acquisition_time_s"], a["peak_leg_force_N"], a["peak_leg_speed_m_s"],

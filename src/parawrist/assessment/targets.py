@@ -88,7 +88,7 @@ class TargetResult:
         return out
 
 
-def _metrics(run: Any) -> Mapping:
+def _metrics(run: Any) -> Mapping[str, Any]:
     return run.metrics
 
 
@@ -98,7 +98,7 @@ def best_controller(runs: Mapping[str, Any], *, acquire_within: float = ACQUIRE_
 
     ``runs``: controller -> run (anything with ``.metrics``, a mapping of ``scenario_metrics`` keys).
     """
-    def rms(c: str) -> float | None:
+    def rms(c: str) -> Any:
         return _metrics(runs[c]).get("rms_pointing_error_mrad")
 
     have = [c for c in runs if rms(c) is not None]
@@ -113,7 +113,7 @@ def judge(study: Any) -> dict[str, TargetResult]:
     out: dict[str, TargetResult] = {}
     best = {v: (best_controller(study.runs[v]) if study.runs.get(v) else None) for v in ("walking", "running")}
     for key, t in TARGETS.items():
-        if t.comparison == "never":
+        if t.comparison == "never" or t.variant is None or t.metric is None:
             continue
         runs = study.runs.get(t.variant)
         c = best[t.variant]

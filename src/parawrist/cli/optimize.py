@@ -175,41 +175,41 @@ def run(args: Any) -> dict:
         else:
             from ..optimize.multiobjective import delta_finding, nsga2, objectives_array
 
-            res = nsga2(evaluator=ev, progress=progress, **kw)
-            if len(res) == 0:
+            front = nsga2(evaluator=ev, progress=progress, **kw)
+            if len(front) == 0:
                 raise ValueError(
-                    f"nsga2: no feasible design in {res.generations} generations of {res.pop_size}; widen the "
+                    f"nsga2: no feasible design in {front.generations} generations of {front.pop_size}; widen the "
                     "bounds or run more generations")
             from ..design import Design
 
             presets = [Design.preset(n) for n in ("paper-optimized", "paper-initial")]
             pf, inf = eq3_fitness(presets)
-            out = res.summary()
-            i = int(np.argmax(res.eq3_fitness))
-            row = res.rows()[i]
+            out = front.summary()
+            i = int(np.argmax(front.eq3_fitness))
+            row = front.rows()[i]
             out["best"] = {
-                "h": row["h_m"], "rb": row["rb_m"], "rp": row["rp_m"], "delta": float(res.x[i, 3]),
+                "h": row["h_m"], "rb": row["rb_m"], "rp": row["rp_m"], "delta": float(front.x[i, 3]),
                 "delta_deg": row["delta_deg"], "coverage_sr": row["coverage_sr"], "dexterity": row["dexterity"],
                 "size_deviation_m": row["size_deviation_m"],
                 "range_deg": {"roll": row["D_roll_deg"], "pitch": row["D_pitch_deg"], "yaw": row["D_yaw_deg"]},
                 "home_inverse_condition": row["home_inverse_condition"],
                 "chosen_by": "highest Eq. 3 fitness in the Pareto set",
             }
-            out["fitness"] = float(res.eq3_fitness[i])
+            out["fitness"] = float(front.eq3_fitness[i])
             out["paper_fitness"] = float(pf)
             out["initial_fitness"] = float(inf)
             ref_x = np.array([[p.h, p.rb, p.rp, p.delta] for p in presets])
-            ref = ev.map(objectives_array, ref_x, min_chunk=1, grid_step=res.grid_step,
-                         min_yaw_range=res.min_yaw_range)
+            ref = ev.map(objectives_array, ref_x, min_chunk=1, grid_step=front.grid_step,
+                         min_yaw_range=front.min_yaw_range)
             out["reference"] = {n: {"coverage_sr": float(v[0]), "dexterity": float(v[1]),
                                     "size_deviation_m": float(v[2])}
                                 for n, v in zip(("paper-optimized", "paper-initial"), ref)}
-            out["delta_finding"] = delta_finding(grid_step=res.grid_step)
-            files.append(atomic_write_text(os.path.join(out_dir, "pareto.csv"), _csv_text(res.rows())))
+            out["delta_finding"] = delta_finding(grid_step=front.grid_step)
+            files.append(atomic_write_text(os.path.join(out_dir, "pareto.csv"), _csv_text(front.rows())))
             if o.figure:
                 from ..report.pareto import plot_pareto  # plotting only at the edge
 
-                files.append(plot_pareto(res, os.path.join(out_dir, "pareto.png"), reference=out["reference"]))
+                files.append(plot_pareto(front, os.path.join(out_dir, "pareto.png"), reference=out["reference"]))
     out["evaluation"] = evaluation
     path = os.path.join(out_dir, "result.json")
     files.append(path)

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -62,6 +62,13 @@ def _figure(figsize: tuple[float, float]) -> Any:
     return fig
 
 
+def _threshold(key: str) -> float:
+    """The threshold of target ``key`` (:data:`parawrist.assessment.TARGETS`), in its unit."""
+    thr = TARGETS[key].threshold
+    assert thr is not None, key
+    return thr
+
+
 def _hold_start(run: ScenarioRun, hold: float = _ACQUISITION_HOLD) -> float | None:
     """Start of the tracking phase (acquisition time + the hold of ``scenario_metrics``), s."""
     acq = run.metrics.get("acquisition_time_s")
@@ -82,8 +89,8 @@ def _aim_ground(q: npt.NDArray[np.float64], *, mount_height: float, target_heigh
     return np.column_stack([s * u[:, 0], -s * u[:, 1]])
 
 
-def _mark_waypoints(ax: Any, times: Sequence[float], *, label_top: bool = True) -> None:
-    for k, tk in enumerate(times):
+def _mark_waypoints(ax: Any, times: npt.ArrayLike, *, label_top: bool = True) -> None:
+    for k, tk in enumerate(np.ravel(times)):
         ax.axvline(tk, color="0.6", lw=0.6, ls=":", zorder=0)
         if label_top:
             ax.text(tk, 1.0, str(k + 1), transform=ax.get_xaxis_transform(), ha="center", va="bottom",
@@ -203,7 +210,7 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
 
 
 def pointing_comparison_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, *,
-                               waypoint_times: Sequence[float] | None = None,
+                               waypoint_times: npt.ArrayLike | None = None,
                                title: str | None = None) -> list[str]:
     """The pointing error of every controller against time (log scale, mrad).
 
@@ -223,7 +230,7 @@ def pointing_comparison_figure(runs: Mapping[str, ScenarioRun], path: str | os.P
     fov = 1e3 * FOV_HALF_ANGLE
     ax.axhline(fov, color="k", lw=1.0, ls="--", label=f"field of view, {math.degrees(FOV_HALF_ANGLE):.1f} deg "
                f"= {fov:.1f} mrad")
-    walk = TARGETS["walking_rms"].threshold
+    walk = _threshold("walking_rms")
     ax.axhline(walk * _MRAD_PER_DEG, color="tab:purple", lw=1.0, ls="-.",
                label=f"target, {walk:g} deg = {walk * _MRAD_PER_DEG:.2f} mrad")
     if waypoint_times is not None:
@@ -263,7 +270,7 @@ def variant_comparison_figure(study: Any, path: str | os.PathLike, *, title: str
                        hatch="///")
                 ax.text(x[k], bottom * 1.7, "never acquired", rotation=90, ha="center", va="bottom", fontsize=6)
     ax.set_yscale("log")
-    walk, run_ = TARGETS["walking_rms"].threshold, TARGETS["running_rms"].threshold
+    walk, run_ = _threshold("walking_rms"), _threshold("running_rms")
     ax.axhline(walk * _MRAD_PER_DEG, color="tab:purple", lw=1.0, ls="-.", label=f"{walk:g} deg target (walking)")
     ax.axhline(run_ * _MRAD_PER_DEG, color="tab:brown", lw=1.0, ls=":", label=f"{run_:g} deg target (running)")
     ax.set_xticks(np.arange(len(variants)))

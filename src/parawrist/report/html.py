@@ -70,7 +70,8 @@ def _metrics_rows(runs: Mapping[str, ScenarioRun]) -> tuple[list[str], list[list
               "max after acq. (mrad)", "max after acq. (deg)", "RMS at turns (mrad)", "max at turns (deg)",
               "in FOV, whole run", "in FOV, after acq.", "peak force (N)", "peak command (N)",
               "peak leg speed (m/s)", "limits respected", "worst cond. J after acq.", "status"]
-    rows, cls = [], []
+    rows: list[list] = []
+    cls: list[list] = []
     for c, run in runs.items():
         m = run.metrics
         mx = m.get("max_pointing_error_deg")
@@ -193,7 +194,7 @@ def _targets_html(tg: Mapping[str, TargetResult]) -> str:
             thr = "never exceeded"
             meas = r.measured
             mtxt = ("n/a" if meas is None else
-                    (f"respected in {', '.join(r.variant)}" if not meas["runs_exceeding"] else
+                    (f"respected in {', '.join(r.variant or [])}" if not meas["runs_exceeding"] else
                      "exceeded in " + ", ".join(meas["runs_exceeding"])))
             others = r.all_runs_exceeding or []
             if others:

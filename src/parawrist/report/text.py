@@ -6,7 +6,7 @@ Formats only: every number comes from :mod:`parawrist.assessment` (or the metric
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from ..assessment import (
@@ -111,8 +111,9 @@ def _free_roll(f: FreeRoll) -> str:
     )
 
 
-_FORMATTERS = {PaperClaim: _paper_claim, BestController: _best, LegServoAcquisition: _leg_servo,
-               NoisyFixes: _noisy, ModelError: _model_error, FreeRoll: _free_roll}
+_FORMATTERS: dict[type, Callable[[Any], str]] = {
+    PaperClaim: _paper_claim, BestController: _best, LegServoAcquisition: _leg_servo, NoisyFixes: _noisy,
+    ModelError: _model_error, FreeRoll: _free_roll}
 
 
 def finding_text(f: Finding) -> str:

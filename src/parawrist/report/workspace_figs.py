@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 import numpy.typing as npt
@@ -148,8 +148,8 @@ def _panel_pointing_rect(fig, spec, wmap: WorkspaceMap, *, vmax=None):
 
 
 # ---------------------------------------------------------------------------- figures
-def workspace_3d_figure(wmap: WorkspaceMap, path: str | os.PathLike, *, metrics: Mapping | None = None, max_points: int = 25000,
-                        seed: int = 0, svg: bool = False) -> list[str]:
+def workspace_3d_figure(wmap: WorkspaceMap, path: str | os.PathLike, *, metrics: Mapping | None = None,
+                        max_points: int = 25000, seed: int = 0, svg: bool = False) -> list[str]:
     """Fig. 4-like 3-D view of the reachable Euler angles.
 
     The boundary nodes of the workspace (reachable nodes with a face neighbour
@@ -183,7 +183,8 @@ def workspace_3d_figure(wmap: WorkspaceMap, path: str | os.PathLike, *, metrics:
     return save_figure(fig, path, svg=svg)
 
 
-def pointing_figure(wmap: WorkspaceMap, path: str | os.PathLike, *, projection: str = "mollweide", svg: bool = False) -> list[str]:
+def pointing_figure(wmap: WorkspaceMap, path: str | os.PathLike, *, projection: str = "mollweide",
+                    svg: bool = False) -> list[str]:
     """Pointing-coverage map: the barrel directions ``u = R e_x`` the wrist reaches.
 
     A direction depends on pitch and yaw only; its colour is the roll freedom, the
@@ -228,8 +229,9 @@ def pointing_figure(wmap: WorkspaceMap, path: str | os.PathLike, *, projection: 
     return save_figure(fig, path, svg=svg)
 
 
-def comparison_figure(maps: Mapping[str, WorkspaceMap], path: str | os.PathLike, *, metrics: Mapping[str, Mapping] | None = None,
-                      max_points: int = 15000, seed: int = 0, svg: bool = False) -> list[str]:
+def comparison_figure(maps: Mapping[str, WorkspaceMap], path: str | os.PathLike, *,
+                      metrics: Mapping[str, Mapping] | None = None, max_points: int = 15000, seed: int = 0,
+                      svg: bool = False) -> list[str]:
     """Designs side by side (the paper's §5 comparison): 3-D boundary view above, pointing map below.
 
     Parameters

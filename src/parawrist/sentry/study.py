@@ -49,7 +49,9 @@ def run_study(variants: Mapping[str, Scenario] | None = None, controllers: Seque
     """Run every controller on every variant; ``progress(done, total, label)`` after each run."""
     variants = VARIANTS if variants is None else variants
     design = sentry_design()
-    runs, wall, rwall = {}, {}, {}
+    runs: dict[str, dict[str, ScenarioRun]] = {}
+    wall: dict[str, dict[str, float]] = {}
+    rwall: dict[str, float] = {}
     total = len(variants) * len(controllers)
     done = 0
     for vname, sc in variants.items():
