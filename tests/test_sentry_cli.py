@@ -1,9 +1,8 @@
 """The ``parawrist sentry`` command (paper §9, Tab. 2): outputs, units, report, errors, determinism.
 
-Runs in-process through ``parawrist.cli.main`` once the command is registered there, else through a
-parser built with :func:`parawrist.sentry.cli.add_parser` (same namespace, same ``run``).  The end-to-end
-run uses the walking variant only (every controller, figures on); the other runs use the short running
-variant (15.5 s of path) with one controller.
+Runs in-process through ``parawrist.cli.main``.  The end-to-end run uses the walking variant only
+(every controller, figures on); the other runs use the short running variant (15.5 s of path) with
+one controller.
 """
 
 import argparse
@@ -20,8 +19,9 @@ import numpy as np
 import pytest
 
 import parawrist as pw
+from parawrist.cli import main
+from parawrist.cli import sentry as scli
 from parawrist.control.controllers import CONTROLLERS
-from parawrist.sentry import cli as scli
 from parawrist.sentry.path import tab2_path
 from parawrist.sentry.scenario import Scenario, run_scenario, sentry_design
 
@@ -35,39 +35,12 @@ FIGURES = ("fig6_pid.png", "fig8_ground_map.png", "fig9_fuzzy_pd.png", "fig11_fu
            "pointing_error.png", "variants.png")
 
 
-def _registered() -> bool:
-    from parawrist.cli import UsageError, build_parser
-
-    try:
-        build_parser().parse_args(["sentry", "--out", "x"])
-    except UsageError:
-        return False
-    return True
-
-
-REGISTERED = _registered()
-
-
 def sentry(argv):
     """Run ``sentry ARGV --json``; return (status, parsed stdout or None, stderr)."""
     argv = ["sentry", *argv, "--json"]
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        if REGISTERED:
-            from parawrist.cli import main
-
-            code = main(argv)
-        else:
-            ap = argparse.ArgumentParser()
-            scli.add_parser(ap.add_subparsers(dest="command"))
-            args = ap.parse_args(argv)
-            try:
-                res, _ = args.func(args)
-                print(json.dumps(res, allow_nan=False))
-                code = 0
-            except ValueError as exc:
-                print(json.dumps({"error": f"parawrist sentry: {exc}"}), file=err)
-                code = 2
+        code = main(argv)
     text = out.getvalue()
     return code, (json.loads(text) if code == 0 else text), err.getvalue()
 
@@ -140,14 +113,15 @@ def test_csv_header_and_time_axis(pid_csv):
     assert a.shape[0] == math.floor(duration / dt) + 1
     # SI: the path starts at Tab. 2 point 1 (m), the reference at the initial roll 0.01 rad
     assert a[0, COL["target_x"]] == pytest.approx(30.8) and a[0, COL["target_y"]] == pytest.approx(20.8)
-    assert a[-1, COL["target_x"]] == pytest.approx(2.0, abs=2e-3) and a[-1, COL["target_y"]] == pytest.approx(-3.0, abs=3e-3)
+    assert a[-1, COL["target_x"]] == pytest.approx(2.0, abs=2e-3)
+    assert a[-1, COL["target_y"]] == pytest.approx(-3.0, abs=3e-3)
     assert a[0, COL["ref_roll"]] == pytest.approx(0.01) and a[0, COL["roll"]] == pytest.approx(0.01)
 
 
 def test_csv_pointing_error_is_the_barrel_line_of_sight_angle(pid_csv):
     _, a = pid_csv
     pitch, yaw = a[:, COL["pitch"]], a[:, COL["yaw"]]  # the barrel does not depend on roll
-    # barrel u = R e_x with R = Rz(yaw) Ry(pitch) Rx(roll) (CONVENTIONS.md)
+    # barrel u = R e_x with R = Rz(yaw) Ry(pitch) Rx(roll) (docs/conventions.md)
     u = np.stack([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), -np.sin(pitch)], axis=-1)
     # line of sight from P (3 m) to the aim point 1.5 m above the target: (X, -Y, 1.5) in the base frame
     los = np.stack([a[:, COL["target_x"]], -a[:, COL["target_y"]], np.full(a.shape[0], 1.5)], axis=-1)
@@ -243,7 +217,7 @@ def test_out_not_writable_is_an_error(tmp_path):
 
 
 def test_failure_leaves_nothing_half_written(tmp_path, monkeypatch):
-    from parawrist.report import sentry as rep
+    from parawrist.report import html as rep
 
     def boom(*args, **kwargs):
         raise RuntimeError("disk full")
@@ -283,7 +257,7 @@ def test_two_runs_give_identical_csv_bytes(tmp_path):
 def test_targets_pass_and_fail_from_the_metrics():
     from types import SimpleNamespace
 
-    from parawrist.report.sentry import targets
+    from parawrist.assessment import targets
     from parawrist.sentry.study import SentryStudy
 
     def run(rms_deg, acq, force=True, speed=True):
