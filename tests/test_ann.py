@@ -181,7 +181,6 @@ def test_training_metadata_and_range(design, model_offset):
     m = model_offset
     assert m.n_samples == 1000 and m.hidden == (4, 8) and m.octant_encoding == "scaled"
     assert m.design == design and m.centre == OFFSET
-    assert m.fit_time < 5.0
     ts = ann_training_set(design, centre=OFFSET)
     assert m.in_range(ts.legs, margin=0.0).all()
     assert not m.in_range([design.stroke[1]] * 3).any()

@@ -5,7 +5,7 @@ SI units and radians throughout; angle arrays are ``[roll, pitch, yaw]`` with
 """
 
 from .design import FIG2_LEGS, Design
-from .errors import ConvergenceError, NoAssemblyError, ParawristError, SingularPoseError, UnreachableError
+from .errors import NoAssemblyError, ParawristError, SingularPoseError, UnreachableError
 from .kinematics import (
     AnnFK,
     GeometricResult,
@@ -36,7 +36,7 @@ from .dynamics import (
     inverse_dynamics_wrenches, mass_matrix, mass_model, to_mjcf,
 )
 from .workspace import Feasibility, WorkspaceMap, angle_ranges, feasible, workspace_map, workspace_metrics
-from .sentry import aim_angles, line_of_sight, pointing_error
+from .aiming import aim_angles, line_of_sight, pointing_error
 from . import optimize
 from .rotations import euler_from_matrix, euler_rate_matrix, euler_rate_matrix_dot, rotation
 

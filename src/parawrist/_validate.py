@@ -1,11 +1,20 @@
-"""Small input checks shared by the public functions (internal)."""
+"""Small helpers shared by the public functions and result records (internal).
+
+Input checks that name the offending argument, read-only arrays for frozen results, and the
+base of the metrics records.
+"""
 
 from __future__ import annotations
 
+import math
+from dataclasses import fields
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 
-def as_vectors(x, name: str, last: int = 3) -> np.ndarray:
+def as_vectors(x: ArrayLike, name: str, last: int = 3) -> NDArray[np.float64]:
     """Return ``x`` as a float64 array of shape ``(..., last)``; raise ``ValueError`` otherwise.
 
     Rejects non-numeric input, a wrong trailing dimension and non-finite values,
@@ -23,3 +32,82 @@ def as_vectors(x, name: str, last: int = 3) -> np.ndarray:
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(f"{name}: contains a non-finite value at index {tuple(int(i) for i in bad)}")
     return arr
+
+
+def as_legs(legs: ArrayLike) -> NDArray[np.float64]:
+    """Leg lengths as float64 ``(..., 3)``, m: finite and positive, else ``ValueError``."""
+    legs = as_vectors(legs, "legs")
+    if np.any(legs <= 0.0):
+        raise ValueError(f"legs: leg lengths must be positive, got min {legs.min():g} m")
+    return legs
+
+
+def real_number(name: str, v: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """``v`` as a finite float (not a bool or a string), optionally > 0 or >= 0; else ``ValueError``."""
+    if isinstance(v, (bool, str, bytes)):
+        raise ValueError(f"{name}: expected a number, got {v!r}")
+    try:
+        x = float(v)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected a number, got {v!r}") from exc
+    if not math.isfinite(x):
+        raise ValueError(f"{name}: must be finite, got {x}")
+    if positive and x <= 0.0:
+        raise ValueError(f"{name}: must be positive, got {x}")
+    if nonnegative and x < 0.0:
+        raise ValueError(f"{name}: must be non-negative, got {x}")
+    return x
+
+
+def integer(name: str, v: Any, lo: int) -> int:
+    """``v`` as an int ``>= lo`` (Python or NumPy integer, not a bool); else ``ValueError``."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+        raise ValueError(f"{name}: must be an integer >= {lo}, got {v!r}")
+    return int(v)
+
+
+def seed_value(seed: Any) -> int:
+    """A random seed as an int in ``[0, 2^32)`` (not a bool); else ``ValueError``."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**32:
+        raise ValueError(f"seed: must be an integer in [0, 2^32), got {seed!r}")
+    return int(seed)
+
+
+def readonly(a: ArrayLike, dtype: DTypeLike = np.float64) -> NDArray[Any]:
+    """A read-only C-contiguous copy of ``a`` as ``dtype`` (float64 unless told)."""
+    out = np.array(a, dtype=dtype, order="C")
+    out.setflags(write=False)
+    return out
+
+
+def freeze(*arrays: NDArray[Any]) -> None:
+    """Make the given arrays read-only in place (the fields of a frozen result)."""
+    for a in arrays:
+        a.setflags(write=False)
+
+
+class MetricsRecord(dict):  # type: ignore[type-arg]
+    """Base of the frozen metrics dataclasses: fields as attributes and a read-only dict view.
+
+    A subclass is a ``@dataclass(frozen=True, eq=False)``; its instance is also a read-only
+    ``dict`` of its fields (``m["key"]``, ``keys()``, ``items()``, ``in``, iteration, ``==``
+    against a plain dict, JSON encoding), so callers written for the dicts these records replace
+    keep working.  :meth:`to_dict` is the JSON form: exactly the fields, in order.
+    """
+
+    __slots__ = ()
+
+    def __post_init__(self) -> None:
+        dict.update(self, ((f.name, getattr(self, f.name)) for f in fields(self)))  # type: ignore[arg-type]
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain, mutable dict of the fields (the JSON keys)."""
+        return dict(self)
+
+    def _read_only(self, *args: Any, **kwargs: Any) -> None:
+        raise TypeError(f"{type(self).__name__} is read-only")
+
+    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = __ior__ = _read_only  # type: ignore[assignment]
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), tuple(getattr(self, f.name) for f in fields(self)))  # type: ignore[arg-type]

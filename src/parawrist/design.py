@@ -20,6 +20,10 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from numpy.typing import NDArray
+
+from ._core.layout import pack_geometry
+from ._validate import readonly, real_number
 
 #: Angular positions of the three joints on base and platform, rad.
 JOINT_ANGLES = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
@@ -36,12 +40,6 @@ _PRESETS: dict[str, dict[str, float]] = {
 
 #: Leg lengths of the Fig. 2 forward-kinematics example, m.
 FIG2_LEGS = (0.29, 0.26, 0.22)
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -125,19 +123,7 @@ class Design:
         )
         nonneg = ("cylinder_inner_radius", "piston_inner_radius", "payload_mass")
         for fname in positive + nonneg + ("delta",):
-            raw = getattr(self, fname)
-            if isinstance(raw, (bool, str, bytes)):
-                raise ValueError(f"{fname}: expected a number, got {raw!r}")
-            try:
-                v = float(raw)
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"{fname}: expected a number, got {raw!r}") from exc
-            if not math.isfinite(v):
-                raise ValueError(f"{fname}: must be finite, got {v}")
-            if fname in positive and v <= 0.0:
-                raise ValueError(f"{fname}: must be positive, got {v}")
-            if fname in nonneg and v < 0.0:
-                raise ValueError(f"{fname}: must be non-negative, got {v}")
+            v = real_number(fname, getattr(self, fname), positive=fname in positive, nonnegative=fname in nonneg)
             object.__setattr__(self, fname, v)
 
         if not -math.pi <= self.delta <= math.pi:
@@ -206,26 +192,26 @@ class Design:
 
     # ------------------------------------------------------------------ derived geometry
     @cached_property
-    def a(self) -> np.ndarray:
+    def a(self) -> NDArray[np.float64]:
         """Base joints ``A_i`` in the base frame, ``(3, 3)`` m, row i = A_i."""
         t = JOINT_ANGLES
-        return _readonly(np.stack([self.rb * np.cos(t), self.rb * np.sin(t), np.zeros(3)], axis=1))
+        return readonly(np.stack([self.rb * np.cos(t), self.rb * np.sin(t), np.zeros(3)], axis=1))
 
     @cached_property
-    def b(self) -> np.ndarray:
+    def b(self) -> NDArray[np.float64]:
         """Platform joints ``B_i`` in the platform frame (from P), ``(3, 3)`` m, row i = B_i."""
         t = JOINT_ANGLES + self.delta
-        return _readonly(np.stack([self.rp * np.cos(t), self.rp * np.sin(t), np.zeros(3)], axis=1))
+        return readonly(np.stack([self.rp * np.cos(t), self.rp * np.sin(t), np.zeros(3)], axis=1))
 
     @cached_property
-    def p(self) -> np.ndarray:
+    def p(self) -> NDArray[np.float64]:
         """Rotation centre ``P = (0, 0, h)`` in the base frame, ``(3,)`` m."""
-        return _readonly(np.array([0.0, 0.0, self.h]))
+        return readonly(np.array([0.0, 0.0, self.h]))
 
     @cached_property
-    def packed_geometry(self) -> np.ndarray:
-        """``a`` (rows 0-2), ``b`` (rows 3-5) and ``p`` (row 6) as one read-only (7, 3) array (compiled kernels)."""
-        return _readonly(np.concatenate([self.a, self.b, self.p[None]], axis=0))
+    def packed_geometry(self) -> NDArray[np.float64]:
+        """``a``, ``b`` and ``p`` as one read-only geometry pack for the compiled kernels (``_core.layout``)."""
+        return pack_geometry(self.a, self.b, self.p)
 
     @property
     def home_leg_length(self) -> float:
@@ -233,9 +219,9 @@ class Design:
         return math.sqrt(self.rb**2 + self.rp**2 - 2 * self.rb * self.rp * math.cos(self.delta) + self.h**2)
 
     @property
-    def gravity_vector(self) -> np.ndarray:
+    def gravity_vector(self) -> NDArray[np.float64]:
         """Gravity in the base frame as a ``(3,)`` array, m/s^2."""
-        return _readonly(np.array(self.gravity))
+        return readonly(np.array(self.gravity))
 
     def summary(self) -> dict:
         """The design's fields as a JSON-friendly dict (SI units, radians)."""

@@ -24,6 +24,3 @@ class UnreachableError(ParawristError, ValueError):
 class SingularPoseError(ParawristError, ValueError):
     """A pose at (or numerically at) a singularity where a requested quantity is undefined."""
 
-
-class ConvergenceError(ParawristError, RuntimeError):
-    """An iterative solver did not converge and no fallback could recover."""

@@ -13,8 +13,10 @@ leading shape ``...``.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._validate import as_vectors
+from .tolerances import GIMBAL_LOCK
 
 __all__ = [
     "rotation",
@@ -24,10 +26,12 @@ __all__ = [
     "skew",
     "so3_exp",
     "rotation_angle",
+    "rotation_unchecked",
+    "euler_rate_matrix_unchecked",
 ]
 
 
-def rotation(q) -> np.ndarray:
+def rotation(q: ArrayLike) -> NDArray[np.float64]:
     """Rotation matrix of ZYX Euler angles.
 
     Parameters
@@ -41,10 +45,11 @@ def rotation(q) -> np.ndarray:
         ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
     """
     q = as_vectors(q, "q")
-    return _rotation(q)
+    return rotation_unchecked(q)
 
 
-def _rotation(q: np.ndarray) -> np.ndarray:
+def rotation_unchecked(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`rotation` of angles the caller has already validated (float64, shape (..., 3))."""
     cr, cp, cy = np.cos(q[..., 0]), np.cos(q[..., 1]), np.cos(q[..., 2])
     sr, sp, sy = np.sin(q[..., 0]), np.sin(q[..., 1]), np.sin(q[..., 2])
     R = np.empty(q.shape[:-1] + (3, 3))
@@ -60,7 +65,7 @@ def _rotation(q: np.ndarray) -> np.ndarray:
     return R
 
 
-def euler_from_matrix(R, near=None) -> np.ndarray:
+def euler_from_matrix(R: ArrayLike, near: ArrayLike | None = None) -> NDArray[np.float64]:
     """ZYX Euler angles of rotation matrices.
 
     Parameters
@@ -86,7 +91,7 @@ def euler_from_matrix(R, near=None) -> np.ndarray:
     s = np.clip(-R[..., 2, 0], -1.0, 1.0)
     pitch = np.arcsin(s)
     cp = np.hypot(R[..., 2, 1], R[..., 2, 2])
-    lock = cp < 1e-12  # |cos pitch| below 1e-12: roll and yaw are not separable
+    lock = cp < GIMBAL_LOCK  # roll and yaw are not separable
     roll = np.where(lock, 0.0, np.arctan2(R[..., 2, 1], R[..., 2, 2]))
     yaw = np.where(lock, np.arctan2(-R[..., 0, 1], R[..., 1, 1]), np.arctan2(R[..., 1, 0], R[..., 0, 0]))
     # Use the better-conditioned atan2 form of the pitch away from the lock.
@@ -100,7 +105,7 @@ def euler_from_matrix(R, near=None) -> np.ndarray:
     return q
 
 
-def euler_rate_matrix(q) -> np.ndarray:
+def euler_rate_matrix(q: ArrayLike) -> NDArray[np.float64]:
     """The map ``E(q)`` from Euler-angle rates to base-frame angular velocity, ``w = E(q) q_dot``.
 
     Parameters
@@ -115,10 +120,11 @@ def euler_rate_matrix(q) -> np.ndarray:
         the base frame).  ``det E = cos(pitch)``: singular at pitch = +-pi/2.
     """
     q = as_vectors(q, "q")
-    return _euler_rate_matrix(q)
+    return euler_rate_matrix_unchecked(q)
 
 
-def _euler_rate_matrix(q: np.ndarray) -> np.ndarray:
+def euler_rate_matrix_unchecked(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`euler_rate_matrix` of angles the caller has already validated (float64, shape (..., 3))."""
     cp, cy = np.cos(q[..., 1]), np.cos(q[..., 2])
     sp, sy = np.sin(q[..., 1]), np.sin(q[..., 2])
     E = np.zeros(q.shape[:-1] + (3, 3))
@@ -131,7 +137,7 @@ def _euler_rate_matrix(q: np.ndarray) -> np.ndarray:
     return E
 
 
-def euler_rate_matrix_dot(q, qd) -> np.ndarray:
+def euler_rate_matrix_dot(q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
     """Time derivative of :func:`euler_rate_matrix`, so ``w_dot = E q_ddot + E_dot q_dot``.
 
     Parameters
@@ -158,7 +164,7 @@ def euler_rate_matrix_dot(q, qd) -> np.ndarray:
     return Ed
 
 
-def skew(v) -> np.ndarray:
+def skew(v: ArrayLike) -> NDArray[np.float64]:
     """Skew-symmetric cross-product matrix, ``skew(v) @ a == cross(v, a)``; ``(..., 3) -> (..., 3, 3)``."""
     v = np.asarray(v, dtype=np.float64)
     S = np.zeros(v.shape[:-1] + (3, 3))
@@ -171,7 +177,7 @@ def skew(v) -> np.ndarray:
     return S
 
 
-def so3_exp(phi) -> np.ndarray:
+def so3_exp(phi: ArrayLike) -> NDArray[np.float64]:
     """Rotation by the rotation vector ``phi`` (axis times angle, rad), Rodrigues' formula; ``(..., 3) -> (..., 3, 3)``."""
     phi = np.asarray(phi, dtype=np.float64)
     th = np.linalg.norm(phi, axis=-1)[..., None, None]
@@ -183,7 +189,7 @@ def so3_exp(phi) -> np.ndarray:
     return np.eye(3) + a * K + b * (K @ K)
 
 
-def rotation_angle(R1, R2) -> np.ndarray:
+def rotation_angle(R1: ArrayLike, R2: ArrayLike) -> NDArray[np.float64]:
     """Angle of the relative rotation ``R1^T R2``, rad, ``(..., 3, 3) x (..., 3, 3) -> (...)``."""
     R1 = np.asarray(R1, dtype=np.float64)
     R2 = np.asarray(R2, dtype=np.float64)

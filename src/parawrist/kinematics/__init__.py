@@ -2,6 +2,7 @@
 
 from .forward import (
     AnnFK,
+    AnnValidation,
     AssemblyModes,
     FKResult,
     GeometricResult,
@@ -18,11 +19,14 @@ from .forward import (
 )
 from .inverse import LegGeometry, ik, leg_geometry
 from .jacobian import (
+    dexterity,
     inverse_condition,
     jacobian,
     jacobian_cond,
     jacobian_det,
     jacobian_euler,
+    jacobian_measures,
+    singular_values3,
 )
 from .singularity import (
     SingularCurve,
@@ -40,5 +44,6 @@ __all__ = [
     "singular_line_check", "singularity_measure",
     "ik", "leg_geometry", "LegGeometry",
     "jacobian", "jacobian_euler", "jacobian_det", "jacobian_cond", "inverse_condition",
+    "jacobian_measures", "singular_values3", "dexterity", "AnnValidation",
     "fk", "fk_track", "fk_all", "fk_all_batch", "mode_polynomial", "FKResult", "AssemblyModes", "NewtonOptions",
 ]

@@ -6,10 +6,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from numpy.typing import ArrayLike, NDArray
+
+from .._core import newton
 from .._validate import as_vectors
 from ..design import Design
-from ..rotations import _rotation
-from . import _kernels
+from ..rotations import rotation_unchecked
 
 __all__ = ["LegGeometry", "leg_geometry", "ik"]
 
@@ -38,7 +40,7 @@ class LegGeometry(NamedTuple):
     s: np.ndarray
 
 
-def leg_geometry(design: Design, q) -> LegGeometry:
+def leg_geometry(design: Design, q: ArrayLike) -> LegGeometry:
     """Leg vectors, lengths and unit vectors (Eq. 1).
 
     ``A_iB_i = p + R b_i - a_i``, with ``p = (0, 0, h)``.
@@ -55,7 +57,7 @@ def leg_geometry(design: Design, q) -> LegGeometry:
         Arrays of shape (..., 3, 3) (row i = leg i) and (..., 3).
     """
     q = as_vectors(q, "q")
-    R = _rotation(q)
+    R = rotation_unchecked(q)
     b = np.einsum("...jk,ik->...ij", R, design.b)
     L = design.p + b - design.a
     d = np.linalg.norm(L, axis=-1)
@@ -63,7 +65,7 @@ def leg_geometry(design: Design, q) -> LegGeometry:
     return LegGeometry(R, b, L, d, s)
 
 
-def ik(design: Design, q) -> np.ndarray:
+def ik(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     """Leg lengths that put the platform at orientation ``q`` (Eq. 2).
 
     ``d_i = sqrt((b_xi - a_xi)^2 + (b_yi - a_yi)^2 + (b_zi + h)^2)``, ``b_i = R b_i^P``.
@@ -83,5 +85,5 @@ def ik(design: Design, q) -> np.ndarray:
     q = as_vectors(q, "q")
     flat = np.ascontiguousarray(q.reshape(-1, 3))
     out = np.empty_like(flat)
-    _kernels.ik_batch(flat, design.a, design.b, design.p, out)
+    newton.ik_batch(flat, design.packed_geometry, out)
     return out.reshape(q.shape)

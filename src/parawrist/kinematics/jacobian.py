@@ -1,18 +1,27 @@
-"""Velocity kinematics: the Jacobian of paper §6 (Eq. 4-5) and its conditioning."""
+"""Velocity kinematics: the Jacobian of paper §6 (Eq. 4-5) and its conditioning.
+
+Dexterity is the inverse condition number ``sigma_min / sigma_max`` of the Jacobian
+(``d_dot = J w``), in ``[0, 1]`` (0 = singular, 1 = isotropic).  :func:`jacobian_measures` and
+:func:`singular_values3` compute it from a compiled closed form (``parawrist._core.measures``)
+for the millions of poses of a workspace map; :func:`inverse_condition` is the LAPACK reference.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from .._core import measures
 from .._validate import as_vectors
 from ..design import Design
-from ..rotations import _euler_rate_matrix
+from ..rotations import euler_rate_matrix_unchecked
 from .inverse import leg_geometry
 
-__all__ = ["jacobian", "jacobian_euler", "jacobian_det", "jacobian_cond", "inverse_condition"]
+__all__ = ["jacobian", "jacobian_euler", "jacobian_det", "jacobian_cond", "inverse_condition",
+           "jacobian_measures", "singular_values3", "dexterity"]
 
 
-def jacobian(design: Design, q) -> np.ndarray:
+def jacobian(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     """Jacobian ``J`` with ``d_dot = J @ w`` (Eq. 5).
 
     Differentiating Eq. 1, ``d_i w_i x s_i + d_dot_i s_i = w x b_i`` (Eq. 4); the dot
@@ -36,7 +45,7 @@ def jacobian(design: Design, q) -> np.ndarray:
     return np.cross(g.b, g.s)
 
 
-def jacobian_euler(design: Design, q) -> np.ndarray:
+def jacobian_euler(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     """Jacobian in Euler-rate form, ``d_dot = J(q) @ E(q) @ q_dot``.
 
     Parameters
@@ -49,22 +58,22 @@ def jacobian_euler(design: Design, q) -> np.ndarray:
     J_q : ndarray, shape (..., 3, 3), m/rad
     """
     q = as_vectors(q, "q")
-    return jacobian(design, q) @ _euler_rate_matrix(q)
+    return jacobian(design, q) @ euler_rate_matrix_unchecked(q)
 
 
-def jacobian_det(design: Design, q) -> np.ndarray:
+def jacobian_det(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     """Determinant of :func:`jacobian`, ``(..., 3) -> (...)``, m^3.  Zero on the singular set."""
     return np.linalg.det(jacobian(design, q))
 
 
-def jacobian_cond(design: Design, q) -> np.ndarray:
+def jacobian_cond(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     """2-norm condition number of :func:`jacobian`, ``(..., 3) -> (...)``; ``inf`` where singular."""
     sv = np.linalg.svd(jacobian(design, q), compute_uv=False)
     with np.errstate(divide="ignore"):
         return np.where(sv[..., -1] > 0.0, sv[..., 0] / np.where(sv[..., -1] > 0, sv[..., -1], 1.0), np.inf)
 
 
-def inverse_condition(design: Design, q) -> np.ndarray:
+def inverse_condition(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     """Inverse condition number ``sigma_min / sigma_max`` of :func:`jacobian`, in ``[0, 1]``; 0 where singular.
 
     Bounded and finite everywhere, which makes it the dexterity measure of choice
@@ -72,3 +81,54 @@ def inverse_condition(design: Design, q) -> np.ndarray:
     """
     sv = np.linalg.svd(jacobian(design, q), compute_uv=False)
     return sv[..., -1] / sv[..., 0]
+
+
+def singular_values3(J: ArrayLike) -> NDArray[np.float64]:
+    """Singular values of 3x3 matrices by a closed form accurate near singularity (``_core.measures``).
+
+    Parameters
+    ----------
+    J : array_like, shape (..., 3, 3)
+
+    Returns
+    -------
+    sv : ndarray, shape (..., 3)
+        ``sigma_1 >= sigma_2 >= sigma_3 >= 0`` (the values ``np.linalg.svd`` gives).
+    """
+    J = np.asarray(J, dtype=np.float64)
+    if J.ndim < 2 or J.shape[-2:] != (3, 3):
+        raise ValueError(f"J: expected shape (..., 3, 3), got {J.shape}")
+    flat = np.ascontiguousarray(J.reshape(-1, 3, 3))
+    sv = np.empty((flat.shape[0], 3))
+    det = np.empty(flat.shape[0])
+    measures.sv3_batch(flat, sv, det)
+    return sv.reshape(J.shape[:-2] + (3,))
+
+
+def jacobian_measures(design: Design, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``det J`` (m^3) and the inverse condition number of Eq. 5's Jacobian at poses ``q``.
+
+    The compiled equivalent of ``(pw.jacobian_det(design, q), pw.inverse_condition(design, q))``.
+
+    Parameters
+    ----------
+    design : Design
+    q : array_like, shape (..., 3), rad
+
+    Returns
+    -------
+    det : ndarray, shape (...), m^3
+    inverse_condition : ndarray, shape (...), in [0, 1]
+    """
+    q = as_vectors(q, "q")
+    flat = np.ascontiguousarray(q.reshape(-1, 3))
+    det = np.empty(flat.shape[0])
+    ic = np.empty(flat.shape[0])
+    measures.measures_points(flat, design.packed_geometry, det, ic)
+    shp = q.shape[:-1]
+    return det.reshape(shp), ic.reshape(shp)
+
+
+def dexterity(design: Design, q: ArrayLike) -> NDArray[np.float64]:
+    """Inverse condition number ``sigma_min / sigma_max`` of the Jacobian (Eq. 5), ``(..., 3) -> (...)``."""
+    return jacobian_measures(design, q)[1]

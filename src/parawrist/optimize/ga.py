@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validate import integer, readonly, seed_value
 from ..design import Design
 from .bounds import Bounds
 from .distributed import Evaluator
@@ -54,24 +55,6 @@ DEFAULT_POP_SIZE = 3
 #: Generations of a default run: 200 x 3 evaluations (~0.2 ms each) take well under a second and
 #: reach within ~1 % of the best of 40 000 random designs with the default box.
 DEFAULT_GENERATIONS = 200
-
-
-def _readonly(a) -> np.ndarray:
-    a = np.array(a, dtype=np.float64)
-    a.setflags(write=False)
-    return a
-
-
-def _check_int(name: str, v, lo: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-        raise ValueError(f"{name}: must be an integer >= {lo}, got {v!r}")
-    return int(v)
-
-
-def _check_seed(seed) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**32:
-        raise ValueError(f"seed: must be an integer in [0, 2^32), got {seed!r}")
-    return int(seed)
 
 
 @dataclass(frozen=True, eq=False)
@@ -194,9 +177,9 @@ def paper_ga(*, seed: int = 0, pop_size: int = DEFAULT_POP_SIZE, generations: in
     ValueError
         Bad options (pop size < 2, generations < 1, bad bounds, unreachable scheduler...).
     """
-    seed = _check_seed(seed)
-    pop_size = _check_int("pop_size", pop_size, 2)
-    generations = _check_int("generations", generations, 1)
+    seed = seed_value(seed)
+    pop_size = integer("pop_size", pop_size, 2)
+    generations = integer("generations", generations, 1)
     bounds = Bounds.coerce(bounds)
     try:
         delta = float(delta)
@@ -266,7 +249,7 @@ def paper_ga(*, seed: int = 0, pop_size: int = DEFAULT_POP_SIZE, generations: in
     presets = [Design.preset(n, **_non_geometry(base)) for n in ("paper-optimized", "paper-initial")]
     pf, inf = fitness(presets, weights=weights, desired=desired, step=step, refine_tol=refine_tol)
     return GAResult(
-        design=design, x=_readonly(x), fitness=best_fit, ranges=_readonly(lim[0]), history=_readonly(history),
+        design=design, x=readonly(x), fitness=best_fit, ranges=readonly(lim[0]), history=readonly(history),
         n_evals=n_evals, generations=generations, pop_size=pop_size, seed=seed, paper_fitness=float(pf),
         initial_fitness=float(inf), bounds=bounds, elapsed=time.perf_counter() - t0,
     )

@@ -34,10 +34,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validate import integer, readonly, seed_value
+from ..aiming import TAB2_POINTS, aim_angles
 from ..design import Design
 from ..errors import UnreachableError
 from ..kinematics import inverse_condition
-from ..sentry import TAB2_POINTS, aim_angles
 from ..workspace import feasible
 from ..workspace.maps import EulerGrid, ranges_many, workspace_map
 from .bounds import Bounds
@@ -51,7 +52,6 @@ from .fitness import (
     default_base,
     fitness_from_ranges,
 )
-from .ga import _check_int, _check_seed, _readonly
 
 __all__ = [
     "OBJECTIVE_COLUMNS", "DEFAULT_GRID_STEP", "DEFAULT_MIN_YAW_RANGE", "ParetoResult", "objectives_array",
@@ -271,9 +271,9 @@ def nsga2(*, seed: int = 0, pop_size: int = DEFAULT_NSGA2_POP_SIZE, generations:
     ParetoResult
         Empty (k = 0) when no feasible design was found.
     """
-    seed = _check_seed(seed)
-    pop_size = _check_int("pop_size", pop_size, 2)
-    generations = _check_int("generations", generations, 1)
+    seed = seed_value(seed)
+    pop_size = integer("pop_size", pop_size, 2)
+    generations = integer("generations", generations, 1)
     bounds = Bounds.coerce(bounds)
     if not (isinstance(grid_step, (int, float)) and 0 < grid_step <= math.radians(30)):
         raise ValueError(f"grid_step: must lie in (0, 30 deg] (rad), got {grid_step!r}")
@@ -337,9 +337,9 @@ def nsga2(*, seed: int = 0, pop_size: int = DEFAULT_NSGA2_POP_SIZE, generations:
     eq3 = fitness_from_ranges(V[:, 6:9], X[:, :3], weights=PAPER_WEIGHTS, desired=desired) if len(X) \
         else np.zeros(0)
     return ParetoResult(
-        x=_readonly(X), designs=designs, coverage=_readonly(V[:, 0]), dexterity=_readonly(V[:, 1]),
-        size_deviation=_readonly(V[:, 2]), D=_readonly(V[:, 6:9]), home_inverse_condition=_readonly(V[:, 9]),
-        eq3_fitness=_readonly(eq3), seed=seed, pop_size=pop_size, generations=generations, n_evals=n_evals,
+        x=readonly(X), designs=designs, coverage=readonly(V[:, 0]), dexterity=readonly(V[:, 1]),
+        size_deviation=readonly(V[:, 2]), D=readonly(V[:, 6:9]), home_inverse_condition=readonly(V[:, 9]),
+        eq3_fitness=readonly(eq3), seed=seed, pop_size=pop_size, generations=generations, n_evals=n_evals,
         grid_step=float(grid_step), min_yaw_range=float(min_yaw_range), bounds=bounds,
         history=np.array(history, dtype=int), elapsed=time.perf_counter() - t0,
     )

@@ -28,11 +28,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from .._core import feasibility as core
+from .._core.layout import pack_limits
 from .._validate import as_vectors
 from ..design import Design
 from ..kinematics.inverse import leg_geometry
-from . import _kernels
 
 __all__ = ["Feasibility", "feasible", "joint_angles", "segment_distance", "limits_vector"]
 
@@ -58,21 +60,18 @@ class Feasibility:
     collision: np.ndarray
     clearance: np.ndarray
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, float]:
         """Fractions of poses meeting each condition (floats in [0, 1])."""
         return {k: float(np.mean(getattr(self, k))) for k in ("ok", "stroke", "joint_angle", "collision")}
 
 
-def limits_vector(design: Design) -> np.ndarray:
-    """The design's limits packed for the compiled kernel (internal layout, see ``_kernels``)."""
-    return np.array([
-        design.stroke[0], design.stroke[1], np.cos(design.beta[0]), np.cos(design.beta[1]),
-        design.cylinder_length, design.piston_length, design.cylinder_outer_radius,
-        design.piston_outer_radius, design.mast_radius,
-    ])
+def limits_vector(design: Design) -> NDArray[np.float64]:
+    """The design's limits packed for the compiled kernels (layout in ``parawrist._core.layout``)."""
+    return pack_limits(design.stroke, design.beta, design.cylinder_length, design.piston_length,
+                       design.cylinder_outer_radius, design.piston_outer_radius, design.mast_radius)
 
 
-def feasible(design: Design, q) -> Feasibility:
+def feasible(design: Design, q: ArrayLike) -> Feasibility:
     """Check the stroke, joint-angle and collision conditions of §5 at each pose.
 
     Parameters
@@ -93,13 +92,13 @@ def feasible(design: Design, q) -> Feasibility:
     a = np.empty(n, dtype=np.bool_)
     c = np.empty(n, dtype=np.bool_)
     gap = np.empty(n)
-    _kernels.feasible_batch(flat, design.a, design.b, design.p, limits_vector(design), s, a, c, gap)
+    core.feasible_batch(flat, design.packed_geometry, limits_vector(design), s, a, c, gap)
     shp = q.shape[:-1]
     return Feasibility(ok=(s & a & c).reshape(shp), stroke=s.reshape(shp), joint_angle=a.reshape(shp),
                        collision=c.reshape(shp), clearance=gap.reshape(shp))
 
 
-def joint_angles(design: Design, q) -> np.ndarray:
+def joint_angles(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     """Angles ``alpha_ij`` between each leg and the base / platform normal (§5).
 
     Parameters
@@ -120,7 +119,7 @@ def joint_angles(design: Design, q) -> np.ndarray:
     return alpha
 
 
-def segment_distance(p, q, r, s) -> np.ndarray:
+def segment_distance(p: ArrayLike, q: ArrayLike, r: ArrayLike, s: ArrayLike) -> NDArray[np.float64]:
     """Exact closest distance between segments ``[p, q]`` and ``[r, s]``.
 
     Parameters
@@ -135,7 +134,5 @@ def segment_distance(p, q, r, s) -> np.ndarray:
     p, q, r, s = np.broadcast_arrays(p, q, r, s)
     out = np.empty(p.shape[:-1])
     flat = [np.ascontiguousarray(x.reshape(-1, 3)) for x in (p, q, r, s)]
-    o = out.reshape(-1)
-    for k in range(o.size):
-        o[k] = _kernels.segment_distance(*flat[0][k], *flat[1][k], *flat[2][k], *flat[3][k])
+    core.segment_distance_batch(*flat, out.reshape(-1))
     return out

@@ -14,15 +14,19 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import ndimage
 
+from .._core import feasibility as core
+from .._core.layout import GEOMETRY_ROWS, LIMITS_SIZE
 from ..design import Design
 from ..errors import UnreachableError
-from . import _kernels
 from .feasibility import limits_vector
 
 __all__ = ["EulerGrid", "WorkspaceMap", "workspace_map", "angle_ranges", "ranges_many", "run_chunks"]
@@ -89,7 +93,7 @@ class EulerGrid:
     def home_index(self) -> tuple[int, int, int]:
         return (int(np.argmin(np.abs(self.roll))), int(np.argmin(np.abs(self.pitch))), int(np.argmin(np.abs(self.yaw))))
 
-    def points(self, mask: np.ndarray | None = None) -> np.ndarray:
+    def points(self, mask: NDArray[np.bool_] | None = None) -> NDArray[np.float64]:
         """Node angles ``(n, 3)`` rad, all nodes or those where ``mask`` (shape :attr:`shape`) is True."""
         idx = np.argwhere(mask) if mask is not None else np.indices(self.shape).reshape(3, -1).T
         return np.column_stack([self.roll[idx[:, 0]], self.pitch[idx[:, 1]], self.yaw[idx[:, 2]]])
@@ -129,7 +133,7 @@ class WorkspaceMap:
         w = np.cos(self.grid.pitch)[None, :, None]
         return float(np.sum(self.reachable * w) * self.grid.step**3 / SO3_VOLUME)
 
-    def pointing_mask(self) -> np.ndarray:
+    def pointing_mask(self) -> NDArray[np.bool_]:
         """(pitch, yaw) nodes whose barrel direction ``u = R e_x`` is reached with some roll.
 
         The barrel direction depends on pitch and yaw only
@@ -150,7 +154,11 @@ class WorkspaceMap:
         return {k: (float(pts[:, i].min()), float(pts[:, i].max())) for i, k in enumerate(("roll", "pitch", "yaw"))}
 
 
-def run_chunks(n: int, work, *, workers: int, per_worker: int = 8, progress=None) -> None:
+Progress = Callable[[int, int], Any]
+
+
+def run_chunks(n: int, work: Callable[[int, int], None], *, workers: int, per_worker: int = 8,
+               progress: Progress | None = None) -> None:
     """Split ``range(n)`` into contiguous chunks and call ``work(lo, hi)`` on each.
 
     The compiled kernels release the GIL, so with ``workers > 1`` the chunks run on a
@@ -175,14 +183,13 @@ def run_chunks(n: int, work, *, workers: int, per_worker: int = 8, progress=None
             list(ex.map(one, range(nchunk)))
 
 
-def _evaluate_grid(design: Design, grid: EulerGrid, workers: int, progress) -> np.ndarray:
+def _evaluate_grid(design: Design, grid: EulerGrid, workers: int, progress: Progress | None) -> np.ndarray:
     ok = np.zeros(grid.shape, dtype=np.bool_)
-    geom_a, geom_b, geom_p, lims = design.a, design.b, design.p, limits_vector(design)
+    geom, lims = design.packed_geometry, limits_vector(design)
 
-    def work(lo, hi):  # a block of roll slices
+    def work(lo: int, hi: int) -> None:  # a block of roll slices
         out = np.zeros((hi - lo, grid.pitch.size, grid.yaw.size), dtype=np.bool_)
-        _kernels.grid_ok(np.ascontiguousarray(grid.roll[lo:hi]), grid.pitch, grid.yaw, geom_a, geom_b, geom_p,
-                         lims, out)
+        core.grid_ok(np.ascontiguousarray(grid.roll[lo:hi]), grid.pitch, grid.yaw, geom, lims, out)
         ok[lo:hi] = out
 
     run_chunks(grid.roll.size, work, workers=workers, progress=progress)
@@ -224,7 +231,7 @@ def _home_component(ok: np.ndarray, grid: EulerGrid) -> np.ndarray:
 
 
 def workspace_map(design: Design, step: float = math.radians(2.0), *, grid: EulerGrid | None = None,
-                  workers: int | None = None, progress=None) -> WorkspaceMap:
+                  workers: int | None = None, progress: Progress | None = None) -> WorkspaceMap:
     """Sample the workspace of a design on an Euler grid.
 
     Parameters
@@ -259,8 +266,8 @@ def workspace_map(design: Design, step: float = math.radians(2.0), *, grid: Eule
     return WorkspaceMap(design, grid, ok, _home_component(ok, grid))
 
 
-def ranges_many(designs, *, step: float = math.radians(1.0), refine_tol: float = 1e-6,
-                limits=(math.pi, math.pi / 2, math.pi)) -> np.ndarray:
+def ranges_many(designs: Iterable[Design], *, step: float = math.radians(1.0), refine_tol: float = 1e-6,
+                limits: Sequence[float] = (math.pi, math.pi / 2, math.pi)) -> NDArray[np.float64]:
     """D ranges of Eq. 3 for many designs at once (compiled; the GA's inner loop).
 
     Parameters
@@ -284,14 +291,14 @@ def ranges_many(designs, *, step: float = math.radians(1.0), refine_tol: float =
     if not (np.isfinite(refine_tol) and refine_tol >= 0):
         raise ValueError(f"refine_tol: must be >= 0, got {refine_tol!r}")
     designs = list(designs)
-    geoms = np.stack([d.packed_geometry for d in designs]) if designs else np.zeros((0, 7, 3))
-    lims = np.stack([limits_vector(d) for d in designs]) if designs else np.zeros((0, 9))
+    geoms = np.stack([d.packed_geometry for d in designs]) if designs else np.zeros((0, GEOMETRY_ROWS, 3))
+    lims = np.stack([limits_vector(d) for d in designs]) if designs else np.zeros((0, LIMITS_SIZE))
     out = np.zeros((len(designs), 3, 2))
-    _kernels.ranges_batch(geoms, lims, float(step), np.asarray(limits, dtype=np.float64), float(refine_tol), out)
+    core.ranges_batch(geoms, lims, float(step), np.asarray(limits, dtype=np.float64), float(refine_tol), out)
     return out
 
 
-def angle_ranges(design: Design, *, step: float = math.radians(1.0), refine_tol: float = 1e-6) -> dict:
+def angle_ranges(design: Design, *, step: float = math.radians(1.0), refine_tol: float = 1e-6) -> dict[str, Any]:
     """The ranges ``D_roll, D_pitch, D_yaw`` of Eq. 3 for one design.
 
     Each angle is moved from home with the other two held at zero, in both

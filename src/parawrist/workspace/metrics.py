@@ -4,23 +4,9 @@
 into a flat dict of plain numbers (SI units, radians); the keys and their units
 are listed in its docstring and in ``docs/workspace.md``.
 
-Dexterity is the inverse condition number ``sigma_min / sigma_max`` of the
-Jacobian of Eq. 5 (``d_dot = J w``), in ``[0, 1]`` (0 = singular, 1 = isotropic).
-A 1 deg map holds a few million reachable nodes, so the singular values come
-from a compiled closed form (:func:`singular_values3`) rather than one LAPACK
-SVD per node:
-
-* ``lambda_1``, the largest eigenvalue of ``A = J^T J``, by the trigonometric
-  formula for a symmetric 3x3 matrix (O. K. Smith, Comm. ACM 4(4), 1961);
-  relative error ~ machine epsilon;
-* ``lambda_2 lambda_3 = det(J)^2 / lambda_1`` and
-  ``lambda_2 + lambda_3 = (||cof J||_F^2 - lambda_2 lambda_3) / lambda_1`` (the second
-  invariant of ``A`` is the squared Frobenius norm of the cofactor matrix of ``J``),
-  solved as a quadratic with the cancellation-free root
-  ``lambda_3 = (lambda_2 lambda_3) / lambda_2``.  Because ``det J`` and the cofactors
-  are computed from ``J`` itself, ``sigma_2`` and ``sigma_min`` keep their *relative*
-  accuracy near a singularity (an eigenvalue solver of ``J^T J`` alone would floor
-  ``sigma_min`` at ``sqrt(eps) sigma_max`` ~ 1e-8 sigma_max).
+Dexterity is the inverse condition number ``sigma_min / sigma_max`` of the Jacobian of Eq. 5
+(:func:`parawrist.kinematics.jacobian.jacobian_measures`, a compiled closed form; re-exported
+here for the modules that still import it from the workspace).
 
 Singularity distance.  ``det J`` is one scalar on the 3-D space of orientations;
 it changes sign across the singular surface (``kinematics/singularity.py``).  On
@@ -46,25 +32,27 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
+from numpy.typing import NDArray
 
-from .._validate import as_vectors
+from .._core import grids, measures
+from .._validate import MetricsRecord
 from ..design import Design
-from ..kinematics._kernels import euler_to_matrix, leg_jacobian
+from ..kinematics.jacobian import dexterity, jacobian_measures, singular_values3
+from ..tolerances import SINGULAR_DET
 from .maps import SO3_VOLUME, EulerGrid, WorkspaceMap, angle_ranges, run_chunks
 
 __all__ = [
-    "workspace_metrics", "singular_values3", "jacobian_measures", "dexterity",
+    "workspace_metrics", "WorkspaceMetrics", "singular_values3", "jacobian_measures", "dexterity",
     "det_grid", "singular_nodes", "singularity_distance",
     "SINGULAR_TOL", "CLEAR_ANGLE", "VOLUME_METRICS",
 ]
 
-#: Default threshold on ``|det J| / rp^3`` below which a node is singular outright.  On the
-#: paper's singular line it is < 1e-15 (rounding); one degree away it is ~ 3e-7
-#: (``det J(roll, 0, 0)`` is cubic in roll), so 1e-9 separates the two with room to spare.
-SINGULAR_TOL = 1e-9
+#: Default threshold on ``|det J| / rp^3`` below which a node is singular outright
+#: (:data:`parawrist.tolerances.SINGULAR_DET`).
+SINGULAR_TOL = SINGULAR_DET
 #: A node farther than this from every singular node counts as "clear" (brief: 5 deg), rad.
 CLEAR_ANGLE = math.radians(5.0)
 #: The metrics that measure the size of the workspace (higher = bigger).
@@ -72,182 +60,31 @@ VOLUME_METRICS = ("reachable_fraction", "haar_fraction", "pointing_coverage")
 #: Bisection tolerance of the refined D ranges, rad.
 _REFINE_TOL = 1e-6
 
-_JIT = dict(cache=True, nogil=True)
 
-
-# ---------------------------------------------------------------------------- compiled kernels
-@nb.njit(**_JIT)
-def _sv3(J):
-    """Singular values ``(s1 >= s2 >= s3)`` and ``det`` of one 3x3 matrix (see the module docstring)."""
-    j00, j01, j02 = J[0, 0], J[0, 1], J[0, 2]
-    j10, j11, j12 = J[1, 0], J[1, 1], J[1, 2]
-    j20, j21, j22 = J[2, 0], J[2, 1], J[2, 2]
-    # Cofactors of J: det J and ||cof J||_F^2 = l1 l2 + l1 l3 + l2 l3 (second invariant of J^T J),
-    # both from the entries of J, so they keep their relative accuracy when J is nearly singular.
-    c00 = j11 * j22 - j12 * j21
-    c01 = j12 * j20 - j10 * j22
-    c02 = j10 * j21 - j11 * j20
-    c10 = j02 * j21 - j01 * j22
-    c11 = j00 * j22 - j02 * j20
-    c12 = j01 * j20 - j00 * j21
-    c20 = j01 * j12 - j02 * j11
-    c21 = j02 * j10 - j00 * j12
-    c22 = j00 * j11 - j01 * j10
-    det = j00 * c00 + j01 * c01 + j02 * c02
-    inv2 = (c00 * c00 + c01 * c01 + c02 * c02 + c10 * c10 + c11 * c11 + c12 * c12
-            + c20 * c20 + c21 * c21 + c22 * c22)
-    # A = J^T J (symmetric)
-    a00 = j00 * j00 + j10 * j10 + j20 * j20
-    a11 = j01 * j01 + j11 * j11 + j21 * j21
-    a22 = j02 * j02 + j12 * j12 + j22 * j22
-    a01 = j00 * j01 + j10 * j11 + j20 * j21
-    a02 = j00 * j02 + j10 * j12 + j20 * j22
-    a12 = j01 * j02 + j11 * j12 + j21 * j22
-    tr = a00 + a11 + a22
-    if tr <= 0.0:
-        return 0.0, 0.0, 0.0, det
-    q = tr / 3.0
-    p1 = a01 * a01 + a02 * a02 + a12 * a12
-    b00, b11, b22 = a00 - q, a11 - q, a22 - q
-    p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1
-    if p2 <= 1e-30 * q * q:  # A = q I: all three equal
-        lam1 = q
-    else:
-        p = math.sqrt(p2 / 6.0)
-        detb = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
-                + a02 * (a01 * a12 - b11 * a02))
-        r = detb / (2.0 * p * p * p)
-        r = min(max(r, -1.0), 1.0)
-        lam1 = q + 2.0 * p * math.cos(math.acos(r) / 3.0)
-    lam1 = max(lam1, q)                # the largest eigenvalue is at least the mean
-    prod = det * det / lam1            # l2 l3
-    s23 = max((inv2 - prod) / lam1, 0.0)  # l2 + l3 (from the invariant: no cancellation)
-    disc = max(s23 * s23 - 4.0 * prod, 0.0)
-    lam2 = 0.5 * (s23 + math.sqrt(disc))
-    lam3 = prod / lam2 if lam2 > 0.0 else 0.0
-    lam2 = min(lam2, lam1)
-    lam3 = min(lam3, lam2)
-    return math.sqrt(lam1), math.sqrt(lam2), math.sqrt(lam3), det
-
-
-@nb.njit(**_JIT)
-def _sv3_batch(Js, out_sv, out_det):
-    for k in range(Js.shape[0]):
-        s1, s2, s3, d = _sv3(Js[k])
-        out_sv[k, 0] = s1
-        out_sv[k, 1] = s2
-        out_sv[k, 2] = s3
-        out_det[k] = d
-
-
-@nb.njit(**_JIT)
-def _jacobian_at(roll, pitch, yaw, a, b, p, J, S):
-    """Fill ``J`` (3, 3) with Eq. 5 at one pose (``S``: (4, 3) scratch)."""
-    euler_to_matrix(roll, pitch, yaw, S[0:3])
-    leg_jacobian(S[0:3], a, b, p, J, S[3])
-
-
-@nb.njit(**_JIT)
-def _measures_points(q, a, b, p, out_det, out_ic):
-    """det J and sigma_min / sigma_max at poses ``q`` (n, 3)."""
-    J = np.empty((3, 3))
-    S = np.empty((4, 3))
-    for k in range(q.shape[0]):
-        _jacobian_at(q[k, 0], q[k, 1], q[k, 2], a, b, p, J, S)
-        s1, s2, s3, d = _sv3(J)
-        out_det[k] = d
-        out_ic[k] = s3 / s1 if s1 > 0.0 else 0.0
-
-
-@nb.njit(**_JIT)
-def _det_grid(roll, pitch, yaw, a, b, p, out):
-    """det J on the grid ``roll x pitch x yaw`` into ``out`` (nr, np, ny)."""
-    J = np.empty((3, 3))
-    S = np.empty((4, 3))
-    for i in range(roll.size):
-        for j in range(pitch.size):
-            for k in range(yaw.size):
-                _jacobian_at(roll[i], pitch[j], yaw[k], a, b, p, J, S)
-                out[i, j, k] = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
-                                - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
-                                + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
-
-
-# ---------------------------------------------------------------------------- public helpers
-def singular_values3(J) -> np.ndarray:
-    """Singular values of 3x3 matrices by the closed form of the module docstring.
-
-    Parameters
-    ----------
-    J : array_like, shape (..., 3, 3)
-
-    Returns
-    -------
-    sv : ndarray, shape (..., 3)
-        ``sigma_1 >= sigma_2 >= sigma_3 >= 0`` (the values ``np.linalg.svd`` gives).
-    """
-    J = np.asarray(J, dtype=np.float64)
-    if J.ndim < 2 or J.shape[-2:] != (3, 3):
-        raise ValueError(f"J: expected shape (..., 3, 3), got {J.shape}")
-    flat = np.ascontiguousarray(J.reshape(-1, 3, 3))
-    sv = np.empty((flat.shape[0], 3))
-    det = np.empty(flat.shape[0])
-    _sv3_batch(flat, sv, det)
-    return sv.reshape(J.shape[:-2] + (3,))
-
-
-def jacobian_measures(design: Design, q) -> tuple[np.ndarray, np.ndarray]:
-    """``det J`` (m^3) and the inverse condition number of Eq. 5's Jacobian at poses ``q``.
-
-    The compiled equivalent of ``(pw.jacobian_det(design, q), pw.inverse_condition(design, q))``.
-
-    Parameters
-    ----------
-    design : Design
-    q : array_like, shape (..., 3), rad
-
-    Returns
-    -------
-    det : ndarray, shape (...), m^3
-    inverse_condition : ndarray, shape (...), in [0, 1]
-    """
-    q = as_vectors(q, "q")
-    flat = np.ascontiguousarray(q.reshape(-1, 3))
-    det = np.empty(flat.shape[0])
-    ic = np.empty(flat.shape[0])
-    _measures_points(flat, design.a, design.b, design.p, det, ic)
-    shp = q.shape[:-1]
-    return det.reshape(shp), ic.reshape(shp)
-
-
-def dexterity(design: Design, q) -> np.ndarray:
-    """Inverse condition number ``sigma_min / sigma_max`` of the Jacobian (Eq. 5), ``(..., 3) -> (...)``."""
-    return jacobian_measures(design, q)[1]
-
-
-def _workers(workers) -> int:
+def _workers(workers: int | None) -> int:
     w = (os.cpu_count() or 1) if workers is None else int(workers)
     if w < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
     return w
 
 
-def det_grid(design: Design, grid: EulerGrid, *, workers: int | None = None) -> np.ndarray:
+def det_grid(design: Design, grid: EulerGrid, *, workers: int | None = None) -> NDArray[np.float64]:
     """``det J`` (m^3) on every node of ``grid``, shape ``grid.shape`` (threads over roll slices)."""
     workers = _workers(workers)
     out = np.empty(grid.shape)
-    a, b, p = design.a, design.b, design.p
+    geom = design.packed_geometry
 
-    def work(lo, hi):  # a block of roll slices
+    def work(lo: int, hi: int) -> None:  # a block of roll slices
         blk = np.empty((hi - lo,) + grid.shape[1:])
-        _det_grid(np.ascontiguousarray(grid.roll[lo:hi]), grid.pitch, grid.yaw, a, b, p, blk)
+        measures.det_grid(np.ascontiguousarray(grid.roll[lo:hi]), grid.pitch, grid.yaw, geom, blk)
         out[lo:hi] = blk
 
     run_chunks(grid.roll.size, work, workers=workers, per_worker=4)
     return out
 
 
-def singular_nodes(det: np.ndarray, grid: EulerGrid, rp: float, *, singular_tol: float = SINGULAR_TOL) -> np.ndarray:
+def singular_nodes(det: NDArray[np.float64], grid: EulerGrid, rp: float, *,
+                   singular_tol: float = SINGULAR_TOL) -> NDArray[np.bool_]:
     """Grid nodes on (within one step of) the singular surface ``det J = 0``.
 
     A node is singular when ``|det| / rp^3 < singular_tol``, or when ``det`` changes
@@ -295,7 +132,8 @@ def singular_nodes(det: np.ndarray, grid: EulerGrid, rp: float, *, singular_tol:
     return sing
 
 
-def singularity_distance(singular: np.ndarray, grid: EulerGrid, *, workers: int | None = None) -> np.ndarray:
+def singularity_distance(singular: NDArray[np.bool_], grid: EulerGrid, *,
+                         workers: int | None = None) -> NDArray[np.float64]:
     """Euler-box distance (rad) from every node to the nearest singular node.
 
     The metric is ``sqrt(d_roll^2 + d_pitch^2 + d_yaw^2)`` on the grid (not the
@@ -328,8 +166,8 @@ def singularity_distance(singular: np.ndarray, grid: EulerGrid, *, workers: int 
     periodic = (grid.periodic[0], False, grid.periodic[1])
     # Yaw lines first (contiguous), then pitch, then roll; each pass splits its lines among threads.
     for axis, outer in ((2, 0), (1, 0), (0, 1)):
-        def work(lo, hi, axis=axis):
-            _edt_pass(sq, axis, periodic[axis], lo, hi)
+        def work(lo: int, hi: int, axis: int = axis) -> None:
+            grids.edt_pass(sq, axis, periodic[axis], lo, hi)
 
         run_chunks(sq.shape[outer], work, workers=workers, per_worker=4)
     np.sqrt(sq, out=sq)
@@ -337,90 +175,55 @@ def singularity_distance(singular: np.ndarray, grid: EulerGrid, *, workers: int 
     return sq
 
 
-@nb.njit(**_JIT)
-def _dt1(f, n, d, v, z):
-    """1-D squared distance transform ``d[p] = min_q (p - q)^2 + f[q]`` (lower envelope of parabolas)."""
-    k = -1
-    for q in range(n):
-        fq = f[q]
-        if fq == np.inf:
-            continue
-        if k < 0:
-            k = 0
-            v[0] = q
-            z[0] = -np.inf
-            z[1] = np.inf
-            continue
-        while True:
-            r = v[k]
-            s = ((fq + q * q) - (f[r] + r * r)) / (2.0 * (q - r))
-            if s <= z[k]:
-                k -= 1  # z[0] = -inf stops this at k = 0
-            else:
-                break
-        k += 1
-        v[k] = q
-        z[k] = s
-        z[k + 1] = np.inf
-    if k < 0:
-        for p in range(n):
-            d[p] = np.inf
-        return
-    k = 0
-    for p in range(n):
-        while z[k + 1] < p:
-            k += 1
-        r = v[k]
-        d[p] = (p - r) * (p - r) + f[r]
-
-
-@nb.njit(**_JIT)
-def _edt_pass(sq, axis, periodic, lo, hi):
-    """Transform, in place, every line of ``sq`` along ``axis`` whose outer index lies in [lo, hi)."""
-    n = sq.shape[axis]
-    m = 3 * n if periodic else n
-    f = np.empty(m)
-    d = np.empty(m)
-    v = np.empty(m, dtype=np.int64)
-    z = np.empty(m + 1)
-    n0, n1, n2 = sq.shape
-    if axis == 2:
-        for i in range(lo, hi):
-            for j in range(n1):
-                for t in range(m):
-                    f[t] = sq[i, j, t % n]
-                _dt1(f, m, d, v, z)
-                off = n if periodic else 0
-                for t in range(n):
-                    sq[i, j, t] = d[t + off]
-    elif axis == 1:
-        for i in range(lo, hi):
-            for k in range(n2):
-                for t in range(m):
-                    f[t] = sq[i, t % n, k]
-                _dt1(f, m, d, v, z)
-                off = n if periodic else 0
-                for t in range(n):
-                    sq[i, t, k] = d[t + off]
-    else:
-        for j in range(lo, hi):
-            for k in range(n2):
-                for t in range(m):
-                    f[t] = sq[t % n, j, k]
-                _dt1(f, m, d, v, z)
-                off = n if periodic else 0
-                for t in range(n):
-                    sq[t, j, k] = d[t + off]
-
-
 # ---------------------------------------------------------------------------- the metrics
-def _f(x) -> float:
+def _f(x: float) -> float:
     return float(x)
 
 
+@dataclass(frozen=True, eq=False)
+class WorkspaceMetrics(MetricsRecord):
+    """Every metric of one workspace map (SI units, rad); also a read-only dict of the same keys.
+
+    The fields and their units are those listed in :func:`workspace_metrics`; :meth:`to_dict`
+    gives the JSON form (``metrics.json``).
+    """
+
+    step: float
+    grid_nodes: int
+    reachable_nodes: int
+    reachable_fraction: float
+    feasible_fraction: float
+    haar_fraction: float
+    haar_volume: float
+    box_volume: float
+    pointing_coverage: float
+    pointing_fraction: float
+    D_roll: float
+    roll_min: float
+    roll_max: float
+    D_pitch: float
+    pitch_min: float
+    pitch_max: float
+    D_yaw: float
+    yaw_min: float
+    yaw_max: float
+    D_roll_refined: float
+    D_pitch_refined: float
+    D_yaw_refined: float
+    dexterity_mean: float
+    dexterity_min: float
+    dexterity_p10: float
+    dexterity_mean_haar: float
+    singular_distance_home: float | None
+    singular_distance_mean: float | None
+    singular_clear_fraction: float
+    singular_node_fraction: float
+    clear_angle: float
+
+
 def workspace_metrics(wmap: WorkspaceMap, *, singular_tol: float = SINGULAR_TOL, clear_angle: float = CLEAR_ANGLE,
-                      workers: int | None = None) -> dict:
-    """Every workspace metric of a map, as a flat dict of plain numbers.
+                      workers: int | None = None) -> WorkspaceMetrics:
+    """Every workspace metric of a map, as a frozen record of plain numbers.
 
     Parameters
     ----------
@@ -435,7 +238,9 @@ def workspace_metrics(wmap: WorkspaceMap, *, singular_tol: float = SINGULAR_TOL,
 
     Returns
     -------
-    dict
+    WorkspaceMetrics
+        A read-only mapping as well (``m["reachable_fraction"]``); ``to_dict()`` for JSON.
+
         Volume (the workspace = feasible nodes connected to home):
 
         * ``reachable_fraction`` -- share of the nodes of the whole roll x pitch x yaw box
@@ -527,4 +332,4 @@ def workspace_metrics(wmap: WorkspaceMap, *, singular_tol: float = SINGULAR_TOL,
         out["singular_clear_fraction"] = 1.0
     out["singular_node_fraction"] = _f(sing[reach].mean()) if n_reach else 0.0
     out["clear_angle"] = _f(clear_angle)
-    return out
+    return WorkspaceMetrics(**out)

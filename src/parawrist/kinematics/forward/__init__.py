@@ -2,6 +2,7 @@
 
 from .ann import (
     AnnFK,
+    AnnValidation,
     AnnTrainingSet,
     ann_training_set,
     fk_ann,
@@ -16,6 +17,6 @@ from .polynomial import fk_all, fk_all_batch, mode_polynomial
 from .result import AssemblyModes, FKResult, NewtonOptions
 
 __all__ = [
-    "AnnFK", "AnnTrainingSet", "ann_training_set", "fk_ann", "joint_octants", "octant", "train_ann", "validate_ann",
+    "AnnFK", "AnnValidation", "AnnTrainingSet", "ann_training_set", "fk_ann", "joint_octants", "octant", "train_ann", "validate_ann",
     "GeometricResult", "fk_geometric",
-   "fk", "fk_track", "fk_all", "fk_all_batch", "mode_polynomial", "AssemblyModes", "FKResult", "NewtonOptions"]
+    "fk", "fk_track", "fk_all", "fk_all_batch", "mode_polynomial", "AssemblyModes", "FKResult", "NewtonOptions"]

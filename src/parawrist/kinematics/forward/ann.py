@@ -57,16 +57,18 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-from ..._validate import as_vectors
+from ..._validate import MetricsRecord, as_legs, as_vectors, readonly
 from ...design import Design
-from ...rotations import _rotation, rotation_angle
+from ...rotations import rotation_angle, rotation_unchecked
 from ..inverse import ik
-from .local import check_legs, fk
+from .local import fk
 from .result import FKResult, NewtonOptions
 
 __all__ = [
     "AnnFK",
+    "AnnValidation",
     "AnnTrainingSet",
     "ann_training_set",
     "fk_ann",
@@ -87,7 +89,7 @@ RECOVERED_TOL = 1e-9
 
 
 # ---------------------------------------------------------------------- octants
-def octant(v) -> np.ndarray:
+def octant(v: ArrayLike) -> NDArray[np.int64]:
     """Octant of vectors by the signs of their components.
 
     Parameters
@@ -110,7 +112,7 @@ def _octant(v: np.ndarray) -> np.ndarray:
     return neg[..., 0].astype(np.int64) + 2 * neg[..., 1] + 4 * neg[..., 2]
 
 
-def joint_octants(design: Design, q) -> np.ndarray:
+def joint_octants(design: Design, q: ArrayLike) -> NDArray[np.int64]:
     """Octants of the platform joints seen from P, ``octant(R(q) b_i^P)``.
 
     Parameters
@@ -126,7 +128,7 @@ def joint_octants(design: Design, q) -> np.ndarray:
         base frame.
     """
     q = as_vectors(q, "q")
-    b = np.swapaxes(_rotation(q) @ design.b.T, -1, -2)  # row i: R b_i^P
+    b = np.swapaxes(rotation_unchecked(q) @ design.b.T, -1, -2)  # row i: R b_i^P
     return _octant(b)
 
 
@@ -180,7 +182,7 @@ def _box(centre: np.ndarray, step: float, n: int) -> tuple[np.ndarray, np.ndarra
 def ann_training_set(
     design: Design,
     *,
-    centre=(0.0, 0.0, 0.0),
+    centre: ArrayLike = (0.0, 0.0, 0.0),
     step: float = np.radians(1.0),
     n_per_axis: int = 10,
     sampling: str = "grid",
@@ -283,7 +285,7 @@ class AnnFK:
         """Lower and upper corners of the training box, two ``(3,)`` arrays, rad."""
         return _box(np.asarray(self.centre), self.step, self.n_per_axis)
 
-    def in_range(self, legs, *, margin: float = 0.1) -> np.ndarray:
+    def in_range(self, legs: ArrayLike, *, margin: float = 0.1) -> NDArray[np.bool_]:
         """Whether leg sets lie in the training range of the legs.
 
         Parameters
@@ -300,14 +302,14 @@ class AnnFK:
             extrapolates; :func:`fk_ann` still answers (Newton corrects a fair
             estimate) but the estimate may be poor.
         """
-        legs = check_legs(legs)
+        legs = as_legs(legs)
         if not (np.isfinite(margin) and margin >= 0.0):
             raise ValueError(f"margin: must be a non-negative fraction, got {margin!r}")
         lo, hi = np.asarray(self.leg_min), np.asarray(self.leg_max)
         pad = margin * (hi - lo)
         return np.all((legs >= lo - pad) & (legs <= hi + pad), axis=-1)
 
-    def predict(self, legs, guess=None) -> np.ndarray:
+    def predict(self, legs: ArrayLike, guess: ArrayLike | None = None) -> NDArray[np.float64]:
         """The raw ANN estimate of the orientation (no Newton refinement).
 
         Parameters
@@ -324,7 +326,7 @@ class AnnFK:
         q : ndarray, shape (..., 3), rad
             Estimated ``[roll, pitch, yaw]`` (broadcast shape of the inputs).
         """
-        legs = check_legs(legs)
+        legs = as_legs(legs)
         guess = np.asarray(self.centre) if guess is None else as_vectors(guess, "guess")
         try:
             shape = np.broadcast_shapes(legs.shape, guess.shape)
@@ -344,16 +346,10 @@ class AnnFK:
         return (h @ coefs[-1] + intercepts[-1]) * y_scale + y_mean
 
 
-def _readonly(a) -> np.ndarray:
-    a = np.array(a, dtype=np.float64)
-    a.setflags(write=False)
-    return a
-
-
 def train_ann(
     design: Design,
     *,
-    centre=(0.0, 0.0, 0.0),
+    centre: ArrayLike = (0.0, 0.0, 0.0),
     step: float = np.radians(1.0),
     n_per_axis: int = 10,
     sampling: str = "grid",
@@ -465,12 +461,12 @@ def train_ann(
     net = est.regressor_.named_steps["mlp"]
     ys = est.transformer_
     weights = (
-        _readonly(xs.mean_),
-        _readonly(xs.scale_),
-        tuple(_readonly(W) for W in net.coefs_),
-        tuple(_readonly(c) for c in net.intercepts_),
-        _readonly(ys.mean_),
-        _readonly(ys.scale_),
+        readonly(xs.mean_),
+        readonly(xs.scale_),
+        tuple(readonly(W) for W in net.coefs_),
+        tuple(readonly(c) for c in net.intercepts_),
+        readonly(ys.mean_),
+        readonly(ys.scale_),
     )
     model = AnnFK(
         design=design,
@@ -492,13 +488,14 @@ def train_ann(
         fit_time=fit_time,
         _weights=weights,
     )
-    err = rotation_angle(_rotation(model._forward(X)), _rotation(data.q))
+    err = rotation_angle(rotation_unchecked(model._forward(X)), rotation_unchecked(data.q))
     object.__setattr__(model, "train_rms", float(np.sqrt(np.mean(err**2))))
     return model
 
 
 # ---------------------------------------------------------------------- solving
-def fk_ann(model: AnnFK, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -> FKResult:
+def fk_ann(model: AnnFK, legs: ArrayLike, guess: ArrayLike | None = None, *,
+           options: NewtonOptions = _DEFAULT) -> FKResult:
     """Forward kinematics by the ANN estimate refined by Newton-Raphson (paper §4.2).
 
     Parameters
@@ -530,13 +527,65 @@ def fk_ann(model: AnnFK, legs, guess=None, *, options: NewtonOptions = _DEFAULT)
     if not isinstance(model, AnnFK):
         raise ValueError(f"model: expected an AnnFK (see train_ann), got {type(model).__name__}")
     estimate = model.predict(legs, guess)
-    legs = np.broadcast_to(check_legs(legs), estimate.shape)
+    legs = np.broadcast_to(as_legs(legs), estimate.shape)
     return fk(model.design, legs, estimate, options=options)
 
 
 def _random_direction(rng: np.random.Generator, n: int) -> np.ndarray:
     v = rng.normal(size=(n, 3))
     return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+@dataclass(frozen=True, eq=False)
+class AnnValidation(MetricsRecord):
+    """What :func:`validate_ann` measures (all floats); also a read-only dict of the same keys.
+
+    ``n`` poses, ``perturb_rad`` the perturbation of the initial poses (0 for a cold start);
+    ``centre_err_*`` answering the box centre (the trivial baseline); ``ann_err_*`` the raw ANN
+    fed the initial pose's octants and ``ann_true_octants_err_*`` fed the true pose's (a
+    diagnostic only); for each solver ``ann_newton``, ``newton_centre`` (Newton from the box
+    centre) and ``newton_initial`` (Newton from the initial pose): ``*_err_max_rad``,
+    ``*_err_rms_rad``, ``*_iterations_mean``, ``*_iterations_max``, ``*_converged`` (fraction),
+    ``*_fallback`` (fraction) and ``*_recovered`` (fraction within :data:`RECOVERED_TOL` rad of
+    the true pose).  Errors are geodesic angles, rad, and also degrees (``_deg``) for the
+    estimates.  :meth:`to_dict` gives the JSON form.
+    """
+
+    n: float
+    perturb_rad: float
+    centre_err_max_rad: float
+    centre_err_rms_rad: float
+    centre_err_max_deg: float
+    centre_err_rms_deg: float
+    ann_err_max_rad: float
+    ann_err_rms_rad: float
+    ann_err_max_deg: float
+    ann_err_rms_deg: float
+    ann_true_octants_err_max_rad: float
+    ann_true_octants_err_rms_rad: float
+    ann_true_octants_err_max_deg: float
+    ann_true_octants_err_rms_deg: float
+    ann_newton_err_max_rad: float
+    ann_newton_err_rms_rad: float
+    ann_newton_iterations_mean: float
+    ann_newton_iterations_max: float
+    ann_newton_converged: float
+    ann_newton_fallback: float
+    ann_newton_recovered: float
+    newton_centre_err_max_rad: float
+    newton_centre_err_rms_rad: float
+    newton_centre_iterations_mean: float
+    newton_centre_iterations_max: float
+    newton_centre_converged: float
+    newton_centre_fallback: float
+    newton_centre_recovered: float
+    newton_initial_err_max_rad: float
+    newton_initial_err_rms_rad: float
+    newton_initial_iterations_mean: float
+    newton_initial_iterations_max: float
+    newton_initial_converged: float
+    newton_initial_fallback: float
+    newton_initial_recovered: float
 
 
 def _stats(prefix: str, err: np.ndarray, out: dict, *, degrees: bool = False) -> None:
@@ -555,7 +604,7 @@ def validate_ann(
     initial: str = "perturbed",
     perturb: float = np.radians(1.0),
     options: NewtonOptions = _DEFAULT,
-) -> dict:
+) -> AnnValidation:
     """Check the method on random poses of the training box (the paper's 100-pose validation).
 
     ``n`` poses are drawn uniformly in the training box with
@@ -580,17 +629,9 @@ def validate_ann(
 
     Returns
     -------
-    dict of float
-        ``n``; ``centre_err_*`` (answering the box centre, the trivial baseline);
-        ``ann_err_*`` (raw ANN, octants of the initial pose) and
-        ``ann_true_octants_err_*`` (raw ANN fed the true pose's octants, a
-        diagnostic only); for each solver ``ann_newton``, ``newton_centre``
-        (Newton from the box centre) and ``newton_initial`` (Newton from the
-        initial pose): ``*_err_max_rad``, ``*_err_rms_rad``,
-        ``*_iterations_mean``, ``*_iterations_max``, ``*_converged`` (fraction),
-        ``*_fallback`` (fraction) and ``*_recovered`` (fraction within
-        :data:`RECOVERED_TOL` rad of the true pose).  ``*_max`` and ``*_rms``
-        errors are in rad, and also in degrees (``_deg``) for the estimates.
+    AnnValidation
+        Every measured figure (see :class:`AnnValidation`); a read-only mapping of the same
+        keys as well, ``to_dict()`` for JSON.
     """
     if not isinstance(model, AnnFK):
         raise ValueError(f"model: expected an AnnFK (see train_ann), got {type(model).__name__}")
@@ -610,10 +651,10 @@ def validate_ann(
         q0 = q + perturb * _random_direction(rng, n)
     else:
         q0 = centre
-    Rt = _rotation(q)
+    Rt = rotation_unchecked(q)
 
     def err(qs):
-        return rotation_angle(_rotation(qs), Rt)
+        return rotation_angle(rotation_unchecked(qs), Rt)
 
     out: dict = {"n": float(n), "perturb_rad": float(perturb) if initial == "perturbed" else 0.0}
     _stats("centre", err(centre), out, degrees=True)
@@ -630,4 +671,4 @@ def validate_ann(
         out[f"{name}_converged"] = float(res.converged.mean())
         out[f"{name}_fallback"] = float(res.fallback.mean())
         out[f"{name}_recovered"] = float(np.mean(e < RECOVERED_TOL))
-    return out
+    return AnnValidation(**out)

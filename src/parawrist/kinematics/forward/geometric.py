@@ -25,11 +25,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..._core import newton
+from ..._validate import as_legs
 from ...design import Design
 from ...rotations import euler_from_matrix, rotation_angle
-from .. import _kernels
-from .local import check_legs
-from .polynomial import _circles
+from .circles import circles, platform_rotation
 from .result import NewtonOptions
 
 __all__ = ["GeometricResult", "fk_geometric"]
@@ -113,14 +113,14 @@ def fk_geometric(
         ``q`` is empty when no mode is found (which includes leg sets that
         cannot be assembled: a circle is empty when a leg cannot reach the platform sphere).
     """
-    legs = check_legs(legs)
+    legs = as_legs(legs)
     if legs.shape != (3,):
         raise ValueError(f"legs: expected one leg set of shape (3,), got {legs.shape}")
     if not (np.isfinite(step) and 0.0 < step <= np.radians(30.0)):
         raise ValueError(f"step: must lie in (0, 30 deg], got {step!r} rad")
     if int(chunk) < 1:
         raise ValueError(f"chunk: must be a positive integer, got {chunk!r}")
-    uh, kappa, rho, f, g = _circles(design, legs[None])
+    uh, kappa, rho, f, g = circles(design, legs[None])
     kappa, rho = kappa[0], rho[0]
     if np.any(np.abs(kappa) > 1.0):
         bad = int(np.argmax(np.abs(kappa) > 1.0))
@@ -145,19 +145,11 @@ def fk_geometric(
         return GeometricResult(np.zeros((0, 3)), np.zeros(0), float(step), 0, "no solution found by the scan")
     e1 = E[0][ii]
     e2 = P2[ii, j2]
-    v = design.b / design.rp
-    V = np.stack([v[0], v[1], np.array([0.0, 0.0, 1.0])], axis=1)
-    Rc = np.stack([e1, e2, np.cross(e1, e2) / np.sin(2.0 * np.pi / 3.0)], axis=-1) @ np.linalg.inv(V)
-    U, _, Vt = np.linalg.svd(Rc)
-    U[..., :, 2] *= np.linalg.det(U @ Vt)[..., None]
-    Rs = np.ascontiguousarray(U @ Vt)
+    Rs = np.ascontiguousarray(platform_rotation(design, e1, e2))
     conv = np.empty(len(Rs), dtype=np.bool_)
     res = np.empty(len(Rs))
-    o = options
-    _kernels.polish_batch(
-        Rs, np.ascontiguousarray(np.broadcast_to(legs, (len(Rs), 3))), design.a, design.b, design.p,
-        o.tol, o.max_iter, o.max_step, o.sing_tol, o.mu0, conv, res,
-    )
+    newton.polish_batch(Rs, np.ascontiguousarray(np.broadcast_to(legs, (len(Rs), 3))), design.packed_geometry,
+                        options.packed, conv, res)
     kept: list[int] = []
     for k in np.flatnonzero(conv):
         if all(rotation_angle(Rs[k], Rs[j]) > 1e-7 for j in kept):

@@ -11,29 +11,26 @@ modes is taken (:mod:`.polynomial`).
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Any
 
-from ..._validate import as_vectors
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..._core import newton
+from ..._validate import as_legs, as_vectors
 from ...design import Design
 from ...errors import NoAssemblyError
-from ...rotations import _rotation, rotation_angle
-from .. import _kernels
+from ...rotations import rotation_angle, rotation_unchecked
+from ...tolerances import MAX_GUESS
+from .polynomial import fk_all_batch
 from .result import FKResult, NewtonOptions
 
-__all__ = ["fk", "fk_track", "check_legs"]
+__all__ = ["fk", "fk_track"]
 
 _DEFAULT = NewtonOptions()
 
 
-def check_legs(legs) -> np.ndarray:
-    """Validate leg lengths: finite and positive, shape (..., 3); return them as float64."""
-    legs = as_vectors(legs, "legs")
-    if np.any(legs <= 0.0):
-        raise ValueError(f"legs: leg lengths must be positive, got min {legs.min():g} m")
-    return legs
-
-
-def _single_pose(legs, guess):
+def _single_pose(legs: Any, guess: Any) -> tuple[np.ndarray, np.ndarray] | None:
     """``(legs, guess)`` as two float64 (3,) arrays if they are one pose, else None.
 
     One pose is what a tracking loop passes once per sample; anything else (batches,
@@ -50,21 +47,19 @@ def _single_pose(legs, guess):
     return legs, guess
 
 
-#: Largest |guess| (rad): beyond it an angle's float64 spacing exceeds ~1e-10 rad.
-MAX_GUESS = 1e6
-
 _HOME = np.zeros(3)
 _HOME.setflags(write=False)
 _F64 = np.dtype(np.float64)
 _S3 = (3,)
 
 
-def _plain(x) -> bool:
+def _plain(x: Any) -> bool:
     """A flat list/tuple of three real numbers (anything else takes the checked path)."""
     return isinstance(x, (list, tuple)) and len(x) == 3 and all(isinstance(v, (int, float)) for v in x)
 
 
-def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -> FKResult:
+def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
+       options: NewtonOptions = _DEFAULT) -> FKResult:
     """Orientation of the platform for the given leg lengths, near a guess.
 
     Parameters
@@ -89,8 +84,9 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
     NoAssemblyError
         Some leg set has no real assembly (the fallback found no mode).
     """
-    # One pose: one compiled call (the kernel validates the numbers and reports failure,
-    # which falls through to the checked path below).  Float64 arrays skip the conversion.
+    # One pose: one compiled call.  The kernel checks the numbers (and the guess bound
+    # MAX_GUESS) only to decide whether it may answer; any failure falls through to the
+    # checked path below, which raises the errors.  Float64 arrays skip the conversion.
     if (type(legs) is np.ndarray and type(guess) is np.ndarray and legs.shape == _S3 and guess.shape == _S3
             and legs.dtype is _F64 and guess.dtype is _F64):
         pose = legs, guess
@@ -98,11 +94,11 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
         pose = _single_pose(legs, guess)
     if pose is not None:
         q = np.empty(3)
-        status, it, res = _kernels.fk_one_checked(pose[0], pose[1], design.packed_geometry, options._packed, q)
+        status, it, res = newton.fk_one_checked(pose[0], pose[1], design.packed_geometry, options.packed, q)
         if status == 0:
             q.setflags(write=False)
             return FKResult._single(q, it, res)
-    legs = check_legs(legs)
+    legs = as_legs(legs)
     guess = np.zeros(3) if guess is None else as_vectors(guess, "guess")
     if np.any(np.abs(guess) > MAX_GUESS):
         raise ValueError(f"guess: angles beyond +-{MAX_GUESS:g} rad cannot be unwrapped to 1e-12 rad in float64; "
@@ -117,16 +113,10 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
     iters = np.empty(n, dtype=np.int64)
     resid = np.empty(n)
     o = options
-    _kernels.fk_batch(
-        L, G, design.a, design.b, design.p, o.tol, o.max_iter, o.max_step, o.sing_tol, o.mu0, q, conv, iters, resid
-    )
+    newton.fk_batch(L, G, design.packed_geometry, o.packed, q, conv, iters, resid)
     fallback = np.zeros(n, dtype=np.bool_)
     failed = np.flatnonzero(~conv)
     if failed.size and o.fallback:
-        from .polynomial import (
-            fk_all_batch,  # local import: polynomial builds on this module
-        )
-
         modes = fk_all_batch(design, L[failed], options=o)
         none = failed[modes.count == 0]
         if none.size:
@@ -136,8 +126,8 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
                 + (f", and {none.size - 1} more" if none.size > 1 else "")
                 + ") have no real assembly: no orientation of the platform gives these lengths"
             )
-        Rg = _rotation(G[failed])[:, None]
-        Rm = _rotation(modes.q)
+        Rg = rotation_unchecked(G[failed])[:, None]
+        Rm = rotation_unchecked(modes.q)
         ang = np.where(modes.valid, rotation_angle(Rg, Rm), np.inf)
         best = np.argmin(ang, axis=1)
         idx = np.arange(failed.size)
@@ -163,7 +153,8 @@ def fk(design: Design, legs, guess=None, *, options: NewtonOptions = _DEFAULT) -
     )
 
 
-def fk_track(design: Design, legs, q0, *, q_prev=None, options: NewtonOptions = _DEFAULT) -> FKResult:
+def fk_track(design: Design, legs: ArrayLike, q0: ArrayLike, *, q_prev: ArrayLike | None = None,
+             options: NewtonOptions = _DEFAULT) -> FKResult:
     """Follow the platform along a time series of leg lengths (sensor readings).
 
     Each step is a local solve whose guess is the linear extrapolation of the two
@@ -189,7 +180,7 @@ def fk_track(design: Design, legs, q0, *, q_prev=None, options: NewtonOptions = 
     FKResult
         ``q`` of shape (n_steps, 3).
     """
-    legs = check_legs(legs)
+    legs = as_legs(legs)
     if legs.ndim != 2:
         raise ValueError(f"legs: expected a time series of shape (n_steps, 3), got {legs.shape}")
     q0 = as_vectors(q0, "q0")
@@ -201,11 +192,8 @@ def fk_track(design: Design, legs, q0, *, q_prev=None, options: NewtonOptions = 
     conv = np.empty(n, dtype=np.bool_)
     iters = np.empty(n, dtype=np.int64)
     resid = np.empty(n)
-    o = options
-    _kernels.fk_track(
-        np.ascontiguousarray(legs), q_prev.copy(), q0.copy(), design.a, design.b, design.p,
-        o.tol, o.max_iter, o.max_step, o.sing_tol, o.mu0, q, conv, iters, resid,
-    )
+    newton.fk_track(np.ascontiguousarray(legs), q_prev.copy(), q0.copy(), design.packed_geometry, options.packed,
+                    q, conv, iters, resid)
     bad = int((~conv).sum())
     reason = "converged" if bad == 0 else f"{bad} of {n} steps did not converge (first at step {int(np.argmin(conv))})"
     return FKResult(q=q, converged=conv, iterations=iters, residual=resid,

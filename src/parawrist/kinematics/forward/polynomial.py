@@ -30,11 +30,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..._core import newton
+from ..._validate import as_legs
 from ...design import Design
 from ...errors import NoAssemblyError
 from ...rotations import euler_from_matrix, rotation_angle
-from .. import _kernels
-from .local import check_legs
+from .circles import circles, platform_rotation
 from .result import AssemblyModes, NewtonOptions
 
 __all__ = ["fk_all", "fk_all_batch", "mode_polynomial"]
@@ -43,26 +44,6 @@ _DEFAULT = NewtonOptions()
 _NFFT = 16  # > 2 * 4: the 16-point DFT of a degree-4 trigonometric polynomial is exact
 _UNIT_GATE = 1e-3  # |z| within 1 +- this is a candidate; Newton then decides
 _SAME_MODE = 1e-7  # rad: two polished rotations closer than this are one mode
-
-
-def _circles(design: Design, legs: np.ndarray, order=(0, 1, 2)):
-    """Circles C_i on the unit sphere: centre ``kappa_i u_hat_i``, radius rho_i, basis (f_i, g_i).
-
-    ``order`` relabels the legs cyclically (leg ``order[0]`` plays the role of leg 1, ...).
-    """
-    order = list(order)
-    legs = legs[:, order]
-    u = (design.p - design.a)[order]  # (3, 3)
-    nu = np.linalg.norm(u, axis=1)
-    uh = u / nu[:, None]
-    k = (legs**2 - nu**2 - design.rp**2) / (2.0 * design.rp)  # (N, 3)
-    kappa = k / nu
-    z = np.array([0.0, 0.0, 1.0])
-    f = np.cross(z, uh)
-    f /= np.linalg.norm(f, axis=1)[:, None]
-    g = np.cross(uh, f)
-    rho = np.sqrt(np.clip(1.0 - kappa**2, 0.0, None))
-    return uh, kappa, rho, f, g
 
 
 def _e1(uh, kappa, rho, f, g, t):
@@ -100,8 +81,8 @@ def mode_polynomial(design: Design, legs) -> np.ndarray:
         Highest power first (``numpy.roots`` order).  Roots with ``|z| = 1`` are the
         real assembly modes, ``t = arg z`` the angle of B_1 on its circle.
     """
-    legs = np.atleast_2d(check_legs(legs))
-    uh, kappa, rho, f, g = _circles(design, legs)
+    legs = np.atleast_2d(as_legs(legs))
+    uh, kappa, rho, f, g = circles(design, legs)
     return _coefficients(uh, kappa, rho, f, g)
 
 
@@ -162,17 +143,7 @@ def _candidate_rotations(design: Design, uh, kappa, rho, f, g, t, order=(0, 1, 2
     e2 = kappa[:, 1, None, None] * uh[1] + rho[:, 1, None, None] * (
         np.cos(best)[..., None] * f[1] + np.sin(best)[..., None] * g[1]
     )
-    # R maps the platform directions (v1, v2, w) to (e1, e2, e1 x e2 / sin 120 deg).
-    v = design.b[list(order)] / design.rp  # cyclic relabelling keeps v1 x v2 = sin(120 deg) w
-    V = np.stack([v[0], v[1], np.array([0.0, 0.0, 1.0])], axis=1)
-    n3 = np.cross(e1, e2) / np.sin(2.0 * np.pi / 3.0)
-    Ecols = np.stack([e1, e2, n3], axis=-1)
-    Rc = Ecols @ np.linalg.inv(V)
-    # Project onto SO(3) (the candidate is only approximately orthogonal).
-    U, _, Vt = np.linalg.svd(Rc)
-    dets = np.linalg.det(U @ Vt)
-    U[..., :, 2] *= dets[..., None]
-    return U @ Vt
+    return platform_rotation(design, e1, e2, order)
 
 
 def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> AssemblyModes:
@@ -191,7 +162,7 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
         Padded to 8 modes per leg set; ``count`` is 0 where a leg set cannot be
         assembled (a leg that cannot reach the platform sphere, or no real root).
     """
-    legs = np.atleast_2d(check_legs(legs))
+    legs = np.atleast_2d(as_legs(legs))
     if legs.ndim != 2:
         raise ValueError(f"legs: expected shape (N, 3), got {legs.shape}")
     n = legs.shape[0]
@@ -211,7 +182,7 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
     # The elimination parametrises circles C_1 and C_2; a circle shrunk to a point (a leg at
     # its reach limit, d_i = |p - a_i| +- rp) makes P(t) vanish identically.  So each leg set
     # is relabelled cyclically to put its smallest circle last (C_3 enters only linearly).
-    _, kappa0, rho0, _, _ = _circles(design, legs)
+    _, kappa0, rho0, _, _ = circles(design, legs)
     # every leg sphere meets the platform sphere (with rounding slack: Newton then verifies)
     reach = np.all(np.abs(kappa0) <= 1.0 + 1e-9, axis=1)
     last = np.argmin(rho0, axis=1)
@@ -222,7 +193,7 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
         if rows.size == 0:
             continue
         order = ((shift) % 3, (shift + 1) % 3, (shift + 2) % 3)
-        uh, kappa, rho, f, g = _circles(design, legs[rows], order)
+        uh, kappa, rho, f, g = circles(design, legs[rows], order)
         roots = _roots(_coefficients(uh, kappa, rho, f, g))
         c = reach[rows, None] & (np.abs(np.abs(roots) - 1.0) < _UNIT_GATE)
         t = np.where(c, np.angle(np.where(np.isfinite(roots), roots, 1.0)), 0.0)
@@ -237,11 +208,8 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
         Rs = np.ascontiguousarray(Rflat[sel])
         c_sel = np.empty(sel.size, dtype=np.bool_)
         r_sel = np.empty(sel.size)
-        o = options
-        _kernels.polish_batch(
-            Rs, np.ascontiguousarray(Lflat[sel]), design.a, design.b, design.p, o.tol, o.max_iter,
-            o.max_step, o.sing_tol, o.mu0, c_sel, r_sel,
-        )
+        newton.polish_batch(Rs, np.ascontiguousarray(Lflat[sel]), design.packed_geometry, options.packed,
+                            c_sel, r_sel)
         Rflat[sel] = Rs
         conv[sel] = c_sel
         res[sel] = r_sel
@@ -289,7 +257,7 @@ def fk_all(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> np.nda
     NoAssemblyError
         If the wrist cannot be assembled with these legs.
     """
-    legs = check_legs(legs)
+    legs = as_legs(legs)
     if legs.shape != (3,):
         raise ValueError(f"legs: fk_all takes one leg set of shape (3,), got {legs.shape}; use fk_all_batch")
     modes = fk_all_batch(design, legs[None], options=options)

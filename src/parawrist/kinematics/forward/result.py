@@ -3,8 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from numpy.typing import NDArray
+
+from ..._core.layout import pack_newton
+from ..._validate import freeze, integer, real_number
+from ...tolerances import LEG_TOL, SINGULAR_DET
 
 __all__ = ["FKResult", "NewtonOptions", "AssemblyModes"]
 
@@ -14,15 +20,16 @@ class NewtonOptions:
     """Settings of the Newton-Raphson solver on SO(3).
 
     tol : float, m
-        Converged when every leg-length residual is below this (default 1e-12 m,
-        about 10^4 machine epsilons of a 0.25 m leg).
+        Converged when every leg-length residual is below this (default
+        :data:`parawrist.tolerances.LEG_TOL`, 1e-12 m).
     max_iter : int
         Newton / Levenberg-Marquardt trials per solve.
     max_step : float, rad
         Largest rotation of one step; keeps a tracking solve on its own branch.
     sing_tol : float
         Below ``|det J| / rp^3 < sing_tol`` a Newton step is ill-posed and the
-        solver takes damped (Levenberg-Marquardt) steps instead.
+        solver takes damped (Levenberg-Marquardt) steps instead (default
+        :data:`parawrist.tolerances.SINGULAR_DET`, 1e-9).
     mu0 : float
         Initial damping, relative to ``rp^2``.
     fallback : bool
@@ -30,28 +37,22 @@ class NewtonOptions:
         all modes (:func:`parawrist.fk_all`).
     """
 
-    tol: float = 1e-12
+    tol: float = LEG_TOL
     max_iter: int = 50
     max_step: float = 0.5
-    sing_tol: float = 1e-9
+    sing_tol: float = SINGULAR_DET
     mu0: float = 1e-6
     fallback: bool = True
 
-    @property
-    def packed(self) -> np.ndarray:
-        """[tol, max_iter, max_step, sing_tol, mu0] for the compiled kernels (cached, read-only)."""
-        return self._packed
-
     def __post_init__(self) -> None:
         for name in ("tol", "max_step", "sing_tol", "mu0"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: must be a positive finite number, got {v!r}")
-        if not (isinstance(self.max_iter, (int, np.integer)) and self.max_iter >= 1):
-            raise ValueError(f"max_iter: must be a positive integer, got {self.max_iter!r}")
-        packed = np.array([self.tol, self.max_iter, self.max_step, self.sing_tol, self.mu0], dtype=np.float64)
-        packed.setflags(write=False)
-        object.__setattr__(self, "_packed", packed)
+            real_number(name, getattr(self, name), positive=True)
+        integer("max_iter", self.max_iter, 1)
+
+    @cached_property
+    def packed(self) -> NDArray[np.float64]:
+        """The options as the read-only pack every Newton kernel takes (``_core.layout``)."""
+        return pack_newton(self.tol, self.max_iter, self.max_step, self.sing_tol, self.mu0)
 
 
 @dataclass(frozen=True)
@@ -82,20 +83,29 @@ class FKResult:
     reason: str
 
     def __post_init__(self) -> None:
-        for name in ("q", "converged", "iterations", "residual", "fallback"):
-            getattr(self, name).setflags(write=False)
+        freeze(self.q, self.converged, self.iterations, self.residual, self.fallback)
 
     @classmethod
-    def _single(cls, q: np.ndarray, iterations: int, residual: float) -> "FKResult":
+    def _single(cls, q: NDArray[np.float64], iterations: int, residual: float) -> "FKResult":
         """A converged single solve, built without the per-field checks (hot path of ``fk``).
 
-        ``q`` is a read-only (3,) array; the status fields are immutable scalars
-        (``converged`` and ``fallback`` NumPy booleans, ``iterations`` int, ``residual`` float).
+        The fields have the types and shapes of the batched path for one pose: ``q`` (3,) and
+        read-only 0-d arrays (``converged``, ``fallback`` bool, ``iterations`` int64,
+        ``residual`` float64).
         """
+        it = np.array(iterations, dtype=np.int64)
+        res = np.array(residual)
+        it.setflags(write=False)
+        res.setflags(write=False)
         self = object.__new__(cls)
-        object.__setattr__(self, "__dict__", {"q": q, "converged": np.True_, "iterations": iterations,
-                                              "residual": residual, "fallback": np.False_, "reason": "converged"})
+        object.__setattr__(self, "__dict__", {"q": q, "converged": _TRUE, "iterations": it,
+                                              "residual": res, "fallback": _FALSE, "reason": "converged"})
         return self
+
+
+_TRUE = np.array(True)
+_FALSE = np.array(False)
+freeze(_TRUE, _FALSE)
 
 
 @dataclass(frozen=True)
@@ -119,6 +129,6 @@ class AssemblyModes:
     valid: np.ndarray
     residual: np.ndarray
 
-    def modes(self, k: int) -> np.ndarray:
+    def modes(self, k: int) -> NDArray[np.float64]:
         """The real modes of leg set ``k``, ``(count[k], 3)`` rad."""
         return self.q[k, : self.count[k]].copy()

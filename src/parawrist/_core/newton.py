@@ -1,61 +1,59 @@
-"""Compiled per-pose kernels (numba) behind the batched kinematics (internal).
+"""Inverse kinematics and the damped Newton solver on SO(3) behind every forward kinematics (internal).
 
-Hand-written because the per-pose work is a few dozen flops on 3x3 matrices:
-NumPy's per-call and temporary-array overhead dominates at that size, and no
-library offers a batched Newton solver on SO(3).  Every kernel takes flat
-``(N, 3)`` arrays and the design's joint arrays ``a`` (3, 3), ``b`` (3, 3) and
-``p`` (3,); the public functions in this package reshape and validate.
+Hand-written because the per-pose work is a few dozen flops on 3x3 matrices: NumPy's per-call
+and temporary-array overhead dominates at that size, and no library offers a batched Newton
+solver on SO(3).  Kernels take flat ``(N, 3)`` arrays, a geometry pack ``geom`` and a Newton
+options pack ``opt`` (:mod:`.layout`); the public functions reshape and validate.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
-from .._core.legs import leg_jacobian, leg_lengths
-from .._core.so3 import cayley_left, euler_to_matrix, matrix_to_euler, solve3
+from ..tolerances import MAX_GUESS
+from .jit import njit
+from .layout import MAX_ITER, MAX_STEP, MU0, SING_TOL, TOL, geometry
+from .legs import leg_jacobian, leg_lengths
+from .so3 import cayley_left, euler_to_matrix, matrix_to_euler, solve3
 
-from .._core.jit import JIT as _JIT
+#: Rows of the Newton work buffer ``(NEWTON_WORK_ROWS, 3)``: vectors r, g, dphi, rn, then the
+#: 3x3 blocks J, A, Rn, Jn (see :func:`newton_so3`).
+NEWTON_WORK_ROWS = 16
 
 
-
-
-@nb.njit(**_JIT)
-def ik_batch(q, a, b, p, out):
-    """Leg lengths (Eq. 2) of ``q`` (N, 3) into ``out`` (N, 3).
-
-    Only the first two columns of R are needed because the platform joints lie
-    in the plane w = 0.
-    """
+@njit
+def ik_batch(q, geom, out):
+    """Leg lengths (Eq. 2) of ``q`` (N, 3) into ``out`` (N, 3)."""
+    a, b, p = geometry(geom)
     for k in range(q.shape[0]):
         leg_lengths(q[k, 0], q[k, 1], q[k, 2], a, b, p, out[k])
 
 
-@nb.njit(**_JIT)
-def _legs_and_jacobian(R, a, b, p, target, r, J):
+@njit
+def _residual_and_jacobian(R, a, b, p, target, r, J):
     """Residual ``r_i = d_i(R) - target_i`` and Jacobian rows ``(R b_i) x s_i``."""
     leg_jacobian(R, a, b, p, J, r)
     for i in range(3):
         r[i] -= target[i]
 
 
-
-
-@nb.njit(**_JIT)
-def newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
+@njit
+def newton_so3(R, target, geom, opt, W):
     """Damped Newton on SO(3) for ``d(R) = target``; updates ``R`` in place.
 
-    Plain Newton steps (``J dphi = -r``) while ``|det J| / rp^3 > sing_tol``; near a
-    singularity, or when a step does not reduce the residual, Levenberg-Marquardt
-    steps ``(J^T J + mu I) dphi = -J^T r`` with ``mu`` growing x10 on rejection and
-    shrinking /10 on success.  Steps are capped at ``max_step`` rad.
+    Plain Newton steps (``J dphi = -r``) while ``|det J| / rp^3 > opt[SING_TOL]``; near a
+    singularity, or when a step does not reduce the residual, Levenberg-Marquardt steps
+    ``(J^T J + mu I) dphi = -J^T r`` with ``mu`` growing x10 on rejection and shrinking /10 on
+    success.  Steps are capped at ``opt[MAX_STEP]`` rad.  ``W`` is a ``(NEWTON_WORK_ROWS, 3)``
+    work buffer (one per thread, reused across solves).
 
     Returns ``(converged, iterations, max-norm residual)``.
     """
-    # One work buffer (views are free; separate allocations dominate a 3-iteration solve).
-    W = np.empty((17, 3))
+    a, b, p = geometry(geom)
+    tol, max_iter, max_step = opt[TOL], int(opt[MAX_ITER]), opt[MAX_STEP]
+    sing_tol, mu0 = opt[SING_TOL], opt[MU0]
     r, g, dphi, rn = W[0], W[1], W[2], W[3]
     J, A, Rn, Jn = W[4:7], W[7:10], W[10:13], W[13:16]
     rp2 = 0.0
@@ -65,7 +63,7 @@ def newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
     mu_base = mu0 * rp2
     mu = 0.0
     it = 0
-    _legs_and_jacobian(R, a, b, p, target, r, J)
+    _residual_and_jacobian(R, a, b, p, target, r, J)
     res = max(abs(r[0]), abs(r[1]), abs(r[2]))
     res2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
     while res > tol and it < max_iter:
@@ -95,7 +93,7 @@ def newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
             dphi[1] *= sc
             dphi[2] *= sc
         cayley_left(dphi[0], dphi[1], dphi[2], R, Rn)
-        _legs_and_jacobian(Rn, a, b, p, target, rn, Jn)
+        _residual_and_jacobian(Rn, a, b, p, target, rn, Jn)
         new_res = max(abs(rn[0]), abs(rn[1]), abs(rn[2]))
         new_res2 = rn[0] * rn[0] + rn[1] * rn[1] + rn[2] * rn[2]
         if new_res2 < res2 or new_res <= tol:
@@ -116,15 +114,15 @@ def newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
     return res <= tol, it, res
 
 
-@nb.njit(**_JIT)
-def fk_batch(legs, guess, a, b, p, tol, max_iter, max_step, sing_tol, mu0, q_out, conv, iters, resid):
+@njit
+def fk_batch(legs, guess, geom, opt, q_out, conv, iters, resid):
     """Local forward kinematics for every row of ``legs`` (N, 3) from ``guess`` (N, 3)."""
-    n = legs.shape[0]
+    W = np.empty((NEWTON_WORK_ROWS, 3))
     R = np.empty((3, 3))
     qk = np.empty(3)
-    for k in range(n):
+    for k in range(legs.shape[0]):
         euler_to_matrix(guess[k, 0], guess[k, 1], guess[k, 2], R)
-        ok, it, res = newton_so3(R, legs[k], a, b, p, tol, max_iter, max_step, sing_tol, mu0)
+        ok, it, res = newton_so3(R, legs[k], geom, opt, W)
         matrix_to_euler(R, guess[k, 0], guess[k, 2], qk)
         q_out[k, 0] = qk[0]
         q_out[k, 1] = qk[1]
@@ -134,36 +132,36 @@ def fk_batch(legs, guess, a, b, p, tol, max_iter, max_step, sing_tol, mu0, q_out
         resid[k] = res
 
 
-@nb.njit(**_JIT)
-def polish_batch(Rs, legs, a, b, p, tol, max_iter, max_step, sing_tol, mu0, conv, resid):
+@njit
+def polish_batch(Rs, legs, geom, opt, conv, resid):
     """Newton-polish the rotation matrices ``Rs`` (N, 3, 3) in place against ``legs`` (N, 3)."""
-    n = Rs.shape[0]
-    for k in range(n):
-        ok, it, res = newton_so3(Rs[k], legs[k], a, b, p, tol, max_iter, max_step, sing_tol, mu0)
+    W = np.empty((NEWTON_WORK_ROWS, 3))
+    for k in range(Rs.shape[0]):
+        ok, it, res = newton_so3(Rs[k], legs[k], geom, opt, W)
         conv[k] = ok
         resid[k] = res
 
 
-@nb.njit(**_JIT)
-def fk_track(legs, q0, q1, a, b, p, tol, max_iter, max_step, sing_tol, mu0, q_out, conv, iters, resid):
+@njit
+def fk_track(legs, q0, q1, geom, opt, q_out, conv, iters, resid):
     """Sequential local FK along a leg-length time series ``legs`` (n, 3).
 
     The guess of step k is the linear extrapolation ``2 q_{k-1} - q_{k-2}`` of the two
-    previous solutions (``q0``, ``q1`` seed it), which carries the solve across a
-    singular surface where the two assembly modes meet: the leg lengths alone
-    cannot tell the branches apart there, the motion can.
+    previous solutions (``q0``, ``q1`` seed it), which carries the solve across a singular
+    surface where the two assembly modes meet: the leg lengths alone cannot tell the
+    branches apart there, the motion can.
     """
-    n = legs.shape[0]
+    W = np.empty((NEWTON_WORK_ROWS, 3))
     R = np.empty((3, 3))
     qk = np.empty(3)
     pm2 = q0.copy()
     pm1 = q1.copy()
-    for k in range(n):
+    for k in range(legs.shape[0]):
         g0 = 2.0 * pm1[0] - pm2[0]
         g1 = 2.0 * pm1[1] - pm2[1]
         g2 = 2.0 * pm1[2] - pm2[2]
         euler_to_matrix(g0, g1, g2, R)
-        ok, it, res = newton_so3(R, legs[k], a, b, p, tol, max_iter, max_step, sing_tol, mu0)
+        ok, it, res = newton_so3(R, legs[k], geom, opt, W)
         matrix_to_euler(R, g0, g2, qk)
         for j in range(3):
             q_out[k, j] = qk[j]
@@ -174,37 +172,20 @@ def fk_track(legs, q0, q1, a, b, p, tol, max_iter, max_step, sing_tol, mu0, q_ou
         resid[k] = res
 
 
-@nb.njit(**_JIT)
-def fk_one(l0, l1, l2, g0, g1, g2, a, b, p, tol, max_iter, max_step, sing_tol, mu0):
-    """One local solve with scalar input and output (the low-overhead path of ``fk``)."""
-    W = np.empty((5, 3))
-    R, target, qk = W[0:3], W[3], W[4]
-    target[0] = l0
-    target[1] = l1
-    target[2] = l2
-    euler_to_matrix(g0, g1, g2, R)
-    ok, it, res = newton_so3(R, target, a, b, p, tol, max_iter, max_step, sing_tol, mu0)
-    matrix_to_euler(R, g0, g2, qk)
-    return qk[0], qk[1], qk[2], ok, it, res
-
-
-@nb.njit(**_JIT)
+@njit
 def fk_one_checked(legs, guess, geom, opt, q):
-    """One local solve on arrays (the low-overhead path of ``fk``), validating its own input.
+    """One local solve on (3,) arrays (the low-overhead path of ``fk``), validating its own input.
 
-    ``geom`` (7, 3) = a, b, p; ``opt`` = [tol, max_iter, max_step, sing_tol, mu0].
     Writes the angles into ``q`` (3,) and returns ``(status, iterations, residual)``: status 0
-    converged, 1 not converged, -1 input for the checked path (a guess beyond +-1e6 rad or
-    non-finite, non-positive or non-finite legs).
+    converged, 1 not converged, -1 input for the checked path (a guess beyond ``MAX_GUESS``
+    or non-finite, non-positive or non-finite legs).
     """
     for i in range(3):
-        if not (legs[i] > 0.0 and legs[i] < np.inf and abs(guess[i]) <= 1e6):
+        if not (legs[i] > 0.0 and legs[i] < np.inf and abs(guess[i]) <= MAX_GUESS):
             return -1, 0, 0.0
-    W = np.empty((4, 3))
-    R, target = W[0:3], W[3]
-    for i in range(3):
-        target[i] = legs[i]
+    W = np.empty((NEWTON_WORK_ROWS, 3))
+    R = np.empty((3, 3))
     euler_to_matrix(guess[0], guess[1], guess[2], R)
-    ok, it, res = newton_so3(R, target, geom[0:3], geom[3:6], geom[6], opt[0], int(opt[1]), opt[2], opt[3], opt[4])
+    ok, it, res = newton_so3(R, legs, geom, opt, W)
     matrix_to_euler(R, guess[0], guess[2], q)
     return 0 if ok else 1, it, res

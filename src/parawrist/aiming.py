@@ -1,0 +1,150 @@
+"""Aiming the barrel (platform ``u`` axis) at a target on the ground (paper §9.2, Tab. 2).
+
+Geometry only (it needs the rotation, nothing of the wrist's design), so it sits below
+kinematics: the sentry and the optimiser both use it.
+
+Mount (``docs/conventions.md``): ground map frame X forward, Y left, Z up, origin
+on the ground below P.  The wrist hangs inverted with its base frame
+``x = X, y = -Y, z = -Z`` and P at ``mount_height``; it aims at a point
+``target_height`` above the ground.  The line of sight from P to the target is
+therefore ``(X, -Y, mount_height - target_height)`` in the base frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._validate import as_vectors
+from .errors import UnreachableError
+from .rotations import rotation_unchecked
+from .tolerances import GIMBAL_LOCK
+
+__all__ = ["TAB2_POINTS", "line_of_sight", "aim_angles", "pointing_error"]
+
+#: Tab. 2 of the paper: (X, Y) m of the 12 path points, and the printed pitch, yaw (deg).
+TAB2_POINTS = np.array(
+    [
+        [30.8, 20.8, -2.31, -34.03],
+        [23.6, 15.0, -3.07, -32.44],
+        [22.0, 5.6, -3.78, -14.28],
+        [16.5, 0.0, -5.19, 0.0],
+        [17.5, -6.5, -4.59, 20.37],
+        [18.0, -13.0, -3.86, 35.83],
+        [18.5, -21.0, -3.06, 48.62],
+        [10.0, -21.0, -3.69, 64.53],
+        [5.5, -18.8, -4.38, 73.69],
+        [4.5, -13.0, -6.22, 70.9],
+        [3.5, -6.5, -11.48, 61.69],
+        [2.0, -3.0, -22.58, 56.31],
+    ]
+)
+TAB2_POINTS.setflags(write=False)
+
+
+def _heights(mount_height: float, target_height: float) -> float:
+    for name, v in (("mount_height", mount_height), ("target_height", target_height)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
+            raise ValueError(f"{name}: must be a finite number of metres, got {v!r}")
+    if mount_height <= 0:
+        raise ValueError(f"mount_height: the rotation centre must be above the ground, got {mount_height} m")
+    if target_height < 0:
+        raise ValueError(f"target_height: the aim point cannot be below the ground, got {target_height} m")
+    return float(mount_height) - float(target_height)
+
+
+def line_of_sight(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0,
+                  target_height: float = 1.5) -> NDArray[np.float64]:
+    """Unit line of sight from P to the target, in the base frame.
+
+    Parameters
+    ----------
+    x, y : array_like, shape (...), m
+        Target position on the ground map (X forward, Y left).
+    mount_height, target_height : float, m
+
+    Returns
+    -------
+    los : ndarray, shape (..., 3)
+        ``(X, -Y, mount_height - target_height)`` normalised.
+
+    Raises
+    ------
+    UnreachableError
+        If the target is at the rotation centre (no direction).
+    """
+    dz = _heights(mount_height, target_height)
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError("x, y: target coordinates must be finite")
+    x, y = np.broadcast_arrays(x, y)
+    v = np.stack([x, -y, np.full(x.shape, dz)], axis=-1)
+    big = np.max(np.abs(v), axis=-1)
+    if np.any(big == 0.0):
+        raise UnreachableError("target: the aim point coincides with the rotation centre P; no direction to aim")
+    v = v / big[..., None]  # scale first: the norm of a far target must not overflow
+    return v / np.linalg.norm(v, axis=-1)[..., None]
+
+
+def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_height: float = 1.5,
+               roll: ArrayLike = 0.01) -> NDArray[np.float64]:
+    """Euler angles that point the barrel (platform ``u`` axis) at a ground target.
+
+    ``u = R e_x = (cos yaw cos pitch, sin yaw cos pitch, -sin pitch)`` must equal
+    the line of sight ``(X, -Y, dz) / n``, so ``pitch = -atan(dz / rho)`` and
+    ``yaw = -atan2(Y, X)`` with ``rho = hypot(X, Y)``; roll about the barrel is
+    free (§9.2; the paper uses 0.01 rad).
+
+    Parameters
+    ----------
+    x, y : array_like, shape (...), m
+    mount_height, target_height : float, m
+    roll : float or array_like, shape (...), rad
+
+    Returns
+    -------
+    q : ndarray, shape (..., 3), rad
+        ``[roll, pitch, yaw]``.
+    """
+    los = line_of_sight(x, y, mount_height=mount_height, target_height=target_height)
+    rho = np.hypot(los[..., 0], los[..., 1])
+    if np.any(rho <= GIMBAL_LOCK):  # (nearly) vertical: yaw is not determined
+        raise UnreachableError(
+            "target: straight below (or above) the mount, pitch = +-90 deg is the Euler-angle singularity; "
+            "yaw is undefined there"
+        )
+    try:
+        roll = np.asarray(roll, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"roll: expected a number or an array of numbers (rad), got {roll!r}") from exc
+    if not np.all(np.isfinite(roll)):
+        raise ValueError("roll: must be finite")
+    pitch = np.arctan2(-los[..., 2], rho)
+    yaw = np.arctan2(los[..., 1], los[..., 0])
+    try:
+        roll = np.broadcast_to(roll, pitch.shape)
+    except ValueError:
+        raise ValueError(f"roll: shape {roll.shape} does not match the targets' shape {pitch.shape}") from None
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def pointing_error(q: ArrayLike, los: ArrayLike) -> NDArray[np.float64]:
+    """Angle between the barrel axis ``R(q) e_x`` and the line of sight, rad.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 3), rad
+    los : array_like, shape (..., 3)
+        Line of sight (need not be normalised).
+
+    Returns
+    -------
+    err : ndarray, shape (...), rad, in ``[0, pi]``
+    """
+    u = rotation_unchecked(as_vectors(q, "q"))[..., :, 0]
+    los = as_vectors(los, "los")
+    if np.any(np.linalg.norm(los, axis=-1) == 0.0):
+        raise ValueError("los: a zero line of sight has no direction")
+    c = np.cross(u, los)
+    return np.arctan2(np.linalg.norm(c, axis=-1), np.sum(u * los, axis=-1))
