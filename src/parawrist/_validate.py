@@ -86,7 +86,7 @@ def freeze(*arrays: NDArray[Any]) -> None:
         a.setflags(write=False)
 
 
-class MetricsRecord(dict):  # type: ignore[type-arg]
+class MetricsRecord(dict[str, Any]):
     """Base of the frozen metrics dataclasses: fields as attributes and a read-only dict view.
 
     A subclass is a ``@dataclass(frozen=True, eq=False)``; its instance is also a read-only

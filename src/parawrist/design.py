@@ -160,7 +160,7 @@ class Design:
             )
 
     @classmethod
-    def preset(cls, name: str, **overrides) -> "Design":
+    def preset(cls, name: str, **overrides) -> Design:
         """One of the paper's designs: ``"paper-initial"``, ``"paper-optimized"``, ``"paper-fk-example"``.
 
         ``overrides`` replace any field (e.g. ``gravity=(0, 0, 9.81)`` for an inverted mount).
@@ -177,7 +177,7 @@ class Design:
         """Names accepted by :meth:`preset`."""
         return sorted(_PRESETS)
 
-    def replace(self, **fields) -> "Design":
+    def replace(self, **fields) -> Design:
         """A validated copy with some fields changed.
 
         Unless ``name`` is given, the copy of a named design is called ``"<name> (modified)"``

@@ -18,10 +18,18 @@ import math
 
 import numpy as np
 
-from .jit import njit
+from .jit import njit, njit_inline
 from .layout import (
-    COS_BETA_BASE, COS_BETA_PLATFORM, CYL_LENGTH, CYL_RADIUS, D_MAX, D_MIN, MAST_RADIUS, PIS_LENGTH,
-    PIS_RADIUS, geometry,
+    COS_BETA_BASE,
+    COS_BETA_PLATFORM,
+    CYL_LENGTH,
+    CYL_RADIUS,
+    D_MAX,
+    D_MIN,
+    MAST_RADIUS,
+    PIS_LENGTH,
+    PIS_RADIUS,
+    geometry,
 )
 from .so3 import euler_to_matrix
 
@@ -38,7 +46,7 @@ def new_pose_work():
     return np.zeros((POSE_WORK_ROWS, 3))
 
 
-@njit
+@njit_inline
 def segment_distance(P, Q, R, S):
     """Exact closest distance between segments [P, Q] and [R, S] ((3,) arrays each).
 

@@ -178,7 +178,7 @@ def fk_one_checked(legs, guess, geom, opt, q):
 
     Writes the angles into ``q`` (3,) and returns ``(status, iterations, residual)``: status 0
     converged, 1 not converged, -1 input for the checked path (a guess beyond ``MAX_GUESS``
-    or non-finite, non-positive or non-finite legs).
+    or non-finite, non-positive or non-finite legs; nothing written).
     """
     for i in range(3):
         if not (legs[i] > 0.0 and legs[i] < np.inf and abs(guess[i]) <= MAX_GUESS):

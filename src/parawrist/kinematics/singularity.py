@@ -29,7 +29,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import as_vectors, freeze
@@ -600,7 +599,7 @@ def _ray_crossing(design: Design, pitch, theta, rho, D0, near_zero):
 
 def singular_curve(
     design: Design,
-    pitch,
+    pitch: ArrayLike,
     *,
     radius: float = 1.2,
     n_directions: int = 180,

@@ -64,7 +64,7 @@ class EulerGrid:
 
     @classmethod
     def make(cls, step: float, *, roll_max: float = math.pi, pitch_max: float = math.pi / 2,
-             yaw_max: float = math.pi) -> "EulerGrid":
+             yaw_max: float = math.pi) -> EulerGrid:
         """Grid over ``[-roll_max, roll_max] x [-pitch_max, pitch_max] x [-yaw_max, yaw_max]`` (rad)."""
         if not (np.isfinite(step) and 0.0 < step <= math.radians(30)):
             raise ValueError(f"step: must lie in (0, 30 deg], got {step!r} rad")
@@ -140,7 +140,7 @@ class WorkspaceMap:
         (``u = (cos yaw cos pitch, sin yaw cos pitch, -sin pitch)``), so the
         pointing workspace is the workspace projected along roll.
         """
-        return self.reachable.any(axis=0)
+        return np.asarray(self.reachable.any(axis=0))
 
     @property
     def pointing_coverage(self) -> float:
@@ -311,6 +311,6 @@ def angle_ranges(design: Design, *, step: float = math.radians(1.0), refine_tol:
         ``{"roll": (lo, hi), "pitch": ..., "yaw": ..., "D": (D_roll, D_pitch, D_yaw)}``, rad.
     """
     lim = ranges_many([design], step=step, refine_tol=refine_tol)[0]
-    out = {k: (float(lim[i, 0]), float(lim[i, 1])) for i, k in enumerate(("roll", "pitch", "yaw"))}
+    out: dict[str, Any] = {k: (float(lim[i, 0]), float(lim[i, 1])) for i, k in enumerate(("roll", "pitch", "yaw"))}
     out["D"] = tuple(float(lim[i, 1] - lim[i, 0]) for i in range(3))
     return out

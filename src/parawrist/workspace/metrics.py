@@ -83,6 +83,11 @@ def det_grid(design: Design, grid: EulerGrid, *, workers: int | None = None) -> 
     return out
 
 
+def _along(axis: int, index: int | slice) -> tuple[int | slice, ...]:
+    """A 3-D index that takes ``index`` on ``axis`` and everything on the other two."""
+    return tuple(index if ax == axis else slice(None) for ax in range(3))
+
+
 def singular_nodes(det: NDArray[np.float64], grid: EulerGrid, rp: float, *,
                    singular_tol: float = SINGULAR_TOL) -> NDArray[np.bool_]:
     """Grid nodes on (within one step of) the singular surface ``det J = 0``.
@@ -112,19 +117,15 @@ def singular_nodes(det: NDArray[np.float64], grid: EulerGrid, rp: float, *,
         n = det.shape[ax]
         if n < 2:
             continue
-        lo = [slice(None)] * 3
-        hi = [slice(None)] * 3
-        lo[ax], hi[ax] = slice(0, n - 1), slice(1, n)
-        lo, hi = tuple(lo), tuple(hi)
+        lo = _along(ax, slice(0, n - 1))
+        hi = _along(ax, slice(1, n))
         change = pos[lo] != pos[hi]
         first = mag[lo] <= mag[hi]
         sing[lo] |= change & first
         sing[hi] |= change & ~first
         if wrap[ax]:
-            a = [slice(None)] * 3
-            z = [slice(None)] * 3
-            a[ax], z[ax] = n - 1, 0
-            a, z = tuple(a), tuple(z)
+            a = _along(ax, n - 1)
+            z = _along(ax, 0)
             change = pos[a] != pos[z]
             first = mag[a] <= mag[z]
             sing[a] |= change & first

@@ -2,8 +2,8 @@
 
 from .ann import (
     AnnFK,
-    AnnValidation,
     AnnTrainingSet,
+    AnnValidation,
     ann_training_set,
     fk_ann,
     joint_octants,

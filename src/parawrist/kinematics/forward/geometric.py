@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..._core import newton
 from ..._validate import as_legs
@@ -92,7 +93,7 @@ def _crossings(E1, Ej, uj, labels_out, chunk):
 
 
 def fk_geometric(
-    design: Design, legs, *, step: float = np.radians(1.0), options: NewtonOptions = _DEFAULT, chunk: int = 256
+    design: Design, legs: ArrayLike, *, step: float = np.radians(1.0), options: NewtonOptions = _DEFAULT, chunk: int = 256
 ) -> GeometricResult:
     """All assembly modes by the paper's circle-intersection scan (§4.1).
 

@@ -87,6 +87,7 @@ def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
     # One pose: one compiled call.  The kernel checks the numbers (and the guess bound
     # MAX_GUESS) only to decide whether it may answer; any failure falls through to the
     # checked path below, which raises the errors.  Float64 arrays skip the conversion.
+    pose: tuple[np.ndarray, np.ndarray] | None
     if (type(legs) is np.ndarray and type(guess) is np.ndarray and legs.shape == _S3 and guess.shape == _S3
             and legs.dtype is _F64 and guess.dtype is _F64):
         pose = legs, guess
@@ -96,7 +97,6 @@ def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
         q = np.empty(3)
         status, it, res = newton.fk_one_checked(pose[0], pose[1], design.packed_geometry, options.packed, q)
         if status == 0:
-            q.setflags(write=False)
             return FKResult._single(q, it, res)
     legs = as_legs(legs)
     guess = np.zeros(3) if guess is None else as_vectors(guess, "guess")
@@ -143,6 +143,9 @@ def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
         reason = "converged" + (f" ({int(fallback.sum())} by the all-modes fallback)" if fallback.any() else "")
     else:
         reason = f"{int((~conv).sum())} of {n} solves did not converge (max residual {resid.max():.3g} m)"
+    if len(shape) == 1:  # one pose: NumPy scalars, as the compiled single-pose path gives
+        return FKResult(q=q[0], converged=conv[0], iterations=iters[0], residual=resid[0], fallback=fallback[0],
+                        reason=reason)
     return FKResult(
         q=q.reshape(shape),
         converged=conv.reshape(shape[:-1]),

@@ -73,6 +73,11 @@ class FKResult:
         True where the local solve failed and the nearest of all modes was taken.
     reason : str
         A one-line summary: ``"converged"`` or what went wrong.
+
+    For one pose (``legs`` of shape (3,)) the status fields are NumPy scalars (``np.bool_``,
+    ``np.int64``, ``np.float64``): immutable, of shape ``()`` and with the array methods
+    (``.all()``, ``.max()``, ...), whichever path (compiled single solve, batch, fallback)
+    produced them.  Every array is read-only.
     """
 
     q: np.ndarray
@@ -83,29 +88,22 @@ class FKResult:
     reason: str
 
     def __post_init__(self) -> None:
-        freeze(self.q, self.converged, self.iterations, self.residual, self.fallback)
+        freeze(self.q, *(a for a in (self.converged, self.iterations, self.residual, self.fallback)
+                         if isinstance(a, np.ndarray)))
 
     @classmethod
-    def _single(cls, q: NDArray[np.float64], iterations: int, residual: float) -> "FKResult":
+    def _single(cls, q: NDArray[np.float64], iterations: int, residual: float) -> FKResult:
         """A converged single solve, built without the per-field checks (hot path of ``fk``).
 
-        The fields have the types and shapes of the batched path for one pose: ``q`` (3,) and
-        read-only 0-d arrays (``converged``, ``fallback`` bool, ``iterations`` int64,
-        ``residual`` float64).
+        The fields have the types the batched path gives one pose: ``q`` a read-only (3,) array,
+        the status fields NumPy scalars.
         """
-        it = np.array(iterations, dtype=np.int64)
-        res = np.array(residual)
-        it.setflags(write=False)
-        res.setflags(write=False)
+        q.setflags(write=False)
         self = object.__new__(cls)
-        object.__setattr__(self, "__dict__", {"q": q, "converged": _TRUE, "iterations": it,
-                                              "residual": res, "fallback": _FALSE, "reason": "converged"})
+        object.__setattr__(self, "__dict__", {"q": q, "converged": np.True_, "iterations": np.int64(iterations),
+                                              "residual": np.float64(residual), "fallback": np.False_,
+                                              "reason": "converged"})
         return self
-
-
-_TRUE = np.array(True)
-_FALSE = np.array(False)
-freeze(_TRUE, _FALSE)
 
 
 @dataclass(frozen=True)
