@@ -238,3 +238,21 @@ def test_bad_inputs_raise_value_error_naming_the_argument(design, model_offset):
         validate_ann(model_offset, n=0)
     with pytest.raises(ValueError, match="margin"):
         model_offset.in_range(good, margin=-1.0)
+
+
+def test_validation_record(model_offset):
+    import json
+
+    from parawrist.kinematics.forward.ann import AnnValidation
+
+    v = validate_ann(model_offset, n=20, seed=3)
+    assert isinstance(v, AnnValidation)
+    d = v.to_dict()
+    assert list(d) == list(v) and d == v and v["n"] == v.n == 20.0
+    assert list(d)[:6] == ["n", "perturb_rad", "centre_err_max_rad", "centre_err_rms_rad", "centre_err_max_deg",
+                           "centre_err_rms_deg"]
+    assert list(d)[-7:] == [f"newton_initial_{k}" for k in ("err_max_rad", "err_rms_rad", "iterations_mean",
+                                                            "iterations_max", "converged", "fallback", "recovered")]
+    assert json.loads(json.dumps(v)) == d
+    with pytest.raises(TypeError):
+        v["n"] = 1.0

@@ -18,6 +18,21 @@ def _same_rotation(q1, q2, tol=1e-9):
 
 
 # ---------------------------------------------------------------- local
+def test_single_pose_result_types_do_not_depend_on_the_path(optimized):
+    q = np.array([0.1, -0.2, 0.3])
+    legs = pw.ik(optimized, q)
+    fast = pw.fk(optimized, legs, q + 0.01)  # the compiled single-solve path
+    batched = pw.fk(optimized, legs, (q + 0.01).astype(np.float32))  # not float64: the checked path
+    fallback = pw.fk(optimized, legs, q + 0.2, options=pw.NewtonOptions(max_iter=1))  # the all-modes fallback
+    for r in (fast, batched, fallback):
+        assert r.q.shape == (3,) and not r.q.flags.writeable
+        assert [type(x) for x in (r.converged, r.iterations, r.residual, r.fallback)] == [
+            np.bool_, np.int64, np.float64, np.bool_]
+        assert r.converged and r.residual.shape == () and r.iterations.max() >= 1
+    assert fallback.fallback and not fast.fallback
+    np.testing.assert_allclose(batched.q, fast.q, atol=1e-9)
+
+
 def test_local_fk_after_ik(optimized, rng):
     # Away from the singular surface (where two modes meet and a guess may sit in the other's basin).
     q = _poses(rng, 2000)

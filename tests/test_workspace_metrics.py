@@ -356,3 +356,35 @@ def test_cli_out_not_writable(tmp_path):
         wcli.run(_ns(f))
     with pytest.raises(ValueError, match="--out"):
         wcli.run(_ns(f / "sub"))
+
+
+# ---------------------------------------------------------------------------- the metrics record
+WORKSPACE_KEYS = [
+    "step", "grid_nodes", "reachable_nodes", "reachable_fraction", "feasible_fraction", "haar_fraction",
+    "haar_volume", "box_volume", "pointing_coverage", "pointing_fraction",
+    "D_roll", "roll_min", "roll_max", "D_pitch", "pitch_min", "pitch_max", "D_yaw", "yaw_min", "yaw_max",
+    "D_roll_refined", "D_pitch_refined", "D_yaw_refined",
+    "dexterity_mean", "dexterity_min", "dexterity_p10", "dexterity_mean_haar",
+    "singular_distance_home", "singular_distance_mean", "singular_clear_fraction", "singular_node_fraction",
+    "clear_angle",
+]
+
+
+def test_metrics_record_is_a_frozen_read_only_mapping(metrics):
+    import dataclasses
+    import pickle
+
+    m = metrics["paper-optimized"]
+    assert isinstance(m, pw.workspace.WorkspaceMetrics)
+    assert list(m.to_dict()) == WORKSPACE_KEYS == list(m.keys()) == list(m)
+    assert m["reachable_fraction"] == m.reachable_fraction and "step" in m and len(m) == len(WORKSPACE_KEYS)
+    assert dict(m.items()) == m.to_dict() == m  # equal to the plain dict of the same items
+    assert json.loads(json.dumps(m)) == json.loads(json.dumps(m.to_dict()))
+    with pytest.raises(TypeError):
+        m["step"] = 1.0
+    with pytest.raises(TypeError):
+        m.update(step=1.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.step = 1.0  # type: ignore[misc]
+    again = pickle.loads(pickle.dumps(m))
+    assert type(again) is type(m) and again == m
