@@ -100,10 +100,16 @@ class FKResult:
         """
         q.setflags(write=False)
         self = object.__new__(cls)
-        object.__setattr__(self, "__dict__", {"q": q, "converged": np.True_, "iterations": np.int64(iterations),
+        it = _INT64[iterations] if iterations < _N_INT64 else np.int64(iterations)
+        object.__setattr__(self, "__dict__", {"q": q, "converged": np.True_, "iterations": it,
                                               "residual": np.float64(residual), "fallback": np.False_,
                                               "reason": "converged"})
         return self
+
+
+#: NumPy scalars of the usual iteration counts, made once (a fresh np.int64 costs about 7 % of a solve).
+_N_INT64 = 64
+_INT64 = tuple(np.int64(k) for k in range(_N_INT64))
 
 
 @dataclass(frozen=True)
