@@ -29,7 +29,7 @@ from ..design import Design
 from ..errors import UnreachableError
 from .feasibility import limits_vector
 
-__all__ = ["EulerGrid", "WorkspaceMap", "workspace_map", "angle_ranges", "ranges_many", "run_chunks"]
+__all__ = ["EulerGrid", "WorkspaceMap", "workspace_map", "angle_ranges", "ranges_many", "run_chunks", "thread_count"]
 
 #: Largest grid a map may hold (bool map + labels + distance work, about 6 bytes a node: 6 GB).
 MAX_NODES = 1e9
@@ -157,6 +157,14 @@ class WorkspaceMap:
 Progress = Callable[[int, int], Any]
 
 
+def thread_count(workers: int | None) -> int:
+    """``workers`` threads, default every core; ``ValueError`` below 1."""
+    w = (os.cpu_count() or 1) if workers is None else int(workers)
+    if w < 1:
+        raise ValueError(f"workers: must be >= 1, got {workers}")
+    return w
+
+
 def run_chunks(n: int, work: Callable[[int, int], None], *, workers: int, per_worker: int = 8,
                progress: Progress | None = None) -> None:
     """Split ``range(n)`` into contiguous chunks and call ``work(lo, hi)`` on each.
@@ -257,9 +265,7 @@ def workspace_map(design: Design, step: float = math.radians(2.0), *, grid: Eule
         If the home pose itself is infeasible (the workspace is empty).
     """
     grid = EulerGrid.make(step) if grid is None else grid
-    workers = os.cpu_count() or 1 if workers is None else int(workers)
-    if workers < 1:
-        raise ValueError(f"workers: must be >= 1, got {workers}")
+    workers = thread_count(workers)
     ok = _evaluate_grid(design, grid, workers, progress)
     if not ok[grid.home_index]:
         raise UnreachableError(f"design {design.name!r}: the home pose violates a condition; the workspace is empty")

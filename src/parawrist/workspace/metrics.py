@@ -31,7 +31,6 @@ step (a reported 0 means "within one step of a singularity").
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,7 +41,7 @@ from .._validate import MetricsRecord
 from ..design import Design
 from ..kinematics.jacobian import dexterity, jacobian_measures, singular_values3
 from ..tolerances import SINGULAR_DET
-from .maps import SO3_VOLUME, EulerGrid, WorkspaceMap, angle_ranges, run_chunks
+from .maps import SO3_VOLUME, EulerGrid, WorkspaceMap, angle_ranges, run_chunks, thread_count
 
 __all__ = [
     "workspace_metrics", "WorkspaceMetrics", "singular_values3", "jacobian_measures", "dexterity",
@@ -61,16 +60,9 @@ VOLUME_METRICS = ("reachable_fraction", "haar_fraction", "pointing_coverage")
 _REFINE_TOL = 1e-6
 
 
-def _workers(workers: int | None) -> int:
-    w = (os.cpu_count() or 1) if workers is None else int(workers)
-    if w < 1:
-        raise ValueError(f"workers: must be >= 1, got {workers}")
-    return w
-
-
 def det_grid(design: Design, grid: EulerGrid, *, workers: int | None = None) -> NDArray[np.float64]:
     """``det J`` (m^3) on every node of ``grid``, shape ``grid.shape`` (threads over roll slices)."""
-    workers = _workers(workers)
+    workers = thread_count(workers)
     out = np.empty(grid.shape)
     geom = design.packed_geometry
 
@@ -162,7 +154,7 @@ def singularity_distance(singular: NDArray[np.bool_], grid: EulerGrid, *,
         raise ValueError(f"singular: expected shape {grid.shape}, got {singular.shape}")
     if not singular.any():
         return np.full(singular.shape, np.inf)
-    workers = _workers(workers)
+    workers = thread_count(workers)
     sq = np.where(singular, 0.0, np.inf)
     periodic = (grid.periodic[0], False, grid.periodic[1])
     # Yaw lines first (contiguous), then pitch, then roll; each pass splits its lines among threads.
