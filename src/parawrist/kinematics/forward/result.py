@@ -3,8 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from numpy.typing import NDArray
+
+from ..._core.layout import pack_newton
+from ..._validate import freeze, integer, real_number
+from ...tolerances import LEG_TOL, SINGULAR_DET
 
 __all__ = ["FKResult", "NewtonOptions", "AssemblyModes"]
 
@@ -14,15 +20,16 @@ class NewtonOptions:
     """Settings of the Newton-Raphson solver on SO(3).
 
     tol : float, m
-        Converged when every leg-length residual is below this (default 1e-12 m,
-        about 10^4 machine epsilons of a 0.25 m leg).
+        Converged when every leg-length residual is below this (default
+        :data:`parawrist.tolerances.LEG_TOL`, 1e-12 m).
     max_iter : int
         Newton / Levenberg-Marquardt trials per solve.
     max_step : float, rad
         Largest rotation of one step; keeps a tracking solve on its own branch.
     sing_tol : float
         Below ``|det J| / rp^3 < sing_tol`` a Newton step is ill-posed and the
-        solver takes damped (Levenberg-Marquardt) steps instead.
+        solver takes damped (Levenberg-Marquardt) steps instead (default
+        :data:`parawrist.tolerances.SINGULAR_DET`, 1e-9).
     mu0 : float
         Initial damping, relative to ``rp^2``.
     fallback : bool
@@ -30,28 +37,22 @@ class NewtonOptions:
         all modes (:func:`parawrist.fk_all`).
     """
 
-    tol: float = 1e-12
+    tol: float = LEG_TOL
     max_iter: int = 50
     max_step: float = 0.5
-    sing_tol: float = 1e-9
+    sing_tol: float = SINGULAR_DET
     mu0: float = 1e-6
     fallback: bool = True
 
-    @property
-    def packed(self) -> np.ndarray:
-        """[tol, max_iter, max_step, sing_tol, mu0] for the compiled kernels (cached, read-only)."""
-        return self._packed
-
     def __post_init__(self) -> None:
         for name in ("tol", "max_step", "sing_tol", "mu0"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: must be a positive finite number, got {v!r}")
-        if not (isinstance(self.max_iter, (int, np.integer)) and self.max_iter >= 1):
-            raise ValueError(f"max_iter: must be a positive integer, got {self.max_iter!r}")
-        packed = np.array([self.tol, self.max_iter, self.max_step, self.sing_tol, self.mu0], dtype=np.float64)
-        packed.setflags(write=False)
-        object.__setattr__(self, "_packed", packed)
+            real_number(name, getattr(self, name), positive=True)
+        integer("max_iter", self.max_iter, 1)
+
+    @cached_property
+    def packed(self) -> NDArray[np.float64]:
+        """The options as the read-only pack every Newton kernel takes (``_core.layout``)."""
+        return pack_newton(self.tol, self.max_iter, self.max_step, self.sing_tol, self.mu0)
 
 
 @dataclass(frozen=True)
@@ -72,6 +73,11 @@ class FKResult:
         True where the local solve failed and the nearest of all modes was taken.
     reason : str
         A one-line summary: ``"converged"`` or what went wrong.
+
+    For one pose (``legs`` of shape (3,)) the status fields are NumPy scalars (``np.bool_``,
+    ``np.int64``, ``np.float64``): immutable, of shape ``()`` and with the array methods
+    (``.all()``, ``.max()``, ...), whichever path (compiled single solve, batch, fallback)
+    produced them.  Every array is read-only.
     """
 
     q: np.ndarray
@@ -82,20 +88,28 @@ class FKResult:
     reason: str
 
     def __post_init__(self) -> None:
-        for name in ("q", "converged", "iterations", "residual", "fallback"):
-            getattr(self, name).setflags(write=False)
+        freeze(self.q, *(a for a in (self.converged, self.iterations, self.residual, self.fallback)
+                         if isinstance(a, np.ndarray)))
 
     @classmethod
-    def _single(cls, q: np.ndarray, iterations: int, residual: float) -> "FKResult":
+    def _single(cls, q: NDArray[np.float64], iterations: int, residual: float) -> FKResult:
         """A converged single solve, built without the per-field checks (hot path of ``fk``).
 
-        ``q`` is a read-only (3,) array; the status fields are immutable scalars
-        (``converged`` and ``fallback`` NumPy booleans, ``iterations`` int, ``residual`` float).
+        The fields have the types the batched path gives one pose: ``q`` a read-only (3,) array,
+        the status fields NumPy scalars.
         """
+        q.setflags(write=False)
         self = object.__new__(cls)
-        object.__setattr__(self, "__dict__", {"q": q, "converged": np.True_, "iterations": iterations,
-                                              "residual": residual, "fallback": np.False_, "reason": "converged"})
+        it = _INT64[iterations] if iterations < _N_INT64 else np.int64(iterations)
+        object.__setattr__(self, "__dict__", {"q": q, "converged": np.True_, "iterations": it,
+                                              "residual": np.float64(residual), "fallback": np.False_,
+                                              "reason": "converged"})
         return self
+
+
+#: NumPy scalars of the usual iteration counts, made once (a fresh np.int64 costs about 7 % of a solve).
+_N_INT64 = 64
+_INT64 = tuple(np.int64(k) for k in range(_N_INT64))
 
 
 @dataclass(frozen=True)
@@ -119,6 +133,6 @@ class AssemblyModes:
     valid: np.ndarray
     residual: np.ndarray
 
-    def modes(self, k: int) -> np.ndarray:
+    def modes(self, k: int) -> NDArray[np.float64]:
         """The real modes of leg set ``k``, ``(count[k], 3)`` rad."""
         return self.q[k, : self.count[k]].copy()
