@@ -29,7 +29,7 @@ from parawrist.optimize import (
     objectives_array,
     paper_ga,
 )
-from parawrist.optimize.cli import add_parser, run
+from parawrist.cli.optimize import add_parser, run
 
 PRESETS = ("paper-initial", "paper-optimized")
 

@@ -303,7 +303,7 @@ def _ns(out, **kw):
 
 
 def test_cli_run_writes_metrics(tmp_path):
-    from parawrist.workspace import cli as wcli
+    from parawrist.cli import workspace as wcli
 
     out = tmp_path / "ws"
     r = wcli.run(_ns(out, compare=True))
@@ -323,7 +323,7 @@ def test_cli_run_writes_metrics(tmp_path):
 
 
 def test_cli_parser_and_command(tmp_path):
-    from parawrist.workspace import cli as wcli
+    from parawrist.cli import workspace as wcli
 
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="command")
@@ -341,14 +341,14 @@ def test_cli_parser_and_command(tmp_path):
     (dict(workers=0), "workers"),
 ])
 def test_cli_bad_options(tmp_path, kw, match):
-    from parawrist.workspace import cli as wcli
+    from parawrist.cli import workspace as wcli
 
     with pytest.raises(ValueError, match=match):
         wcli.run(_ns(tmp_path, **kw))
 
 
 def test_cli_out_not_writable(tmp_path):
-    from parawrist.workspace import cli as wcli
+    from parawrist.cli import workspace as wcli
 
     f = tmp_path / "a_file"
     f.write_text("x")

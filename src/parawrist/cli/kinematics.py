@@ -23,17 +23,14 @@ from ..kinematics import (
     jacobian_det,
     jacobian_euler,
 )
-from ..sentry import TAB2_POINTS, aim_angles, line_of_sight
+from ..aiming import TAB2_POINTS, aim_angles, line_of_sight
+from ..tolerances import SINGULAR_INVERSE_CONDITION
 from ._common import DEFAULT_DESIGN, add_design, add_json, finite
 
 __all__ = ["add_parsers", "cmd_ik", "cmd_fk", "cmd_jacobian", "cmd_aim", "cmd_demo"]
 
 #: Roll of the aiming pose when none is given: 0.01 rad, the paper's choice (§9.2).
 DEFAULT_AIM_ROLL = 0.01
-#: Below this inverse condition number (sigma_min / sigma_max) the Jacobian is reported
-#: singular and its condition number as null: 1e-9 is about 10^7 machine epsilons, far
-#: below any pose a controller would use.
-SINGULAR_INVERSE_CONDITION = 1e-9
 #: Pose of the demo's local-FK round trip, deg (a generic pose near home).
 DEMO_ROUNDTRIP_DEG = (5.0, -10.0, 20.0)
 
