@@ -11,3 +11,29 @@ from __future__ import annotations
 
 # --- dynamics, simulation, control and the sentry -------------------------------------------
 
+#: Rounding allowance on a leg length against the stroke (m): a state on the stroke's end, rebuilt
+#: from angles by IK or reached by the integrator, may land a few ulp (~1e-15 m) past it; 1 nm is far
+#: above that and far below any mechanical meaning.  (It was 1e-12 m for input states and 1e-9 m in
+#: the simulators; one value now.)
+STROKE_TOL = 1e-9
+#: ``control_dt / physics_dt`` counts as a whole number when within this relative distance of one:
+#: a ratio of two decimal periods (1e-3 / 2.5e-4) is off an integer by a few ulp, never by 1e-9.
+SUBSTEP_RATIO_TOL = 1e-9
+#: Below this |cos(pitch)| the Euler-rate map E(q) is singular (gimbal lock at pitch = +-90 deg); its
+#: inverse's entries reach 1e6, still far from overflow, so states up to there are accepted.
+EULER_LOCK = 1e-6
+#: Below this inverse condition number (sigma_min / sigma_max) the leg Jacobian counts as singular in
+#: inverse dynamics: the leg forces J^-T F would exceed the load by 1e9, no actuator holds that.
+JACOBIAN_SINGULAR = 1e-9
+#: The controllers' speed guard acts above this fraction of ``design.max_speed``: 30 % headroom lets
+#: the guard slow a leg before the actuator envelope (zero force at max_speed) takes its authority away.
+GUARD = 0.7
+#: ... and brakes with the full ``max_force`` from this fraction on: at max_speed the envelope leaves
+#: no driving force, so braking must be complete there.
+BRAKE_FULL = 1.0
+#: Default white-acceleration density of the sentry's target Kalman filter (m^2/s^3): a walker
+#: changing pace and direction (about 0.3 m/s^2 over a second); the value the scenario has always used.
+KALMAN_ACCEL_PSD = 0.1
+#: Rounding allowance when the sentry metrics check that a run respected the force (N) and speed
+#: (m/s) limits: the saturation clips exactly, the RK4 mean of clipped forces can exceed by an ulp.
+LIMIT_TOL = 1e-9

@@ -4,6 +4,7 @@ from .controllers import (
     CONTROLLERS,
     PID,
     ComputedTorque,
+    Controller,
     FuzzyPD,
     FuzzySMC,
     LegServo,
@@ -23,11 +24,11 @@ from .fuzzy import (
     rule_table,
     uniform_sets,
 )
-from .loop import ClosedLoopResult, closed_loop
+from .loop import closed_loop
 
 __all__ = [
-    "ClosedLoopResult", "closed_loop",
-    "CONTROLLERS", "PID", "ComputedTorque", "FuzzyPD", "FuzzySMC", "LegServo", "tuned",
+    "closed_loop",
+    "CONTROLLERS", "Controller", "PID", "ComputedTorque", "FuzzyPD", "FuzzySMC", "LegServo", "tuned",
     "FuzzySystem", "FuzzyVariable", "fis_eval1", "fis_eval2", "fuzzy_pd_system", "fuzzy_smc_system",
     "rule_table", "uniform_sets", "TAB1", "TAB3", "PD_LABELS", "SMC_LABELS",
 ]

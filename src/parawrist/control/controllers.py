@@ -2,8 +2,7 @@
 
 Every controller is a frozen value with the same interface:
 
-* ``pack(design)`` -> ``(kind, prm, fis, mp_model)`` for the compiled loop
-  (:mod:`._kernels`), and
+* ``pack(design)`` -> the compiled loop's :class:`parawrist._core.loop.Law` record, and
 * ``step(design, state, q, qd, ref, dt)`` -> ``(tau, state)`` for a Python loop
   (the same compiled step; the state is a small array, never hidden in the object).
 
@@ -30,15 +29,18 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
+from .._core import loop as _kl
+from .._core.dynamics import Bodies
+from .._core.fuzzy import FIS_WORK
 from ..design import Design
 from ..dynamics.bodies import MassModel, mass_model
-from ..dynamics.model import mass_matrix
+from ..dynamics.model import mass_matrix, plant_record
 from ..kinematics.jacobian import jacobian_euler
-from . import _kernels as ck
-from .fuzzy import fuzzy_pd_system, fuzzy_smc_system
+from .fuzzy import FuzzySystem, fuzzy_pd_system, fuzzy_smc_system
 
-__all__ = ["LegServo", "PID", "FuzzyPD", "FuzzySMC", "ComputedTorque", "tuned", "CONTROLLERS",
+__all__ = ["Controller", "LegServo", "PID", "FuzzyPD", "FuzzySMC", "ComputedTorque", "tuned", "CONTROLLERS",
            "DEFAULT_DAMPING", "NOMINAL_POSE"]
 
 #: Damping of the least-squares force map (m/rad): negligible against the Jacobian's
@@ -47,7 +49,15 @@ DEFAULT_DAMPING = 2e-3
 #: Linearisation pose for tuning (rad): mid-way along the sentry path.
 NOMINAL_POSE = (0.3, -0.07, 0.5)
 
-_NO_FIS = np.zeros(1)
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+#: Stand-ins for the Law fields a controller kind does not use (same types as the used ones).
+_NO_FIS = _readonly(np.zeros(1))
+_NO_MODEL = Bodies(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(3), np.zeros((3, 3)), np.zeros(3))
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 def _v3(x, name):
@@ -57,29 +67,53 @@ def _v3(x, name):
     return tuple(float(v) for v in a)
 
 
-class _Base:
+def _law(kind: int, damping: float, *, kp=_ZERO3, kd=_ZERO3, ki=_ZERO3, i_limit=_ZERO3, lam=_ZERO3,
+         x_scale=_ZERO3, dx_scale=_ZERO3, out_gain=_ZERO3, fis: np.ndarray = _NO_FIS,
+         model: Bodies = _NO_MODEL) -> _kl.Law:
+    """The one place a :class:`parawrist._core.loop.Law` is built."""
+    def v(x) -> np.ndarray:
+        return np.array(x, dtype=np.float64)
+
+    return _kl.Law(kind, v(kp), v(kd), v(ki), v(i_limit), v(lam), v(x_scale), v(dx_scale), v(out_gain),
+                   float(damping), fis, model)
+
+
+def _fis(system: FuzzySystem) -> np.ndarray:
+    if system.work_size > FIS_WORK:
+        raise ValueError(f"n_out: the fuzzy system needs {system.work_size} scratch entries, more than {FIS_WORK}")
+    return system.packed()
+
+
+class Controller:
+    """The interface every controller shares: ``pack``, ``init_state``, ``step`` (module docstring)."""
+
     name = "base"
     damping: float
 
-    def init_state(self) -> np.ndarray:
-        """A fresh controller state (integrator (3), saturation flag, spare), (6,)."""
-        return np.zeros(6)
+    def pack(self, design: Design) -> _kl.Law:
+        """The compiled loop's record of this controller on ``design`` (validates the gains)."""
+        raise NotImplementedError
 
-    def step(self, design: Design, state, q, qd, ref, dt: float):
-        """One control step in Python: ``ref = (q_r, qd_r, qdd_r)`` (3,) each; returns ``(tau (3,) N, state)``."""
-        kind, prm, fis, mp = self.pack(design)
+    def init_state(self) -> npt.NDArray[np.float64]:
+        """A fresh controller state: the integrator (3) and the saturation flag, (4,)."""
+        return np.zeros(_kl.STATE_SIZE)
+
+    def step(self, design: Design, state: npt.ArrayLike, q: npt.ArrayLike, qd: npt.ArrayLike,
+             ref: tuple[npt.ArrayLike, npt.ArrayLike, npt.ArrayLike], dt: float
+             ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """One control step in Python: ``ref = (q_r, qd_r, qdd_r)`` (3,) each (rad, rad/s, rad/s^2),
+        ``dt`` s; returns ``(tau (3,) N, the next state)`` (the compiled step of the closed loop)."""
         st = np.array(state, dtype=np.float64, copy=True)
         tau = np.empty(3)
-        qr, qdr, qddr = (np.ascontiguousarray(np.asarray(x, dtype=np.float64)) for x in ref)
-        ck.controller_step(kind, prm, fis, mp, design.a, design.b, design.p, st,
-                           np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64), qr, qdr, qddr,
-                           float(dt), self.damping, design.max_force, design.max_speed, tau,
-                           np.empty((ck.SCRATCH, 3)), np.empty(ck.FIS_WORK))
+        qr, qdr, qddr = (np.array(x, dtype=np.float64) for x in ref)
+        _kl.controller_step(self.pack(design), plant_record(design), st,
+                            np.array(q, dtype=np.float64), np.array(qd, dtype=np.float64), qr, qdr, qddr, float(dt),
+                            _kl.new_ctrl_work(), tau)
         return tau, st
 
 
 @dataclass(frozen=True)
-class LegServo(_Base):
+class LegServo(Controller):
     """Kinematic (leg) control for surveillance (§9): IK of the reference, one PID servo per leg.
 
     ``tau_i = kp (d_ri - d_i) + kd (d_dot_ri - d_dot_i) + ki int(d_ri - d_i)``; the
@@ -96,15 +130,16 @@ class LegServo(_Base):
     damping: float = DEFAULT_DAMPING
     name: str = field(default="kinematic", init=False)
 
-    def pack(self, design: Design):
+    def pack(self, design: Design) -> _kl.Law:
         prm = np.array([self.kp, self.kd, self.ki, self.i_limit], dtype=np.float64)
         if not np.all(np.isfinite(prm)) or np.any(prm < 0):
             raise ValueError("LegServo: gains must be finite and >= 0")
-        return ck.KINEMATIC, prm, _NO_FIS, np.zeros(22)
+        kp, kd, ki, il = ((float(x),) * 3 for x in prm)
+        return _law(_kl.KINEMATIC, self.damping, kp=kp, kd=kd, ki=ki, i_limit=il)
 
 
 @dataclass(frozen=True)
-class PID(_Base):
+class PID(Controller):
     """PID on the Euler-angle error (§9.1): ``u = Kp e + Kd e_dot + Ki int e``, diagonal gains.
 
     kp N m/rad, kd N m s/rad, ki N m/(rad s) per axis (roll, pitch, yaw); i_limit rad s.
@@ -117,13 +152,13 @@ class PID(_Base):
     damping: float = DEFAULT_DAMPING
     name: str = field(default="pid", init=False)
 
-    def pack(self, design: Design):
-        prm = np.array(_v3(self.kp, "kp") + _v3(self.kd, "kd") + _v3(self.ki, "ki") + _v3(self.i_limit, "i_limit"))
-        return ck.PID, prm, _NO_FIS, np.zeros(22)
+    def pack(self, design: Design) -> _kl.Law:
+        return _law(_kl.PID, self.damping, kp=_v3(self.kp, "kp"), kd=_v3(self.kd, "kd"), ki=_v3(self.ki, "ki"),
+                    i_limit=_v3(self.i_limit, "i_limit"))
 
 
 @dataclass(frozen=True)
-class FuzzyPD(_Base):
+class FuzzyPD(Controller):
     """Fuzzy PD (§9.2) with the rule base of Tab. 1, one per Euler angle.
 
     ``u_j = out_gain_j * FIS(clip(e_j / e_scale_j), clip(e_dot_j / de_scale_j))``;
@@ -137,20 +172,19 @@ class FuzzyPD(_Base):
     damping: float = DEFAULT_DAMPING
     name: str = field(default="fuzzy_pd", init=False)
 
-    def system(self):
-        sysm = fuzzy_pd_system(1.0, 1.0, 1.0, n_out=self.n_out)
-        assert sysm.work_size <= ck.FIS_WORK
-        return sysm
+    def system(self) -> FuzzySystem:
+        """The normalised Tab. 1 system (unit scales and gain; the controller scales around it)."""
+        return fuzzy_pd_system(1.0, 1.0, 1.0, n_out=self.n_out)
 
-    def pack(self, design: Design):
+    def pack(self, design: Design) -> _kl.Law:
         es, ds, g = _v3(self.e_scale, "e_scale"), _v3(self.de_scale, "de_scale"), _v3(self.out_gain, "out_gain")
         if min(es + ds) <= 0:
             raise ValueError("FuzzyPD: e_scale and de_scale must be positive")
-        return ck.FUZZY_PD, np.array(es + ds + g), self.system().packed(), np.zeros(22)
+        return _law(_kl.FUZZY_PD, self.damping, x_scale=es, dx_scale=ds, out_gain=g, fis=_fis(self.system()))
 
 
 @dataclass(frozen=True)
-class FuzzySMC(_Base):
+class FuzzySMC(Controller):
     """Fuzzy sliding-mode P controller (§9.3) with Tab. 3, one per Euler angle.
 
     Sliding variable ``v_j = e_dot_j + lam_j e_j`` (``lam`` 1/s), ``u_j = out_gain_j FIS(clip(v_j / v_scale_j))``;
@@ -164,20 +198,19 @@ class FuzzySMC(_Base):
     damping: float = DEFAULT_DAMPING
     name: str = field(default="fuzzy_smc", init=False)
 
-    def system(self):
-        sysm = fuzzy_smc_system(1.0, 1.0, n_out=self.n_out)
-        assert sysm.work_size <= ck.FIS_WORK
-        return sysm
+    def system(self) -> FuzzySystem:
+        """The normalised Tab. 3 system (unit scale and gain; the controller scales around it)."""
+        return fuzzy_smc_system(1.0, 1.0, n_out=self.n_out)
 
-    def pack(self, design: Design):
+    def pack(self, design: Design) -> _kl.Law:
         lam, vs, g = _v3(self.lam, "lam"), _v3(self.v_scale, "v_scale"), _v3(self.out_gain, "out_gain")
         if min(vs) <= 0 or min(lam) <= 0:
             raise ValueError("FuzzySMC: lam and v_scale must be positive")
-        return ck.FUZZY_SMC, np.array(lam + vs + g), self.system().packed(), np.zeros(22)
+        return _law(_kl.FUZZY_SMC, self.damping, lam=lam, x_scale=vs, out_gain=g, fis=_fis(self.system()))
 
 
 @dataclass(frozen=True)
-class ComputedTorque(_Base):
+class ComputedTorque(Controller):
     """Model-based control (beyond the paper): computed torque with the controller's own model.
 
     ``u = M^(q) (q_ddot_r + Kd e_dot + Kp e + Ki int e) + C^(q, q_dot) q_dot + K^(q)`` with the
@@ -194,10 +227,10 @@ class ComputedTorque(_Base):
     damping: float = DEFAULT_DAMPING
     name: str = field(default="computed_torque", init=False)
 
-    def pack(self, design: Design):
-        prm = np.array(_v3(self.kp, "kp") + _v3(self.kd, "kd") + _v3(self.ki, "ki") + _v3(self.i_limit, "i_limit"))
+    def pack(self, design: Design) -> _kl.Law:
         model = mass_model(design) if self.model is None else self.model
-        return ck.COMPUTED_TORQUE, prm, _NO_FIS, model.packed()
+        return _law(_kl.COMPUTED_TORQUE, self.damping, kp=_v3(self.kp, "kp"), kd=_v3(self.kd, "kd"),
+                    ki=_v3(self.ki, "ki"), i_limit=_v3(self.i_limit, "i_limit"), model=model.record())
 
 
 CONTROLLERS = ("kinematic", "pid", "fuzzy_pd", "fuzzy_smc", "computed_torque")
@@ -216,8 +249,8 @@ def _fis_slopes(sys2, sys1):
     return float(s_e), float(s_de), float(s_v)
 
 
-def tuned(name: str, design: Design, omega: float, *, q_nom=NOMINAL_POSE, bodies: MassModel | None = None,
-          e_scale: float = 0.3):
+def tuned(name: str, design: Design, omega: float, *, q_nom: npt.ArrayLike = NOMINAL_POSE,
+          bodies: MassModel | None = None, e_scale: float = 0.3) -> Controller:
     """A controller of family ``name`` tuned for closed-loop bandwidth ``omega`` (rad/s).
 
     Linearised plant: ``M_jj(q_nom) q_ddot_j = u_j`` per axis.  Gains:

@@ -37,31 +37,12 @@ values.  All of this is checked numerically for these two tables, not claimed
 for every rule base.
 
 For a control loop in numba code use the compiled scalar kernels
-:func:`fis_eval1` / :func:`fis_eval2` on :meth:`FuzzySystem.packed` with a scratch
+:func:`fis_eval1` / :func:`fis_eval2` (:mod:`parawrist._core.fuzzy`) on :meth:`FuzzySystem.packed` with a scratch
 array from :meth:`FuzzySystem.new_work`: one evaluation then costs
 ``O(n_active_sets * n_out)`` and allocates nothing.
 
-Packed layout (float64, 1-D; integer fields stored as floats)::
-
-    p[0]  n_in          1 or 2                  p[10] hi1
-    p[1]  n1            sets of input 1         p[11] lo2    (0 if n_in == 1)
-    p[2]  n2            sets of input 2 (or 0)  p[12] hi2    (0 if n_in == 1)
-    p[3]  n_o           output sets             p[13] offset of sets1
-    p[4]  M             output samples          p[14] offset of sets2
-    p[5]  mode          0 sampled, 1 upsampled  p[15] offset of rules
-    p[6]  in_scale1                             p[16] offset of grid
-    p[7]  in_scale2     (1 if n_in == 1)        p[17] offset of output memberships
-    p[8]  out_gain                              p[18] offset of spans
-    p[9]  lo1                                   p[19] total length
-    sets1   (n1, 3)   triangles (left, peak, right) of input 1, row-major
-    sets2   (n2, 3)   likewise for input 2 (empty if n_in == 1)
-    rules   (n1, max(n2, 1))  consequent index of each rule, row-major
-    grid    (M,)      the output universe samples
-    O       (n_o, M)  output-set memberships on the grid, row-major
-    spans   (n_o, 2)  first and last grid index where O_k > 0
-
-Scratch ``work`` (float64, at least :attr:`FuzzySystem.work_size` = ``2 n_o + n2``):
-cuts, indices of the fired sets, memberships of input 2.
+The packed layout (float64, 1-D) and the scratch are documented, with named header offsets,
+in :mod:`parawrist._core.fuzzy`.
 """
 
 from __future__ import annotations
@@ -70,11 +51,13 @@ import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
-import numba as nb
 import numpy as np
 
-_JIT = dict(cache=True, nogil=True, fastmath=False)
-_EPS = float(np.finfo(float).eps)  # skfuzzy's guard against an empty area
+from .._core import fuzzy as _fk
+from .._core.fuzzy import eval_batch, fis_eval1, fis_eval2
+
+__all__ = ["PD_LABELS", "SMC_LABELS", "TAB1", "TAB3", "FuzzySystem", "FuzzyVariable", "fis_eval1", "fis_eval2",
+           "fuzzy_pd_system", "fuzzy_smc_system", "rule_table", "uniform_sets"]
 
 # ---------------------------------------------------------------------------- rule bases
 
@@ -82,7 +65,7 @@ _EPS = float(np.finfo(float).eps)  # skfuzzy's guard against an empty area
 PD_LABELS = ("NB", "N", "Z", "P", "PB")
 
 #: Rules of the fuzzy PD, paper Tab. 1 (rows = error e, columns = its derivative de),
-#: as fixed by CONVENTIONS.md: the misprinted second row label "NB" is read as "N".
+#: as fixed by docs/conventions.md: the misprinted second row label "NB" is read as "N".
 TAB1 = (
     ("NB", "NB", "NB", "N", "Z"),
     ("NB", "NB", "N", "Z", "P"),
@@ -95,14 +78,13 @@ TAB1 = (
 SMC_LABELS = ("NB", "NM", "NS", "ZE", "PS", "PM", "PB")
 
 #: Rules of the P-fuzzy sliding-mode controller per limb, paper Tab. 3, as (v, w) pairs.
-#: The paper prints PS -> PB; CONVENTIONS.md takes it as a misprint for PS -> PS.
+#: The paper prints PS -> PB; docs/conventions.md takes it as a misprint for PS -> PS.
 TAB3 = (
     ("NB", "NB"), ("NM", "NM"), ("NS", "NS"), ("ZE", "ZE"),
     ("PS", "PS"), ("PM", "PM"), ("PB", "PB"),
 )
 
 _MODES = {"sampled": 0, "upsampled": 1}
-_HEADER = 20
 
 
 # ---------------------------------------------------------------------------- parameters
@@ -355,12 +337,15 @@ class FuzzySystem:
             spans[k] = (pos[0], pos[-1]) if len(pos) else (m, -1)
         blocks = [v1.array.ravel(), v2.array.ravel() if v2 else np.empty(0),
                   self.rule_array.ravel().astype(np.float64), self.universe, mf.ravel(), spans.ravel()]
-        offs = np.cumsum([_HEADER] + [len(b) for b in blocks])
-        head = np.zeros(_HEADER)
-        head[:13] = (self.n_inputs, n1, n2, no, m, _MODES[self.centroid],
-                     self.in_scale[0], self.in_scale[1] if v2 else 1.0, self.out_gain,
-                     v1.lo, v1.hi, v2.lo if v2 else 0.0, v2.hi if v2 else 0.0)
-        head[13:20] = offs
+        offs = np.cumsum([_fk.HEADER] + [len(b) for b in blocks])
+        head = np.zeros(_fk.HEADER)
+        head[[_fk.N_IN, _fk.N1, _fk.N2, _fk.N_OUT_SETS, _fk.N_GRID, _fk.MODE]] = (
+            self.n_inputs, n1, n2, no, m, _MODES[self.centroid])
+        head[[_fk.IN_SCALE1, _fk.IN_SCALE2, _fk.OUT_GAIN]] = (
+            self.in_scale[0], self.in_scale[1] if v2 else 1.0, self.out_gain)
+        head[[_fk.LO1, _fk.HI1, _fk.LO2, _fk.HI2]] = (v1.lo, v1.hi, v2.lo if v2 else 0.0, v2.hi if v2 else 0.0)
+        head[[_fk.OFF_SETS1, _fk.OFF_SETS2, _fk.OFF_RULES, _fk.OFF_GRID, _fk.OFF_MEMBERSHIPS, _fk.OFF_SPANS,
+              _fk.TOTAL]] = offs
         p = np.concatenate([head, *blocks])
         p.setflags(write=False)
         return p
@@ -393,7 +378,7 @@ class FuzzySystem:
                 raise ValueError("x2: this system has 1 input; x2 must be None")
             b = np.zeros_like(a)
         out = np.empty(a.shape)
-        _eval_batch(self._packed, np.ascontiguousarray(a).ravel(), np.ascontiguousarray(b).ravel(),
+        eval_batch(self._packed, np.ascontiguousarray(a).ravel(), np.ascontiguousarray(b).ravel(),
                     out.reshape(-1), self.new_work())
         return out[()]
 
@@ -524,165 +509,4 @@ def _centroid_np(x, m):
         general = (2.0 / 3.0 * dx * (y2 + 0.5 * y1)) / (y1 + y2) + x1
     moment = np.select([rect, up, down], [0.5 * (x1 + x2), 2.0 / 3.0 * dx + x1, 1.0 / 3.0 * dx + x1], general)
     area = np.select([rect, up, down], [dx * y1, 0.5 * dx * y2, 0.5 * dx * y1], 0.5 * dx * (y1 + y2))
-    return np.sum((moment * area)[keep]) / max(np.sum(area[keep]), _EPS)
-
-
-# ---------------------------------------------------------------------------- compiled kernels
-@nb.njit(**_JIT)
-def _tri(x, a, b, c):
-    """Exact triangle membership, ``skfuzzy.trimf`` arithmetic."""
-    if x == b:
-        return 1.0
-    if a < x and x < b:
-        return (x - a) / (b - a)
-    if b < x and x < c:
-        return (c - x) / (c - b)
-    return 0.0
-
-
-@nb.njit(**_JIT)
-def _piece(x1, x2, y1, y2):
-    """(moment * area, area) of one segment: ``skfuzzy.defuzzify.centroid``'s cases."""
-    if (y1 == y2 and y2 == 0.0) or x1 == x2:
-        return 0.0, 0.0
-    if y1 == y2:
-        moment = 0.5 * (x1 + x2)
-        area = (x2 - x1) * y1
-    elif y1 == 0.0 and y2 != 0.0:
-        moment = 2.0 / 3.0 * (x2 - x1) + x1
-        area = 0.5 * (x2 - x1) * y2
-    elif y2 == 0.0 and y1 != 0.0:
-        moment = 1.0 / 3.0 * (x2 - x1) + x1
-        area = 0.5 * (x2 - x1) * y1
-    else:
-        moment = (2.0 / 3.0 * (x2 - x1) * (y2 + 0.5 * y1)) / (y1 + y2) + x1
-        area = 0.5 * (x2 - x1) * (y1 + y2)
-    return moment * area, area
-
-
-@nb.njit(**_JIT)
-def _agg_at(p, work, na, no, om, mm, m):
-    """Aggregated membership ``max_k min(c_k, O_k[m])`` over the ``na`` fired sets."""
-    a = 0.0
-    for q in range(na):
-        k = int(work[no + q])
-        v = min(work[k], p[om + k * mm + m])
-        if v > a:
-            a = v
-    return a
-
-
-@nb.njit(**_JIT)
-def fis_eval2(p, x1, x2, work):
-    """Crisp output of the packed system ``p`` at inputs ``(x1, x2)`` (physical units).
-
-    p : (L,) float64 from :meth:`FuzzySystem.packed`; work : float64 scratch of at
-    least :attr:`FuzzySystem.work_size`.  For a 1-input system ``x2`` is ignored.
-    Assumes finite or infinite input (NaN gives an unspecified result); allocates nothing.
-    """
-    n_in = int(p[0])
-    n1 = int(p[1])
-    n2 = int(p[2])
-    no = int(p[3])
-    mm = int(p[4])
-    s1 = int(p[13])
-    s2 = int(p[14])
-    ru = int(p[15])
-    gr = int(p[16])
-    om = int(p[17])
-    sp = int(p[18])
-    for k in range(no):
-        work[k] = 0.0
-    # 1-4: scale, clip, fuzzify, fire, cut
-    u1 = min(max(x1 / p[6], p[9]), p[10])
-    if n_in == 1:
-        for i in range(n1):
-            w = _tri(u1, p[s1 + 3 * i], p[s1 + 3 * i + 1], p[s1 + 3 * i + 2])
-            k = int(p[ru + i])
-            if w > work[k]:
-                work[k] = w
-    else:
-        u2 = min(max(x2 / p[7], p[11]), p[12])
-        mu2 = 2 * no
-        for j in range(n2):
-            work[mu2 + j] = _tri(u2, p[s2 + 3 * j], p[s2 + 3 * j + 1], p[s2 + 3 * j + 2])
-        for i in range(n1):
-            m1 = _tri(u1, p[s1 + 3 * i], p[s1 + 3 * i + 1], p[s1 + 3 * i + 2])
-            if m1 == 0.0:
-                continue
-            for j in range(n2):
-                w = min(m1, work[mu2 + j])
-                k = int(p[ru + i * n2 + j])
-                if w > work[k]:
-                    work[k] = w
-    # fired sets and the grid range where the aggregate can be positive
-    na = 0
-    lo_m = mm
-    hi_m = -1
-    for k in range(no):
-        if work[k] > 0.0:
-            work[no + na] = k
-            na += 1
-            lo_m = min(lo_m, int(p[sp + 2 * k]))
-            hi_m = max(hi_m, int(p[sp + 2 * k + 1]))
-    if na == 0:
-        return 0.0
-    i0 = max(lo_m - 1, 0)
-    i1 = min(hi_m + 1, mm - 1)
-    # 5-6: aggregate and take the centroid segment by segment
-    sm = 0.0
-    sa = 0.0
-    ya = _agg_at(p, work, na, no, om, mm, i0)
-    upsample = p[5] != 0.0
-    for i in range(i0, i1):
-        xa = p[gr + i]
-        xb = p[gr + i + 1]
-        yb = _agg_at(p, work, na, no, om, mm, i + 1)
-        cur = xa
-        ycur = ya
-        if upsample:
-            # skfuzzy.control inserts where each sampled set crosses its cut level
-            while True:
-                t_best = xb
-                for q in range(na):
-                    k = int(work[no + q])
-                    c = work[k]
-                    f0 = p[om + k * mm + i]
-                    f1 = p[om + k * mm + i + 1]
-                    if (f0 >= c) != (f1 >= c):
-                        t = xa + (c - f0) * (xb - xa) / (f1 - f0)
-                        if t > cur and t < t_best:
-                            t_best = t
-                if t_best >= xb:
-                    break
-                yt = 0.0
-                for q in range(na):
-                    k = int(work[no + q])
-                    f0 = p[om + k * mm + i]
-                    f1 = p[om + k * mm + i + 1]
-                    v = min(work[k], (f1 - f0) / (xb - xa) * (t_best - xa) + f0)
-                    if v > yt:
-                        yt = v
-                dm, da = _piece(cur, t_best, ycur, yt)
-                sm += dm
-                sa += da
-                cur = t_best
-                ycur = yt
-        dm, da = _piece(cur, xb, ycur, yb)
-        sm += dm
-        sa += da
-        ya = yb
-    # 7: output gain
-    return p[8] * (sm / max(sa, 2.220446049250313e-16))
-
-
-@nb.njit(**_JIT)
-def fis_eval1(p, x, work):
-    """Crisp output of the packed 1-input system ``p`` at ``x`` (see :func:`fis_eval2`)."""
-    return fis_eval2(p, x, 0.0, work)
-
-
-@nb.njit(**_JIT)
-def _eval_batch(p, x1, x2, out, work):
-    for n in range(x1.shape[0]):
-        out[n] = fis_eval2(p, x1[n], x2[n], work)
+    return np.sum((moment * area)[keep]) / max(np.sum(area[keep]), _fk.CENTROID_EPS)

@@ -1,6 +1,6 @@
 """Mass model of the wrist: platform + payload and, per leg, a cylinder and a piston tube.
 
-From the design's dimensions (``CONVENTIONS.md``): hollow aluminium tubes (the
+From the design's dimensions (``docs/conventions.md``): hollow aluminium tubes (the
 paper's §7: cylinder 1.3/1.5 cm radii, piston 1.0/1.25 cm, both 16.866 cm
 long), an aluminium platform disc of radius ``rp`` and thickness 1 cm centred
 at P, and a payload point mass.  Legs do not spin about their own axis, so the
@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .._core.dynamics import Bodies
 from ..design import Design
 
 __all__ = ["Tube", "MassModel", "mass_model", "tube"]
@@ -97,20 +98,16 @@ class MassModel:
         return replace(self, cylinder=st(self.cylinder), piston=st(self.piston),
                        platform_mass=self.platform_mass * mass, platform_inertia=I)
 
-    def packed(self) -> np.ndarray:
-        """Parameters for the compiled kernels (internal layout), float64 (19,).
-
-        [m1, It1, l1, m2, It2, lp2, mP, cP(3), IP(9 row-major)] then gravity (3) -> (22,).
-        """
-        return np.array([
-            self.cylinder.mass, self.cylinder.inertia_transverse, self.cylinder_com,
-            self.piston.mass, self.piston.inertia_transverse, self.piston_com_from_b,
-            self.platform_mass, *self.platform_com, *np.ravel(self.platform_inertia), *self.gravity,
-        ])
+    def record(self) -> Bodies:
+        """The mass parameters as the compiled kernels' typed record (:class:`parawrist._core.dynamics.Bodies`)."""
+        return Bodies(float(self.cylinder.mass), float(self.cylinder.inertia_transverse), float(self.cylinder_com),
+                      float(self.piston.mass), float(self.piston.inertia_transverse), float(self.piston_com_from_b),
+                      float(self.platform_mass), np.array(self.platform_com, dtype=np.float64),
+                      np.array(self.platform_inertia, dtype=np.float64), np.array(self.gravity, dtype=np.float64))
 
 
 def mass_model(design: Design) -> MassModel:
-    """The default bodies of a design (``CONVENTIONS.md``).
+    """The default bodies of a design (``docs/conventions.md``).
 
     Parameters
     ----------

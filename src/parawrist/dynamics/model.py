@@ -40,28 +40,34 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._core import dynamics as _kd
 from .._validate import as_vectors
 from ..design import Design
 from ..errors import SingularPoseError, UnreachableError
 from ..kinematics.inverse import ik, leg_geometry
 from ..rotations import euler_rate_matrix_dot
-from . import _kernels
+from ..tolerances import EULER_LOCK, JACOBIAN_SINGULAR, STROKE_TOL
 from .bodies import MassModel, mass_model
 
 __all__ = [
-    "DynamicsTerms", "LegWrenches", "check_state", "mass_matrix", "coriolis_matrix", "gravity_vector",
+    "plant_record", "DynamicsTerms", "LegWrenches", "check_state", "mass_matrix", "coriolis_matrix", "gravity_vector",
     "euler_lagrange", "inverse_dynamics", "inverse_dynamics_wrenches", "forward_dynamics",
     "forward_dynamics_simplified", "omega_dynamics", "kinetic_energy", "potential_energy",
 ]
 
-#: Below this |cos(pitch)| the Euler-rate map E(q) is singular (gimbal lock at pitch = +-90 deg).
-EULER_LOCK = 1e-6
-#: Below this inverse condition number the leg Jacobian is treated as singular (no force solution).
-JACOBIAN_SINGULAR = 1e-9
 
 
 def _bodies(design: Design, bodies: MassModel | None) -> MassModel:
     return mass_model(design) if bodies is None else bodies
+
+
+def plant_record(design: Design, bodies: MassModel | None = None, *, limits: bool = True) -> _kd.Plant:
+    """The compiled kernels' record of a plant: the design's geometry, ``bodies`` (default
+    :func:`mass_model`), the actuator envelope (applied when ``limits``) and the stroke."""
+    geo = _kd.Geometry(np.array(design.a, dtype=np.float64), np.array(design.b, dtype=np.float64),
+                       np.array(design.p, dtype=np.float64))
+    return _kd.Plant(geo, _bodies(design, bodies).record(), float(design.max_force), float(design.max_speed),
+                     bool(limits), float(design.stroke[0]), float(design.stroke[1]))
 
 
 def check_state(design: Design, q, qd=None, *, stroke: bool = True, **more):
@@ -75,7 +81,7 @@ def check_state(design: Design, q, qd=None, *, stroke: bool = True, **more):
     ValueError
         Non-finite or wrongly shaped input.
     SingularPoseError
-        ``|cos(pitch)| < 1e-6`` (the Euler-angle coordinates break down).
+        ``|cos(pitch)| < EULER_LOCK`` (1e-6) (the Euler-angle coordinates break down).
     UnreachableError
         A leg outside ``design.stroke`` (when ``stroke`` is True).
     """
@@ -85,7 +91,7 @@ def check_state(design: Design, q, qd=None, *, stroke: bool = True, **more):
     if stroke:
         d = ik(design, q)
         lo, hi = design.stroke
-        bad = (d < lo - 1e-12) | (d > hi + 1e-12)
+        bad = (d < lo - STROKE_TOL) | (d > hi + STROKE_TOL)
         if np.any(bad):
             k = np.argwhere(bad)[0]
             raise UnreachableError(
@@ -244,7 +250,8 @@ def omega_dynamics(design: Design, q, qd, *, bodies: MassModel | None = None):
     qf, qdf = (np.ascontiguousarray(x.reshape(-1, 3)) for x in (q, qd))
     n = qf.shape[0]
     M, h, J = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
-    _kernels.omega_terms_batch(qf, qdf, design.a, design.b, design.p, bm.packed(), M, h, J)
+    plant = plant_record(design, bm, limits=False)
+    _kd.omega_terms_batch(plant.geo, plant.bodies, qf, qdf, M, h, J)
     return M.reshape(shp + (3, 3)), h.reshape(shp + (3,)), J.reshape(shp + (3, 3))
 
 
@@ -424,15 +431,7 @@ def forward_dynamics(design: Design, q, qd, tau, *, bodies: MassModel | None = N
     shp = q.shape
     qf, qdf, tf = (np.ascontiguousarray(x.reshape(-1, 3)) for x in (q, qd, tau))
     out = np.empty_like(qf)
-    if limits:
-        ta = np.empty(3)
-        W = np.empty((34, 3))
-        mp = bm.packed()
-        for k in range(qf.shape[0]):
-            _kernels.qdd_full(qf[k], qdf[k], tf[k], design.a, design.b, design.p, mp, design.max_force,
-                              design.max_speed, True, out[k], ta, W)
-    else:
-        _kernels.qdd_batch(qf, qdf, tf, design.a, design.b, design.p, bm.packed(), out)
+    _kd.accelerations_batch(plant_record(design, bm, limits=limits), qf, qdf, tf, out)
     return out.reshape(shp)
 
 

@@ -1,4 +1,4 @@
-"""The intruder's path of Tab. 2: straight segments walked at constant speed (``CONVENTIONS.md``)."""
+"""The intruder's path of Tab. 2: straight segments walked at constant speed (``docs/conventions.md``)."""
 
 from __future__ import annotations
 

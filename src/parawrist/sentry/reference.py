@@ -23,10 +23,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
+from .._core.loop import jq_and_legs, new_ctrl_work
 from ..design import Design
+from ..dynamics.model import plant_record
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
+from ..tolerances import KALMAN_ACCEL_PSD
 from ..workspace.feasibility import feasible
 from .aiming import aim_angles
 from .path import IntruderPath
@@ -63,7 +67,8 @@ class KalmanTrack:
     covariance: np.ndarray
 
 
-def kalman_track(fix_t, fix_xy, t, *, sigma: float = 0.2, accel_psd: float = 0.5, lead: float = 0.0) -> KalmanTrack:
+def kalman_track(fix_t: npt.ArrayLike, fix_xy: npt.ArrayLike, t: npt.ArrayLike, *, sigma: float = 0.2,
+                 accel_psd: float = KALMAN_ACCEL_PSD, lead: float = 0.0) -> KalmanTrack:
     """Constant-velocity Kalman filter of target fixes, evaluated (predicted) at times ``t``.
 
     State ``(X, Y, Vx, Vy)``; white-acceleration process noise of spectral density
@@ -207,10 +212,9 @@ def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: 
     v = np.zeros(3)
     guard = design is not None and leg_speed_max is not None
     if guard:
-        from ..control._kernels import _jq_and_legs
-
-        Jq, dl, dd, RE = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty((9, 3))
-        a_, b_, p_ = design.a, design.b, design.p
+        geo = plant_record(design).geo
+        cw = new_ctrl_work()
+        Jq, dl, dd = np.empty((3, 3)), np.empty(3), np.empty(3)
     for k in range(1, n):
         err = q_target[k] - q[k - 1]
         vt = tgt_rate[k]
@@ -218,7 +222,7 @@ def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: 
         vdes = vt + np.sign(err) * np.minimum(gain * np.abs(err), np.sqrt(2.0 * amax * np.abs(err)))
         vdes = np.clip(vdes, -rmax, rmax)
         if guard:
-            _jq_and_legs(q[k - 1], vdes, a_, b_, p_, Jq, dl, dd, RE)
+            jq_and_legs(geo, q[k - 1], vdes, cw, Jq, dl, dd)
             top = np.abs(dd).max()
             if top > leg_speed_max:
                 vdes = vdes * (leg_speed_max / top)

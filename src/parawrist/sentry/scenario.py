@@ -1,4 +1,4 @@
-"""The sentry scenario (paper §9.2, ``CONVENTIONS.md``): aim at an intruder walking the Tab. 2 path.
+"""The sentry scenario (paper §9.2, ``docs/conventions.md``): aim at an intruder walking the Tab. 2 path.
 
 The device is ``paper-optimized`` with the default bodies, hanging inverted
 (gravity +z in the base frame) with P at 3 m; it aims at a point 1.5 m above
@@ -12,24 +12,27 @@ filter), and plant masses and inertias off the controller's model
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
-from ..control.controllers import CONTROLLERS, tuned
+from ..control.controllers import CONTROLLERS, Controller, tuned
 from ..control.loop import closed_loop
 from ..design import Design
 from ..dynamics.bodies import mass_model
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
 from ..sim.integrate import control_substeps
+from ..tolerances import KALMAN_ACCEL_PSD, LIMIT_TOL
 from ..workspace.metrics import jacobian_measures
 from .aiming import line_of_sight, pointing_error
 from .path import tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes
 
-__all__ = ["KalmanOptions", "Scenario", "ScenarioRun", "run_scenario", "scenario_metrics", "sentry_design", "FOV_HALF_ANGLE",
-           "DEFAULT_BANDWIDTH"]
+__all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_scenario", "scenario_metrics",
+           "sentry_design", "FOV_HALF_ANGLE", "DEFAULT_BANDWIDTH"]
 
 #: Half field of view of a 30x zoom camera, rad (+-1.1 deg).
 FOV_HALF_ANGLE = math.radians(1.1)
@@ -55,7 +58,7 @@ class KalmanOptions:
     noise), white-acceleration density ``accel_psd`` (m^2/s^3) and prediction ``lead`` (s)."""
 
     sigma: float | None = None
-    accel_psd: float = 0.1
+    accel_psd: float = KALMAN_ACCEL_PSD
     lead: float = 0.0
 
     def __post_init__(self) -> None:
@@ -115,32 +118,92 @@ class Scenario:
             raise ValueError(f"mass_error: must lie in (-0.9, 10), got {self.mass_error!r}")
         control_substeps(self.control_dt, self.physics_dt)
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
+        """The scenario's fields as plain JSON values (tuples as lists)."""
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioMetrics(dict):
+    """The metrics of one run (:func:`scenario_metrics`), frozen.
+
+    Serialises with :meth:`to_dict` to the JSON keys of the field names (in this order) and reads
+    like a read-only mapping (``m["rms_pointing_error_mrad"]``, ``keys()``, ``items()``, ``get``,
+    ``in``): it is a ``dict`` whose mutators raise ``TypeError``, so JSON writers take it as is.
+    ``None`` means "not defined for this run" (e.g. no acquisition).
+    """
+
+    acquisition_time_s: float | None
+    rms_pointing_error_deg: float | None
+    rms_pointing_error_mrad: float | None
+    max_pointing_error_deg: float | None
+    rms_error_at_turns_mrad: float | None
+    max_error_at_turns_deg: float | None
+    fov_fraction: float
+    fov_fraction_after_acquisition: float
+    peak_leg_force_N: float
+    peak_command_N: float
+    peak_leg_speed_m_s: float
+    saturated_fraction: float
+    force_limit_respected: bool
+    speed_limit_respected: bool
+    worst_condition_number: float | None
+    worst_condition_number_after_acquisition: float | None
+    rms_euler_error_deg: tuple[float, float, float]
+    rms_leg_error_mm: tuple[float, float, float]
+    duration_s: float
+    status: str = "ok"
+
+    def __post_init__(self) -> None:
+        dict.update(self, self.to_dict())
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain dict, JSON-ready (the two per-axis tuples as lists)."""
+        return {f.name: (list(v) if isinstance(v, tuple) else v) for f in fields(self) for v in [getattr(self, f.name)]}
+
+    def __eq__(self, other: object) -> bool:
+        return dict.__eq__(self, other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __reduce__(self):
+        return type(self), tuple(getattr(self, f.name) for f in fields(self))
+
+    def _read_only(self, *args, **kwargs):
+        raise TypeError("ScenarioMetrics is read-only")
+
+    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = __ior__ = _read_only
 
 
 @dataclass(frozen=True)
 class ScenarioRun:
-    """One controller on one scenario, sampled at the control rate (SI units).
+    """One controller on one scenario, sampled at the control instants of the reference (SI units).
 
-    t (n,) ; q, qd (n, 3) ; cmd, tau (n, 3) commanded / mean applied leg forces (N) ;
-    legs (n, 3) m ; leg_speed (n, 3) m/s ; saturated (n,) ; reference : AimReference ;
-    pointing_error (n,) rad ; metrics : dict ; status : str
+    ``n`` samples (the reference's, fewer if the run failed): ``t`` (n,) s ; ``q``, ``qd`` (n, 3) rad,
+    rad/s, the state at each instant ; ``command`` (n, 3) N, the leg forces commanded from that instant
+    to the next ; ``tau`` (n, 3) N, the mean applied force over that period ; ``legs`` (n, 3) m ;
+    ``leg_speed`` (n, 3) m/s ; ``saturated`` (n,) ; ``reference`` : AimReference ;
+    ``pointing_error`` (n,) rad ; ``metrics`` : ScenarioMetrics ; ``status`` : ``"ok"`` or why it failed.
     """
 
     controller: str
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    cmd: np.ndarray
-    tau: np.ndarray
-    legs: np.ndarray
-    leg_speed: np.ndarray
-    saturated: np.ndarray
+    t: npt.NDArray[np.float64]
+    q: npt.NDArray[np.float64]
+    qd: npt.NDArray[np.float64]
+    command: npt.NDArray[np.float64]
+    tau: npt.NDArray[np.float64]
+    legs: npt.NDArray[np.float64]
+    leg_speed: npt.NDArray[np.float64]
+    saturated: npt.NDArray[np.bool_]
     reference: AimReference
-    pointing_error: np.ndarray
-    metrics: dict
+    pointing_error: npt.NDArray[np.float64]
+    metrics: ScenarioMetrics | None
     status: str
+
+    @property
+    def cmd(self) -> npt.NDArray[np.float64]:
+        """Read-only alias of :attr:`command` (the name before the time-response types were unified)."""
+        return self.command
 
 
 def build_reference(design: Design, scenario: Scenario) -> AimReference:
@@ -157,7 +220,7 @@ def build_reference(design: Design, scenario: Scenario) -> AimReference:
                          q0=scenario.q0)
 
 
-def run_scenario(controller, scenario: Scenario = Scenario(), *, design: Design | None = None,
+def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), *, design: Design | None = None,
                  reference: AimReference | None = None) -> ScenarioRun:
     """Simulate one controller on a scenario (compiled closed loop, full dynamics as the plant).
 
@@ -180,22 +243,19 @@ def run_scenario(controller, scenario: Scenario = Scenario(), *, design: Design 
     plant = mass_model(design).scaled(1.0 + scenario.mass_error)
     res = closed_loop(design, controller, ref.q, ref.qd, ref.qdd, q0=scenario.q0, qd0=np.zeros(3),
                       control_dt=scenario.control_dt, physics_dt=scenario.physics_dt, plant=plant)
-    q, qd, cmd, tau, legs, sat = res.q, res.qd, res.cmd, res.tau, res.legs, res.saturated
-    msg = "ok" if res.status == 0 else f"{controller.name}: {res.message}"
-    if res.status:
-        n = res.n_valid  # keep the run up to the failure: the report shows it
-        q, qd, cmd, tau, legs, sat = q[:n], qd[:n], cmd[:n], tau[:n], legs[:n], sat[:n]
+    n = res.n_periods  # the states at the reference's instants (the final state has no reference sample)
+    q, qd, legs = res.q[:n], res.qd[:n], res.legs[:n]
+    status = "ok" if res.success else res.message
+    if n < ref.t.size:  # keep the run up to the failure: the report shows it
         ref = AimReference(ref.t[:n], ref.q[:n], ref.qd[:n], ref.qdd[:n], ref.target_xy[:n], ref.aim_xy[:n])
-    n = ref.t.size
-    t = ref.t
     los = line_of_sight(ref.target_xy[:, 0], ref.target_xy[:, 1], mount_height=scenario.mount_height,
                         target_height=scenario.target_height)
     perr = pointing_error(q, los) if n else np.zeros(0)
     leg_speed = np.einsum("nij,nj->ni", jacobian_euler(design, q), qd) if n else np.zeros((0, 3))
-    run = ScenarioRun(controller.name, t, q, qd, cmd, tau, legs, leg_speed, sat, ref, perr, {}, msg)
-    metrics = scenario_metrics(design, run) if n else {"status": msg}
-    metrics["status"] = msg
-    return ScenarioRun(controller.name, t, q, qd, cmd, tau, legs, leg_speed, sat, ref, perr, metrics, msg)
+    run = ScenarioRun(controller=controller.name, t=ref.t, q=q, qd=qd, command=res.command, tau=res.tau, legs=legs,
+                      leg_speed=leg_speed, saturated=res.saturated, reference=ref, pointing_error=perr, metrics=None,
+                      status=status)
+    return replace(run, metrics=scenario_metrics(design, run, status=status))
 
 
 def _acquisition_index(e: np.ndarray, threshold: float, need: int):
@@ -208,7 +268,7 @@ def _acquisition_index(e: np.ndarray, threshold: float, need: int):
 
 
 def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_ANGLE, hold: float = 0.5,
-                     turn_window: float = 1.0) -> dict:
+                     turn_window: float = 1.0, status: str = "ok") -> ScenarioMetrics:
     """Metrics of one run (SI; angles also in degrees or mrad where the key says so).
 
     * acquisition time: the first instant at which the pointing error enters the
@@ -223,7 +283,8 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
     * conditioning: the worst Jacobian condition number met (``1 / inverse
       condition``), over the run and after acquisition;
     * the paper's plots: RMS Euler-angle errors (deg) and leg-length errors (mm)
-      against the reference.
+      against the reference;
+    * ``status``: ``"ok"`` or why the run failed (passed through).
     """
     t, e = run.t, run.pointing_error
     dt = t[1] - t[0] if t.size > 1 else 1.0
@@ -247,29 +308,30 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
     def fl(x):
         return float(x) if x is not None else None
 
-    return {
-        "acquisition_time_s": fl(t[acq]) if acq is not None else None,
-        "rms_pointing_error_deg": fl(np.degrees(np.sqrt(np.mean(ea**2)))) if ea.size else None,
-        "rms_pointing_error_mrad": fl(1e3 * np.sqrt(np.mean(ea**2))) if ea.size else None,
-        "max_pointing_error_deg": fl(np.degrees(ea.max())) if ea.size else None,
-        "rms_error_at_turns_mrad": fl(1e3 * np.sqrt(np.mean(et**2))) if et.size else None,
-        "max_error_at_turns_deg": fl(np.degrees(et.max())) if et.size else None,
-        "fov_fraction": float(inside.mean()) if e.size else 0.0,
-        "fov_fraction_after_acquisition": float(np.mean(ea < fov)) if ea.size else 0.0,
-        "peak_leg_force_N": float(np.abs(run.tau).max()) if run.tau.size else 0.0,
-        "peak_command_N": float(np.abs(run.cmd).max()) if run.cmd.size else 0.0,
-        "peak_leg_speed_m_s": float(np.abs(run.leg_speed).max()) if run.leg_speed.size else 0.0,
-        "saturated_fraction": float(run.saturated.mean()) if run.saturated.size else 0.0,
-        "force_limit_respected": bool(np.abs(run.tau).max() <= design.max_force + 1e-9) if run.tau.size else True,
-        "speed_limit_respected": bool(np.abs(run.leg_speed).max() <= design.max_speed + 1e-9)
+    return ScenarioMetrics(
+        acquisition_time_s=fl(t[acq]) if acq is not None else None,
+        rms_pointing_error_deg=fl(np.degrees(np.sqrt(np.mean(ea**2)))) if ea.size else None,
+        rms_pointing_error_mrad=fl(1e3 * np.sqrt(np.mean(ea**2))) if ea.size else None,
+        max_pointing_error_deg=fl(np.degrees(ea.max())) if ea.size else None,
+        rms_error_at_turns_mrad=fl(1e3 * np.sqrt(np.mean(et**2))) if et.size else None,
+        max_error_at_turns_deg=fl(np.degrees(et.max())) if et.size else None,
+        fov_fraction=float(inside.mean()) if e.size else 0.0,
+        fov_fraction_after_acquisition=float(np.mean(ea < fov)) if ea.size else 0.0,
+        peak_leg_force_N=float(np.abs(run.tau).max()) if run.tau.size else 0.0,
+        peak_command_N=float(np.abs(run.command).max()) if run.command.size else 0.0,
+        peak_leg_speed_m_s=float(np.abs(run.leg_speed).max()) if run.leg_speed.size else 0.0,
+        saturated_fraction=float(run.saturated.mean()) if run.saturated.size else 0.0,
+        force_limit_respected=bool(np.abs(run.tau).max() <= design.max_force + LIMIT_TOL) if run.tau.size else True,
+        speed_limit_respected=bool(np.abs(run.leg_speed).max() <= design.max_speed + LIMIT_TOL)
         if run.leg_speed.size else True,
-        "worst_condition_number": fl(1.0 / max(ic.min(), 1e-300)) if ic.size else None,
-        "worst_condition_number_after_acquisition": fl(1.0 / max(ic[start:].min(), 1e-300)) if ic[start:].size
+        worst_condition_number=fl(1.0 / max(ic.min(), 1e-300)) if ic.size else None,
+        worst_condition_number_after_acquisition=fl(1.0 / max(ic[start:].min(), 1e-300)) if ic[start:].size
         else None,
-        "rms_euler_error_deg": [float(v) for v in np.degrees(np.sqrt(np.mean(q_err**2, axis=0)))],
-        "rms_leg_error_mm": [float(v) for v in 1e3 * np.sqrt(np.mean(leg_err**2, axis=0))],
-        "duration_s": float(t[-1]) if t.size else 0.0,
-    }
+        rms_euler_error_deg=tuple(float(v) for v in np.degrees(np.sqrt(np.mean(q_err**2, axis=0)))),
+        rms_leg_error_mm=tuple(float(v) for v in 1e3 * np.sqrt(np.mean(leg_err**2, axis=0))),
+        duration_s=float(t[-1]) if t.size else 0.0,
+        status=status,
+    )
 
 
 def _path_speed(run: ScenarioRun) -> float:

@@ -13,20 +13,24 @@ force is not limited).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
 
 import numpy as np
+import numpy.typing as npt
 
+from .._core import sim as _ks
+from .._core.dynamics import accelerations, new_dyn_work, rk4_step
 from .._validate import as_vectors
 from ..design import Design
-from ..dynamics import _kernels as dk
-from ..dynamics.bodies import MassModel, mass_model
-from ..dynamics.model import check_state
-from ..errors import UnreachableError
-from ..kinematics.inverse import ik
-from . import _kernels as _sk
+from ..dynamics.bodies import MassModel
+from ..dynamics.model import check_state, plant_record
+from ..tolerances import SUBSTEP_RATIO_TOL
+from .result import TimeResponse, from_trace
 
-__all__ = ["SimResult", "simulate", "simulate_ivp", "control_substeps"]
+__all__ = ["simulate", "simulate_ivp", "control_substeps"]
+
+#: A state-feedback command: ``(t s, q (3,) rad, qd (3,) rad/s) -> tau (3,) N``.
+Control = Callable[[float, np.ndarray, np.ndarray], npt.ArrayLike]
 
 
 def control_substeps(control_dt: float, physics_dt: float) -> int:
@@ -36,49 +40,16 @@ def control_substeps(control_dt: float, physics_dt: float) -> int:
             raise ValueError(f"{name}: must be a positive number of seconds, got {v!r}")
     r = control_dt / physics_dt
     n = int(round(r))
-    if n < 1 or abs(r - n) > 1e-9 * max(1.0, r):
+    if n < 1 or abs(r - n) > SUBSTEP_RATIO_TOL * max(1.0, r):
         raise ValueError(
             f"control_dt: {control_dt} s is not a whole multiple of physics_dt {physics_dt} s (ratio {r:.9g})"
         )
     return n
 
 
-@dataclass(frozen=True)
-class SimResult:
-    """A simulated trajectory, sampled at the control rate.
-
-    Attributes
-    ----------
-    t : (n + 1,) s
-    q, qd : (n + 1, 3) rad, rad/s
-    command : (n, 3) N
-        Leg forces commanded over each control period.
-    tau : (n, 3) N
-        Mean applied (limited) forces over each period.
-    legs : (n + 1, 3) m
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    command: np.ndarray
-    tau: np.ndarray
-    legs: np.ndarray
-
-
-def _check_legs(design: Design, q: np.ndarray, t: float) -> None:
-    d = ik(design, q)
-    lo, hi = design.stroke
-    if np.any(d < lo - 1e-9) or np.any(d > hi + 1e-9):
-        i = int(np.argmax(np.maximum(lo - d, d - hi)))
-        raise UnreachableError(
-            f"simulation: leg {i + 1} reached {d[i]:.5f} m at t = {t:.4f} s, outside the stroke [{lo}, {hi}] m"
-        )
-
-
-def simulate(design: Design, q0, qd0, control, t_end: float, *, physics_dt: float = 1e-3,
-             control_dt: float = 1e-3, bodies: MassModel | None = None, limits: bool = True,
-             check_stroke: bool = True) -> SimResult:
+def simulate(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, control: Control | npt.ArrayLike | None,
+             t_end: float, *, physics_dt: float = 1e-3, control_dt: float = 1e-3, bodies: MassModel | None = None,
+             limits: bool = True, check_stroke: bool = True) -> TimeResponse:
     """Simulate the full dynamics from ``(q0, qd0)`` for ``t_end`` seconds.
 
     Parameters
@@ -90,6 +61,7 @@ def simulate(design: Design, q0, qd0, control, t_end: float, *, physics_dt: floa
         Leg-force command (N) at each control instant (held for ``control_dt``);
         an array gives one command per period; None applies no force.
     t_end : float, s
+        ``n = round(t_end / control_dt)`` control periods.
     physics_dt, control_dt : float, s
         ``control_dt`` must be a whole multiple of ``physics_dt``.
     bodies : MassModel, optional
@@ -97,11 +69,18 @@ def simulate(design: Design, q0, qd0, control, t_end: float, *, physics_dt: floa
     limits : bool
         Apply the actuator force-speed envelope.
     check_stroke : bool
-        Raise :class:`UnreachableError` if a leg leaves the stroke.
+        End the run (``success`` False) if a leg leaves the stroke.
 
     Returns
     -------
-    SimResult
+    TimeResponse
+        ``n + 1`` states, ``n`` commands; a divergence or a leg out of the stroke ends it early
+        with ``success`` False and the reason in ``message``.
+
+    Raises
+    ------
+    ValueError
+        Invalid arguments, or a ``control`` callable returning anything but 3 finite forces.
     """
     n_sub = control_substeps(control_dt, physics_dt)
     if not (math.isfinite(t_end) and t_end > 0):
@@ -109,52 +88,43 @@ def simulate(design: Design, q0, qd0, control, t_end: float, *, physics_dt: floa
     q0, qd0 = check_state(design, q0, qd0)
     if q0.shape != (3,):
         raise ValueError(f"q0: expected shape (3,), got {q0.shape}")
+    q0, qd0 = np.array(q0, dtype=np.float64), np.array(qd0, dtype=np.float64)
     n = int(round(t_end / control_dt))
-    bm = mass_model(design) if bodies is None else bodies
-    mp = bm.packed()
-    if control is None:
-        series = np.zeros((n, 3))
-    elif callable(control):
-        series = None
-    else:
-        series = as_vectors(control, "control")
-        if series.shape != (n, 3):
-            raise ValueError(f"control: expected an array of shape ({n}, 3), got {series.shape}")
-    q = np.empty((n + 1, 3))
-    qd = np.empty((n + 1, 3))
-    cmd = np.empty((n, 3))
-    tau = np.empty((n, 3))
-    t = np.arange(n + 1) * control_dt
-    if series is not None:  # the whole horizon in one compiled call
-        legs = np.empty((n + 1, 3))
-        status, k = _sk.run_series(q0, qd0, np.ascontiguousarray(series), physics_dt, n_sub, design.a, design.b,
-                                   design.p, mp, design.max_force, design.max_speed, limits, design.stroke[0],
-                                   design.stroke[1], check_stroke, q, qd, tau, legs)
-        if status == 1:
-            raise FloatingPointError(f"simulation: the state diverged at t = {t[k + 1]:.4f} s; reduce physics_dt")
-        if status == 2:
-            _check_legs(design, q[k + 1], t[k + 1])
-        return SimResult(t=t, q=q, qd=qd, command=series.copy(), tau=tau, legs=legs)
-    q[0], qd[0] = q0, qd0
+    plant = plant_record(design, bodies, limits=limits)
+    trace = _ks.new_trace(n)
+    if control is None or not callable(control):
+        if control is not None:
+            series = as_vectors(control, "control")
+            if series.shape != (n, 3):
+                raise ValueError(f"control: expected an array of shape ({n}, 3), got {series.shape}")
+            trace.command[:] = series
+        # the whole horizon in one compiled call
+        status, m = _ks.run_series(plant, q0, qd0, physics_dt, n_sub, check_stroke, trace)
+        return from_trace(trace, control_dt, status, m, "simulation", design.stroke)
+    ws = new_dyn_work()
     qc, vc = q0.copy(), qd0.copy()
-    tm = np.empty(3)
+    _ks.record_state(plant, qc, vc, 0, False, trace)
+    status, m = _ks.OK, n
     for k in range(n):
-        u = np.asarray(control(t[k], qc.copy(), vc.copy()), dtype=np.float64)
+        tk = k * control_dt
+        u = np.asarray(control(tk, qc.copy(), vc.copy()), dtype=np.float64)
         if u.shape != (3,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"control: returned {u!r} at t = {t[k]:.4f} s; expected 3 finite forces (N)")
-        cmd[k] = u
-        dk.rk4_zoh(qc, vc, np.ascontiguousarray(u), physics_dt, n_sub, design.a, design.b, design.p, mp,
-                   design.max_force, design.max_speed, limits, tm)
-        if not (np.all(np.isfinite(qc)) and np.all(np.isfinite(vc))):
-            raise FloatingPointError(f"simulation: the state diverged at t = {t[k + 1]:.4f} s; reduce physics_dt")
-        if check_stroke:
-            _check_legs(design, qc, t[k + 1])
-        q[k + 1], qd[k + 1], tau[k] = qc, vc, tm
-    return SimResult(t=t, q=q, qd=qd, command=cmd, tau=tau, legs=ik(design, q))
+            raise ValueError(f"control: returned {u!r} at t = {tk:.4f} s; expected 3 finite forces (N)")
+        trace.command[k] = u
+        trace.saturated[k] = rk4_step(plant, qc, vc, np.ascontiguousarray(u), physics_dt, n_sub, ws)
+        if not _ks.finite(qc, vc):
+            status, m = _ks.DIVERGED, k
+            break
+        trace.tau[k] = ws.tau_mean
+        if not _ks.record_state(plant, qc, vc, k + 1, check_stroke, trace):
+            status, m = _ks.LEFT_STROKE, k + 1
+            break
+    return from_trace(trace, control_dt, status, m, "simulation", design.stroke)
 
 
-def simulate_ivp(design: Design, q0, qd0, tau_fn, t_end: float, *, bodies: MassModel | None = None,
-                 rtol: float = 1e-11, atol: float = 1e-12, t_eval=None):
+def simulate_ivp(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, tau_fn: Control, t_end: float, *,
+                 bodies: MassModel | None = None, rtol: float = 1e-11, atol: float = 1e-12,
+                 t_eval: npt.ArrayLike | None = None):
     """Reference path: the same dynamics integrated by ``scipy.integrate.solve_ivp`` (DOP853).
 
     ``tau_fn(t, q, qd) -> (3,)`` N is evaluated continuously (no hold, no limits).
@@ -163,16 +133,14 @@ def simulate_ivp(design: Design, q0, qd0, tau_fn, t_end: float, *, bodies: MassM
     from scipy.integrate import solve_ivp
 
     q0, qd0 = check_state(design, q0, qd0)
-    bm = mass_model(design) if bodies is None else bodies
-    mp = bm.packed()
+    plant = plant_record(design, bodies, limits=False)
+    ws = new_dyn_work()
     out = np.empty(3)
-    ta = np.empty(3)
-    W = np.empty((34, 3))
 
     def f(t, y):
         qv, vv = y[:3].copy(), y[3:].copy()
         u = np.asarray(tau_fn(t, qv, vv), dtype=np.float64)
-        dk.qdd_full(qv, vv, u, design.a, design.b, design.p, mp, 0.0, 1.0, False, out, ta, W)
+        accelerations(plant, qv, vv, u, ws, out)
         return np.concatenate([vv, out])
 
     return solve_ivp(f, (0.0, t_end), np.concatenate([q0, qd0]), method="DOP853", rtol=rtol, atol=atol,

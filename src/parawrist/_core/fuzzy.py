@@ -1,0 +1,199 @@
+"""Compiled Mamdani inference on a packed fuzzy system (internal; the math: :mod:`parawrist.control.fuzzy`).
+
+A system is one flat float64 array (integer fields stored as floats), built by
+:meth:`parawrist.control.FuzzySystem.packed` with the header offsets named here::
+
+    p[N_IN]        1 or 2 inputs            p[HI1]             hi1
+    p[N1], p[N2]   sets of inputs 1, 2      p[LO2], p[HI2]     universe of input 2 (0 if one input)
+    p[N_OUT_SETS]  output sets              p[OFF_SETS1]       offset of sets1
+    p[N_GRID]      output samples M         p[OFF_SETS2]       offset of sets2
+    p[MODE]        0 sampled, 1 upsampled   p[OFF_RULES]       offset of rules
+    p[IN_SCALE1]   in_scale1                p[OFF_GRID]        offset of grid
+    p[IN_SCALE2]   in_scale2 (1 if 1 input) p[OFF_MEMBERSHIPS] offset of output memberships
+    p[OUT_GAIN]    out_gain                 p[OFF_SPANS]       offset of spans
+    p[LO1]         lo1                      p[TOTAL]           total length
+    sets1   (n1, 3)   triangles (left, peak, right) of input 1, row-major
+    sets2   (n2, 3)   likewise for input 2 (empty if n_in == 1)
+    rules   (n1, max(n2, 1))  consequent index of each rule, row-major
+    grid    (M,)      the output universe samples
+    O       (n_o, M)  output-set memberships on the grid, row-major
+    spans   (n_o, 2)  first and last grid index where O_k > 0
+
+Scratch ``work`` (float64, at least ``2 n_o + n2``, :attr:`FuzzySystem.work_size`): cuts, indices
+of the fired sets, memberships of input 2.
+"""
+
+from __future__ import annotations
+
+from .jit import njit
+
+N_IN, N1, N2, N_OUT_SETS, N_GRID, MODE = 0, 1, 2, 3, 4, 5
+IN_SCALE1, IN_SCALE2, OUT_GAIN, LO1, HI1, LO2, HI2 = 6, 7, 8, 9, 10, 11, 12
+OFF_SETS1, OFF_SETS2, OFF_RULES, OFF_GRID, OFF_MEMBERSHIPS, OFF_SPANS, TOTAL = 13, 14, 15, 16, 17, 18, 19
+#: Length of the header (the offsets above).
+HEADER = 20
+#: Length of the scratch array the controllers give the engine (the paper's systems need 2 * 7 = 14).
+FIS_WORK = 64
+#: skfuzzy's guard against an empty aggregated area (float64 machine epsilon).
+CENTROID_EPS = 2.220446049250313e-16
+
+
+@njit
+def _tri(x, a, b, c):
+    """Exact triangle membership, ``skfuzzy.trimf`` arithmetic."""
+    if x == b:
+        return 1.0
+    if a < x and x < b:
+        return (x - a) / (b - a)
+    if b < x and x < c:
+        return (c - x) / (c - b)
+    return 0.0
+
+
+@njit
+def _piece(x1, x2, y1, y2):
+    """(moment * area, area) of one segment: ``skfuzzy.defuzzify.centroid``'s cases."""
+    if (y1 == y2 and y2 == 0.0) or x1 == x2:
+        return 0.0, 0.0
+    if y1 == y2:
+        moment = 0.5 * (x1 + x2)
+        area = (x2 - x1) * y1
+    elif y1 == 0.0 and y2 != 0.0:
+        moment = 2.0 / 3.0 * (x2 - x1) + x1
+        area = 0.5 * (x2 - x1) * y2
+    elif y2 == 0.0 and y1 != 0.0:
+        moment = 1.0 / 3.0 * (x2 - x1) + x1
+        area = 0.5 * (x2 - x1) * y1
+    else:
+        moment = (2.0 / 3.0 * (x2 - x1) * (y2 + 0.5 * y1)) / (y1 + y2) + x1
+        area = 0.5 * (x2 - x1) * (y1 + y2)
+    return moment * area, area
+
+
+@njit
+def _agg_at(p, work, na, no, om, mm, m):
+    """Aggregated membership ``max_k min(c_k, O_k[m])`` over the ``na`` fired sets."""
+    a = 0.0
+    for q in range(na):
+        k = int(work[no + q])
+        v = min(work[k], p[om + k * mm + m])
+        if v > a:
+            a = v
+    return a
+
+
+@njit
+def fis_eval2(p, x1, x2, work):
+    """Crisp output of the packed system ``p`` at inputs ``(x1, x2)`` (physical units).
+
+    p : (L,) float64 from :meth:`FuzzySystem.packed`; work : float64 scratch of at
+    least :attr:`FuzzySystem.work_size`.  For a 1-input system ``x2`` is ignored.
+    Assumes finite or infinite input (NaN gives an unspecified result); allocates nothing.
+    """
+    n_in = int(p[N_IN])
+    n1 = int(p[N1])
+    n2 = int(p[N2])
+    no = int(p[N_OUT_SETS])
+    mm = int(p[N_GRID])
+    s1 = int(p[OFF_SETS1])
+    s2 = int(p[OFF_SETS2])
+    ru = int(p[OFF_RULES])
+    gr = int(p[OFF_GRID])
+    om = int(p[OFF_MEMBERSHIPS])
+    sp = int(p[OFF_SPANS])
+    for k in range(no):
+        work[k] = 0.0
+    # 1-4: scale, clip, fuzzify, fire, cut
+    u1 = min(max(x1 / p[IN_SCALE1], p[LO1]), p[HI1])
+    if n_in == 1:
+        for i in range(n1):
+            w = _tri(u1, p[s1 + 3 * i], p[s1 + 3 * i + 1], p[s1 + 3 * i + 2])
+            k = int(p[ru + i])
+            if w > work[k]:
+                work[k] = w
+    else:
+        u2 = min(max(x2 / p[IN_SCALE2], p[LO2]), p[HI2])
+        mu2 = 2 * no
+        for j in range(n2):
+            work[mu2 + j] = _tri(u2, p[s2 + 3 * j], p[s2 + 3 * j + 1], p[s2 + 3 * j + 2])
+        for i in range(n1):
+            m1 = _tri(u1, p[s1 + 3 * i], p[s1 + 3 * i + 1], p[s1 + 3 * i + 2])
+            if m1 == 0.0:
+                continue
+            for j in range(n2):
+                w = min(m1, work[mu2 + j])
+                k = int(p[ru + i * n2 + j])
+                if w > work[k]:
+                    work[k] = w
+    # fired sets and the grid range where the aggregate can be positive
+    na = 0
+    lo_m = mm
+    hi_m = -1
+    for k in range(no):
+        if work[k] > 0.0:
+            work[no + na] = k
+            na += 1
+            lo_m = min(lo_m, int(p[sp + 2 * k]))
+            hi_m = max(hi_m, int(p[sp + 2 * k + 1]))
+    if na == 0:
+        return 0.0
+    i0 = max(lo_m - 1, 0)
+    i1 = min(hi_m + 1, mm - 1)
+    # 5-6: aggregate and take the centroid segment by segment
+    sm = 0.0
+    sa = 0.0
+    ya = _agg_at(p, work, na, no, om, mm, i0)
+    upsample = p[MODE] != 0.0
+    for i in range(i0, i1):
+        xa = p[gr + i]
+        xb = p[gr + i + 1]
+        yb = _agg_at(p, work, na, no, om, mm, i + 1)
+        cur = xa
+        ycur = ya
+        if upsample:
+            # skfuzzy.control inserts where each sampled set crosses its cut level
+            while True:
+                t_best = xb
+                for q in range(na):
+                    k = int(work[no + q])
+                    c = work[k]
+                    f0 = p[om + k * mm + i]
+                    f1 = p[om + k * mm + i + 1]
+                    if (f0 >= c) != (f1 >= c):
+                        t = xa + (c - f0) * (xb - xa) / (f1 - f0)
+                        if t > cur and t < t_best:
+                            t_best = t
+                if t_best >= xb:
+                    break
+                yt = 0.0
+                for q in range(na):
+                    k = int(work[no + q])
+                    f0 = p[om + k * mm + i]
+                    f1 = p[om + k * mm + i + 1]
+                    v = min(work[k], (f1 - f0) / (xb - xa) * (t_best - xa) + f0)
+                    if v > yt:
+                        yt = v
+                dm, da = _piece(cur, t_best, ycur, yt)
+                sm += dm
+                sa += da
+                cur = t_best
+                ycur = yt
+        dm, da = _piece(cur, xb, ycur, yb)
+        sm += dm
+        sa += da
+        ya = yb
+    # 7: output gain
+    return p[OUT_GAIN] * (sm / max(sa, CENTROID_EPS))
+
+
+@njit
+def fis_eval1(p, x, work):
+    """Crisp output of the packed 1-input system ``p`` at ``x`` (see :func:`fis_eval2`)."""
+    return fis_eval2(p, x, 0.0, work)
+
+
+@njit
+def eval_batch(p, x1, x2, out, work):
+    """:func:`fis_eval2` at each ``(x1[n], x2[n])`` into ``out[n]``."""
+    for n in range(x1.shape[0]):
+        out[n] = fis_eval2(p, x1[n], x2[n], work)
