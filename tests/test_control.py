@@ -1,4 +1,5 @@
-"""Controllers: hold at rest, track a step, respect the limits; the Python step equals the compiled loop."""
+"""Controllers in the closed loop: hold at rest, track a step, respect the limits; the loop is its
+controller's steps on the open-loop simulator.  (Each step term by term: test_controller_steps.py.)"""
 
 import math
 
@@ -17,6 +18,7 @@ from parawrist.control import (
     tuned,
 )
 from parawrist.sentry.scenario import sentry_design
+from parawrist.sim import simulate
 
 DT = 1e-3
 POSE = np.array([0.3, -0.05, 0.5])  # well conditioned, inside the stroke
@@ -36,7 +38,7 @@ def test_holds_the_plant_at_rest(design, name):
     ctrl = tuned(name, design, 40.0)
     n = 2000
     r = closed_loop(design, ctrl, *_const(POSE, n), q0=POSE)
-    assert r.status == 0
+    assert r.success, r.message
     err = np.abs(r.q - POSE).max(axis=1)
     assert err.max() < math.radians(0.2)  # a brief sag under gravity, then held
     # the paper's fuzzy controllers have no integral action: a static error under gravity remains
@@ -51,7 +53,7 @@ def test_tracks_a_step(design, name):
     n = 1500
     target = POSE + np.radians([0.0, 2.0, 3.0])
     r = closed_loop(design, ctrl, *_const(target, n), q0=POSE)
-    assert r.status == 0
+    assert r.success, r.message
     final = np.abs(r.q[-300:] - target).max()
     assert final < math.radians(0.15 if name in ("fuzzy_pd", "fuzzy_smc") else 0.05), np.degrees(final)
     assert np.abs(r.tau).max() <= design.max_force
@@ -78,25 +80,40 @@ def test_saturation_and_anti_windup(design):
     overshoot = (r.q[:, 2] - target[2]).max()
     assert overshoot < 0.25 * math.radians(20.0)
     assert abs(r.q[-1, 2] - target[2]) < math.radians(0.01)
-    assert np.abs(r.cmd).max() <= design.max_force
+    assert np.abs(r.command).max() <= design.max_force
 
 
-def test_python_step_equals_compiled_loop(design):
-    ctrl = tuned("computed_torque", design, 30.0)
-    n = 50
-    qr, qdr, qddr = _const(POSE + 0.01, n)
+@pytest.mark.parametrize("name", ["pid", "computed_torque"])
+def test_closed_loop_is_its_steps_on_the_open_loop_plant(design, name):
+    # The loop's wiring, checked against two other paths: the Python step (fed the loop's own
+    # states, reference sample k with state k, the state carried) must give the loop's commands,
+    # and the open-loop simulator (run_series) driven by those commands must give its states.
+    ctrl = tuned(name, design, 30.0)
+    n = 60
+    qr = POSE + np.radians([0.5, -0.5, 1.0]) * np.linspace(0.0, 1.0, n)[:, None]
+    qdr = np.gradient(qr, DT, axis=0)
+    qddr = np.gradient(qdr, DT, axis=0)
     r = closed_loop(design, ctrl, qr, qdr, qddr, q0=POSE)
+    assert r.success and r.q.shape == (n + 1, 3) and r.command.shape == (n, 3)
     st = ctrl.init_state()
-    q, qd = POSE.copy(), np.zeros(3)
-    from parawrist.dynamics import _kernels as dk
-
-    mp = pw.mass_model(design).packed()
-    tm = np.empty(3)
     for k in range(n):
-        np.testing.assert_allclose(q, r.q[k], atol=1e-13)
-        tau, st = ctrl.step(design, st, q, qd, (qr[k], qdr[k], qddr[k]), DT)
-        np.testing.assert_allclose(tau, r.cmd[k], atol=1e-12)
-        dk.rk4_zoh(q, qd, tau, DT, 1, design.a, design.b, design.p, mp, design.max_force, design.max_speed, True, tm)
+        tau, st = ctrl.step(design, st, r.q[k], r.qd[k], (qr[k], qdr[k], qddr[k]), DT)
+        np.testing.assert_array_equal(tau, r.command[k])
+        assert bool(st[-1] > 0.5) == r.saturated[k]
+    sim = simulate(design, POSE, np.zeros(3), r.command, n * DT)
+    np.testing.assert_array_equal(sim.q, r.q)
+    np.testing.assert_array_equal(sim.tau, r.tau)
+    np.testing.assert_array_equal(sim.legs, r.legs)
+
+
+def test_a_failed_run_is_reported_not_raised(design):
+    # A step far outside the stroke: the loop stops at the state that left it.
+    r = closed_loop(design, tuned("computed_torque", design, 60.0), *_const(POSE + [0.0, 0.9, 0.0], 3000), q0=POSE)
+    assert not r.success and "stroke" in r.message
+    m = r.n_periods
+    assert r.q.shape == (m + 1, 3) and r.command.shape == (m, 3) and m < 3000
+    lo, hi = design.stroke
+    assert np.any((r.legs[-1] < lo) | (r.legs[-1] > hi))
 
 
 def test_computed_torque_with_a_wrong_model_still_tracks(design):

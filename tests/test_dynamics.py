@@ -140,8 +140,28 @@ def test_simulation_options_are_checked(optimized):
         simulate(optimized, np.zeros(3), np.zeros(3), None, 0.1, physics_dt=3e-4, control_dt=1e-3)
     with pytest.raises(ValueError, match="control"):
         simulate(optimized, np.zeros(3), np.zeros(3), np.zeros((5, 3)), 0.1)
-    with pytest.raises(pw.UnreachableError, match="stroke"):
-        simulate(optimized, [0.01, 0, 0], np.zeros(3), lambda t, q, v: np.array([100.0, 100.0, 100.0]), 1.0)
+
+
+
+@pytest.mark.parametrize("as_series", [False, True])
+def test_leaving_the_stroke_ends_the_run(optimized, as_series):
+    # A failure is reported in the result, the same way by both paths: the arrays end at the
+    # state that left the stroke, n_periods + 1 states and n_periods commands.
+    push = np.array([100.0, 100.0, 100.0])
+    control = np.tile(push, (1000, 1)) if as_series else (lambda t, q, v: push)
+    r = simulate(optimized, [0.01, 0, 0], np.zeros(3), control, 1.0)
+    assert not r.success and "stroke" in r.message
+    m = r.n_periods
+    assert 0 < m < 1000
+    assert r.q.shape == r.qd.shape == r.legs.shape == (m + 1, 3) and r.t.shape == (m + 1,)
+    assert r.command.shape == r.tau.shape == (m, 3) and r.saturated.shape == (m,)
+    lo, hi = optimized.stroke
+    assert np.any((r.legs[-1] < lo) | (r.legs[-1] > hi))
+    assert np.all((r.legs[:-1] >= lo) & (r.legs[:-1] <= hi))
+    np.testing.assert_allclose(r.legs, pw.ik(optimized, r.q), atol=1e-14)
+    ok = simulate(optimized, [0.01, 0, 0], np.zeros(3), control, 1.0, check_stroke=False)
+    assert ok.success and ok.message == "ok" and ok.q.shape == (1001, 3)
+    np.testing.assert_array_equal(ok.q[:m + 1], r.q)  # the same trajectory up to the failure
 
 
 # ---------------------------------------------------------------- bad states

@@ -54,7 +54,8 @@ def _hand_run(design, offset):
     ref = AimReference(t, q_ref, np.zeros_like(q), np.zeros_like(q), xy, xy)
     legs = pw.ik(design, q)
     z = np.zeros_like(q)
-    return ScenarioRun("hand", t, q, z, z + 10.0, z + 10.0, legs, z, np.zeros(t.size, bool), ref, perr, {}, "ok")
+    return ScenarioRun(controller="hand", t=t, q=q, qd=z, command=z + 10.0, tau=z + 10.0, legs=legs, leg_speed=z,
+                       saturated=np.zeros(t.size, bool), reference=ref, pointing_error=perr, metrics=None, status="ok")
 
 
 def test_metrics_of_a_hand_made_trajectory(design):

@@ -48,10 +48,12 @@ in :mod:`parawrist._core.fuzzy`.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+import numpy.typing as npt
 
 from .._core import fuzzy as _fk
 from .._core.fuzzy import eval_batch, fis_eval1, fis_eval2
@@ -156,13 +158,13 @@ class FuzzyVariable:
         except ValueError:
             raise ValueError(f"label: {label!r} is not one of {self.labels}") from None
 
-    def membership(self, x) -> np.ndarray:
+    def membership(self, x: npt.ArrayLike) -> np.ndarray:
         """Exact triangle memberships of ``x`` (any shape) -> ``(..., n_sets)``; no clipping."""
         x = np.asarray(x, dtype=np.float64)[..., None]
         return _trimf_np(x, self.array[:, 0], self.array[:, 1], self.array[:, 2])
 
 
-def uniform_sets(labels, lo: float = -1.0, hi: float = 1.0) -> FuzzyVariable:
+def uniform_sets(labels: Sequence[str], lo: float = -1.0, hi: float = 1.0) -> FuzzyVariable:
     """Evenly spaced triangular partition of ``[lo, hi]``, one set per label.
 
     Peaks ``linspace(lo, hi, n)``; each triangle's feet are the neighbouring
@@ -181,7 +183,7 @@ def uniform_sets(labels, lo: float = -1.0, hi: float = 1.0) -> FuzzyVariable:
     return FuzzyVariable(lo, hi, sets, labels)
 
 
-def rule_table(table, inputs: tuple[FuzzyVariable, ...], output: FuzzyVariable) -> np.ndarray:
+def rule_table(table: Sequence, inputs: tuple[FuzzyVariable, ...], output: FuzzyVariable) -> np.ndarray:
     """Consequent indices of a label table: ``(n1, n2)`` for 2 inputs, ``(n1,)`` for 1.
 
     ``table`` is nested labels (rows = input 1) for two inputs; for one input
@@ -359,7 +361,7 @@ class FuzzySystem:
         return self.out_gain * lo, self.out_gain * hi
 
     # ------------------------------------------------------------------ evaluation
-    def evaluate(self, x1, x2=None):
+    def evaluate(self, x1: npt.ArrayLike, x2: npt.ArrayLike | None = None) -> np.ndarray:
         """Crisp output ``u`` for inputs of any (broadcastable) shape.
 
         x1, x2 : array-like, in the inputs' physical units (``x2`` only for 2 inputs)
@@ -384,7 +386,7 @@ class FuzzySystem:
 
     __call__ = evaluate
 
-    def explain(self, x1, x2=None) -> dict:
+    def explain(self, x1: float, x2: float | None = None) -> dict:
         """Intermediate values of one evaluation (pure NumPy, independent of the kernels).
 
         Returns a dict: ``x`` (scaled, clipped inputs), ``memberships`` (one

@@ -19,6 +19,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from ..design import Design
@@ -31,13 +32,13 @@ def _fmt(v) -> str:
     return " ".join(f"{float(x):.17g}" for x in np.ravel(v))
 
 
-def quat_wxyz(R) -> np.ndarray:
+def quat_wxyz(R: npt.ArrayLike) -> np.ndarray:
     """Unit quaternion ``(w, x, y, z)`` of a rotation matrix (MuJoCo's order), ``(..., 3, 3) -> (..., 4)``."""
     qx = Rotation.from_matrix(np.asarray(R)).as_quat()  # (x, y, z, w)
     return np.concatenate([qx[..., 3:], qx[..., :3]], axis=-1)
 
 
-def leg_frame_rotation(s) -> np.ndarray:
+def leg_frame_rotation(s: npt.ArrayLike) -> np.ndarray:
     """The rotation that takes the z axis onto the unit vector ``s`` with no spin (shortest arc), (3,) -> (3, 3)."""
     s = np.asarray(s, dtype=np.float64)
     z = np.array([0.0, 0.0, 1.0])
@@ -129,7 +130,7 @@ def to_mjcf(design: Design, *, bodies: MassModel | None = None, timestep: float 
     return ET.tostring(root, encoding="unicode")
 
 
-def mujoco_state(design: Design, q, qd):
+def mujoco_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """MuJoCo ``qpos`` (19,) and ``qvel`` (15,) of the exported model at Euler state ``(q, qd)``.
 
     Leg frames take no spin (shortest arc from their home direction), consistent

@@ -37,8 +37,10 @@ differentiation of this module's complex-safe ``M``, exact to rounding.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .._core import dynamics as _kd
 from .._validate import as_vectors
@@ -70,7 +72,8 @@ def plant_record(design: Design, bodies: MassModel | None = None, *, limits: boo
                      bool(limits), float(design.stroke[0]), float(design.stroke[1]))
 
 
-def check_state(design: Design, q, qd=None, *, stroke: bool = True, **more):
+def check_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike | None = None, *, stroke: bool = True,
+                **more: npt.ArrayLike) -> Any:
     """Validate a state: finite ``(..., 3)`` arrays, away from gimbal lock, legs within the stroke.
 
     Returns ``q``, or ``(q, qd, *more)`` broadcast together: ``more`` are further named
@@ -187,7 +190,7 @@ class DynamicsTerms:
     J_q: np.ndarray
 
 
-def mass_matrix(design: Design, q, *, bodies: MassModel | None = None) -> np.ndarray:
+def mass_matrix(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = None) -> np.ndarray:
     """The inertia matrix ``M(q)`` of Eq. 18 in Euler-angle coordinates.
 
     Parameters
@@ -216,7 +219,8 @@ def _dM_dq(design: Design, bm: MassModel, q, h=1e-30):
     return np.stack(out, axis=-3)
 
 
-def coriolis_matrix(design: Design, q, qd, *, bodies: MassModel | None = None) -> np.ndarray:
+def coriolis_matrix(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
+                    bodies: MassModel | None = None) -> np.ndarray:
     """Coriolis matrix ``C(q, q_dot)`` of Eq. 18 from the Christoffel symbols of ``M``.
 
     ``C_kj = sum_i 1/2 (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) q_dot_i``, so that
@@ -238,7 +242,8 @@ def coriolis_matrix(design: Design, q, qd, *, bodies: MassModel | None = None) -
     return 0.5 * (term1 + term2 - term3)
 
 
-def omega_dynamics(design: Design, q, qd, *, bodies: MassModel | None = None):
+def omega_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
+                   bodies: MassModel | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``M_w``, ``h_w`` and ``J`` with ``M_w w_dot + h_w = J^T tau`` (angular-velocity form).
 
     Returns ``(M_w (..., 3, 3), h_w (..., 3), J (..., 3, 3))``; ``h_w`` holds the
@@ -255,7 +260,8 @@ def omega_dynamics(design: Design, q, qd, *, bodies: MassModel | None = None):
     return M.reshape(shp + (3, 3)), h.reshape(shp + (3,)), J.reshape(shp + (3, 3))
 
 
-def euler_lagrange(design: Design, q, qd, *, bodies: MassModel | None = None) -> DynamicsTerms:
+def euler_lagrange(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
+                   bodies: MassModel | None = None) -> DynamicsTerms:
     """All terms of Eq. 18, ``M(q) q_ddot + C(q, q_dot) q_dot + K(q) = J_q^T tau``.
 
     Parameters
@@ -276,7 +282,7 @@ def euler_lagrange(design: Design, q, qd, *, bodies: MassModel | None = None) ->
                          J_q=J @ E)
 
 
-def gravity_vector(design: Design, q, *, bodies: MassModel | None = None) -> np.ndarray:
+def gravity_vector(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = None) -> np.ndarray:
     """The gravity term ``K(q)`` of Eq. 18, ``(..., 3)`` N m (``= dV/dq``)."""
     q = check_state(design, q, stroke=False)
     _, h0, _ = omega_dynamics(design, q, np.zeros_like(q), bodies=bodies)
@@ -309,7 +315,8 @@ class LegWrenches:
     generalized: np.ndarray
 
 
-def inverse_dynamics_wrenches(design: Design, q, qd, qdd, *, bodies: MassModel | None = None,
+def inverse_dynamics_wrenches(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: npt.ArrayLike, *,
+                              bodies: MassModel | None = None,
                               check_stroke: bool = True) -> LegWrenches:
     """Leg forces for a platform trajectory by the principle of virtual work (Eq. 6-14).
 
@@ -385,7 +392,8 @@ def inverse_dynamics_wrenches(design: Design, q, qd, qdd, *, bodies: MassModel |
     return LegWrenches(tau=tau, platform=Fp, cylinder_force=F1, piston_force=F2, leg_torque=N, generalized=gen)
 
 
-def inverse_dynamics(design: Design, q, qd, qdd, *, bodies: MassModel | None = None) -> np.ndarray:
+def inverse_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: npt.ArrayLike, *,
+                     bodies: MassModel | None = None) -> np.ndarray:
     """Leg forces that produce the motion ``(q, qd, qdd)`` (virtual work, Eq. 6-14).
 
     Parameters
@@ -402,7 +410,8 @@ def inverse_dynamics(design: Design, q, qd, qdd, *, bodies: MassModel | None = N
     return inverse_dynamics_wrenches(design, q, qd, qdd, bodies=bodies).tau
 
 
-def forward_dynamics(design: Design, q, qd, tau, *, bodies: MassModel | None = None,
+def forward_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike, *,
+                     bodies: MassModel | None = None,
                      limits: bool = False) -> np.ndarray:
     """Euler-angle accelerations of the full model under leg forces ``tau``.
 
@@ -435,7 +444,8 @@ def forward_dynamics(design: Design, q, qd, tau, *, bodies: MassModel | None = N
     return out.reshape(shp)
 
 
-def forward_dynamics_simplified(design: Design, q, qd, tau, *, bodies: MassModel | None = None) -> np.ndarray:
+def forward_dynamics_simplified(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike, *,
+                                bodies: MassModel | None = None) -> np.ndarray:
     """The paper's simplified forward dynamics (§8, Eq. 15-17): each leg one body.
 
     Each leg is one rigid body pivoting about A_i with transverse inertia
@@ -480,14 +490,15 @@ def forward_dynamics_simplified(design: Design, q, qd, tau, *, bodies: MassModel
     return np.linalg.solve(E, (wd - np.einsum("...ij,...j->...i", Ed, qd))[..., None])[..., 0]
 
 
-def kinetic_energy(design: Design, q, qd, *, bodies: MassModel | None = None) -> np.ndarray:
+def kinetic_energy(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
+                   bodies: MassModel | None = None) -> np.ndarray:
     """``T = 1/2 q_dot^T M(q) q_dot``, J, ``(..., 3) -> (...)``."""
     M = mass_matrix(design, q, bodies=bodies)
     qd = as_vectors(qd, "qd")
     return 0.5 * np.einsum("...i,...ij,...j->...", qd, M, qd)
 
 
-def potential_energy(design: Design, q, *, bodies: MassModel | None = None) -> np.ndarray:
+def potential_energy(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = None) -> np.ndarray:
     """Gravitational potential ``V = -sum m g . x_com`` (J, zero at the base origin), ``(..., 3) -> (...)``."""
     q = check_state(design, q, stroke=False)
     bm = _bodies(design, bodies)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from .aiming import TAB2_POINTS, aim_angles
 
@@ -54,7 +55,7 @@ class IntruderPath:
         """(n,) s: when each waypoint is reached."""
         return np.concatenate([[0.0], np.cumsum(self.segment_lengths)]) / self.speed
 
-    def position(self, t) -> np.ndarray:
+    def position(self, t: npt.ArrayLike) -> np.ndarray:
         """Ground position at time(s) ``t`` (s), ``(...) -> (..., 2)`` m; held at the ends."""
         t = np.asarray(t, dtype=np.float64)
         tw = self.waypoint_times
@@ -62,7 +63,7 @@ class IntruderPath:
         y = np.interp(t, tw, self.points[:, 1])
         return np.stack([x, y], axis=-1)
 
-    def velocity(self, t) -> np.ndarray:
+    def velocity(self, t: npt.ArrayLike) -> np.ndarray:
         """Ground velocity at time(s) ``t``, ``(...) -> (..., 2)`` m/s (right-continuous at waypoints; 0 after the end)."""
         t = np.asarray(t, dtype=np.float64)
         tw = self.waypoint_times
@@ -79,8 +80,8 @@ def tab2_path(speed: float = 1.4) -> IntruderPath:
     return IntruderPath(TAB2_POINTS[:, :2].copy(), speed)
 
 
-def reference_trajectory(path: IntruderPath, dt: float, *, roll=0.01, mount_height: float = 3.0,
-                         target_height: float = 1.5):
+def reference_trajectory(path: IntruderPath, dt: float, *, roll: float = 0.01, mount_height: float = 3.0,
+                         target_height: float = 1.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Aim angles along the path sampled every ``dt`` s, with rates and accelerations.
 
     Returns ``(t (n,), q (n, 3), qd (n, 3), qdd (n, 3))`` (s, rad, rad/s, rad/s^2); rates by

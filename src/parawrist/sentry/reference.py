@@ -39,7 +39,8 @@ __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape
            "AimReference"]
 
 
-def noisy_fixes(path: IntruderPath, *, rate: float = 25.0, sigma: float = 0.2, seed=0):
+def noisy_fixes(path: IntruderPath, *, rate: float = 25.0, sigma: float = 0.2,
+                seed: int | np.random.Generator = 0) -> tuple[np.ndarray, np.ndarray]:
     """Position fixes of the target: times (n,) s and positions (n, 2) m with Gaussian noise.
 
     ``sigma`` m standard deviation on each coordinate, ``rate`` Hz; ``seed`` is an int or a
@@ -130,7 +131,8 @@ def kalman_track(fix_t: npt.ArrayLike, fix_xy: npt.ArrayLike, t: npt.ArrayLike, 
     return KalmanTrack(t, pos, vel, cov)
 
 
-def roll_schedule(design: Design, pitch, yaw, *, roll_max: float = 0.6, n_roll: int = 61, rate_weight: float = 30.0,
+def roll_schedule(design: Design, pitch: npt.ArrayLike, yaw: npt.ArrayLike, *, roll_max: float = 0.6,
+                  n_roll: int = 61, rate_weight: float = 30.0,
                   decimate: int = 50, stroke_margin: float = 0.02, smooth_samples: float = 4.0) -> np.ndarray:
     """A roll angle along an aim sequence that keeps the Jacobian far from singular (beyond the paper).
 
@@ -186,7 +188,8 @@ def roll_schedule(design: Design, pitch, yaw, *, roll_max: float = 0.6, n_roll: 
     return np.clip(CubicSpline(idx, sm)(np.arange(pitch.size)), -roll_max, roll_max)
 
 
-def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: float = 50.0,
+def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLike, accel_max: npt.ArrayLike,
+                    q0: npt.ArrayLike | None = None, gain: float = 50.0,
                     design: Design | None = None, leg_speed_max: float | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Follow a target angle sequence with bounded rate and acceleration (a second-order tracker).
@@ -250,9 +253,11 @@ class AimReference:
     aim_xy: np.ndarray
 
 
-def aim_reference(design: Design, path: IntruderPath, dt: float, *, roll="schedule", fixes=None,
+def aim_reference(design: Design, path: IntruderPath, dt: float, *, roll: str | float = "schedule",
+                  fixes: tuple[np.ndarray, np.ndarray] | None = None,
                   kalman: dict | None = None, mount_height: float = 3.0, target_height: float = 1.5,
-                  rate_max=(3.0, 3.0, 3.0), accel_max=(60.0, 60.0, 60.0), q0=(0.01, 0.0, 0.0),
+                  rate_max: npt.ArrayLike = (3.0, 3.0, 3.0), accel_max: npt.ArrayLike = (60.0, 60.0, 60.0),
+                  q0: npt.ArrayLike = (0.01, 0.0, 0.0),
                   leg_speed_fraction: float = 0.5) -> AimReference:
     """Build the sentry's aim reference at the control rate.
 

@@ -47,6 +47,22 @@ FOV_HALF_ANGLE = math.radians(1.1)
 DEFAULT_BANDWIDTH = {"kinematic": 100.0, "pid": 100.0, "fuzzy_pd": 120.0, "fuzzy_smc": 120.0, "computed_torque": 120.0}
 
 
+def _number(name: str, v: object, *, lo: float | None = None, positive: bool = False, unit: str = "") -> float:
+    """``v`` as a finite float (not a bool), ``>= lo`` or ``> 0`` if asked; else ``ValueError`` naming ``name``.
+
+    The shared check of the option records' number fields.
+    """
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"{name}: expected a number, got {v!r}")
+    if not math.isfinite(v):
+        raise ValueError(f"{name}: must be finite, got {v!r}")
+    if positive and not v > 0:
+        raise ValueError(f"{name}: must be positive, got {v!r} {unit}".rstrip())
+    if lo is not None and not v >= lo:
+        raise ValueError(f"{name}: must be >= {lo:g}, got {v!r} {unit}".rstrip())
+    return float(v)
+
+
 def sentry_design() -> Design:
     """``paper-optimized`` hanging inverted: gravity +9.81 m/s^2 along the base z axis."""
     return Design.preset("paper-optimized", gravity=(0.0, 0.0, 9.81))
@@ -63,11 +79,8 @@ class KalmanOptions:
 
     def __post_init__(self) -> None:
         for name in ("sigma", "accel_psd", "lead"):
-            v = getattr(self, name)
-            if v is None and name == "sigma":
-                continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"kalman.{name}: must be a finite number >= 0, got {v!r}")
+            if not (name == "sigma" and self.sigma is None):
+                _number(f"kalman.{name}", getattr(self, name), lo=0.0)
 
 
 @dataclass(frozen=True)
@@ -95,11 +108,13 @@ class Scenario:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("speed", "noise", "fix_rate", "mass_error", "control_dt", "physics_dt", "mount_height",
-                     "target_height"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ValueError(f"{name}: expected a number, got {v!r}")
+        for name in ("control_dt", "physics_dt", "mount_height", "target_height"):
+            _number(name, getattr(self, name))
+        _number("speed", self.speed, positive=True, unit="m/s")
+        _number("noise", self.noise, lo=0.0, unit="m")
+        _number("fix_rate", self.fix_rate, positive=True, unit="Hz")
+        if not -0.9 < _number("mass_error", self.mass_error) < 10:
+            raise ValueError(f"mass_error: must lie in (-0.9, 10), got {self.mass_error!r}")
         if not (isinstance(self.roll, str) and self.roll == "schedule") and not (
                 isinstance(self.roll, (int, float)) and not isinstance(self.roll, bool) and math.isfinite(self.roll)):
             raise ValueError(f"roll: expected 'schedule' or a finite angle in rad, got {self.roll!r}")
@@ -108,14 +123,6 @@ class Scenario:
             raise ValueError(f"q0: expected three finite angles (rad), got {self.q0!r}")
         if not isinstance(self.kalman, KalmanOptions):
             raise ValueError(f"kalman: expected KalmanOptions, got {type(self.kalman).__name__}")
-        if not (math.isfinite(self.fix_rate) and self.fix_rate > 0):
-            raise ValueError(f"fix_rate: must be positive, got {self.fix_rate!r} Hz")
-        if not (math.isfinite(self.speed) and self.speed > 0):
-            raise ValueError(f"speed: must be positive, got {self.speed!r} m/s")
-        if not (math.isfinite(self.noise) and self.noise >= 0):
-            raise ValueError(f"noise: must be >= 0, got {self.noise!r} m")
-        if not (math.isfinite(self.mass_error) and -0.9 < self.mass_error < 10):
-            raise ValueError(f"mass_error: must lie in (-0.9, 10), got {self.mass_error!r}")
         control_substeps(self.control_dt, self.physics_dt)
 
     def summary(self) -> dict[str, Any]:

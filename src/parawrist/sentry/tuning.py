@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +28,8 @@ class BandwidthScan:
     best: float
 
 
-def tune_bandwidth(name: str, omegas=(10.0, 20.0, 30.0, 40.0, 60.0, 80.0, 100.0, 120.0), scenario: Scenario = Scenario(), *,
+def tune_bandwidth(name: str, omegas: Sequence[float] = (10.0, 20.0, 30.0, 40.0, 60.0, 80.0, 100.0, 120.0),
+                   scenario: Scenario = Scenario(), *,
                    max_acquisition: float = 1.0) -> BandwidthScan:
     """Pick the bandwidth ``omega`` of a controller family by a one-dimensional search.
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -124,7 +125,7 @@ def simulate(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, control: Con
 
 def simulate_ivp(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, tau_fn: Control, t_end: float, *,
                  bodies: MassModel | None = None, rtol: float = 1e-11, atol: float = 1e-12,
-                 t_eval: npt.ArrayLike | None = None):
+                 t_eval: npt.ArrayLike | None = None) -> Any:
     """Reference path: the same dynamics integrated by ``scipy.integrate.solve_ivp`` (DOP853).
 
     ``tau_fn(t, q, qd) -> (3,)`` N is evaluated continuously (no hold, no limits).
