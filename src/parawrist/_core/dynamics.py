@@ -12,7 +12,7 @@ workspace:
 - :class:`Geometry`  the design's joints ``a``, ``b`` and rotation centre ``p`` (m);
 - :class:`Bodies`    the mass parameters of :class:`parawrist.dynamics.MassModel` and gravity;
 - :class:`Plant`     geometry + bodies + the actuator envelope + the stroke (constant);
-- :class:`DynWork`   preallocated scratch of one evaluation (:func:`new_dyn_work`), so the inner
+- :class:`DynWork`   preallocated scratch (two blocks with named rows) of one evaluation (:func:`new_dyn_work`), so the inner
   loops allocate nothing.
 
 The records are built from a design in one place, :func:`parawrist.dynamics.model.plant_record`.
@@ -69,62 +69,42 @@ class Plant(NamedTuple):
     dmax: float
 
 
-class DynWork(NamedTuple):
-    """Scratch of the dynamics and the RK4 step; outputs of :func:`omega_dynamics` are ``M``, ``h``,
-    ``J``, ``d``, ``dd``; of :func:`accelerations` also ``ta`` (the applied forces); of
-    :func:`rk4_step` ``tau_mean``."""
+#: Rows of :attr:`DynWork.mat`, (3, 3) each: rotation R, Euler-rate map E, inertia M_w, leg Jacobian J,
+#: and the scratch of :func:`omega_dynamics` (T, G = -[b]x, the velocity maps A1, A2, Aw).
+R_, E_, M_, J_, T_, G_, A1_, A2_, AW_ = range(9)
+#: Rows of :attr:`DynWork.vec`, (3,) each: bias h_w, angular velocity w, leg lengths d and speeds dd,
+#: the solve's rhs, w_dot, E_dot q_dot, the applied forces ta, the RK4 stages and the mean force.
+(H_, W_, D_, DD_, RHS_, WD_, ED_, TA_, K1Q_, K1V_, K2Q_, K2V_, K3Q_, K3V_, K4Q_, K4V_, QT_, VT_,
+ TAU_MEAN_) = range(19)
 
-    R: np.ndarray
-    E: np.ndarray
-    M: np.ndarray
-    J: np.ndarray
-    T: np.ndarray
-    G: np.ndarray
-    A1: np.ndarray
-    A2: np.ndarray
-    Aw: np.ndarray
-    h: np.ndarray
-    w: np.ndarray
-    d: np.ndarray
-    dd: np.ndarray
-    rhs: np.ndarray
-    wd: np.ndarray
-    ed: np.ndarray
-    ta: np.ndarray
-    k1q: np.ndarray
-    k1v: np.ndarray
-    k2q: np.ndarray
-    k2v: np.ndarray
-    k3q: np.ndarray
-    k3v: np.ndarray
-    k4q: np.ndarray
-    k4v: np.ndarray
-    qt: np.ndarray
-    vt: np.ndarray
-    tau_mean: np.ndarray
+
+class DynWork(NamedTuple):
+    """Scratch of the dynamics and the RK4 step, two blocks indexed by the row names above (two
+    arrays, so a kernel call passes two pointers): ``mat`` (9, 3, 3) and ``vec`` (19, 3).  Outputs:
+    :func:`omega_dynamics` ``M_``, ``h``, ``J_``, ``D_``, ``DD_``; :func:`accelerations` also ``TA_``
+    (the applied forces); :func:`rk4_step` ``TAU_MEAN_``."""
+
+    mat: np.ndarray
+    vec: np.ndarray
 
 
 @njit
 def new_dyn_work():
     """A fresh :class:`DynWork` (allocate once per loop, reuse)."""
-    m = [np.empty((3, 3)) for _ in range(9)]
-    v = [np.empty(3) for _ in range(19)]
-    return DynWork(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8],
-                   v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11], v[12], v[13], v[14],
-                   v[15], v[16], v[17], v[18])
+    return DynWork(np.empty((9, 3, 3)), np.empty((19, 3)))
 
 
 @njit
 def omega_dynamics(geo, bodies, R, w, ws):
     """Full-model dynamics in angular-velocity form, ``M_w w_dot + h_w = J^T tau`` (Eq. 6-12).
 
-    At rotation ``R`` and angular velocity ``w`` (3,) rad/s writes into ``ws``: the 3x3 inertia
-    ``M`` (kg m^2), the bias ``h`` (velocity and gravity terms, N m), the leg Jacobian ``J`` (rows
-    ``b_i x s_i``, :func:`parawrist._core.legs.leg_jacobian`), the leg lengths ``d`` and speeds ``dd``.
+    At rotation ``R`` and angular velocity ``w`` (3,) rad/s writes into the rows of ``ws``: the 3x3
+    inertia ``M_`` (kg m^2), the bias ``H_`` (velocity and gravity terms, N m), the leg Jacobian ``J_``
+    (rows ``b_i x s_i``, :func:`parawrist._core.legs.leg_jacobian`), the leg lengths ``D_`` and speeds ``DD_``.
     """
     a, b, p = geo.a, geo.b, geo.p
-    M, h, J, d, dd = ws.M, ws.h, ws.J, ws.d, ws.dd
-    T, G, A1, A2, Aw = ws.T, ws.G, ws.A1, ws.A2, ws.Aw
+    M, h, J, d, dd = ws.mat[M_], ws.vec[H_], ws.mat[J_], ws.vec[D_], ws.vec[DD_]
+    T, G, A1, A2, Aw = ws.mat[T_], ws.mat[G_], ws.mat[A1_], ws.mat[A2_], ws.mat[AW_]
     m1, It1, l1 = bodies.m1, bodies.It1, bodies.l1
     m2, It2, lp2 = bodies.m2, bodies.It2, bodies.lp2
     mP = bodies.mP
@@ -224,8 +204,8 @@ def omega_dynamics(geo, bodies, R, w, ws):
 
 @njit
 def omega_state(q, qd, ws):
-    """``ws.R = R(q)``, ``ws.E = E(q)`` and ``ws.w = E q_dot`` (rad/s), the state in angular-velocity form."""
-    R, E, w = ws.R, ws.E, ws.w
+    """Rows ``R_ = R(q)``, ``E_ = E(q)`` and ``W_ = E q_dot`` (rad/s) of ``ws``: the state in angular-velocity form."""
+    R, E, w = ws.mat[R_], ws.mat[E_], ws.vec[W_]
     euler_to_matrix(q[0], q[1], q[2], R)
     euler_rate(q, E)
     for i in range(3):
@@ -257,14 +237,15 @@ def accelerations(plant, q, qd, tau, ws, qdd):
     """Euler-angle accelerations ``qdd`` (3,) rad/s^2 of the full model under leg forces ``tau`` (N).
 
     ``M_w w_dot = J^T tau_applied - h_w``, ``q_ddot = E^-1 (w_dot - E_dot q_dot)``; the applied
-    forces (the envelope when ``plant.limit``) go to ``ws.ta``.  Returns True if the envelope cut them.
+    forces (the envelope when ``plant.limit``) go to row ``TA_`` of ``ws.vec``.  Returns True if the envelope cut them.
     """
-    M, J, h, rhs, wd, ed, ta = ws.M, ws.J, ws.h, ws.rhs, ws.wd, ws.ed, ws.ta
+    M, J = ws.mat[M_], ws.mat[J_]
+    h, rhs, wd, ed, ta = ws.vec[H_], ws.vec[RHS_], ws.vec[WD_], ws.vec[ED_], ws.vec[TA_]
     omega_state(q, qd, ws)
-    omega_dynamics(plant.geo, plant.bodies, ws.R, ws.w, ws)
+    omega_dynamics(plant.geo, plant.bodies, ws.mat[R_], ws.vec[W_], ws)
     cut = False
     if plant.limit:
-        cut = limit_force(tau, ws.dd, plant.fmax, plant.vmax, ta)
+        cut = limit_force(tau, ws.vec[DD_], plant.fmax, plant.vmax, ta)
     else:
         for i in range(3):
             ta[i] = tau[i]
@@ -282,11 +263,12 @@ def accelerations(plant, q, qd, tau, ws, qdd):
 def rk4_step(plant, q, qd, tau, dt, n_sub, ws):
     """Advance ``(q, qd)`` in place by ``n_sub`` classical RK4 steps of ``dt`` (s) with ``tau`` held.
 
-    ``ws.tau_mean`` receives the mean applied (limited) force over the interval (N, the mean of
+    Row ``TAU_MEAN_`` of ``ws.vec`` receives the mean applied (limited) force over the interval (N, the mean of
     the first stage of each step).  Returns True if the envelope cut the force at any stage.
     """
-    k1q, k1v, k2q, k2v, k3q, k3v, k4q, k4v = ws.k1q, ws.k1v, ws.k2q, ws.k2v, ws.k3q, ws.k3v, ws.k4q, ws.k4v
-    qt, vt, ta, tau_mean = ws.qt, ws.vt, ws.ta, ws.tau_mean
+    k1q, k1v, k2q, k2v = ws.vec[K1Q_], ws.vec[K1V_], ws.vec[K2Q_], ws.vec[K2V_]
+    k3q, k3v, k4q, k4v = ws.vec[K3Q_], ws.vec[K3V_], ws.vec[K4Q_], ws.vec[K4V_]
+    qt, vt, ta, tau_mean = ws.vec[QT_], ws.vec[VT_], ws.vec[TA_], ws.vec[TAU_MEAN_]
     cut = False
     for i in range(3):
         tau_mean[i] = 0.0
@@ -328,11 +310,12 @@ def accelerations_batch(plant, q, qd, tau, out):
 def omega_terms_batch(geo, bodies, q, qd, M_out, h_out, J_out):
     """M_w (N, 3, 3), h_w (N, 3) and J (N, 3, 3) for each state (N, 3) (:func:`omega_dynamics`)."""
     ws = new_dyn_work()
+    M, h, J = ws.mat[M_], ws.vec[H_], ws.mat[J_]
     for k in range(q.shape[0]):
         omega_state(q[k], qd[k], ws)
-        omega_dynamics(geo, bodies, ws.R, ws.w, ws)
+        omega_dynamics(geo, bodies, ws.mat[R_], ws.vec[W_], ws)
         for i in range(3):
-            h_out[k, i] = ws.h[i]
+            h_out[k, i] = h[i]
             for j in range(3):
-                M_out[k, i, j] = ws.M[i, j]
-                J_out[k, i, j] = ws.J[i, j]
+                M_out[k, i, j] = M[i, j]
+                J_out[k, i, j] = J[i, j]

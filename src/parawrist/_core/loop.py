@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..tolerances import BRAKE_FULL, GUARD
-from .dynamics import new_dyn_work, omega_dynamics, omega_state, rk4_step
+from .dynamics import E_, H_, M_, R_, TAU_MEAN_, W_, Bodies, DynWork, new_dyn_work, omega_dynamics, omega_state, rk4_step
 from .fuzzy import FIS_WORK, fis_eval1, fis_eval2
 from .jit import njit
 from .legs import leg_jacobian
@@ -56,47 +56,39 @@ class Law(NamedTuple):
     out_gain: np.ndarray
     damping: float
     fis: np.ndarray
-    model: object
+    model: Bodies
+
+
+#: Rows of :attr:`CtrlWork.vec`, (3,) each: errors e, e_dot, the generalised force u, leg lengths and
+#: speeds (measured d, dd; reference dr, ddr), and the temporaries v, ev, f, y of the laws.
+C_E, C_ED, C_U, C_D, C_DD, C_DR, C_DDR, C_V, C_EV, C_F, C_Y = range(11)
+#: Rows of :attr:`CtrlWork.mat`, (3, 3) each: J_q at the state and at the reference, the force map's
+#: normal matrix, and R, E, J of :func:`jq_and_legs`.
+C_JQ, C_JR, C_A, C_R, C_E3, C_J = range(6)
 
 
 class CtrlWork(NamedTuple):
-    """Scratch of one control step (no allocation in the loop)."""
+    """Scratch of one control step (no allocation in the loop): ``vec`` (11, 3) and ``mat`` (6, 3, 3)
+    indexed by the row names above, the fuzzy engine's ``fis_work`` (:data:`FIS_WORK`,) and the
+    computed-torque model's :class:`parawrist._core.dynamics.DynWork` ``dyn``."""
 
-    e: np.ndarray
-    ed: np.ndarray
-    u: np.ndarray
-    d: np.ndarray
-    dd: np.ndarray
-    dr: np.ndarray
-    ddr: np.ndarray
-    v: np.ndarray
-    ev: np.ndarray
-    f: np.ndarray
-    y: np.ndarray
-    Jq: np.ndarray
-    Jr: np.ndarray
-    A: np.ndarray
-    R: np.ndarray
-    E: np.ndarray
-    J: np.ndarray
+    vec: np.ndarray
+    mat: np.ndarray
     fis_work: np.ndarray
-    dyn: object
+    dyn: DynWork
 
 
 @njit
 def new_ctrl_work():
     """A fresh :class:`CtrlWork`."""
-    v = [np.empty(3) for _ in range(11)]
-    m = [np.empty((3, 3)) for _ in range(6)]
-    return CtrlWork(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10],
-                    m[0], m[1], m[2], m[3], m[4], m[5], np.empty(FIS_WORK), new_dyn_work())
+    return CtrlWork(np.empty((11, 3)), np.empty((6, 3, 3)), np.empty(FIS_WORK), new_dyn_work())
 
 
 @njit
 def jq_and_legs(geo, q, qd, cw, Jq, d, dd):
     """Euler-rate Jacobian ``J_q = J E`` (3, 3) m/rad at ``q``, leg lengths ``d`` (m) and speeds
-    ``dd = J_q qd`` (m/s); ``cw`` gives the scratch ``R``, ``E``, ``J``."""
-    R, E, J = cw.R, cw.E, cw.J
+    ``dd = J_q qd`` (m/s); ``cw`` gives the scratch rows ``C_R``, ``C_E3``, ``C_J``."""
+    R, E, J = cw.mat[C_R], cw.mat[C_E3], cw.mat[C_J]
     euler_to_matrix(q[0], q[1], q[2], R)
     euler_rate(q, E)
     leg_jacobian(R, geo.a, geo.b, geo.p, J, d)
@@ -179,16 +171,17 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
     (:func:`speed_guard`).  ``cw`` is a :func:`new_ctrl_work` scratch.
     """
     geo, fmax, vmax = plant.geo, plant.fmax, plant.vmax
-    e, ed, u, d, dd, v, ev, f = cw.e, cw.ed, cw.u, cw.d, cw.dd, cw.v, cw.ev, cw.f
+    e, ed, u, d, dd = cw.vec[C_E], cw.vec[C_ED], cw.vec[C_U], cw.vec[C_D], cw.vec[C_DD]
+    v, ev, f = cw.vec[C_V], cw.vec[C_EV], cw.vec[C_F]
     for i in range(3):
         e[i] = qr[i] - q[i]
         ed[i] = qdr[i] - qd[i]
     hold = st[SATURATED] > 0.5
-    jq_and_legs(geo, q, qd, cw, cw.Jq, d, dd)
+    jq_and_legs(geo, q, qd, cw, cw.mat[C_JQ], d, dd)
     kind = law.kind
     if kind == KINEMATIC:
-        dr, ddr = cw.dr, cw.ddr
-        jq_and_legs(geo, qr, qdr, cw, cw.Jr, dr, ddr)
+        dr, ddr = cw.vec[C_DR], cw.vec[C_DDR]
+        jq_and_legs(geo, qr, qdr, cw, cw.mat[C_JR], dr, ddr)
         for i in range(3):
             v[i] = dr[i] - d[i]  # leg-length error, m
         _integrate(st, v, dt, law.i_limit, hold)
@@ -211,12 +204,12 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
         else:  # COMPUTED_TORQUE with the controller's own model
             ws = cw.dyn
             omega_state(q, qd, ws)
-            omega_dynamics(geo, law.model, ws.R, ws.w, ws)
+            omega_dynamics(geo, law.model, ws.mat[R_], ws.vec[W_], ws)
             _integrate(st, e, dt, law.i_limit, hold)
             for i in range(3):
                 v[i] = qddr[i] + law.kd[i] * ed[i] + law.kp[i] * e[i] + law.ki[i] * st[i]
             # u = E^T (M_w (E v + E_dot qd) + h_w)
-            M, h, E = ws.M, ws.h, ws.E
+            M, h, E = ws.mat[M_], ws.vec[H_], ws.mat[E_]
             euler_rate_dot_times(q, qd, ev)
             for i in range(3):
                 ev[i] += E[i, 0] * v[0] + E[i, 1] * v[1] + E[i, 2] * v[2]
@@ -224,10 +217,16 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
                 f[i] = M[i, 0] * ev[0] + M[i, 1] * ev[1] + M[i, 2] * ev[2] + h[i]
             for i in range(3):
                 u[i] = E[0, i] * f[0] + E[1, i] * f[1] + E[2, i] * f[2]
-        map_to_legs(cw.Jq, u, law.damping, tau, cw.A, cw.y)
+        map_to_legs(cw.mat[C_JQ], u, law.damping, tau, cw.mat[C_A], cw.vec[C_Y])
     st[SATURATED] = 1.0 if saturate(tau, fmax) else 0.0
     if speed_guard(tau, dd, fmax, vmax):
         st[SATURATED] = 1.0
+
+
+@njit
+def controller_step_alone(law, plant, st, q, qd, qr, qdr, qddr, dt, tau):
+    """:func:`controller_step` with its own scratch (for a Python caller: no records to box)."""
+    controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, new_ctrl_work(), tau)
 
 
 @njit
@@ -254,7 +253,7 @@ def run_loop(law, plant, qr, qdr, qddr, q0, qd0, dt, n_sub, out):
             return DIVERGED, k
         for i in range(3):
             out.command[k, i] = tau[i]
-            out.tau[k, i] = ws.tau_mean[i]
+            out.tau[k, i] = ws.vec[TAU_MEAN_, i]
     if not record_state(plant, qc, vc, n, True, out):
         return LEFT_STROKE, n
     return OK, n

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..tolerances import STROKE_TOL
-from .dynamics import new_dyn_work, rk4_step
+from .dynamics import TAU_MEAN_, new_dyn_work, rk4_step
 from .jit import njit
 from .legs import leg_lengths
 
@@ -87,7 +87,22 @@ def run_series(plant, q0, qd0, dt, n_sub, check, out):
         if not finite(qc, vc):
             return DIVERGED, k
         for i in range(3):
-            out.tau[k, i] = ws.tau_mean[i]
+            out.tau[k, i] = ws.vec[TAU_MEAN_, i]
         if not record_state(plant, qc, vc, k + 1, check, out):
             return LEFT_STROKE, k + 1
     return OK, n
+
+
+@njit
+def advance(plant, qc, vc, k, dt, n_sub, check, out):
+    """Period ``k`` of a Python-driven run: hold ``out.command[k]`` over ``n_sub`` RK4 steps of ``dt``
+    from ``(qc, vc)`` (updated in place), store the mean force and state ``k + 1``; returns the status."""
+    ws = new_dyn_work()
+    out.saturated[k] = rk4_step(plant, qc, vc, out.command[k], dt, n_sub, ws)
+    if not finite(qc, vc):
+        return DIVERGED
+    for i in range(3):
+        out.tau[k, i] = ws.vec[TAU_MEAN_, i]
+    if not record_state(plant, qc, vc, k + 1, check, out):
+        return LEFT_STROKE
+    return OK

@@ -106,9 +106,10 @@ class Controller:
         st = np.array(state, dtype=np.float64, copy=True)
         tau = np.empty(3)
         qr, qdr, qddr = (np.array(x, dtype=np.float64) for x in ref)
-        _kl.controller_step(self.pack(design), plant_record(design), st,
-                            np.array(q, dtype=np.float64), np.array(qd, dtype=np.float64), qr, qdr, qddr, float(dt),
-                            _kl.new_ctrl_work(), tau)
+        # the step reads the plant's geometry and limits only, not its bodies
+        _kl.controller_step_alone(self.pack(design), plant_record(design, _NO_MODEL), st,
+                                  np.array(q, dtype=np.float64), np.array(qd, dtype=np.float64), qr, qdr, qddr,
+                                  float(dt), tau)
         return tau, st
 
 

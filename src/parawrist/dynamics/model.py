@@ -63,13 +63,15 @@ def _bodies(design: Design, bodies: MassModel | None) -> MassModel:
     return mass_model(design) if bodies is None else bodies
 
 
-def plant_record(design: Design, bodies: MassModel | None = None, *, limits: bool = True) -> _kd.Plant:
+def plant_record(design: Design, bodies: MassModel | _kd.Bodies | None = None, *, limits: bool = True) -> _kd.Plant:
     """The compiled kernels' record of a plant: the design's geometry, ``bodies`` (default
-    :func:`mass_model`), the actuator envelope (applied when ``limits``) and the stroke."""
+    :func:`mass_model`; or an already built record), the actuator envelope (applied when ``limits``)
+    and the stroke."""
     geo = _kd.Geometry(np.array(design.a, dtype=np.float64), np.array(design.b, dtype=np.float64),
                        np.array(design.p, dtype=np.float64))
-    return _kd.Plant(geo, _bodies(design, bodies).record(), float(design.max_force), float(design.max_speed),
-                     bool(limits), float(design.stroke[0]), float(design.stroke[1]))
+    rec = bodies if isinstance(bodies, _kd.Bodies) else _bodies(design, bodies).record()
+    return _kd.Plant(geo, rec, float(design.max_force), float(design.max_speed), bool(limits),
+                     float(design.stroke[0]), float(design.stroke[1]))
 
 
 def check_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike | None = None, *, stroke: bool = True,

@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._core import sim as _ks
-from .._core.dynamics import accelerations, new_dyn_work, rk4_step
+from .._core.dynamics import accelerations, new_dyn_work
 from .._validate import as_vectors
 from ..design import Design
 from ..dynamics.bodies import MassModel
@@ -102,7 +102,6 @@ def simulate(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, control: Con
         # the whole horizon in one compiled call
         status, m = _ks.run_series(plant, q0, qd0, physics_dt, n_sub, check_stroke, trace)
         return from_trace(trace, control_dt, status, m, "simulation", design.stroke)
-    ws = new_dyn_work()
     qc, vc = q0.copy(), qd0.copy()
     _ks.record_state(plant, qc, vc, 0, False, trace)
     status, m = _ks.OK, n
@@ -112,13 +111,9 @@ def simulate(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, control: Con
         if u.shape != (3,) or not np.all(np.isfinite(u)):
             raise ValueError(f"control: returned {u!r} at t = {tk:.4f} s; expected 3 finite forces (N)")
         trace.command[k] = u
-        trace.saturated[k] = rk4_step(plant, qc, vc, np.ascontiguousarray(u), physics_dt, n_sub, ws)
-        if not _ks.finite(qc, vc):
-            status, m = _ks.DIVERGED, k
-            break
-        trace.tau[k] = ws.tau_mean
-        if not _ks.record_state(plant, qc, vc, k + 1, check_stroke, trace):
-            status, m = _ks.LEFT_STROKE, k + 1
+        status = _ks.advance(plant, qc, vc, k, physics_dt, n_sub, check_stroke, trace)
+        if status != _ks.OK:
+            m = k if status == _ks.DIVERGED else k + 1
             break
     return from_trace(trace, control_dt, status, m, "simulation", design.stroke)
 
