@@ -28,7 +28,7 @@ def design():
     return sentry_design()
 
 
-def _step(ctrl, design, st, q=Q, qd=np.zeros(3), ref=(QR, QDR, QDDR), fmax=1e6, vmax=1e6):
+def _step(ctrl, design, st, q=Q, qd=(0.0, 0.0, 0.0), ref=(QR, QDR, QDDR), fmax=1e6, vmax=1e6):
     """One compiled step on a plant with (by default) no force or speed limit in reach."""
     plant = plant_record(design)._replace(fmax=fmax, vmax=vmax)
     st = np.array(st, dtype=float)

@@ -73,6 +73,38 @@ def test_metrics_of_a_hand_made_trajectory(design):
     assert far["acquisition_time_s"] is None and far["fov_fraction"] == 0.0 and far["rms_pointing_error_deg"] is None
 
 
+METRIC_KEYS = [
+    "acquisition_time_s", "rms_pointing_error_deg", "rms_pointing_error_mrad", "max_pointing_error_deg",
+    "rms_error_at_turns_mrad", "max_error_at_turns_deg", "fov_fraction", "fov_fraction_after_acquisition",
+    "peak_leg_force_N", "peak_command_N", "peak_leg_speed_m_s", "saturated_fraction", "force_limit_respected",
+    "speed_limit_respected", "worst_condition_number", "worst_condition_number_after_acquisition",
+    "rms_euler_error_deg", "rms_leg_error_mm", "duration_s", "status",
+]
+
+
+def test_metrics_are_a_frozen_read_only_mapping(design):
+    import dataclasses
+    import json
+
+    m = scenario_metrics(design, _hand_run(design, math.radians(0.05)))
+    d = m.to_dict()
+    assert list(d) == METRIC_KEYS and list(m) == METRIC_KEYS and list(m.keys()) == METRIC_KEYS  # the JSON keys
+    assert type(d) is dict and isinstance(d["rms_euler_error_deg"], list)
+    assert m["peak_command_N"] == m.peak_command_N == m.get("peak_command_N") == 10.0
+    assert "status" in m and "nope" not in m and m.get("nope", 1) == 1 and dict(m.items()) == d
+    assert json.loads(json.dumps(m)) == json.loads(json.dumps(d))  # JSON writers take it as a dict
+    for mutate in (lambda: m.__setitem__("status", "x"), lambda: m.pop("status"), lambda: m.update(a=1),
+                   lambda: m.clear(), lambda: m.setdefault("a", 1)):
+        with pytest.raises(TypeError, match="read-only"):
+            mutate()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.status = "x"
+    assert dict(m) == d and m == d
+    import pickle
+
+    assert pickle.loads(pickle.dumps(m)) == m
+
+
 def test_kalman_filter_tracks_a_straight_walk():
     p = tab2_path()
     ft, fxy = noisy_fixes(p, rate=25.0, sigma=0.2, seed=3)

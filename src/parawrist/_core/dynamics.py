@@ -12,8 +12,8 @@ workspace:
 - :class:`Geometry`  the design's joints ``a``, ``b`` and rotation centre ``p`` (m);
 - :class:`Bodies`    the mass parameters of :class:`parawrist.dynamics.MassModel` and gravity;
 - :class:`Plant`     geometry + bodies + the actuator envelope + the stroke (constant);
-- :class:`DynWork`   preallocated scratch (two blocks with named rows) of one evaluation (:func:`new_dyn_work`), so the inner
-  loops allocate nothing.
+- :class:`DynWork`   preallocated scratch of one evaluation, two blocks with named rows
+  (:func:`new_dyn_work`), so the inner loops allocate nothing.
 
 The records are built from a design in one place, :func:`parawrist.dynamics.model.plant_record`.
 """

@@ -17,7 +17,20 @@ from typing import NamedTuple
 import numpy as np
 
 from ..tolerances import BRAKE_FULL, GUARD
-from .dynamics import E_, H_, M_, R_, TAU_MEAN_, W_, Bodies, DynWork, new_dyn_work, omega_dynamics, omega_state, rk4_step
+from .dynamics import (
+    E_,
+    H_,
+    M_,
+    R_,
+    TAU_MEAN_,
+    W_,
+    Bodies,
+    DynWork,
+    new_dyn_work,
+    omega_dynamics,
+    omega_state,
+    rk4_step,
+)
 from .fuzzy import FIS_WORK, fis_eval1, fis_eval2
 from .jit import njit
 from .legs import leg_jacobian
