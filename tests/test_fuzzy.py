@@ -111,7 +111,7 @@ def _random_inputs(rng, n, scale):
 
 # ---------------------------------------------------------------------------- rule bases
 def test_tables_are_the_conventions():
-    # CONVENTIONS.md "Fuzzy rule bases": second row read as "N"; PS -> PS.
+    # docs/conventions.md "Fuzzy rule bases": second row read as "N"; PS -> PS.
     assert TAB1[1] == ("NB", "NB", "N", "Z", "P")
     assert dict(TAB3)["PS"] == "PS"
     assert [w for _, w in TAB3] == list(SMC_LABELS)

@@ -1,6 +1,9 @@
 """The sentry scenario: reference, metrics on a hand-made trajectory, determinism, options, the targets."""
 
+import dataclasses
+import json
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -83,9 +86,6 @@ METRIC_KEYS = [
 
 
 def test_metrics_are_a_frozen_read_only_mapping(design):
-    import dataclasses
-    import json
-
     m = scenario_metrics(design, _hand_run(design, math.radians(0.05)))
     d = m.to_dict()
     assert list(d) == METRIC_KEYS and list(m) == METRIC_KEYS and list(m.keys()) == METRIC_KEYS  # the JSON keys
@@ -100,8 +100,6 @@ def test_metrics_are_a_frozen_read_only_mapping(design):
     with pytest.raises(dataclasses.FrozenInstanceError):
         m.status = "x"
     assert dict(m) == d and m == d
-    import pickle
-
     assert pickle.loads(pickle.dumps(m)) == m
 
 

@@ -37,3 +37,7 @@ KALMAN_ACCEL_PSD = 0.1
 #: Rounding allowance when the sentry metrics check that a run respected the force (N) and speed
 #: (m/s) limits: the saturation clips exactly, the RK4 mean of clipped forces can exceed by an ulp.
 LIMIT_TOL = 1e-9
+#: Default damping of the controllers' least-squares force map J_q^T tau = u (m/rad): negligible
+#: against the Jacobian's smallest singular value (~0.02 m/rad) away from singularities, and it
+#: bounds the leg forces near them.
+DEFAULT_DAMPING = 2e-3

@@ -38,14 +38,12 @@ from ..design import Design
 from ..dynamics.bodies import MassModel, mass_model
 from ..dynamics.model import mass_matrix, plant_record
 from ..kinematics.jacobian import jacobian_euler
+from ..tolerances import DEFAULT_DAMPING
 from .fuzzy import FuzzySystem, fuzzy_pd_system, fuzzy_smc_system
 
 __all__ = ["Controller", "LegServo", "PID", "FuzzyPD", "FuzzySMC", "ComputedTorque", "tuned", "CONTROLLERS",
            "DEFAULT_DAMPING", "NOMINAL_POSE"]
 
-#: Damping of the least-squares force map (m/rad): negligible against the Jacobian's
-#: smallest singular value (~0.02 m/rad) away from singularities.
-DEFAULT_DAMPING = 2e-3
 #: Linearisation pose for tuning (rad): mid-way along the sentry path.
 NOMINAL_POSE = (0.3, -0.07, 0.5)
 
