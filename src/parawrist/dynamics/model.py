@@ -37,34 +37,45 @@ differentiation of this module's complex-safe ``M``, exact to rounding.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
+from .._core import dynamics as _kd
 from .._validate import as_vectors
 from ..design import Design
 from ..errors import SingularPoseError, UnreachableError
 from ..kinematics.inverse import ik, leg_geometry
 from ..rotations import euler_rate_matrix_dot
-from . import _kernels
+from ..tolerances import EULER_LOCK, JACOBIAN_SINGULAR, STROKE_TOL
 from .bodies import MassModel, mass_model
 
 __all__ = [
-    "DynamicsTerms", "LegWrenches", "check_state", "mass_matrix", "coriolis_matrix", "gravity_vector",
+    "plant_record", "DynamicsTerms", "LegWrenches", "check_state", "mass_matrix", "coriolis_matrix", "gravity_vector",
     "euler_lagrange", "inverse_dynamics", "inverse_dynamics_wrenches", "forward_dynamics",
     "forward_dynamics_simplified", "omega_dynamics", "kinetic_energy", "potential_energy",
 ]
 
-#: Below this |cos(pitch)| the Euler-rate map E(q) is singular (gimbal lock at pitch = +-90 deg).
-EULER_LOCK = 1e-6
-#: Below this inverse condition number the leg Jacobian is treated as singular (no force solution).
-JACOBIAN_SINGULAR = 1e-9
 
 
 def _bodies(design: Design, bodies: MassModel | None) -> MassModel:
     return mass_model(design) if bodies is None else bodies
 
 
-def check_state(design: Design, q, qd=None, *, stroke: bool = True, **more):
+def plant_record(design: Design, bodies: MassModel | _kd.Bodies | None = None, *, limits: bool = True) -> _kd.Plant:
+    """The compiled kernels' record of a plant: the design's geometry, ``bodies`` (default
+    :func:`mass_model`; or an already built record), the actuator envelope (applied when ``limits``)
+    and the stroke."""
+    geo = _kd.Geometry(np.array(design.a, dtype=np.float64), np.array(design.b, dtype=np.float64),
+                       np.array(design.p, dtype=np.float64))
+    rec = bodies if isinstance(bodies, _kd.Bodies) else _bodies(design, bodies).record()
+    return _kd.Plant(geo, rec, float(design.max_force), float(design.max_speed), bool(limits),
+                     float(design.stroke[0]), float(design.stroke[1]))
+
+
+def check_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike | None = None, *, stroke: bool = True,
+                **more: npt.ArrayLike) -> Any:
     """Validate a state: finite ``(..., 3)`` arrays, away from gimbal lock, legs within the stroke.
 
     Returns ``q``, or ``(q, qd, *more)`` broadcast together: ``more`` are further named
@@ -75,7 +86,7 @@ def check_state(design: Design, q, qd=None, *, stroke: bool = True, **more):
     ValueError
         Non-finite or wrongly shaped input.
     SingularPoseError
-        ``|cos(pitch)| < 1e-6`` (the Euler-angle coordinates break down).
+        ``|cos(pitch)| < EULER_LOCK`` (1e-6) (the Euler-angle coordinates break down).
     UnreachableError
         A leg outside ``design.stroke`` (when ``stroke`` is True).
     """
@@ -85,7 +96,7 @@ def check_state(design: Design, q, qd=None, *, stroke: bool = True, **more):
     if stroke:
         d = ik(design, q)
         lo, hi = design.stroke
-        bad = (d < lo - 1e-12) | (d > hi + 1e-12)
+        bad = (d < lo - STROKE_TOL) | (d > hi + STROKE_TOL)
         if np.any(bad):
             k = np.argwhere(bad)[0]
             raise UnreachableError(
@@ -181,7 +192,7 @@ class DynamicsTerms:
     J_q: np.ndarray
 
 
-def mass_matrix(design: Design, q, *, bodies: MassModel | None = None) -> np.ndarray:
+def mass_matrix(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = None) -> np.ndarray:
     """The inertia matrix ``M(q)`` of Eq. 18 in Euler-angle coordinates.
 
     Parameters
@@ -210,7 +221,8 @@ def _dM_dq(design: Design, bm: MassModel, q, h=1e-30):
     return np.stack(out, axis=-3)
 
 
-def coriolis_matrix(design: Design, q, qd, *, bodies: MassModel | None = None) -> np.ndarray:
+def coriolis_matrix(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
+                    bodies: MassModel | None = None) -> np.ndarray:
     """Coriolis matrix ``C(q, q_dot)`` of Eq. 18 from the Christoffel symbols of ``M``.
 
     ``C_kj = sum_i 1/2 (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) q_dot_i``, so that
@@ -232,7 +244,8 @@ def coriolis_matrix(design: Design, q, qd, *, bodies: MassModel | None = None) -
     return 0.5 * (term1 + term2 - term3)
 
 
-def omega_dynamics(design: Design, q, qd, *, bodies: MassModel | None = None):
+def omega_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
+                   bodies: MassModel | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``M_w``, ``h_w`` and ``J`` with ``M_w w_dot + h_w = J^T tau`` (angular-velocity form).
 
     Returns ``(M_w (..., 3, 3), h_w (..., 3), J (..., 3, 3))``; ``h_w`` holds the
@@ -244,11 +257,13 @@ def omega_dynamics(design: Design, q, qd, *, bodies: MassModel | None = None):
     qf, qdf = (np.ascontiguousarray(x.reshape(-1, 3)) for x in (q, qd))
     n = qf.shape[0]
     M, h, J = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
-    _kernels.omega_terms_batch(qf, qdf, design.a, design.b, design.p, bm.packed(), M, h, J)
+    plant = plant_record(design, bm, limits=False)
+    _kd.omega_terms_batch(plant.geo, plant.bodies, qf, qdf, M, h, J)
     return M.reshape(shp + (3, 3)), h.reshape(shp + (3,)), J.reshape(shp + (3, 3))
 
 
-def euler_lagrange(design: Design, q, qd, *, bodies: MassModel | None = None) -> DynamicsTerms:
+def euler_lagrange(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
+                   bodies: MassModel | None = None) -> DynamicsTerms:
     """All terms of Eq. 18, ``M(q) q_ddot + C(q, q_dot) q_dot + K(q) = J_q^T tau``.
 
     Parameters
@@ -269,7 +284,7 @@ def euler_lagrange(design: Design, q, qd, *, bodies: MassModel | None = None) ->
                          J_q=J @ E)
 
 
-def gravity_vector(design: Design, q, *, bodies: MassModel | None = None) -> np.ndarray:
+def gravity_vector(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = None) -> np.ndarray:
     """The gravity term ``K(q)`` of Eq. 18, ``(..., 3)`` N m (``= dV/dq``)."""
     q = check_state(design, q, stroke=False)
     _, h0, _ = omega_dynamics(design, q, np.zeros_like(q), bodies=bodies)
@@ -302,7 +317,8 @@ class LegWrenches:
     generalized: np.ndarray
 
 
-def inverse_dynamics_wrenches(design: Design, q, qd, qdd, *, bodies: MassModel | None = None,
+def inverse_dynamics_wrenches(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: npt.ArrayLike, *,
+                              bodies: MassModel | None = None,
                               check_stroke: bool = True) -> LegWrenches:
     """Leg forces for a platform trajectory by the principle of virtual work (Eq. 6-14).
 
@@ -378,7 +394,8 @@ def inverse_dynamics_wrenches(design: Design, q, qd, qdd, *, bodies: MassModel |
     return LegWrenches(tau=tau, platform=Fp, cylinder_force=F1, piston_force=F2, leg_torque=N, generalized=gen)
 
 
-def inverse_dynamics(design: Design, q, qd, qdd, *, bodies: MassModel | None = None) -> np.ndarray:
+def inverse_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: npt.ArrayLike, *,
+                     bodies: MassModel | None = None) -> np.ndarray:
     """Leg forces that produce the motion ``(q, qd, qdd)`` (virtual work, Eq. 6-14).
 
     Parameters
@@ -395,7 +412,8 @@ def inverse_dynamics(design: Design, q, qd, qdd, *, bodies: MassModel | None = N
     return inverse_dynamics_wrenches(design, q, qd, qdd, bodies=bodies).tau
 
 
-def forward_dynamics(design: Design, q, qd, tau, *, bodies: MassModel | None = None,
+def forward_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike, *,
+                     bodies: MassModel | None = None,
                      limits: bool = False) -> np.ndarray:
     """Euler-angle accelerations of the full model under leg forces ``tau``.
 
@@ -424,19 +442,12 @@ def forward_dynamics(design: Design, q, qd, tau, *, bodies: MassModel | None = N
     shp = q.shape
     qf, qdf, tf = (np.ascontiguousarray(x.reshape(-1, 3)) for x in (q, qd, tau))
     out = np.empty_like(qf)
-    if limits:
-        ta = np.empty(3)
-        W = np.empty((34, 3))
-        mp = bm.packed()
-        for k in range(qf.shape[0]):
-            _kernels.qdd_full(qf[k], qdf[k], tf[k], design.a, design.b, design.p, mp, design.max_force,
-                              design.max_speed, True, out[k], ta, W)
-    else:
-        _kernels.qdd_batch(qf, qdf, tf, design.a, design.b, design.p, bm.packed(), out)
+    _kd.accelerations_batch(plant_record(design, bm, limits=limits), qf, qdf, tf, out)
     return out.reshape(shp)
 
 
-def forward_dynamics_simplified(design: Design, q, qd, tau, *, bodies: MassModel | None = None) -> np.ndarray:
+def forward_dynamics_simplified(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike, *,
+                                bodies: MassModel | None = None) -> np.ndarray:
     """The paper's simplified forward dynamics (§8, Eq. 15-17): each leg one body.
 
     Each leg is one rigid body pivoting about A_i with transverse inertia
@@ -481,14 +492,15 @@ def forward_dynamics_simplified(design: Design, q, qd, tau, *, bodies: MassModel
     return np.linalg.solve(E, (wd - np.einsum("...ij,...j->...i", Ed, qd))[..., None])[..., 0]
 
 
-def kinetic_energy(design: Design, q, qd, *, bodies: MassModel | None = None) -> np.ndarray:
+def kinetic_energy(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
+                   bodies: MassModel | None = None) -> np.ndarray:
     """``T = 1/2 q_dot^T M(q) q_dot``, J, ``(..., 3) -> (...)``."""
     M = mass_matrix(design, q, bodies=bodies)
     qd = as_vectors(qd, "qd")
     return 0.5 * np.einsum("...i,...ij,...j->...", qd, M, qd)
 
 
-def potential_energy(design: Design, q, *, bodies: MassModel | None = None) -> np.ndarray:
+def potential_energy(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = None) -> np.ndarray:
     """Gravitational potential ``V = -sum m g . x_com`` (J, zero at the base origin), ``(..., 3) -> (...)``."""
     q = check_state(design, q, stroke=False)
     bm = _bodies(design, bodies)

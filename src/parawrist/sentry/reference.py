@@ -23,10 +23,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
+from .._core.loop import jq_and_legs, new_ctrl_work
 from ..design import Design
+from ..dynamics.model import plant_record
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
+from ..tolerances import KALMAN_ACCEL_PSD
 from ..workspace.feasibility import feasible
 from .aiming import aim_angles
 from .path import IntruderPath
@@ -35,7 +39,8 @@ __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape
            "AimReference"]
 
 
-def noisy_fixes(path: IntruderPath, *, rate: float = 25.0, sigma: float = 0.2, seed=0):
+def noisy_fixes(path: IntruderPath, *, rate: float = 25.0, sigma: float = 0.2,
+                seed: int | np.random.Generator = 0) -> tuple[np.ndarray, np.ndarray]:
     """Position fixes of the target: times (n,) s and positions (n, 2) m with Gaussian noise.
 
     ``sigma`` m standard deviation on each coordinate, ``rate`` Hz; ``seed`` is an int or a
@@ -63,7 +68,8 @@ class KalmanTrack:
     covariance: np.ndarray
 
 
-def kalman_track(fix_t, fix_xy, t, *, sigma: float = 0.2, accel_psd: float = 0.5, lead: float = 0.0) -> KalmanTrack:
+def kalman_track(fix_t: npt.ArrayLike, fix_xy: npt.ArrayLike, t: npt.ArrayLike, *, sigma: float = 0.2,
+                 accel_psd: float = KALMAN_ACCEL_PSD, lead: float = 0.0) -> KalmanTrack:
     """Constant-velocity Kalman filter of target fixes, evaluated (predicted) at times ``t``.
 
     State ``(X, Y, Vx, Vy)``; white-acceleration process noise of spectral density
@@ -125,7 +131,8 @@ def kalman_track(fix_t, fix_xy, t, *, sigma: float = 0.2, accel_psd: float = 0.5
     return KalmanTrack(t, pos, vel, cov)
 
 
-def roll_schedule(design: Design, pitch, yaw, *, roll_max: float = 0.6, n_roll: int = 61, rate_weight: float = 30.0,
+def roll_schedule(design: Design, pitch: npt.ArrayLike, yaw: npt.ArrayLike, *, roll_max: float = 0.6,
+                  n_roll: int = 61, rate_weight: float = 30.0,
                   decimate: int = 50, stroke_margin: float = 0.02, smooth_samples: float = 4.0) -> np.ndarray:
     """A roll angle along an aim sequence that keeps the Jacobian far from singular (beyond the paper).
 
@@ -181,7 +188,8 @@ def roll_schedule(design: Design, pitch, yaw, *, roll_max: float = 0.6, n_roll: 
     return np.clip(CubicSpline(idx, sm)(np.arange(pitch.size)), -roll_max, roll_max)
 
 
-def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: float = 50.0,
+def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLike, accel_max: npt.ArrayLike,
+                    q0: npt.ArrayLike | None = None, gain: float = 50.0,
                     design: Design | None = None, leg_speed_max: float | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Follow a target angle sequence with bounded rate and acceleration (a second-order tracker).
@@ -207,10 +215,9 @@ def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: 
     v = np.zeros(3)
     guard = design is not None and leg_speed_max is not None
     if guard:
-        from ..control._kernels import _jq_and_legs
-
-        Jq, dl, dd, RE = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty((9, 3))
-        a_, b_, p_ = design.a, design.b, design.p
+        geo = plant_record(design).geo
+        cw = new_ctrl_work()
+        Jq, dl, dd = np.empty((3, 3)), np.empty(3), np.empty(3)
     for k in range(1, n):
         err = q_target[k] - q[k - 1]
         vt = tgt_rate[k]
@@ -218,7 +225,7 @@ def shape_reference(q_target, dt: float, *, rate_max, accel_max, q0=None, gain: 
         vdes = vt + np.sign(err) * np.minimum(gain * np.abs(err), np.sqrt(2.0 * amax * np.abs(err)))
         vdes = np.clip(vdes, -rmax, rmax)
         if guard:
-            _jq_and_legs(q[k - 1], vdes, a_, b_, p_, Jq, dl, dd, RE)
+            jq_and_legs(geo, q[k - 1], vdes, cw, Jq, dl, dd)
             top = np.abs(dd).max()
             if top > leg_speed_max:
                 vdes = vdes * (leg_speed_max / top)
@@ -246,9 +253,11 @@ class AimReference:
     aim_xy: np.ndarray
 
 
-def aim_reference(design: Design, path: IntruderPath, dt: float, *, roll="schedule", fixes=None,
+def aim_reference(design: Design, path: IntruderPath, dt: float, *, roll: str | float = "schedule",
+                  fixes: tuple[np.ndarray, np.ndarray] | None = None,
                   kalman: dict | None = None, mount_height: float = 3.0, target_height: float = 1.5,
-                  rate_max=(3.0, 3.0, 3.0), accel_max=(60.0, 60.0, 60.0), q0=(0.01, 0.0, 0.0),
+                  rate_max: npt.ArrayLike = (3.0, 3.0, 3.0), accel_max: npt.ArrayLike = (60.0, 60.0, 60.0),
+                  q0: npt.ArrayLike = (0.01, 0.0, 0.0),
                   leg_speed_fraction: float = 0.5) -> AimReference:
     """Build the sentry's aim reference at the control rate.
 
