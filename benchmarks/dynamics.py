@@ -12,8 +12,9 @@ import time
 import numpy as np
 
 import parawrist as pw
-from parawrist.dynamics import _kernels as dk
+from parawrist._core.dynamics import new_dyn_work, rk4_step
 from parawrist.dynamics import forward_dynamics_simplified
+from parawrist.dynamics.model import plant_record
 from parawrist.sentry.path import reference_trajectory, tab2_path
 from parawrist.sim import simulate
 
@@ -38,15 +39,14 @@ def run(quick: bool = False) -> list[dict]:
     rows.append(row("  full model (compiled) vs §8 simplified (NumPy)", t_simp / t_batch, "x"))
 
     # ---- one RK4 step: compiled vs MuJoCo's mj_step (RK4) on the exported model
-    bm = pw.mass_model(d)
-    mp = bm.packed()
+    plant, ws = plant_record(d), new_dyn_work()
     dt = 1e-4
     nstep = 2_000 if quick else 20_000
-    qc, vc, tm = np.array([0.05, 0.1, 0.2]), np.zeros(3), np.empty(3)
+    qc, vc = np.array([0.05, 0.1, 0.2]), np.zeros(3)
     u = np.array([1.0, -1.0, 0.5])
 
     def ours():
-        dk.rk4_zoh(qc, vc, u, dt, nstep, d.a, d.b, d.p, mp, d.max_force, d.max_speed, True, tm)
+        rk4_step(plant, qc, vc, u, dt, nstep, ws)
 
     t_ours = best_time(ours, repeat=3) / nstep
     rows.append(row("RK4 step, compiled full model (exact loop closure)", t_ours * 1e6, "us/step"))

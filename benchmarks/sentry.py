@@ -12,9 +12,9 @@ import time
 
 import numpy as np
 
+from parawrist._core.dynamics import new_dyn_work, rk4_step
 from parawrist.control import CONTROLLERS, tuned
-from parawrist.dynamics import _kernels as dk
-from parawrist.dynamics import mass_model
+from parawrist.dynamics.model import plant_record
 from parawrist.sentry.scenario import (
     DEFAULT_BANDWIDTH,
     Scenario,
@@ -42,13 +42,13 @@ def run(quick: bool = False) -> list[dict]:
         rows.append(row(f"{c}: {r.t[-1]:.1f} s simulated (closed loop + metrics)", r.t[-1] / wall, "x realtime"))
     # baseline: a Python loop over the same plant and controller
     ctrl = tuned("pid", d, DEFAULT_BANDWIDTH["pid"])
-    mp = mass_model(d).packed()
+    plant, ws = plant_record(d), new_dyn_work()
     n = 2000
-    q, qd, st, tm = np.array(sc.q0, dtype=float), np.zeros(3), ctrl.init_state(), np.empty(3)
+    q, qd, st = np.array(sc.q0, dtype=float), np.zeros(3), ctrl.init_state()
     t0 = time.perf_counter()
     for k in range(n):
         tau, st = ctrl.step(d, st, q, qd, (ref.q[k], ref.qd[k], ref.qdd[k]), sc.control_dt)
-        dk.rk4_zoh(q, qd, tau, sc.physics_dt, 1, d.a, d.b, d.p, mp, d.max_force, d.max_speed, True, tm)
+        rk4_step(plant, q, qd, tau, sc.physics_dt, 1, ws)
     py = (time.perf_counter() - t0) / n
     t0 = time.perf_counter()
     r = run_scenario("pid", sc, design=d, reference=ref)

@@ -120,7 +120,7 @@ def test_local_fk_agrees_with_fsolve(optimized, rng):
     for q in _poses(rng, 10):
         legs = pw.ik(optimized, q)
         guess = q + 0.01
-        ref = fsolve(lambda x: pw.ik(optimized, x) - legs, guess, xtol=1e-12)
+        ref = fsolve(lambda x, legs=legs: pw.ik(optimized, x) - legs, guess, xtol=1e-12)
         r = pw.fk(optimized, legs, guess)
         np.testing.assert_allclose(r.q, ref, atol=1e-9)
 

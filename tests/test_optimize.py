@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import parawrist as pw
+from parawrist.cli.optimize import add_parser, run
 from parawrist.optimize import (
     INVALID_FITNESS,
     Evaluator,
@@ -29,7 +30,6 @@ from parawrist.optimize import (
     objectives_array,
     paper_ga,
 )
-from parawrist.cli.optimize import add_parser, run
 
 PRESETS = ("paper-initial", "paper-optimized")
 

@@ -148,9 +148,9 @@ def test_csv_matches_the_library_run_and_uses_the_held_command(pid_csv):
     np.testing.assert_allclose(cols("roll_rate", "pitch_rate", "yaw_rate"), run.qd, rtol=1e-8, atol=1e-9)
     np.testing.assert_allclose(cols("ref_roll", "ref_pitch", "ref_yaw"), run.reference.q, rtol=1e-8, atol=1e-12)
     tau = cols("tau_1", "tau_2", "tau_3")
-    np.testing.assert_allclose(tau, run.cmd, rtol=1e-8, atol=1e-7)  # N, the command held until the next row
+    np.testing.assert_allclose(tau, run.command, rtol=1e-8, atol=1e-7)  # N, the command held until the next row
     assert np.abs(tau).max() <= 100.0 + 1e-6  # the actuator limit
-    assert not np.allclose(run.cmd, run.tau, rtol=0, atol=1e-7)  # (not the mean applied force)
+    assert not np.allclose(run.command, run.tau, rtol=0, atol=1e-7)  # (not the mean applied force)
 
 
 # ---------------------------------------------------------------------------- figures and report

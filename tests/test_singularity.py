@@ -131,7 +131,7 @@ def test_finder_points_match_independent_brentq(optimized):
     pts = res.q[grid_rp]
     assert pts.shape[0] >= 20
     for r, p, y in pts[::5]:
-        ref = brentq(lambda yy: rel_det(optimized, [r, p, yy]), y - 0.05, y + 0.05, xtol=1e-15)
+        ref = brentq(lambda yy, r=r, p=p: rel_det(optimized, [r, p, yy]), y - 0.05, y + 0.05, xtol=1e-15)
         assert y == pytest.approx(ref, abs=1e-10)
 
 

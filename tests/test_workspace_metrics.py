@@ -317,7 +317,7 @@ def test_cli_run_writes_metrics(tmp_path):
     assert {os.path.basename(f) for f in r["files"]} == {"workspace_3d.png", "pointing.png", "comparison.png",
                                                          "metrics.json"}
     # range_deg is the D ranges of Eq. 3 walked at the step (multiples of 6 deg)
-    for k, v in r["range_deg"].items():
+    for v in r["range_deg"].values():
         assert v / 6.0 == pytest.approx(round(v / 6.0), abs=1e-6)
     assert set(r["comparison"]["designs"]) == set(PRESETS)
 

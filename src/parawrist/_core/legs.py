@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from .jit import njit, njit_inline
+from .jit import njit_inline
 
 
 @njit_inline

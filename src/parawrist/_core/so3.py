@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+from ..tolerances import GIMBAL_LOCK
 from .jit import njit, njit_inline
 
 
@@ -32,7 +33,7 @@ def euler_to_matrix(roll, pitch, yaw, R):
 def matrix_to_euler(R, near_roll, near_yaw, out):
     """ZYX Euler angles of ``R`` into ``out`` (3,), roll/yaw unwrapped towards ``near_*``."""
     cp = math.hypot(R[2, 1], R[2, 2])
-    if cp < 1e-12:
+    if cp < GIMBAL_LOCK:
         roll = 0.0
         yaw = math.atan2(-R[0, 1], R[1, 1])
     else:

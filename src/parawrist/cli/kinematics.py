@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ..aiming import TAB2_POINTS, aim_angles, line_of_sight
 from ..design import FIG2_LEGS, Design
 from ..kinematics import (
     fk,
@@ -23,7 +24,6 @@ from ..kinematics import (
     jacobian_det,
     jacobian_euler,
 )
-from ..aiming import TAB2_POINTS, aim_angles, line_of_sight
 from ..tolerances import SINGULAR_INVERSE_CONDITION
 from ._common import DEFAULT_DESIGN, add_design, add_json, finite
 

@@ -81,7 +81,7 @@ class MassModel:
         """:attr:`platform_inertia` as a (3, 3) array."""
         return np.array(self.platform_inertia)
 
-    def scaled(self, mass: float = 1.0, inertia: float | None = None) -> "MassModel":
+    def scaled(self, mass: float = 1.0, inertia: float | None = None) -> MassModel:
         """Every mass scaled by ``mass`` and every inertia by ``inertia`` (default: same factor).
 
         For robustness studies: a controller's model that is off by +-20 % is

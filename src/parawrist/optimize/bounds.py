@@ -55,7 +55,7 @@ class Bounds:
         object.__setattr__(self, "delta", _pair("delta", self.delta, positive=False))
 
     @classmethod
-    def coerce(cls, b) -> "Bounds":
+    def coerce(cls, b) -> Bounds:
         """A :class:`Bounds` from itself, None (defaults) or a mapping ``{"h": (lo, hi), ...}``."""
         if b is None:
             return cls()

@@ -167,7 +167,7 @@ class Evaluator:
             self._cluster.close()
             self._cluster = None
 
-    def __enter__(self) -> "Evaluator":
+    def __enter__(self) -> Evaluator:
         return self
 
     def __exit__(self, *exc) -> None:

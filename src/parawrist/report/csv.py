@@ -31,12 +31,12 @@ CSV_FORMAT = "%.9g"
 def trajectory_table(run: ScenarioRun) -> npt.NDArray[np.float64]:
     """The run as an ``(n, 19)`` array in the order of :data:`TRAJECTORY_COLUMNS` (SI units).
 
-    ``tau_i`` is the commanded leg force ``run.cmd`` (N), held from this row's instant to the
+    ``tau_i`` is the commanded leg force ``run.command`` (N), held from this row's instant to the
     next; ``leg_i`` the leg lengths (m); ``ref_*`` the aim reference (rad); ``target_x``,
     ``target_y`` the true ground position of the intruder (m, X forward, Y left).
     """
     ref = run.reference
-    return np.column_stack([run.t, run.q, run.qd, run.cmd, run.legs, ref.q, ref.target_xy, run.pointing_error])
+    return np.column_stack([run.t, run.q, run.qd, run.command, run.legs, ref.q, ref.target_xy, run.pointing_error])
 
 
 def write_trajectory_csv(run: ScenarioRun, path: str | os.PathLike) -> str:

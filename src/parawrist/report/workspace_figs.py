@@ -24,8 +24,8 @@ from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 
 from .._io import atomic_open
+from ..kinematics.jacobian import dexterity
 from ..workspace.maps import WorkspaceMap
-from ..workspace.metrics import dexterity
 
 __all__ = ["workspace_3d_figure", "pointing_figure", "comparison_figure", "boundary_mask", "save_figure", "DPI"]
 

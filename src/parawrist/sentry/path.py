@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .aiming import TAB2_POINTS, aim_angles
+from ..aiming import TAB2_POINTS, aim_angles
 
 __all__ = ["IntruderPath", "tab2_path", "reference_trajectory"]
 

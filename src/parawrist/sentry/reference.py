@@ -26,13 +26,13 @@ import numpy as np
 import numpy.typing as npt
 
 from .._core.loop import jq_and_legs, new_ctrl_work
+from ..aiming import aim_angles
 from ..design import Design
 from ..dynamics.model import plant_record
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
 from ..tolerances import KALMAN_ACCEL_PSD
 from ..workspace.feasibility import feasible
-from .aiming import aim_angles
 from .path import IntruderPath
 
 __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape_reference", "aim_reference",

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ..aiming import line_of_sight, pointing_error
 from ..control.controllers import CONTROLLERS, Controller, tuned
 from ..control.loop import closed_loop
 from ..design import Design
@@ -27,7 +28,6 @@ from ..kinematics.jacobian import jacobian_euler
 from ..sim.integrate import control_substeps
 from ..tolerances import KALMAN_ACCEL_PSD, LIMIT_TOL
 from ..workspace.metrics import jacobian_measures
-from .aiming import line_of_sight, pointing_error
 from .path import tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes
 
@@ -206,11 +206,6 @@ class ScenarioRun:
     pointing_error: npt.NDArray[np.float64]
     metrics: ScenarioMetrics | None
     status: str
-
-    @property
-    def cmd(self) -> npt.NDArray[np.float64]:
-        """Read-only alias of :attr:`command` (the name before the time-response types were unified)."""
-        return self.command
 
 
 def build_reference(design: Design, scenario: Scenario) -> AimReference:

@@ -29,7 +29,7 @@ class BandwidthScan:
 
 
 def tune_bandwidth(name: str, omegas: Sequence[float] = (10.0, 20.0, 30.0, 40.0, 60.0, 80.0, 100.0, 120.0),
-                   scenario: Scenario = Scenario(), *,
+                   scenario: Scenario | None = None, *,
                    max_acquisition: float = 1.0) -> BandwidthScan:
     """Pick the bandwidth ``omega`` of a controller family by a one-dimensional search.
 
@@ -41,6 +41,7 @@ def tune_bandwidth(name: str, omegas: Sequence[float] = (10.0, 20.0, 30.0, 40.0,
     1/50 of the 1 kHz sampling frequency, so that the continuous-time pole placement
     still describes the sampled loop.
     """
+    scenario = Scenario() if scenario is None else scenario
     omegas = np.asarray(omegas, dtype=np.float64)
     if omegas.ndim != 1 or omegas.size == 0 or np.any(~np.isfinite(omegas)) or np.any(omegas <= 0):
         raise ValueError(f"omegas: expected positive bandwidths (rad/s), got {omegas!r}")
