@@ -12,9 +12,12 @@ leading shape ``...``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._core.so3 import euler_rate_batch, rotation_batch
 from ._validate import as_vectors
 from .tolerances import GIMBAL_LOCK
 
@@ -28,6 +31,8 @@ __all__ = [
     "rotation_angle",
     "rotation_unchecked",
     "euler_rate_matrix_unchecked",
+    "rotation_array",
+    "euler_rate_array",
 ]
 
 
@@ -49,20 +54,30 @@ def rotation(q: ArrayLike) -> NDArray[np.float64]:
 
 
 def rotation_unchecked(q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """:func:`rotation` of angles the caller has already validated (float64, shape (..., 3))."""
+    """:func:`rotation` of angles the caller has already validated (float64, shape (..., 3)).
+
+    Evaluated by the compiled core (:func:`parawrist._core.so3.euler_to_matrix`, the one
+    float64 definition of the rotation).
+    """
+    flat = np.ascontiguousarray(q, dtype=np.float64).reshape(-1, 3)
+    out = np.empty((flat.shape[0], 3, 3))
+    rotation_batch(flat, out)
+    return out.reshape(q.shape[:-1] + (3, 3))
+
+
+def rotation_array(q: NDArray[Any]) -> NDArray[Any]:
+    """The same rotation in plain NumPy, for any dtype (complex for complex-step derivatives).
+
+    The NumPy reference of :func:`parawrist._core.so3.euler_to_matrix`: the dynamics
+    differentiate through it with complex angles, which the float64 kernels cannot take.
+    """
     cr, cp, cy = np.cos(q[..., 0]), np.cos(q[..., 1]), np.cos(q[..., 2])
     sr, sp, sy = np.sin(q[..., 0]), np.sin(q[..., 1]), np.sin(q[..., 2])
-    R = np.empty(q.shape[:-1] + (3, 3))
-    R[..., 0, 0] = cy * cp
-    R[..., 0, 1] = cy * sp * sr - sy * cr
-    R[..., 0, 2] = cy * sp * cr + sy * sr
-    R[..., 1, 0] = sy * cp
-    R[..., 1, 1] = sy * sp * sr + cy * cr
-    R[..., 1, 2] = sy * sp * cr - cy * sr
-    R[..., 2, 0] = -sp
-    R[..., 2, 1] = cp * sr
-    R[..., 2, 2] = cp * cr
-    return R
+    return np.stack([
+        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
+        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
+        np.stack([-sp, cp * sr, cp * cr], -1),
+    ], -2)
 
 
 def euler_from_matrix(R: ArrayLike, near: ArrayLike | None = None) -> NDArray[np.float64]:
@@ -124,17 +139,26 @@ def euler_rate_matrix(q: ArrayLike) -> NDArray[np.float64]:
 
 
 def euler_rate_matrix_unchecked(q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """:func:`euler_rate_matrix` of angles the caller has already validated (float64, shape (..., 3))."""
+    """:func:`euler_rate_matrix` of angles the caller has already validated (float64, shape (..., 3)).
+
+    Evaluated by the compiled core (:func:`parawrist._core.so3.euler_rate`).
+    """
+    flat = np.ascontiguousarray(q, dtype=np.float64).reshape(-1, 3)
+    out = np.empty((flat.shape[0], 3, 3))
+    euler_rate_batch(flat, out)
+    return out.reshape(q.shape[:-1] + (3, 3))
+
+
+def euler_rate_array(q: NDArray[Any]) -> NDArray[Any]:
+    """:func:`euler_rate_matrix` in plain NumPy for any dtype (the complex-step reference)."""
     cp, cy = np.cos(q[..., 1]), np.cos(q[..., 2])
     sp, sy = np.sin(q[..., 1]), np.sin(q[..., 2])
-    E = np.zeros(q.shape[:-1] + (3, 3))
-    E[..., 0, 0] = cy * cp
-    E[..., 1, 0] = sy * cp
-    E[..., 2, 0] = -sp
-    E[..., 0, 1] = -sy
-    E[..., 1, 1] = cy
-    E[..., 2, 2] = 1.0
-    return E
+    z, o = np.zeros_like(cp), np.ones_like(cp)
+    return np.stack([
+        np.stack([cy * cp, -sy, z], -1),
+        np.stack([sy * cp, cy, z], -1),
+        np.stack([-sp, z, o], -1),
+    ], -2)
 
 
 def euler_rate_matrix_dot(q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:

@@ -135,3 +135,17 @@ def solve_euler_rate(q, y, x):
     x[1] = -sy * y[0] + cy * y[1]
     x[2] = y[2] + sp * x0
     x[0] = x0
+
+
+@njit
+def rotation_batch(q, out):
+    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` of every row of ``q`` (N, 3) rad into ``out`` (N, 3, 3)."""
+    for k in range(q.shape[0]):
+        euler_to_matrix(q[k, 0], q[k, 1], q[k, 2], out[k])
+
+
+@njit
+def euler_rate_batch(q, out):
+    """``E(q)`` (``w = E q_dot``) of every row of ``q`` (N, 3) rad into ``out`` (N, 3, 3)."""
+    for k in range(q.shape[0]):
+        euler_rate(q[k], out[k])

@@ -47,7 +47,7 @@ from .._validate import as_vectors
 from ..design import Design
 from ..errors import SingularPoseError, UnreachableError
 from ..kinematics.inverse import ik, leg_geometry
-from ..rotations import euler_rate_matrix_dot
+from ..rotations import euler_rate_array, euler_rate_matrix_dot, rotation_array
 from ..tolerances import EULER_LOCK, JACOBIAN_SINGULAR, STROKE_TOL
 from .bodies import MassModel, mass_model
 
@@ -109,27 +109,6 @@ def check_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike | None = Non
 
 
 # ------------------------------------------------------------------ complex-safe NumPy reference
-def _rot(q):
-    cr, cp, cy = np.cos(q[..., 0]), np.cos(q[..., 1]), np.cos(q[..., 2])
-    sr, sp, sy = np.sin(q[..., 0]), np.sin(q[..., 1]), np.sin(q[..., 2])
-    return np.stack([
-        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
-        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
-        np.stack([-sp, cp * sr, cp * cr], -1),
-    ], -2)
-
-
-def _E(q):
-    cp, cy = np.cos(q[..., 1]), np.cos(q[..., 2])
-    sp, sy = np.sin(q[..., 1]), np.sin(q[..., 2])
-    z, o = np.zeros_like(cp), np.ones_like(cp)
-    return np.stack([
-        np.stack([cy * cp, -sy, z], -1),
-        np.stack([sy * cp, cy, z], -1),
-        np.stack([-sp, z, o], -1),
-    ], -2)
-
-
 def _skew(v):
     z = np.zeros_like(v[..., 0])
     return np.stack([
@@ -171,8 +150,8 @@ def _mass_matrix_omega(design: Design, bm: MassModel, R):
 
 
 def _mass_matrix_q(design: Design, bm: MassModel, q):
-    E = _E(q)
-    return np.swapaxes(E, -1, -2) @ _mass_matrix_omega(design, bm, _rot(q)) @ E
+    E = euler_rate_array(q)
+    return np.swapaxes(E, -1, -2) @ _mass_matrix_omega(design, bm, rotation_array(q)) @ E
 
 
 # ------------------------------------------------------------------ public API
@@ -276,7 +255,7 @@ def euler_lagrange(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
     """
     q, qd = check_state(design, q, qd, stroke=False)
     bm = _bodies(design, bodies)
-    E = _E(q)
+    E = euler_rate_array(q)
     Et = np.swapaxes(E, -1, -2)
     _, h0, J = omega_dynamics(design, q, np.zeros_like(q), bodies=bm)
     K = np.einsum("...ij,...j->...i", Et, h0)
@@ -288,7 +267,7 @@ def gravity_vector(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None
     """The gravity term ``K(q)`` of Eq. 18, ``(..., 3)`` N m (``= dV/dq``)."""
     q = check_state(design, q, stroke=False)
     _, h0, _ = omega_dynamics(design, q, np.zeros_like(q), bodies=bodies)
-    return np.einsum("...ji,...j->...i", _E(q), h0)
+    return np.einsum("...ji,...j->...i", euler_rate_array(q), h0)
 
 
 @dataclass(frozen=True)
@@ -352,8 +331,8 @@ def inverse_dynamics_wrenches(design: Design, q: npt.ArrayLike, qd: npt.ArrayLik
     """
     q, qd, qdd = check_state(design, q, qd, stroke=check_stroke, qdd=qdd)
     bm = _bodies(design, bodies)
-    R = _rot(q)
-    E = _E(q)
+    R = rotation_array(q)
+    E = euler_rate_array(q)
     w = np.einsum("...ij,...j->...i", E, qd)
     Ed = euler_rate_matrix_dot(q, qd)
     wd = np.einsum("...ij,...j->...i", E, qdd) + np.einsum("...ij,...j->...i", Ed, qd)
@@ -470,7 +449,7 @@ def forward_dynamics_simplified(design: Design, q: npt.ArrayLike, qd: npt.ArrayL
     q, qd, tau = check_state(design, q, qd, tau=tau)
     bm = _bodies(design, bodies)
     R, b, _, d, s = leg_geometry(design, q)
-    E = _E(q)
+    E = euler_rate_array(q)
     w = np.einsum("...ij,...j->...i", E, qd)
     l2 = d - bm.piston_com_from_b
     Ji = (bm.cylinder.inertia_transverse + bm.cylinder.mass * bm.cylinder_com**2
