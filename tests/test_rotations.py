@@ -89,3 +89,16 @@ def test_exp_and_angle(rng):
 def test_bad_angles(bad):
     with pytest.raises(ValueError, match="q"):
         pw.rotation(bad)
+
+
+def test_numpy_reference_agrees_with_the_compiled_rotation():
+    # rotations.rotation_array is the complex-capable NumPy copy the dynamics differentiate through
+    from parawrist.rotations import euler_rate_array, rotation_array
+
+    q = np.random.default_rng(7).uniform(-3.0, 3.0, (500, 3))
+    np.testing.assert_allclose(rotation_array(q), pw.rotation(q), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(euler_rate_array(q), pw.euler_rate_matrix(q), rtol=0, atol=1e-15)
+    h = 1e-30  # complex step: Im R(q + ih e_k) / h = dR/dq_k, against central differences
+    dR = rotation_array(q[:5] + 1j * h * np.array([0.0, 1.0, 0.0])).imag / h
+    fd = (pw.rotation(q[:5] + [0, 1e-6, 0]) - pw.rotation(q[:5] - [0, 1e-6, 0])) / 2e-6
+    np.testing.assert_allclose(dR, fd, atol=1e-9)
