@@ -7,9 +7,20 @@ cores; ``fastmath=False`` keeps IEEE semantics (the identities the tests check h
 
 from __future__ import annotations
 
+from typing import TypedDict
+
 import numba as nb
 
-JIT = dict(cache=True, nogil=True, fastmath=False)
+
+class _JitOptions(TypedDict):
+    """The keyword arguments :data:`JIT` passes to ``numba.njit`` (typed so the stubs accept them)."""
+
+    cache: bool
+    nogil: bool
+    fastmath: bool
+
+
+JIT: _JitOptions = dict(cache=True, nogil=True, fastmath=False)
 
 njit = nb.njit(**JIT)
 njit_inline = nb.njit(inline="always", **JIT)

@@ -14,7 +14,7 @@ import json
 import math
 import re
 import sys
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 from ..design import Design
 
@@ -46,7 +46,7 @@ class Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = self._NEGATIVE_NUMBER
 
-    def error(self, message: str):  # type: ignore[override]  # noqa: D401 - argparse API
+    def error(self, message: str) -> NoReturn:  # noqa: D401 - argparse API
         raise UsageError(self.prog, message)
 
 

@@ -107,8 +107,8 @@ class FuzzyVariable:
 
     lo: float
     hi: float
-    sets: tuple
-    labels: tuple = ()
+    sets: Sequence[Sequence[float]]
+    labels: Sequence[str] = ()
 
     def __post_init__(self) -> None:
         try:
@@ -227,11 +227,11 @@ class FuzzySystem:
     name : str
     """
 
-    inputs: tuple
+    inputs: tuple[FuzzyVariable, ...]
     output: FuzzyVariable
-    rules: tuple
+    rules: npt.ArrayLike
     n_out: int = 201
-    in_scale: tuple | None = None
+    in_scale: tuple[float, ...] | None = None
     out_gain: float = 1.0
     centroid: str = "sampled"
     name: str = field(default="fis", compare=False)
@@ -341,6 +341,7 @@ class FuzzySystem:
                   self.rule_array.ravel().astype(np.float64), self.universe, mf.ravel(), spans.ravel()]
         offs = np.cumsum([_fk.HEADER] + [len(b) for b in blocks])
         head = np.zeros(_fk.HEADER)
+        assert self.in_scale is not None  # __post_init__ replaced None by the default scales
         head[[_fk.N_IN, _fk.N1, _fk.N2, _fk.N_OUT_SETS, _fk.N_GRID, _fk.MODE]] = (
             self.n_inputs, n1, n2, no, m, _MODES[self.centroid])
         head[[_fk.IN_SCALE1, _fk.IN_SCALE2, _fk.OUT_GAIN]] = (
@@ -401,6 +402,7 @@ class FuzzySystem:
         if self.n_inputs == 1 and x2 is not None:
             raise ValueError("x2: this system has 1 input; x2 must be None")
         xn, mus = [], []
+        assert self.in_scale is not None  # __post_init__ replaced None by the default scales
         for k, (x, v, s) in enumerate(zip(xs, self.inputs, self.in_scale)):
             a = _as_input(x, f"x{k + 1}")
             if a.ndim:

@@ -37,7 +37,7 @@ differentiation of this module's complex-safe ``M``, exact to rounding.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import overload
 
 import numpy as np
 import numpy.typing as npt
@@ -74,8 +74,18 @@ def plant_record(design: Design, bodies: MassModel | _kd.Bodies | None = None, *
                      float(design.stroke[0]), float(design.stroke[1]))
 
 
+@overload
+def check_state(design: Design, q: npt.ArrayLike, qd: None = None, *, stroke: bool = True,
+                **more: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+
+
+@overload
+def check_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *, stroke: bool = True,
+                **more: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]: ...
+
+
 def check_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike | None = None, *, stroke: bool = True,
-                **more: npt.ArrayLike) -> Any:
+                **more: npt.ArrayLike) -> npt.NDArray[np.float64] | tuple[npt.NDArray[np.float64], ...]:
     """Validate a state: finite ``(..., 3)`` arrays, away from gimbal lock, legs within the stroke.
 
     Returns ``q``, or ``(q, qd, *more)`` broadcast together: ``more`` are further named

@@ -360,6 +360,8 @@ def find_singularities(
     for ax in range(3):
         if shape[ax] < 2:
             continue
+        lo: list[slice] | tuple[slice, ...]  # built as a list, indexed with as a tuple
+        hi: list[slice] | tuple[slice, ...]
         lo = [slice(None)] * 3
         hi = [slice(None)] * 3
         lo[ax] = slice(0, -1)

@@ -19,7 +19,8 @@ Two entry points:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import Field, dataclass, fields
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -46,6 +47,7 @@ INVALID_FITNESS = -1.0e4
 class _NumberFields:
     """Frozen dataclasses of plain numbers: validated on construction, built from a mapping or a sequence."""
 
+    __dataclass_fields__: ClassVar[dict[str, Field[Any]]]  # set by @dataclass on each subclass
     _label = ""
     _positive = False
     _unit = ""

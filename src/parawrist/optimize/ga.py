@@ -210,7 +210,7 @@ def paper_ga(*, seed: int = 0, pop_size: int = DEFAULT_POP_SIZE, generations: in
 
     fit_kwargs = dict(base=base, weights=weights, desired=desired, step=step, refine_tol=refine_tol)
     own = evaluator is None
-    ev = Evaluator(workers, scheduler) if own else evaluator
+    ev = Evaluator(workers, scheduler) if evaluator is None else evaluator
     t0 = time.perf_counter()
     history: list[float] = []
 

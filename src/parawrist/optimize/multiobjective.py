@@ -297,7 +297,7 @@ def nsga2(*, seed: int = 0, pop_size: int = DEFAULT_NSGA2_POP_SIZE, generations:
     obj_kwargs = dict(base=base, grid_step=float(grid_step), desired=desired, min_yaw_range=float(min_yaw_range),
                       step=step, refine_tol=refine_tol)
     own = evaluator is None
-    ev = Evaluator(workers, scheduler) if own else evaluator
+    ev = Evaluator(workers, scheduler) if evaluator is None else evaluator
     t0 = time.perf_counter()
     history: list[int] = []
 

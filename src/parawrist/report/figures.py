@@ -71,6 +71,7 @@ def _threshold(key: str) -> float:
 
 def _hold_start(run: ScenarioRun, hold: float = _ACQUISITION_HOLD) -> float | None:
     """Start of the tracking phase (acquisition time + the hold of ``scenario_metrics``), s."""
+    assert run.metrics is not None  # run_scenario always sets the metrics
     acq = run.metrics.get("acquisition_time_s")
     return None if acq is None else float(acq) + hold
 
@@ -223,6 +224,7 @@ def pointing_comparison_figure(runs: Mapping[str, ScenarioRun], path: str | os.P
     for name, run in runs.items():
         if run.t.size == 0:
             continue
+        assert run.metrics is not None  # run_scenario always sets the metrics
         rms = run.metrics.get("rms_pointing_error_mrad")
         ax.plot(run.t, np.maximum(1e3 * run.pointing_error, floor), lw=0.6, color=COLORS.get(name),
                 label=f"{name} (RMS after acquisition {fmt(rms)} mrad)")

@@ -74,6 +74,7 @@ def _metrics_rows(runs: Mapping[str, ScenarioRun]) -> tuple[list[str], list[list
     cls: list[list] = []
     for c, run in runs.items():
         m = run.metrics
+        assert m is not None  # run_scenario always sets the metrics
         mx = m.get("max_pointing_error_deg")
         lim = (m.get("force_limit_respected"), m.get("speed_limit_respected"))
         lim_ok = None if None in lim else bool(lim[0] and lim[1])

@@ -69,7 +69,7 @@ def boundary_mask(wmap: WorkspaceMap) -> npt.NDArray[np.bool_]:
         for shift in (1, -1):
             nb = np.roll(r, shift, axis=ax)
             if not wrap:  # nodes at the open end have no neighbour: they are boundary
-                idx = [slice(None)] * 3
+                idx: list[slice | int] = [slice(None)] * 3
                 idx[ax] = 0 if shift == 1 else -1
                 nb[tuple(idx)] = False
             inner &= nb
@@ -273,6 +273,7 @@ def comparison_figure(maps: Mapping[str, WorkspaceMap], path: str | os.PathLike,
         ax.set_title(_title(m, mt), fontsize=8.5)
         ax2, pc = _panel_pointing_rect(fig, gs[1, j], m, vmax=roll_max)
         ax2.set_title(f"{name}: barrel directions (pitch, yaw)", fontsize=8.5)
+    assert sc is not None and pc is not None  # maps is not empty
     cax1 = fig.add_subplot(gs[0, n])
     cb = fig.colorbar(sc, cax=cax1)
     cb.set_label("dexterity sigma_min / sigma_max (1)")

@@ -81,7 +81,7 @@ def tab2_path(speed: float = 1.4) -> IntruderPath:
 
 
 def reference_trajectory(path: IntruderPath, dt: float, *, roll: float = 0.01, mount_height: float = 3.0,
-                         target_height: float = 1.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                         target_height: float = 1.5) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Aim angles along the path sampled every ``dt`` s, with rates and accelerations.
 
     Returns ``(t (n,), q (n, 3), qd (n, 3), qdd (n, 3))`` (s, rad, rad/s, rad/s^2); rates by

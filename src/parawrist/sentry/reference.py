@@ -215,6 +215,7 @@ def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLi
     v = np.zeros(3)
     guard = design is not None and leg_speed_max is not None
     if guard:
+        assert design is not None  # guard implies a design
         geo = plant_record(design).geo
         cw = new_ctrl_work()
         Jq, dl, dd = np.empty((3, 3)), np.empty(3), np.empty(3)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -98,7 +98,7 @@ class Scenario:
     noise: float = 0.0
     fix_rate: float = 25.0
     mass_error: float = 0.0
-    roll: object = "schedule"
+    roll: str | float = "schedule"
     control_dt: float = 1e-3
     physics_dt: float = 1e-3
     mount_height: float = 3.0
@@ -171,7 +171,7 @@ class ScenarioMetrics(dict):
     def __eq__(self, other: object) -> bool:
         return dict.__eq__(self, other)
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None
 
     def __reduce__(self):
         return type(self), tuple(getattr(self, f.name) for f in fields(self))
@@ -329,8 +329,10 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
         worst_condition_number=fl(1.0 / max(ic.min(), 1e-300)) if ic.size else None,
         worst_condition_number_after_acquisition=fl(1.0 / max(ic[start:].min(), 1e-300)) if ic[start:].size
         else None,
-        rms_euler_error_deg=tuple(float(v) for v in np.degrees(np.sqrt(np.mean(q_err**2, axis=0)))),
-        rms_leg_error_mm=tuple(float(v) for v in 1e3 * np.sqrt(np.mean(leg_err**2, axis=0))),
+        rms_euler_error_deg=cast("tuple[float, float, float]",  # q_err, leg_err: (n, 3)
+                                 tuple(float(v) for v in np.degrees(np.sqrt(np.mean(q_err**2, axis=0))))),
+        rms_leg_error_mm=cast("tuple[float, float, float]",
+                              tuple(float(v) for v in 1e3 * np.sqrt(np.mean(leg_err**2, axis=0)))),
         duration_s=float(t[-1]) if t.size else 0.0,
         status=status,
     )

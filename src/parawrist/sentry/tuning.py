@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from ..control.controllers import tuned
 from .scenario import Scenario, build_reference, run_scenario, sentry_design
@@ -28,7 +28,7 @@ class BandwidthScan:
     best: float
 
 
-def tune_bandwidth(name: str, omegas: Sequence[float] = (10.0, 20.0, 30.0, 40.0, 60.0, 80.0, 100.0, 120.0),
+def tune_bandwidth(name: str, omegas: npt.ArrayLike = (10.0, 20.0, 30.0, 40.0, 60.0, 80.0, 100.0, 120.0),
                    scenario: Scenario | None = None, *,
                    max_acquisition: float = 1.0) -> BandwidthScan:
     """Pick the bandwidth ``omega`` of a controller family by a one-dimensional search.
@@ -53,6 +53,7 @@ def tune_bandwidth(name: str, omegas: Sequence[float] = (10.0, 20.0, 30.0, 40.0,
     for i, w in enumerate(omegas):
         r = run_scenario(tuned(name, design, float(w)), scenario, design=design, reference=ref)
         m = r.metrics
+        assert m is not None  # run_scenario always sets the metrics
         ok = (r.status == "ok" and m.get("acquisition_time_s") is not None and m["force_limit_respected"]
               and m["speed_limit_respected"])
         if ok:

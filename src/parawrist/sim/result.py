@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -65,7 +66,7 @@ def from_trace(trace: _ks.Trace, control_dt: float, status: int, m: int, what: s
                stroke: tuple[float, float]) -> TimeResponse:
     """The :class:`TimeResponse` of a kernel run ``(status, m)``; ``what`` names the run in the
     failure message, ``stroke`` (m) is the design's."""
-    t = np.arange(m + 1) * control_dt
+    t = cast("npt.NDArray[np.float64]", np.arange(m + 1) * control_dt)  # int64 array * float is float64
     if status == _ks.OK:
         message = "ok"
     else:

@@ -133,6 +133,6 @@ def segment_distance(p: ArrayLike, q: ArrayLike, r: ArrayLike, s: ArrayLike) -> 
     p, q, r, s = (as_vectors(x, name) for x, name in ((p, "p"), (q, "q"), (r, "r"), (s, "s")))
     p, q, r, s = np.broadcast_arrays(p, q, r, s)
     out = np.empty(p.shape[:-1])
-    flat = [np.ascontiguousarray(x.reshape(-1, 3)) for x in (p, q, r, s)]
-    core.segment_distance_batch(*flat, out.reshape(-1))
+    pf, qf, rf, sf = (np.ascontiguousarray(x.reshape(-1, 3)) for x in (p, q, r, s))
+    core.segment_distance_batch(pf, qf, rf, sf, out.reshape(-1))
     return out

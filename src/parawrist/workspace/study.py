@@ -241,12 +241,13 @@ def stroke_sensitivity(designs: Mapping[str, Design] | None = None, *, step: flo
         "shrinks": [k for k, v in changes.items() if v["change"] == "shrinks"],
     }
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for lo in lows:
         for hi in highs:
-            row = {"stroke_min": lo, "stroke_max": hi, "piston_length": None, "cylinder_length": None,
-                   "valid": False, "reason": None, "baseline": None, "candidate": None, "ratio": None,
-                   "claim_holds": False, "claim_holds_for": []}
+            row: dict[str, Any] = {
+                "stroke_min": lo, "stroke_max": hi, "piston_length": None, "cylinder_length": None,
+                "valid": False, "reason": None, "baseline": None, "candidate": None, "ratio": None,
+                "claim_holds": False, "claim_holds_for": []}
             try:
                 b2, c2 = adapt_tubes(bdes, (lo, hi)), adapt_tubes(cdes, (lo, hi))
             except ValueError as exc:
@@ -261,7 +262,7 @@ def stroke_sensitivity(designs: Mapping[str, Design] | None = None, *, step: flo
                 row["reason"] = str(exc)
                 rows.append(row)
                 continue
-            ratio = {k: (vc[k] / vb[k] if vb[k] > 0 else None) for k in vb}
+            ratio: dict[str, Any] = {k: (vc[k] / vb[k] if vb[k] > 0 else None) for k in vb}  # float or None
             holds_for = [k for k in VOLUME_METRICS if ratio[k] is not None and ratio[k] > 1.0]
             row.update(valid=True, baseline=vb, candidate=vc, ratio=ratio,
                        claim_holds=len(holds_for) == len(VOLUME_METRICS), claim_holds_for=holds_for)

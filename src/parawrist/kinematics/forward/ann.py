@@ -54,7 +54,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -471,7 +471,7 @@ def train_ann(
     model = AnnFK(
         design=design,
         estimator=est,
-        centre=tuple(float(c) for c in centre),
+        centre=cast("tuple[float, float, float]", tuple(float(c) for c in centre)),  # _check_box: shape (3,)
         step=step,
         n_per_axis=n,
         sampling=sampling,
@@ -480,8 +480,8 @@ def train_ann(
         solver=solver,
         seed=int(seed),
         n_samples=int(data.q.shape[0]),
-        leg_min=tuple(float(v) for v in data.legs.min(axis=0)),
-        leg_max=tuple(float(v) for v in data.legs.max(axis=0)),
+        leg_min=cast("tuple[float, float, float]", tuple(float(v) for v in data.legs.min(axis=0))),  # legs: (N, 3)
+        leg_max=cast("tuple[float, float, float]", tuple(float(v) for v in data.legs.max(axis=0))),
         train_rms=0.0,
         n_iter=int(net.n_iter_),
         fit_converged=bool(net.n_iter_ < max_iter),

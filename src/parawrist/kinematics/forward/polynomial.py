@@ -224,15 +224,15 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
     # Deduplicate (a near-double root gives two candidates that polish to one mode).
     dist = rotation_angle(Rp[:, :, None], Rp[:, None, :])  # (N, 8, 8)
     for k in np.flatnonzero(ok.any(axis=1)):
-        kept: list[int] = []
+        kept: list[np.intp] = []
         for j in np.flatnonzero(ok[k]):
             if all(dist[k, j, i] > _SAME_MODE for i in kept):
                 kept.append(j)
         qs = q_all[k, kept]
-        order = np.lexsort((qs[:, 0], qs[:, 1], qs[:, 2]))
+        perm = np.lexsort((qs[:, 0], qs[:, 1], qs[:, 2]))
         m = len(kept)
-        q_out[k, :m] = qs[order]
-        r_out[k, :m] = res[k, kept][order]
+        q_out[k, :m] = qs[perm]
+        r_out[k, :m] = res[k, kept][perm]
         count[k] = m
     valid = np.arange(8)[None, :] < count[:, None]
     return AssemblyModes(q=q_out, count=count, valid=valid, residual=r_out)
