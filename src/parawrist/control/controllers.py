@@ -34,6 +34,7 @@ import numpy.typing as npt
 from .._core import loop as _kl
 from .._core.dynamics import Bodies
 from .._core.fuzzy import FIS_WORK
+from .._validate import readonly
 from ..design import Design
 from ..dynamics.bodies import MassModel, mass_model
 from ..dynamics.model import mass_matrix, plant_record
@@ -47,13 +48,8 @@ __all__ = ["Controller", "LegServo", "PID", "FuzzyPD", "FuzzySMC", "ComputedTorq
 #: Linearisation pose for tuning (rad): mid-way along the sentry path.
 NOMINAL_POSE = (0.3, -0.07, 0.5)
 
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
-
-
 #: Stand-ins for the Law fields a controller kind does not use (same types as the used ones).
-_NO_FIS = _readonly(np.zeros(1))
+_NO_FIS = readonly(np.zeros(1))
 _NO_MODEL = Bodies(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(3), np.zeros((3, 3)), np.zeros(3))
 _ZERO3 = (0.0, 0.0, 0.0)
 
