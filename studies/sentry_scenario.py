@@ -2,7 +2,7 @@
 
 :func:`parawrist.sentry.study.run_study` over ``VARIANTS`` and every controller family at
 ``DEFAULT_BANDWIDTH``, the metrics table of docs/sentry.md ("Measured") and the findings of
-:func:`parawrist.sentry.study.findings`.  The same numbers as ``parawrist sentry --out DIR``
+:func:`parawrist.assessment.findings`.  The same numbers as ``parawrist sentry --out DIR``
 (``metrics.json``).  Full: 6 variants x 5 controllers, about 25 s; ``--quick``: walking, pid and
 fuzzy_smc.
 """
@@ -11,7 +11,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from parawrist.sentry.study import VARIANTS, findings, run_study
+from parawrist.assessment import findings
+from parawrist.report.text import findings_text
+from parawrist.sentry.study import VARIANTS, run_study
 
 from . import Result, Table, fmt, study_main
 
@@ -40,7 +42,7 @@ def run(quick: bool = False) -> Result:
     res = Result("Sentry scenario: controllers side by side")
     res.tables.append(Table("Metrics (acquisition: the error enters the 1.1 deg field of view and stays 0.5 s)",
                             ["variant", "controller", *[h for _, h, _ in COLUMNS]], rows))
-    res.notes += [f"- {s}" for s in findings(study)]
+    res.notes += [f"- {s}" for s in findings_text(findings(study))]
     res.values["wall time of the references and runs (s)"] = sum(sum(w.values()) for w in study.wall.values()) + sum(
         study.reference_wall.values())
     return res
