@@ -50,6 +50,11 @@ def random_paths(rng: np.random.Generator, n_paths: int, n_steps: int, *, box: f
     return qa + s * (qb - qa) + np.sin(np.pi * s) * c1 + np.sin(2 * np.pi * s) * c2
 
 
+def from_home(paths: np.ndarray) -> np.ndarray:
+    """The paths shifted to start at home (singular for ``delta = 0``: the line roll = yaw = 0)."""
+    return paths - paths[:, 1:2, :]
+
+
 def surface_points(rng: np.random.Generator, design: pw.Design, n: int, *, box: float = BOX) -> np.ndarray:
     """``(n, 3)`` rad: random points of the singular surface ``det J = 0`` near the box.
 
@@ -179,6 +184,9 @@ def main(argv: list[str] | None = None) -> None:
                   f"{c['switched']:4d} of {c['paths']} switched, {c['wrong_at_end']:4d} wrong at the end; "
                   f"crossing the singular surface: {c['crossing_switched']} of {c['crossing']}; "
                   f"not converged: {c['not_converged']}")
+        c = count(designs(delta), from_home(paths), use_prev=False)
+        print(f"  delta={delta:3.1f} 200 steps  the same paths started at home, q_prev=default: "
+              f"{c['switched']:4d} of {c['paths']} switched, {c['wrong_at_end']:4d} wrong at the end")
     print("paths through the singular surface (half crossing, half grazing; the crossing anywhere from the start on)")
     for delta in (0.0, 0.3):
         d = pw.Design.preset("paper-optimized", delta=delta)

@@ -20,9 +20,11 @@ subclass, so it is excluded by name), ``RecursionError``, ``MemoryError``, ...
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import math
 import re
+import sys
 import threading
 import time
 from collections.abc import Callable, Mapping
@@ -334,13 +336,29 @@ def nonfinite_paths(obj: Any, path: str = "result", depth: int = 0, seen: set | 
     return []
 
 
+class CallTimeout(BaseException):
+    """Raised inside a call's thread once it is over its time limit."""
+
+
+def _in_compiler(th: threading.Thread) -> bool:
+    """Is ``th`` inside Numba (compiling)?  An asynchronous exception there can corrupt its state."""
+    frame = sys._current_frames().get(th.ident)
+    while frame is not None:
+        f = frame.f_code.co_filename
+        if "/numba/" in f or "/llvmlite/" in f:
+            return True
+        frame = frame.f_back
+    return False
+
+
 def call_with_limit(fn: Callable[[], Any], limit: float = TIME_LIMIT) -> tuple[str, Any, float]:
     """Run ``fn()`` in a daemon thread; ``("return", value)``, ``("raise", exc)`` or ``("timeout", None)``.
 
     A thread rather than ``signal.alarm``: the compiled kernels run with ``nogil=True`` and do not
     return to the interpreter, so an alarm's Python handler would only run once the kernel ends
     (minutes later); the main thread, waiting on the GIL-free kernel, times out on time.  A call
-    that times out keeps running in its daemon thread until it ends or the process exits.
+    that times out in Python code is stopped by an asynchronous :class:`CallTimeout` raised in its
+    thread; one inside a compiled kernel keeps its (GIL-free) thread until the kernel returns.
     """
     box: dict[str, Any] = {}
 
@@ -358,6 +376,9 @@ def call_with_limit(fn: Callable[[], Any], limit: float = TIME_LIMIT) -> tuple[s
     th.join(limit)
     elapsed = time.perf_counter() - t0
     if th.is_alive():
+        if not _in_compiler(th):
+            ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(th.ident), ctypes.py_object(CallTimeout))
+            th.join(0.2)
         return "timeout", None, elapsed
     return box["how"], box["value"], elapsed
 

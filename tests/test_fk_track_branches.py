@@ -3,8 +3,10 @@
 Seeded random smooth paths across the singular surface ``det J = 0`` (``docs/conventions.md``:
 through the line ``roll = yaw = 0`` for ``delta = 0``, rotated rigidly by a twist ``delta``), for
 ``delta = 0`` and ``delta = 0.3``, coarse (200 steps) and sensor-rate (2000 steps) sampling,
-tracked from the true start with and without the true ``q_prev``.  A *switch* is a step where the
-tracked pose is more than 1e-3 rad from the true one while its legs reproduce the input to 1e-9 m
+tracked from the true start with and without the true ``q_prev``; some cross at their start, some
+start at home (on the singular line for ``delta = 0``), some are random paths in the box.  A
+*switch* is a step where the tracked pose is more than 1e-3 rad from the true one while its legs
+reproduce the input to 1e-9 m
 (``benchmarks/fk_track_switches.py`` measures the same with the same generator).
 
 * every switch is announced: ``FKResult.ambiguous`` is raised at or before its first wrong step;
@@ -28,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the benchmarks p
 from benchmarks.fk_track_switches import (  # noqa: E402
     EXAMPLE,
     crossing_paths,
+    from_home,
     min_measure,
     random_paths,
     straight_path,
@@ -53,7 +56,8 @@ def _paths(delta: float, n_steps: int, n_cross: int, n_box: int) -> tuple[pw.Des
     start = crossing_paths(rng, d, n_cross // 3, n_steps, s0=(-0.02, 0.05))  # crossing at the start
     mid = crossing_paths(rng, d, n_cross - n_cross // 3, n_steps)
     box = random_paths(rng, n_box, n_steps)
-    return d, np.concatenate([start, mid, box])
+    home = from_home(random_paths(rng, n_box // 3, n_steps))  # singular start for delta = 0
+    return d, np.concatenate([start, mid, box, home])
 
 
 def _ambiguous(res) -> np.ndarray:
