@@ -230,3 +230,15 @@ class Design:
             v = getattr(self, f.name)
             out[f.name] = list(v) if isinstance(v, tuple) else v
         return out
+
+
+def as_design(design: object, name: str = "design") -> Design:
+    """``design`` itself if it is a :class:`Design`; otherwise ``TypeError`` naming ``name``.
+
+    Every public function that takes a design calls this first, so a wrong object (``None``, a
+    preset name, a dict) is refused by name instead of failing later on a missing attribute.
+    """
+    if not isinstance(design, Design):
+        hint = " (use Design.preset(name) for a preset)" if isinstance(design, str) else ""
+        raise TypeError(f"{name}: expected a parawrist.Design, got {type(design).__name__}{hint}")
+    return design
