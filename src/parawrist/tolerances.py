@@ -34,6 +34,19 @@ SINGULAR_INVERSE_CONDITION = 1e-9
 #: resolution.
 MAX_GUESS = 1e6
 
+#: ``fk_track`` flags a step *ambiguous* when another assembly mode may lie within this many
+#: step lengths of the solution (the step length: the larger of the solved and the predicted
+#: motion, rad).  A predictor of the last three poses errs by a small fraction of a step on a
+#: smooth path, so a mode farther than 4 steps cannot capture the solve; far from singular poses
+#: (``|det J| / rp^3 >= 0.1``, the nearest other mode >= 0.18 rad away) 4 steps of 1e-2 rad
+#: stay below the bound on the separation, so the flag stays quiet there.
+TRACK_REACH = 4.0
+
+#: ... plus this absolute margin (rad), so a step that does not move (a start at rest) on the
+#: singular set itself, where the modes coincide, is flagged too: far above the ~1e-15 rad the
+#: separation bound gives there, far below any step a sensor resolves.
+TRACK_REACH_FLOOR = 1e-9
+
 #: ``|cos pitch|`` below which roll and yaw are not separable (gimbal lock, pitch = +-90 deg):
 #: ``euler_from_matrix`` then puts the whole rotation about z into yaw, and a line of sight
 #: this close to the vertical has no yaw.

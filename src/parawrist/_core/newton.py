@@ -143,33 +143,177 @@ def polish_batch(Rs, legs, geom, opt, conv, resid):
 
 
 @njit
-def fk_track(legs, q0, q1, geom, opt, q_out, conv, iters, resid):
+def _det3(J):
+    return (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
+            - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
+            + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
+
+
+@njit
+def mode_separation_bound(J, d, rp):
+    """A lower bound (rad) on the rotation angle from a pose to any other pose with the same legs.
+
+    ``J`` (3, 3) is the Jacobian of Eq. 5 at the pose, ``d`` (3,) its leg lengths, ``rp`` (3,)
+    the platform-joint radii.  Two solutions ``R`` and ``exp([w]) R`` of the same legs satisfy
+    ``J w = -1/2 H[w, w] + ...`` with every leg's second derivative along a unit rotation at
+    most ``rp_i (1 + rp_i / d_i)``, so ``|w| >= 2 sigma_min / (sqrt(3) H_max)``; and
+    ``sigma_min >= 2 |det J| / |J|_F^2`` (``sigma_2 sigma_3 <= |J|_F^2 / 2``).  About 40 flops,
+    no decomposition: cheap enough for every tracking step.
+    """
+    hmax = 0.0
+    fro = 0.0
+    for i in range(3):
+        hmax = max(hmax, rp[i] * (1.0 + rp[i] / d[i]))
+        fro += J[i, 0] * J[i, 0] + J[i, 1] * J[i, 1] + J[i, 2] * J[i, 2]
+    if fro == 0.0:
+        return 0.0
+    return 4.0 * abs(_det3(J)) / (math.sqrt(3.0) * fro * hmax)
+
+
+@njit
+def _mirror_guess(R, J, target, a, b, p, Rm, W):
+    """Into ``Rm``: the fold model's other assembly mode next to the solution ``R``.
+
+    Near ``det J = 0`` the legs along the (near-)null rotation ``v`` of ``J`` are
+    ``d(exp(t v) R) - d(R) ~ J v t + 1/2 H[v, v] t^2``; projected on the left null vector ``u``
+    the other root is ``t = -2 u.J v / u.H[v, v]`` (``H`` by a central difference).  ``v`` and
+    ``u`` are the largest column and row of adj(J) (``J adj J = det J I``).  Returns ``t``.
+    """
+    A = W[0:3]
+    d0, dp, dm = W[3], W[4], W[5]
+    Jt = W[6:9]
+    # adjugate: A[j, i] = cofactor(i, j)
+    A[0, 0] = J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
+    A[0, 1] = J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2]
+    A[0, 2] = J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]
+    A[1, 0] = J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2]
+    A[1, 1] = J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]
+    A[1, 2] = J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]
+    A[2, 0] = J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]
+    A[2, 1] = J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1]
+    A[2, 2] = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+    bc, bcn, br, brn = 0, -1.0, 0, -1.0
+    for j in range(3):
+        cn = A[0, j] * A[0, j] + A[1, j] * A[1, j] + A[2, j] * A[2, j]
+        rn = A[j, 0] * A[j, 0] + A[j, 1] * A[j, 1] + A[j, 2] * A[j, 2]
+        if cn > bcn:
+            bc, bcn = j, cn
+        if rn > brn:
+            br, brn = j, rn
+    if bcn <= 0.0 or brn <= 0.0:
+        for i in range(3):
+            for j in range(3):
+                Rm[i, j] = R[i, j]
+        return 0.0
+    cn, rn = math.sqrt(bcn), math.sqrt(brn)
+    v0, v1, v2 = A[0, bc] / cn, A[1, bc] / cn, A[2, bc] / cn
+    u0, u1, u2 = A[br, 0] / rn, A[br, 1] / rn, A[br, 2] / rn
+    s = (u0 * (J[0, 0] * v0 + J[0, 1] * v1 + J[0, 2] * v2)
+         + u1 * (J[1, 0] * v0 + J[1, 1] * v1 + J[1, 2] * v2)
+         + u2 * (J[2, 0] * v0 + J[2, 1] * v1 + J[2, 2] * v2))
+    h = 1e-3
+    leg_jacobian(R, a, b, p, Jt, d0)
+    cayley_left(h * v0, h * v1, h * v2, R, Rm)
+    leg_jacobian(Rm, a, b, p, Jt, dp)
+    cayley_left(-h * v0, -h * v1, -h * v2, R, Rm)
+    leg_jacobian(Rm, a, b, p, Jt, dm)
+    c = (u0 * (dp[0] + dm[0] - 2.0 * d0[0]) + u1 * (dp[1] + dm[1] - 2.0 * d0[1])
+         + u2 * (dp[2] + dm[2] - 2.0 * d0[2])) / (h * h)
+    t = -2.0 * s / c if c != 0.0 else 0.0
+    if not abs(t) <= 0.5:  # beyond the model's reach (or nan): no nearby mirror
+        t = 0.0
+    cayley_left(t * v0, t * v1, t * v2, R, Rm)
+    return t
+
+
+@njit
+def fk_track(legs, q_prev, q0, has_prev, reach_k, reach_floor, geom, opt, q_out, conv, iters, resid, amb):
     """Sequential local FK along a leg-length time series ``legs`` (n, 3).
 
-    The guess of step k is the linear extrapolation ``2 q_{k-1} - q_{k-2}`` of the two
-    previous solutions (``q0``, ``q1`` seed it), which carries the solve across a singular
-    surface where the two assembly modes meet: the leg lengths alone cannot tell the
-    branches apart there, the motion can.
+    ``q0`` is the pose at sample 0 (the first solve starts from it) and ``q_prev``, if
+    ``has_prev``, the pose one sample before.  The guess of step k is the quadratic
+    extrapolation ``3 q_{k-1} - 3 q_{k-2} + q_{k-3}`` of the three previous poses, the linear
+    one ``2 q_{k-1} - q_{k-2}`` while only two are known, the last pose while only one is.
+
+    After each solve, :func:`mode_separation_bound` bounds from below the distance to any
+    other assembly mode of the same legs; where it is below ``reach_k`` times the step's
+    motion (the larger of the solved and the predicted step, rad) plus ``reach_floor``, the
+    step is *ambiguous* (``amb[k] = True``): a second solve from the fold model's mirror
+    image of the solution looks for the other mode, and of the two the one nearer the
+    prediction is kept (the one on the predicted side of ``det J = 0``).  Only those steps
+    pay the second solve.
     """
+    a, b, p = geometry(geom)
+    rp = np.empty(3)
+    for i in range(3):
+        rp[i] = math.sqrt(b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2])
     W = np.empty((NEWTON_WORK_ROWS, 3))
+    W2 = np.empty((NEWTON_WORK_ROWS, 3))
     R = np.empty((3, 3))
+    R2 = np.empty((3, 3))
     qk = np.empty(3)
-    pm2 = q0.copy()
-    pm1 = q1.copy()
+    q2 = np.empty(3)
+    g = np.empty(3)
+    h1 = q0.copy()  # the last three poses: h1 newest
+    h2 = q_prev.copy()
+    h3 = q_prev.copy()
+    known = 2 if has_prev else 1
     for k in range(legs.shape[0]):
-        g0 = 2.0 * pm1[0] - pm2[0]
-        g1 = 2.0 * pm1[1] - pm2[1]
-        g2 = 2.0 * pm1[2] - pm2[2]
-        euler_to_matrix(g0, g1, g2, R)
+        if k == 0:
+            for j in range(3):
+                g[j] = q0[j]
+        elif known >= 3:
+            for j in range(3):
+                g[j] = 3.0 * h1[j] - 3.0 * h2[j] + h3[j]
+        elif known == 2:
+            for j in range(3):
+                g[j] = 2.0 * h1[j] - h2[j]
+        else:
+            for j in range(3):
+                g[j] = h1[j]
+        euler_to_matrix(g[0], g[1], g[2], R)
         ok, it, res = newton_so3(R, legs[k], geom, opt, W)
-        matrix_to_euler(R, g0, g2, qk)
+        matrix_to_euler(R, g[0], g[2], qk)
+        # the step's motion (rad, an upper bound on the rotation angle: sum of the Euler steps)
+        base = h1 if k > 0 else (q_prev if has_prev else q0)
+        step = 0.0
+        pred = 0.0
+        for j in range(3):
+            step += abs(qk[j] - base[j])
+            pred += abs(g[j] - base[j])
+        reach = reach_k * max(step, pred) + reach_floor
+        flag = False
+        if ok:
+            sep = mode_separation_bound(W[4:7], legs[k], rp)
+            flag = sep < reach
+        if flag:
+            t = _mirror_guess(R, W[4:7], legs[k], a, b, p, R2, W2)
+            if t != 0.0:
+                ok2, it2, res2 = newton_so3(R2, legs[k], geom, opt, W2)
+                it += it2
+                if ok2:
+                    matrix_to_euler(R2, g[0], g[2], q2)
+                    e1 = 0.0
+                    e2 = 0.0
+                    for j in range(3):
+                        e1 += (qk[j] - g[j]) ** 2
+                        e2 += (q2[j] - g[j]) ** 2
+                    if e2 < e1:
+                        for j in range(3):
+                            qk[j] = q2[j]
+                        res = res2
         for j in range(3):
             q_out[k, j] = qk[j]
-            pm2[j] = pm1[j]
-            pm1[j] = qk[j]
+            if k > 0:  # the solve of sample 0 replaces q0, which is its pose
+                h3[j] = h2[j]
+                h2[j] = h1[j]
+            h1[j] = qk[j]
+        if k > 0:
+            known += 1
         conv[k] = ok
         iters[k] = it
         resid[k] = res
+        amb[k] = flag
 
 
 @njit

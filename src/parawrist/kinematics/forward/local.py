@@ -18,10 +18,10 @@ from numpy.typing import ArrayLike
 
 from ..._core import newton
 from ..._validate import as_legs, as_vectors
-from ...design import Design
+from ...design import Design, as_design
 from ...errors import NoAssemblyError
 from ...rotations import rotation_angle, rotation_unchecked
-from ...tolerances import MAX_GUESS
+from ...tolerances import MAX_GUESS, TRACK_REACH, TRACK_REACH_FLOOR
 from .polynomial import fk_all_batch
 from .result import FKResult, NewtonOptions
 
@@ -79,11 +79,17 @@ def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
 
     Raises
     ------
+    TypeError
+        ``design`` not a :class:`~parawrist.Design`, ``options`` not a :class:`NewtonOptions`.
     ValueError
         Non-finite, non-positive or wrongly shaped input.
     NoAssemblyError
         Some leg set has no real assembly (the fallback found no mode).
     """
+    if type(design) is not Design:  # the exact-type test first: the hot path pays ~30 ns
+        design = as_design(design)
+    if type(options) is not NewtonOptions:
+        options = _check_options(options)
     # One pose: one compiled call.  The kernel checks the numbers (and the guess bound
     # MAX_GUESS) only to decide whether it may answer; any failure falls through to the
     # checked path below, which raises the errors.  Float64 arrays skip the conversion.
@@ -156,15 +162,48 @@ def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
     )
 
 
+def _check_options(options: Any) -> NewtonOptions:
+    """``options`` itself if it is a :class:`NewtonOptions`, else ``TypeError`` naming it."""
+    if not isinstance(options, NewtonOptions):
+        raise TypeError(f"options: expected a parawrist.NewtonOptions, got {type(options).__name__}")
+    return options
+
+
+def _check_angles(x: Any, name: str) -> np.ndarray:
+    """A (3,) float64 start orientation within the guess bound of :func:`fk`, else ``ValueError``."""
+    x = as_vectors(x, name)
+    if x.shape != (3,):
+        raise ValueError(f"{name}: expected one orientation of shape (3,), rad, got shape {x.shape}")
+    if np.any(np.abs(x) > MAX_GUESS):
+        raise ValueError(f"{name}: angles beyond +-{MAX_GUESS:g} rad cannot be unwrapped to 1e-12 rad in float64; "
+                         "reduce them modulo 2 pi")
+    return x
+
+
 def fk_track(design: Design, legs: ArrayLike, q0: ArrayLike, *, q_prev: ArrayLike | None = None,
              options: NewtonOptions = _DEFAULT) -> FKResult:
     """Follow the platform along a time series of leg lengths (sensor readings).
 
-    Each step is a local solve whose guess is the linear extrapolation of the two
-    previous solutions, so the track stays on its branch even where it crosses a
-    singular surface (there the two assembly modes meet and the leg lengths
-    alone cannot tell them apart; a guess equal to the previous pose can then
-    switch branch).  Compiled: the whole series runs in one call.
+    Each step is a local solve started from a prediction of the motion: the quadratic
+    extrapolation ``3 q[k-1] - 3 q[k-2] + q[k-3]`` of the three previous poses (``q_prev``
+    and ``q0`` count as the first two), linear while only two are known.  The motion carries
+    the solve across a singular surface, where two assembly modes meet and the leg lengths
+    alone cannot tell them apart.
+
+    Where another mode is within reach the step is flagged ``ambiguous``: after every solve a
+    cheap lower bound on the distance to any other assembly mode of the same legs (from
+    ``|det J|``, ``|J|_F`` and a bound on the legs' curvature, about 40 flops) is compared
+    with :data:`~parawrist.tolerances.TRACK_REACH` times the step's motion (the larger of the
+    solved and the predicted step) plus :data:`~parawrist.tolerances.TRACK_REACH_FLOOR`.
+    Below it the step is flagged, and only then a second solve starts from the mirror image
+    of the solution across the fold; of the two modes the one nearer the prediction (the one
+    on the predicted side of ``det J = 0``) is kept.  Far from singular poses the flag is
+    never raised and nothing extra is computed; every step where the track could have
+    changed branch is flagged.  The flag cannot resolve what the data do not hold: a start
+    on the singular set with no ``q_prev`` (at rest, e.g. home of a ``delta = 0`` design)
+    has no motion to choose a branch by; the first steps are then flagged, and the branch
+    taken is a guess.  Give ``q_prev`` whenever the motion before ``q0`` is known.
+    Compiled: the whole series runs in one call.
 
     Parameters
     ----------
@@ -172,32 +211,48 @@ def fk_track(design: Design, legs: ArrayLike, q0: ArrayLike, *, q_prev: ArrayLik
     legs : array_like, shape (n_steps, 3), m
         Leg lengths at successive instants (uniform or slowly varying sampling).
     q0 : array_like, shape (3,), rad
-        Orientation at (or just before) the first sample.
+        Orientation at the first sample (its solve starts there; a pose just before works too).
+        ``|angle| <= MAX_GUESS``, as for the guess of :func:`fk`.
     q_prev : array_like, shape (3,), rad, optional
-        Orientation one sample before ``q0``; default ``q0`` (start at rest).
+        Orientation one sample before ``q0``: the motion into the first sample.  Default: none
+        known (the second step starts from the first solution).
     options : NewtonOptions
         ``fallback`` is not used: a failed step is reported in ``converged``.
 
     Returns
     -------
     FKResult
-        ``q`` of shape (n_steps, 3).
+        ``q`` of shape (n_steps, 3); ``converged``, ``iterations`` (of both solves at an
+        ambiguous step), ``residual`` and ``ambiguous`` of shape (n_steps,).
+
+    Raises
+    ------
+    TypeError
+        ``design`` not a :class:`~parawrist.Design`, ``options`` not a :class:`NewtonOptions`.
+    ValueError
+        Non-finite, non-positive or wrongly shaped legs, or a non-finite, out-of-bound or
+        wrongly shaped ``q0`` / ``q_prev``.
     """
+    design = as_design(design)
+    options = _check_options(options)
     legs = as_legs(legs)
     if legs.ndim != 2:
         raise ValueError(f"legs: expected a time series of shape (n_steps, 3), got {legs.shape}")
-    q0 = as_vectors(q0, "q0")
-    q_prev = q0 if q_prev is None else as_vectors(q_prev, "q_prev")
-    if q0.shape != (3,) or q_prev.shape != (3,):
-        raise ValueError("q0, q_prev: expected shape (3,)")
+    q0 = _check_angles(q0, "q0")
+    has_prev = q_prev is not None
+    q_prev = _check_angles(q_prev, "q_prev") if has_prev else q0
     n = legs.shape[0]
     q = np.empty((n, 3))
     conv = np.empty(n, dtype=np.bool_)
     iters = np.empty(n, dtype=np.int64)
     resid = np.empty(n)
-    newton.fk_track(np.ascontiguousarray(legs), q_prev.copy(), q0.copy(), design.packed_geometry, options.packed,
-                    q, conv, iters, resid)
+    amb = np.empty(n, dtype=np.bool_)
+    newton.fk_track(np.ascontiguousarray(legs), q_prev.copy(), q0.copy(), has_prev, TRACK_REACH, TRACK_REACH_FLOOR,
+                    design.packed_geometry, options.packed, q, conv, iters, resid, amb)
     bad = int((~conv).sum())
     reason = "converged" if bad == 0 else f"{bad} of {n} steps did not converge (first at step {int(np.argmin(conv))})"
+    n_amb = int(amb.sum())
+    if n_amb:
+        reason += f"; {n_amb} ambiguous steps (first at step {int(np.argmax(amb))})"
     return FKResult(q=q, converged=conv, iterations=iters, residual=resid,
-                    fallback=np.zeros(n, dtype=np.bool_), reason=reason)
+                    fallback=np.zeros(n, dtype=np.bool_), reason=reason, ambiguous=amb)

@@ -73,6 +73,12 @@ class FKResult:
         True where the local solve failed and the nearest of all modes was taken.
     reason : str
         A one-line summary: ``"converged"`` or what went wrong.
+    ambiguous : ndarray (...,) bool
+        :func:`parawrist.fk_track`: True at a step where another assembly mode of the same
+        legs may lie within reach of the step (a few step lengths, near ``det J = 0``), so the
+        leg lengths alone could have put the track on another branch.  :func:`parawrist.fk`
+        solves each leg set alone and never looks for other modes: always False there (use
+        :func:`parawrist.fk_all` for all modes).
 
     For one pose (``legs`` of shape (3,)) the status fields are NumPy scalars (``np.bool_``,
     ``np.int64``, ``np.float64``): immutable, of shape ``()`` and with the array methods
@@ -86,9 +92,14 @@ class FKResult:
     residual: np.ndarray
     fallback: np.ndarray
     reason: str
+    ambiguous: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        freeze(self.q, *(a for a in (self.converged, self.iterations, self.residual, self.fallback)
+        if self.ambiguous is None:  # not computed: False everywhere, the shape of `converged`
+            conv = self.converged
+            object.__setattr__(self, "ambiguous", np.zeros(conv.shape, dtype=np.bool_)
+                               if isinstance(conv, np.ndarray) else np.False_)
+        freeze(self.q, *(a for a in (self.converged, self.iterations, self.residual, self.fallback, self.ambiguous)
                          if isinstance(a, np.ndarray)))
 
     @classmethod
@@ -103,7 +114,7 @@ class FKResult:
         it = _INT64[iterations] if iterations < _N_INT64 else np.int64(iterations)
         object.__setattr__(self, "__dict__", {"q": q, "converged": np.True_, "iterations": it,
                                               "residual": np.float64(residual), "fallback": np.False_,
-                                              "reason": "converged"})
+                                              "reason": "converged", "ambiguous": np.False_})
         return self
 
 
