@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from ..tolerances import MAX_GUESS
-from .jit import njit
+from .jit import njit, njit_inline
 from .layout import MAX_ITER, MAX_STEP, MU0, SING_TOL, TOL, geometry
 from .legs import leg_jacobian, leg_lengths
 from .so3 import cayley_left, euler_to_matrix, matrix_to_euler, solve3
@@ -142,14 +142,14 @@ def polish_batch(Rs, legs, geom, opt, conv, resid):
         resid[k] = res
 
 
-@njit
+@njit_inline
 def _det3(J):
     return (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
             - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
             + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
 
 
-@njit
+@njit_inline
 def mode_separation_bound(J, d, rp):
     """A lower bound (rad) on the rotation angle from a pose to any other pose with the same legs.
 
@@ -226,14 +226,64 @@ def _mirror_guess(R, J, target, a, b, p, Rm, W):
     return t
 
 
+@njit_inline
+def _angle_bound(A, B):
+    """An upper bound (rad) on the angle of the rotation between ``A`` and ``B``, tight when small.
+
+    ``|A - B|_F = 2 sqrt(2) sin(theta / 2)`` and ``theta / 2 <= tan(theta / 2)``; pi beyond 90 deg.
+    """
+    x2 = 0.0
+    for i in range(3):
+        for j in range(3):
+            e = A[i, j] - B[i, j]
+            x2 += e * e
+    x2 *= 0.125
+    if x2 >= 0.5:
+        return math.pi
+    return 2.0 * math.sqrt(x2 / (1.0 - x2))
+
+
+@njit
+def _other_mode(R, J, target, g, geom, opt, R2, W2, qk):
+    """At an ambiguous step: solve again from the mirror image of ``R``; keep the mode nearer ``g``.
+
+    ``qk`` (the Euler angles of ``R``) is replaced by the other mode if that converges nearer
+    the prediction ``g``.  Returns ``(iterations of the second solve, its residual if taken
+    else -1)``.
+    """
+    a, b, p = geometry(geom)
+    t = _mirror_guess(R, J, target, a, b, p, R2, W2)
+    if t == 0.0:
+        return 0, -1.0
+    ok2, it2, res2 = newton_so3(R2, target, geom, opt, W2)
+    if not ok2:
+        return it2, -1.0
+    q2 = np.empty(3)
+    matrix_to_euler(R2, g[0], g[2], q2)
+    e1 = 0.0
+    e2 = 0.0
+    for j in range(3):
+        e1 += (qk[j] - g[j]) ** 2
+        e2 += (q2[j] - g[j]) ** 2
+    if e2 < e1:
+        for j in range(3):
+            qk[j] = q2[j]
+        return it2, res2
+    return it2, -1.0
+
+
 @njit
 def fk_track(legs, q_prev, q0, has_prev, reach_k, reach_floor, geom, opt, q_out, conv, iters, resid, amb):
     """Sequential local FK along a leg-length time series ``legs`` (n, 3).
 
     ``q0`` is the pose at sample 0 (the first solve starts from it) and ``q_prev``, if
-    ``has_prev``, the pose one sample before.  The guess of step k is the quadratic
-    extrapolation ``3 q_{k-1} - 3 q_{k-2} + q_{k-3}`` of the three previous poses, the linear
-    one ``2 q_{k-1} - q_{k-2}`` while only two are known, the last pose while only one is.
+    ``has_prev``, the pose one sample before.  The guess of step k is the linear
+    extrapolation ``2 q_{k-1} - q_{k-2}`` of the two previous poses (the last pose while only
+    one is known); near a singular surface (the last step's separation bound below twice the
+    reach), the quadratic one ``3 q_{k-1} - 3 q_{k-2} + q_{k-3}`` of the last three, which
+    follows a bending path across or along the surface.  Far from it any guess within a
+    step converges to the same pose, and the linear one, exact on a uniform motion to
+    rounding, usually needs no Newton iteration at all.
 
     After each solve, :func:`mode_separation_bound` bounds from below the distance to any
     other assembly mode of the same legs; where it is below ``reach_k`` times the step's
@@ -252,56 +302,50 @@ def fk_track(legs, q_prev, q0, has_prev, reach_k, reach_floor, geom, opt, q_out,
     R = np.empty((3, 3))
     R2 = np.empty((3, 3))
     qk = np.empty(3)
-    q2 = np.empty(3)
     g = np.empty(3)
     h1 = q0.copy()  # the last three poses: h1 newest
     h2 = q_prev.copy()
     h3 = q_prev.copy()
     known = 2 if has_prev else 1
+    Rp = np.empty((3, 3))  # the rotation of the previous sample
+    euler_to_matrix(h2[0], h2[1], h2[2], Rp)
+    near = False  # the last solve came within twice the reach of another mode
     for k in range(legs.shape[0]):
         if k == 0:
             for j in range(3):
                 g[j] = q0[j]
-        elif known >= 3:
+        elif known >= 3 and near:
             for j in range(3):
                 g[j] = 3.0 * h1[j] - 3.0 * h2[j] + h3[j]
-        elif known == 2:
+        elif known >= 2:
             for j in range(3):
                 g[j] = 2.0 * h1[j] - h2[j]
         else:
             for j in range(3):
                 g[j] = h1[j]
         euler_to_matrix(g[0], g[1], g[2], R)
+        pred = _angle_bound(R, Rp)
         ok, it, res = newton_so3(R, legs[k], geom, opt, W)
         matrix_to_euler(R, g[0], g[2], qk)
-        # the step's motion (rad, an upper bound on the rotation angle: sum of the Euler steps)
-        base = h1 if k > 0 else (q_prev if has_prev else q0)
-        step = 0.0
-        pred = 0.0
-        for j in range(3):
-            step += abs(qk[j] - base[j])
-            pred += abs(g[j] - base[j])
-        reach = reach_k * max(step, pred) + reach_floor
+        # the step's motion: the larger of the predicted and the solved rotation, rad
+        reach = reach_k * max(_angle_bound(R, Rp), pred) + reach_floor
         flag = False
+        near = False
         if ok:
             sep = mode_separation_bound(W[4:7], legs[k], rp)
             flag = sep < reach
+            near = sep < 2.0 * reach
         if flag:
-            t = _mirror_guess(R, W[4:7], legs[k], a, b, p, R2, W2)
-            if t != 0.0:
-                ok2, it2, res2 = newton_so3(R2, legs[k], geom, opt, W2)
-                it += it2
-                if ok2:
-                    matrix_to_euler(R2, g[0], g[2], q2)
-                    e1 = 0.0
-                    e2 = 0.0
+            it2, res2 = _other_mode(R, W[4:7], legs[k], g, geom, opt, R2, W2, qk)
+            it += it2
+            if res2 >= 0.0:  # the other mode, nearer the prediction, was taken
+                res = res2
+                for i in range(3):
                     for j in range(3):
-                        e1 += (qk[j] - g[j]) ** 2
-                        e2 += (q2[j] - g[j]) ** 2
-                    if e2 < e1:
-                        for j in range(3):
-                            qk[j] = q2[j]
-                        res = res2
+                        R[i, j] = R2[i, j]
+        for i in range(3):
+            for j in range(3):
+                Rp[i, j] = R[i, j]
         for j in range(3):
             q_out[k, j] = qk[j]
             if k > 0:  # the solve of sample 0 replaces q0, which is its pose
