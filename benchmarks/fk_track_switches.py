@@ -152,19 +152,29 @@ def switch_steps(design: pw.Design, res: pw.FKResult, true: np.ndarray) -> np.nd
 
 def count(design_list: list[pw.Design], paths: np.ndarray, *, use_prev: bool) -> dict:
     """Switch counts over ``paths`` (n_paths, n + 1, 3), designs taken in turn."""
-    out = dict(paths=0, switched=0, wrong_at_end=0, crossing=0, crossing_switched=0, not_converged=0)
+    out = dict(paths=0, switched=0, wrong_at_end=0, crossing=0, crossing_switched=0, not_converged=0,
+               unannounced=0, ambiguous_steps=0, steps=0)
     for i, path in enumerate(paths):
         d = design_list[i % len(design_list)]
         res, true = track(d, path, use_prev=use_prev)
         sw = switch_steps(d, res, true)
         cross = bool(crosses_singular(d, path))
+        amb = np.asarray(getattr(res, "ambiguous", np.zeros(len(true), dtype=bool)))
         out["paths"] += 1
         out["switched"] += bool(sw.any())
+        out["unannounced"] += bool(sw.any()) and not amb[: int(np.argmax(sw)) + 1].any()
+        out["ambiguous_steps"] += int(amb.sum())
+        out["steps"] += len(true)
         out["wrong_at_end"] += bool(sw[-1])
         out["crossing"] += cross
         out["crossing_switched"] += cross and bool(sw.any())
         out["not_converged"] += bool(not np.all(res.converged))
     return out
+
+
+def _flags(c: dict) -> str:
+    return (f"unannounced switches {c['unannounced']}, ambiguous steps "
+            f"{100.0 * c['ambiguous_steps'] / max(c['steps'], 1):.1f} %")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -183,10 +193,10 @@ def main(argv: list[str] | None = None) -> None:
             print(f"  delta={delta:3.1f} 200 steps  q_prev={'true' if use_prev else 'default'}: "
                   f"{c['switched']:4d} of {c['paths']} switched, {c['wrong_at_end']:4d} wrong at the end; "
                   f"crossing the singular surface: {c['crossing_switched']} of {c['crossing']}; "
-                  f"not converged: {c['not_converged']}")
+                  f"not converged: {c['not_converged']}; {_flags(c)}")
         c = count(designs(delta), from_home(paths), use_prev=False)
         print(f"  delta={delta:3.1f} 200 steps  the same paths started at home, q_prev=default: "
-              f"{c['switched']:4d} of {c['paths']} switched, {c['wrong_at_end']:4d} wrong at the end")
+              f"{c['switched']:4d} of {c['paths']} switched, {c['wrong_at_end']:4d} wrong at the end; {_flags(c)}")
     print("paths through the singular surface (half crossing, half grazing; the crossing anywhere from the start on)")
     for delta in (0.0, 0.3):
         d = pw.Design.preset("paper-optimized", delta=delta)
@@ -196,7 +206,7 @@ def main(argv: list[str] | None = None) -> None:
                 c = count([d], paths, use_prev=use_prev)
                 print(f"  delta={delta:3.1f} {n_steps:4d} steps q_prev={'true' if use_prev else 'default'}: "
                       f"{c['switched']:4d} of {c['paths']} switched, {c['wrong_at_end']:4d} wrong at the end; "
-                      f"not converged: {c['not_converged']}")
+                      f"not converged: {c['not_converged']}; {_flags(c)}")
     d = pw.Design.preset("paper-optimized")
     for use_prev in (False, True):
         path = straight_path(*EXAMPLE, 200)

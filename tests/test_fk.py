@@ -73,6 +73,85 @@ def test_tracking_crosses_the_singular_surface_on_its_branch(optimized):
         pw.fk_track(optimized, legs[0], q[0])
 
 
+# ---------------------------------------------------------------- tracking: the ambiguous flag
+def _straight(qa, qb, n):
+    """(n + 1, 3): a straight path, sample 0 one step before qa (q_prev)."""
+    s = np.linspace(-1.0 / n, 1.0, n + 1)[:, None]
+    return np.asarray(qa, float) + s * (np.asarray(qb, float) - np.asarray(qa, float))
+
+
+def test_tracking_flags_the_crossing_and_stays_on_its_branch(optimized):
+    # The sweep of the test above crosses det J = 0 near step 65: flagged there, nowhere far away.
+    t = np.linspace(0, 1, 400)
+    q = np.column_stack([0.2 * np.sin(2 * np.pi * t) + 0.05, 0.3 * t - 0.1, 0.6 * np.sin(np.pi * t) - 0.3])
+    r = pw.fk_track(optimized, pw.ik(optimized, q), q[0])
+    np.testing.assert_allclose(r.q, q, atol=1e-9)
+    amb = r.ambiguous
+    assert amb.shape == (400,) and amb.dtype == np.bool_ and not amb.flags.writeable
+    m = np.abs(pw.singularity_measure(optimized, q))
+    k = int(np.argmin(m))
+    assert amb[k - 2: k + 3].all()  # the steps around the crossing
+    assert not amb[m > 0.05].any()  # never where det J / rp^3 is large
+    assert "ambiguous" in r.reason
+
+
+def test_tracking_far_from_singular_never_flags():
+    # delta = 0.3: home is regular (det J / rp^3 = 0.32), the nearest other mode far away.
+    d = pw.Design.preset("paper-optimized", delta=0.3)
+    t = np.linspace(0, 1, 300)[:, None]
+    q = 0.1 * np.hstack([np.sin(2 * np.pi * t), np.cos(2 * np.pi * t) - 1.0, np.sin(4 * np.pi * t)])
+    assert np.abs(pw.singularity_measure(d, q)).min() > 0.1
+    for q_prev in (None, q[0] - (q[1] - q[0])):
+        r = pw.fk_track(d, pw.ik(d, q), q[0], q_prev=q_prev)
+        assert not r.ambiguous.any() and r.reason == "converged"
+        np.testing.assert_allclose(r.q, q, atol=1e-9)
+
+
+def test_tracking_issue_example_with_and_without_its_history(optimized):
+    # Issue 9: [0.16, -0.24, -0.02] -> [0.38, 0.03, -0.35] rad in 200 steps, starting 1e-3 from det J = 0.
+    path = _straight([0.16, -0.24, -0.02], [0.38, 0.03, -0.35], 200)
+    legs = pw.ik(optimized, path[1:])
+    with_history = pw.fk_track(optimized, legs, path[1], q_prev=path[0])
+    assert rotation_angle(pw.rotation(with_history.q), pw.rotation(path[1:])).max() < 1e-9
+    assert with_history.ambiguous[:3].any()  # another mode is within reach at the start
+    at_rest = pw.fk_track(optimized, legs, path[1])  # no motion known: the branch is a guess ...
+    first_wrong = np.flatnonzero(rotation_angle(pw.rotation(at_rest.q), pw.rotation(path[1:])) > 1e-3)
+    assert first_wrong.size == 0 or at_rest.ambiguous[: first_wrong[0] + 1].any()  # ... and said so
+
+
+def test_tracking_from_rest_on_the_singular_line_is_flagged(optimized):
+    # Home is singular for delta = 0: without q_prev nothing tells the modes apart, so the start is flagged.
+    q = np.linspace([0.0, 0.0, 0.0], [0.05, 0.1, 0.08], 50)
+    r = pw.fk_track(optimized, pw.ik(optimized, q), q[0])
+    assert r.ambiguous[:2].all()
+    assert r.converged.all()
+
+
+def test_fk_never_flags_ambiguous(optimized):
+    q = np.array([0.0, 0.1, 0.0])  # on the singular line
+    legs = pw.ik(optimized, q)
+    one, batch = pw.fk(optimized, legs, q), pw.fk(optimized, np.stack([legs, legs]), q)
+    assert type(one.ambiguous) is np.bool_ and not one.ambiguous
+    assert batch.ambiguous.shape == (2,) and not batch.ambiguous.any()
+
+
+def test_tracking_bad_start_and_options(optimized):
+    legs = pw.ik(optimized, np.zeros((5, 3)))
+    for q0 in ([1e7, 0.0, 0.0], [1e308, 0.0, 0.0], [np.nan, 0.0, 0.0], [0.0, 0.0]):
+        with pytest.raises(ValueError, match="q0"):
+            pw.fk_track(optimized, legs, q0)
+    with pytest.raises(ValueError, match="q_prev"):
+        pw.fk_track(optimized, legs, np.zeros(3), q_prev=[0.0, 1e7, 0.0])
+    with pytest.raises(TypeError, match="options"):
+        pw.fk_track(optimized, legs, np.zeros(3), options=None)
+    with pytest.raises(TypeError, match="design"):
+        pw.fk_track(None, legs, np.zeros(3))
+    with pytest.raises(TypeError, match="options"):
+        pw.fk(optimized, legs[0], np.zeros(3), options={"tol": 1e-9})
+    with pytest.raises(TypeError, match="design"):
+        pw.fk("paper-optimized", legs[0])
+
+
 def test_local_fk_near_the_singular_line(optimized):
     # roll = yaw = 0 is singular for delta = 0 (paper §6): the damped steps must still converge.
     q = np.array([1e-4, 0.2, -2e-4])
