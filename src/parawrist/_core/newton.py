@@ -153,21 +153,22 @@ def _det3(J):
 def mode_separation_bound(J, d, rp):
     """A lower bound (rad) on the rotation angle from a pose to any other pose with the same legs.
 
-    ``J`` (3, 3) is the Jacobian of Eq. 5 at the pose, ``d`` (3,) its leg lengths, ``rp`` (3,)
-    the platform-joint radii.  Two solutions ``R`` and ``exp([w]) R`` of the same legs satisfy
-    ``J w = -1/2 H[w, w] + ...`` with every leg's second derivative along a unit rotation at
-    most ``rp_i (1 + rp_i / d_i)``, so ``|w| >= 2 sigma_min / (sqrt(3) H_max)``; and
-    ``sigma_min >= 2 |det J| / |J|_F^2`` (``sigma_2 sigma_3 <= |J|_F^2 / 2``).  About 40 flops,
-    no decomposition: cheap enough for every tracking step.
+    ``J`` (3, 3) is the Jacobian of Eq. 5 at the pose, ``d`` (3,) its leg lengths, ``rp`` the
+    largest platform-joint radius.  Two solutions ``R`` and ``exp([w]) R`` of the same legs
+    satisfy ``|J w| <= sqrt(3) / 2 H_max |w|^2``, every leg's second derivative along a unit
+    rotation being at most ``H_max = rp (1 + rp / d_min)``, so ``|w| >= 2 sigma_min /
+    (sqrt(3) H_max)``; and ``sigma_min >= 2 |det J| / |J|_F^2`` (``sigma_2 sigma_3 <=
+    |J|_F^2 / 2``).  About 40 flops, no decomposition: cheap enough for every tracking step.
+    (A local bound: ``d_min`` is taken at the pose, which holds for the nearby modes it is
+    used to rule out.)
     """
-    hmax = 0.0
     fro = 0.0
     for i in range(3):
-        hmax = max(hmax, rp[i] * (1.0 + rp[i] / d[i]))
         fro += J[i, 0] * J[i, 0] + J[i, 1] * J[i, 1] + J[i, 2] * J[i, 2]
-    if fro == 0.0:
+    den = fro * rp * (1.0 + rp / min(d[0], d[1], d[2])) * 1.7320508075688772
+    if not den > 0.0:
         return 0.0
-    return 4.0 * abs(_det3(J)) / (math.sqrt(3.0) * fro * hmax)
+    return 4.0 * abs(_det3(J)) / den
 
 
 @njit
@@ -287,16 +288,17 @@ def fk_track(legs, q_prev, q0, has_prev, reach_k, reach_floor, geom, opt, q_out,
 
     After each solve, :func:`mode_separation_bound` bounds from below the distance to any
     other assembly mode of the same legs; where it is below ``reach_k`` times the step's
-    motion (the larger of the solved and the predicted step, rad) plus ``reach_floor``, the
+    motion (the larger of this and the previous step's rotation, rad) plus ``reach_floor``, the
     step is *ambiguous* (``amb[k] = True``): a second solve from the fold model's mirror
     image of the solution looks for the other mode, and of the two the one nearer the
     prediction is kept (the one on the predicted side of ``det J = 0``).  Only those steps
     pay the second solve.
     """
     a, b, p = geometry(geom)
-    rp = np.empty(3)
+    rp_max = 0.0
     for i in range(3):
-        rp[i] = math.sqrt(b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2])
+        rp_max = max(rp_max, math.sqrt(b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2]))
+    last_step = 0.0
     W = np.empty((NEWTON_WORK_ROWS, 3))
     W2 = np.empty((NEWTON_WORK_ROWS, 3))
     R = np.empty((3, 3))
@@ -324,15 +326,16 @@ def fk_track(legs, q_prev, q0, has_prev, reach_k, reach_floor, geom, opt, q_out,
             for j in range(3):
                 g[j] = h1[j]
         euler_to_matrix(g[0], g[1], g[2], R)
-        pred = _angle_bound(R, Rp)
         ok, it, res = newton_so3(R, legs[k], geom, opt, W)
         matrix_to_euler(R, g[0], g[2], qk)
-        # the step's motion: the larger of the predicted and the solved rotation, rad
-        reach = reach_k * max(_angle_bound(R, Rp), pred) + reach_floor
+        # the step's motion: the larger of this and the previous step's rotation, rad
+        step = _angle_bound(R, Rp)
+        reach = reach_k * max(step, last_step) + reach_floor
+        last_step = step
         flag = False
         near = False
         if ok:
-            sep = mode_separation_bound(W[4:7], legs[k], rp)
+            sep = mode_separation_bound(W[4:7], legs[k], rp_max)
             flag = sep < reach
             near = sep < 2.0 * reach
         if flag:
