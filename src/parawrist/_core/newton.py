@@ -299,6 +299,9 @@ def fk_track(legs, q_prev, q0, has_prev, reach_k, reach_floor, geom, opt, q_out,
     for i in range(3):
         rp_max = max(rp_max, math.sqrt(b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2]))
     last_step = 0.0
+    opt_fine = opt.copy()  # the solves of an ambiguous step: 1000x tighter, a few more iterations
+    opt_fine[TOL] = opt[TOL] * 1e-3
+    opt_fine[MAX_ITER] = 8.0
     W = np.empty((NEWTON_WORK_ROWS, 3))
     W2 = np.empty((NEWTON_WORK_ROWS, 3))
     R = np.empty((3, 3))
@@ -339,7 +342,13 @@ def fk_track(legs, q_prev, q0, has_prev, reach_k, reach_floor, geom, opt, q_out,
             flag = sep < reach
             near = sep < 2.0 * reach
         if flag:
-            it2, res2 = _other_mode(R, W[4:7], legs[k], g, geom, opt, R2, W2, qk)
+            # near the fold the legs pin the pose along the null rotation only loosely (a guess
+            # within tol is accepted as is): polish, so the history and the choice are not noise
+            okp, itp, resp = newton_so3(R, legs[k], geom, opt_fine, W)
+            it += itp
+            res = resp
+            matrix_to_euler(R, g[0], g[2], qk)
+            it2, res2 = _other_mode(R, W[4:7], legs[k], g, geom, opt_fine, R2, W2, qk)
             it += it2
             if res2 >= 0.0:  # the other mode, nearer the prediction, was taken
                 res = res2
