@@ -11,7 +11,28 @@ assembly mode, not lost.  Counted: paths that switch at some step, and paths sti
 mode at the end; for all paths and for those whose path crosses the singular surface
 (``det J`` changes sign, see ``docs/conventions.md``).
 
-``tests/test_fk_track_branches.py`` uses the same generator and definitions.
+``tests/test_fk_track_branches.py`` uses the same generator and definitions.  Also counted:
+switches *unannounced* by ``FKResult.ambiguous`` (not raised at or before the first wrong
+step) and the share of flagged steps.
+
+Measured (seed 9; before: the linear predictor without the flag; after: issue 9's tracker):
+
+========================================================  ======  =====
+paths (switched of)                                        before  after
+========================================================  ======  =====
+delta 0, 200 steps, box, q_prev default (1,200)                 5      4
+delta 0, 200 steps, box, q_prev true (1,200)                    4      0
+delta 0, 200 steps, started at home, at rest (1,200)          588    622
+delta 0.3, 200 steps, box, q_prev default / true (400)       1 / 2  0 / 0
+crossing delta 0, 200 steps, default / true (400)             5 / 2  2 / 0
+crossing delta 0.3, 200 steps, default / true (400)           2 / 2  2 / 0
+crossing, 2000 steps, either delta, either q_prev (100)         0      0
+example path, q_prev default / true: first wrong step        1 / 0  1 / none
+========================================================  ======  =====
+
+After, every switch is flagged (0 unannounced).  What remains starts at rest on or within a
+step of the singular set, where the legs and no history tell the branches apart (the home
+row is a coin flip either way: the mirror path is as smooth as the true one).
 """
 
 from __future__ import annotations

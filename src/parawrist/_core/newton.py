@@ -289,10 +289,12 @@ def fk_track(legs, q_prev, q0, has_prev, reach_k, reach_floor, geom, opt, q_out,
     After each solve, :func:`mode_separation_bound` bounds from below the distance to any
     other assembly mode of the same legs; where it is below ``reach_k`` times the step's
     motion (the larger of this and the previous step's rotation, rad) plus ``reach_floor``, the
-    step is *ambiguous* (``amb[k] = True``): a second solve from the fold model's mirror
-    image of the solution looks for the other mode, and of the two the one nearer the
+    step is *ambiguous* (``amb[k] = True``): the solution is polished to ``tol / 1000`` (near
+    the fold a guess within ``tol`` of the legs can be off by ~sqrt(tol) rad along the null
+    rotation, noise that would mislead the next choice), a second solve from the fold
+    model's mirror image of it looks for the other mode, and of the two the one nearer the
     prediction is kept (the one on the predicted side of ``det J = 0``).  Only those steps
-    pay the second solve.
+    pay the extra solves.  ``q_prev``, ``q0`` and the poses are angles, rad; legs m.
     """
     a, b, p = geometry(geom)
     rp_max = 0.0

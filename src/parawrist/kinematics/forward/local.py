@@ -184,26 +184,33 @@ def fk_track(design: Design, legs: ArrayLike, q0: ArrayLike, *, q_prev: ArrayLik
              options: NewtonOptions = _DEFAULT) -> FKResult:
     """Follow the platform along a time series of leg lengths (sensor readings).
 
-    Each step is a local solve started from a prediction of the motion: the quadratic
-    extrapolation ``3 q[k-1] - 3 q[k-2] + q[k-3]`` of the three previous poses (``q_prev``
-    and ``q0`` count as the first two), linear while only two are known.  The motion carries
-    the solve across a singular surface, where two assembly modes meet and the leg lengths
-    alone cannot tell them apart.
+    Each step is a local solve started from a prediction of the motion (``q_prev`` and
+    ``q0`` are the first two poses of the history): the linear extrapolation
+    ``2 q[k-1] - q[k-2]``, and near a singular surface the quadratic one
+    ``3 q[k-1] - 3 q[k-2] + q[k-3]``, which follows a path bending across or along it.  The
+    motion carries the solve across the surface, where two assembly modes meet and the leg
+    lengths alone cannot tell them apart.
 
-    Where another mode is within reach the step is flagged ``ambiguous``: after every solve a
-    cheap lower bound on the distance to any other assembly mode of the same legs (from
-    ``|det J|``, ``|J|_F`` and a bound on the legs' curvature, about 40 flops) is compared
-    with :data:`~parawrist.tolerances.TRACK_REACH` times the step's motion (the larger of the
-    solved and the predicted step) plus :data:`~parawrist.tolerances.TRACK_REACH_FLOOR`.
-    Below it the step is flagged, and only then a second solve starts from the mirror image
-    of the solution across the fold; of the two modes the one nearer the prediction (the one
-    on the predicted side of ``det J = 0``) is kept.  Far from singular poses the flag is
-    never raised and nothing extra is computed; every step where the track could have
-    changed branch is flagged.  The flag cannot resolve what the data do not hold: a start
-    on the singular set with no ``q_prev`` (at rest, e.g. home of a ``delta = 0`` design)
-    has no motion to choose a branch by; the first steps are then flagged, and the branch
-    taken is a guess.  Give ``q_prev`` whenever the motion before ``q0`` is known.
-    Compiled: the whole series runs in one call.
+    ``ambiguous[k]`` says that another assembly mode of the same legs may lie within reach of
+    step k, so the legs alone could have put the track on another branch there.  After every
+    solve a lower bound on the distance to any other mode (from ``|det J|``, ``|J|_F`` and a
+    bound on the legs' curvature; about 40 flops) is compared with
+    :data:`~parawrist.tolerances.TRACK_REACH` (4) times the step's rotation (the larger of
+    this and the previous step) plus :data:`~parawrist.tolerances.TRACK_REACH_FLOOR`.  Below
+    it the step is flagged, and only then it pays extra: the solution is polished to
+    ``tol / 1000`` and a second solve starts from the fold model's mirror image of it; of the
+    two modes the one nearer the prediction (the one on the predicted side of
+    ``det J = 0``) is kept.  About 3 Newton iterations per flagged step instead of 0-1;
+    elsewhere nothing extra.  Far from singular poses (``|det J| / rp^3 >= 0.1``) the flag is
+    never raised; every step where the track could have changed branch is flagged (measured
+    in ``tests/test_fk_track_branches.py`` and ``benchmarks/fk_track_switches.py``).
+
+    A flag is a warning, not a failure: the track is usually still right.  It cannot
+    resolve what the data do not hold: a start on (or within a step of) the singular set
+    with no ``q_prev``, at rest (e.g. home of a ``delta = 0`` design), has no motion to choose
+    a branch by; its first steps are flagged and the branch taken is a guess (about half of
+    such tracks end on the mirror path).  Give ``q_prev`` whenever the motion before ``q0``
+    is known.  Compiled: the whole series runs in one call.
 
     Parameters
     ----------
