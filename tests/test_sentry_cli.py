@@ -83,8 +83,14 @@ def test_json_keys_and_metrics_file(walking):
     assert res["files"][-1] == str(out / "metrics.json")
     assert all(os.path.isfile(f) for f in res["files"])
     assert sorted(os.listdir(out)) == sorted(os.path.basename(f) for f in res["files"])
+    # the file is the printed object without the wall times (in timings.json) and with names relative to DIR
     with open(out / "metrics.json", encoding="utf-8") as fh:
-        assert json.load(fh) == res  # the printed object is the file's content
+        saved = json.load(fh)
+    assert saved == {**{k: v for k, v in res.items() if k != "wall_s"},
+                     "files": [os.path.basename(f) for f in res["files"]]}
+    with open(out / "timings.json", encoding="utf-8") as fh:
+        assert json.load(fh) == {"wall_s": res["wall_s"]}
+    assert res["files"][-2] == str(out / "timings.json")
 
 
 def test_csv_files_one_per_controller(walking):
@@ -225,10 +231,23 @@ def test_failure_leaves_nothing_half_written(tmp_path, monkeypatch):
     monkeypatch.setattr(rep, "write_html_report", boom)
     out = tmp_path / "out"
     out.mkdir()
-    (out / "keep.txt").write_text("x")
+    (out / "metrics.json").write_text("{}\n")  # a previous run
+    (out / "keep.csv").write_text("x")
     with pytest.raises(RuntimeError, match="disk full"):
         scli.run(argparse.Namespace(out=str(out), variants=["running"], controllers=["pid"], figures=False))
-    assert os.listdir(out) == ["keep.txt"]  # the CSV already made was staged, never moved in
+    assert sorted(os.listdir(out)) == ["keep.csv", "metrics.json"]  # the CSV already made was staged, never moved in
+    assert os.listdir(tmp_path) == ["out"]  # and the staging is gone
+
+
+def test_a_directory_holding_other_files_is_refused(tmp_path):
+    # the run replaces DIR whole: a directory that holds something else is not taken
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("x")
+    code, stdout, err = sentry(["--out", str(out), "--variants", "running", "--controllers", "pid"])
+    assert code == 2 and stdout == ""
+    assert "--out" in json.loads(err.splitlines()[0])["error"] and "holds no parawrist run" in err
+    assert os.listdir(out) == ["notes.txt"] and os.listdir(tmp_path) == ["mine"]
 
 
 # ---------------------------------------------------------------------------- determinism, progress, options

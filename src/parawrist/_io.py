@@ -1,26 +1,114 @@
 """Helpers shared by the commands and the report writers (internal).
 
-JSON-ready values, the output directory, and atomic writes (nothing half-written is ever left
-at a path).
+JSON-ready values, atomic writes (nothing half-written is ever left at a path) and the output
+directory of a run, replaced whole (:class:`OutputDir`).
+
+How an output directory ``DIR`` is replaced (``parawrist sentry | workspace | optimize --out DIR``)
+-------------------------------------------------------------------------------------------------
+1. The command checks ``DIR``: it must be missing, empty, or hold a previous run (a
+   ``metrics.json`` or ``result.json``, or only names a run writes); a directory with other
+   content is refused (``ValueError`` naming ``--out``), because it is replaced as a whole. A
+   symbolic link ``DIR`` is followed (its target is replaced); a mount point is refused.
+2. It removes the staging left by killed runs of the same ``DIR`` (below) and makes its own
+   staging directory next to ``DIR``: ``.DIR.parawrist-<pid>-<random>/``, in the same parent, so
+   on the same file system. It holds an exclusive ``flock`` on it while it runs.
+3. Every file is written into the staging directory (each file atomically, :func:`atomic_open`).
+4. Commit: one ``renameat2(RENAME_EXCHANGE)`` swaps the staging directory and ``DIR`` (Linux
+   3.15+, on ext4, xfs, btrfs, tmpfs, overlayfs, ...), or a ``rename`` when ``DIR`` does not exist
+   yet. A rename is atomic, so ``DIR`` names the old complete run before it and the new complete
+   run after it: a ``SIGKILL`` at any instant never leaves a mix. The old run, now at the staging
+   name, is then removed. ``SIGINT`` is held back during the commit (it is one system call and a
+   removal; an interrupt in it takes effect once it is done).
+5. On any failure or ``KeyboardInterrupt`` before the commit, the staging directory is removed and
+   ``DIR`` is left as it was.
+
+A staging directory is a leftover (of a run killed by ``SIGKILL``, a power cut, ...) when nobody
+holds its lock (the kernel drops a lock when its process dies, however it dies) and either the
+pid in its name is not running or it is older than :data:`STALE_AFTER_S`; the next run of the same
+``DIR`` removes it. One in use by a live run is never touched.
+
+Where ``RENAME_EXCHANGE`` is missing (other systems, some network file systems) the commit falls
+back to two renames (``DIR`` to ``.DIR.parawrist-<pid>-<random>-old``, the staging directory to
+``DIR``): still never a mix, but a kill between them leaves ``DIR`` missing, with the old run under
+the ``-old`` name until the next run removes it.
+
+Nothing is fsync'ed: the guarantee is against the process being killed, not against a power cut.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import errno
 import json
 import math
 import os
+import re
+import shutil
+import signal
+import stat
+import sys
 import tempfile
+import threading
+import time
 from collections.abc import Iterator, Mapping
 from typing import IO, Any
 
 import numpy as np
+
+try:  # POSIX; elsewhere staging is judged by its pid alone
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX
+    fcntl = None  # type: ignore[assignment]
+
+__all__ = ["OutputError", "OutputDir", "ensure_out_dir", "atomic_open", "atomic_write_text", "write_json",
+           "plain", "STALE_AFTER_S"]
+
+#: A staging directory nobody holds locked is a leftover once it is this old, s, even if the pid in its
+#: name runs (a reused pid).  A live run locks its staging directory microseconds after making it.
+STALE_AFTER_S = 60.0
+#: Tag between ``.DIR`` and ``<pid>-<random>`` in the name of a staging directory.
+STAGE_TAG = ".parawrist-"
+#: Files whose presence marks a directory as the output of a parawrist run.
+RUN_MARKERS = ("metrics.json", "result.json")
+#: Names a parawrist run writes (or its older versions left behind): a directory holding only these
+#: may be replaced whole.
+_RUN_ENTRY = re.compile(r"^(\.(tmp|sentry|probe)-.*|[^.].*\.(csv|png|svg|html|json))$")
+#: errno values of an output that cannot be written because of the file system's state (not the
+#: argument): full disk, quota, I/O error, file too large.
+_OUTPUT_ERRNOS = frozenset(getattr(errno, n) for n in ("ENOSPC", "EDQUOT", "EIO", "EFBIG") if hasattr(errno, n))
+#: errno values of a directory the user may not write (a bad ``--out``).
+_DENIED_ERRNOS = frozenset((errno.EACCES, errno.EPERM, errno.EROFS))
+
+
+class OutputError(OSError):
+    """An output could not be written (a full disk, a write error, ...).
+
+    ``filename`` is the file or directory meant, as the user names it (never a temporary or
+    staging name); ``errno`` and ``strerror`` are the operating system's.  The command line
+    exits with status 74 (``EX_IOERR``) and one line naming the file.
+    """
+
+    def __str__(self) -> str:
+        return f"{self.filename}: {self.strerror}" if self.filename else str(self.strerror)
+
+
+def output_error(exc: OSError, path: str | os.PathLike) -> OutputError:
+    """``exc`` as an :class:`OutputError` about ``path``."""
+    return OutputError(exc.errno, exc.strerror or str(exc), os.fspath(path))
+
+
+def is_output_failure(exc: BaseException) -> bool:
+    """Whether ``exc`` is a failure to write an output: an :class:`OutputError`, or an ``OSError`` of a
+    full disk, a quota, an I/O error or a file too large."""
+    return isinstance(exc, OutputError) or (isinstance(exc, OSError) and exc.errno in _OUTPUT_ERRNOS)
 
 
 def ensure_out_dir(out: str | os.PathLike | None, flag: str = "--out") -> str:
     """Create ``out`` if needed and check it is a writable directory; return its absolute path.
 
     Raises ``ValueError`` naming ``flag`` with the reason (what the command line turns into exit 2).
+    (The commands replace their directory whole, with :class:`OutputDir`.)
     """
     if out is None or str(out) == "":
         raise ValueError(f"{flag}: an output directory is required")
@@ -52,19 +140,26 @@ def atomic_open(path: str | os.PathLike, mode: str = "wb", **kw: Any) -> Iterato
     """Open a temporary file next to ``path`` for writing; on success it replaces ``path``.
 
     The file gets the usual permissions (0666 less the umask); on any failure the temporary
-    file is removed and ``path`` is untouched.
+    file is removed and ``path`` is untouched.  A failure to write (``OSError`` without a file
+    name of its own: a full disk, a write error) is raised as :class:`OutputError` naming ``path``.
     """
     path = os.fspath(path)
     d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=d)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=d)
+    except OSError as exc:
+        raise output_error(exc, path) from exc
     try:
         with os.fdopen(fd, mode, **kw) as fh:
             yield fh
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError) and (
+                exc.filename is None or exc.filename == tmp):
+            raise output_error(exc, path) from exc
         raise
 
 
@@ -80,6 +175,292 @@ def write_json(path: str | os.PathLike, obj: Any) -> str:
     return atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 
+# ---------------------------------------------------------------------------- the output directory
+_AT_FDCWD = -100
+_RENAME_EXCHANGE = 2
+_renameat2_fn: Any = None
+
+
+def _renameat2() -> Any:
+    """libc's ``renameat2`` (Linux, glibc 2.28+), or None."""
+    global _renameat2_fn
+    if _renameat2_fn is None:
+        fn: Any = False
+        if sys.platform.startswith("linux"):
+            try:
+                fn = ctypes.CDLL(None, use_errno=True).renameat2
+                fn.argtypes = (ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint)
+                fn.restype = ctypes.c_int
+            except (OSError, AttributeError):
+                fn = False
+        _renameat2_fn = fn
+    return _renameat2_fn or None
+
+
+def exchange(a: str, b: str) -> bool:
+    """Swap the paths ``a`` and ``b`` (both exist) in one atomic step; False where the system cannot."""
+    fn = _renameat2()
+    if fn is None:
+        return False
+    if fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    e = ctypes.get_errno()
+    if e in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False
+    raise OSError(e, os.strerror(e), b)
+
+
+@contextlib.contextmanager
+def _sigint_held() -> Iterator[None]:
+    """Hold ``SIGINT`` back for the block (main thread only); deliver it afterwards."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    try:
+        old = signal.signal(signal.SIGINT, lambda signum, frame: got.append(signum))
+    except (ValueError, OSError):  # pragma: no cover - no signals here
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+    if got:
+        if old is signal.default_int_handler:
+            raise KeyboardInterrupt
+        if callable(old):
+            old(signal.SIGINT, None)
+
+
+def _stage_pid(name: str, prefix: str) -> int | None:
+    m = re.match(r"(\d+)-", name[len(prefix):])
+    return int(m.group(1)) if m else None
+
+
+def _pid_alive(pid: int | None) -> bool:
+    if pid is None or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process (EPERM): alive
+        return True
+    return True
+
+
+def remove_stale_staging(parent: str, prefix: str) -> list[str]:
+    """Remove the staging directories ``parent/prefix*`` that no live run uses; return their paths.
+
+    In use: locked by a run (``flock``), or young (below :data:`STALE_AFTER_S`) with its pid
+    running (a run between making and locking it).
+    """
+    removed: list[str] = []
+    try:
+        names = os.listdir(parent)
+    except OSError:
+        return removed
+    for n in sorted(names):
+        if not n.startswith(prefix):
+            continue
+        p = os.path.join(parent, n)
+        try:
+            if os.path.islink(p) or not os.path.isdir(p):
+                continue
+            fd = os.open(p, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        except OSError:
+            continue
+        try:
+            if fcntl is not None:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError:
+                    continue  # locked: a live run's
+            try:
+                young = time.time() - os.fstat(fd).st_mtime < STALE_AFTER_S
+            except OSError:
+                young = False
+            if young and _pid_alive(_stage_pid(n, prefix)):
+                continue
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p)
+        finally:
+            os.close(fd)
+    return removed
+
+
+def _holds_a_run(path: str) -> bool:
+    names = os.listdir(path)
+    return not names or any(n in RUN_MARKERS for n in names) or all(_RUN_ENTRY.match(n) for n in names)
+
+
+class OutputDir:
+    """The output directory of one run, replaced whole (see the module docstring).
+
+    ``OutputDir(out)`` checks ``out``, removes staging left by killed runs and makes (and locks)
+    the staging directory :attr:`stage`.  Write every output under :attr:`stage`; then
+    :meth:`commit` swaps it in as ``out`` in one atomic step, or :meth:`discard` drops it and
+    leaves ``out`` as it was.  As a context manager it commits on a normal exit and discards on
+    an exception (an ``OSError`` about a staged file is re-raised as :class:`OutputError` naming
+    the file's final path).
+
+    Attributes
+    ----------
+    path : str
+        The output directory, absolute (as given, symbolic links not resolved).
+    stage : str
+        The staging directory (next to the real output directory).
+
+    Raises
+    ------
+    ValueError
+        Naming ``flag``: no directory given, not a directory, a mount point, a non-empty directory
+        that holds no parawrist run, a parent that cannot be created or written.
+    OutputError
+        The staging directory cannot be made because the disk is full (or an I/O error).
+    """
+
+    def __init__(self, out: str | os.PathLike | None, flag: str = "--out"):
+        if out is None or str(out) == "":
+            raise ValueError(f"{flag}: an output directory is required")
+        self.flag = flag
+        self.path = os.path.abspath(os.fspath(out))
+        self.real = os.path.realpath(self.path)  # a symbolic link: replace its target
+        parent, name = os.path.split(self.real)
+        if not name:
+            raise ValueError(f"{flag}: {self.path!r} cannot be replaced (a file system root)")
+        if os.path.lexists(self.real) and not os.path.isdir(self.real):
+            raise ValueError(f"{flag}: {self.path!r} is not a directory")
+        self._check_replaceable()
+        try:
+            os.makedirs(parent, exist_ok=True)
+        except OSError as exc:
+            raise ValueError(f"{flag}: cannot create directory {parent!r}: {exc.strerror or exc}") from None
+        if not os.path.isdir(parent):
+            raise ValueError(f"{flag}: {parent!r} is not a directory")
+        self.parent = parent
+        self.prefix = f".{name}{STAGE_TAG}"
+        remove_stale_staging(parent, self.prefix)
+        try:
+            self.stage = tempfile.mkdtemp(prefix=f"{self.prefix}{os.getpid()}-", dir=parent)
+        except OSError as exc:
+            if exc.errno in _DENIED_ERRNOS:
+                raise ValueError(f"{flag}: cannot write next to {self.path!r} (the run is staged in "
+                                 f"{parent!r}): {exc.strerror or exc}") from None
+            raise output_error(exc, self.path) from exc
+        self._fd: int | None = None
+        try:
+            self._fd = os.open(self.stage, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+            if fcntl is not None:
+                fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:  # pragma: no cover - a fresh directory nobody else has locked
+            pass
+        self.done = False
+
+    # ------------------------------------------------------------------ names
+    def _check_replaceable(self) -> None:
+        if not os.path.isdir(self.real):
+            return
+        if os.path.ismount(self.real):
+            raise ValueError(f"{self.flag}: {self.path!r} is a mount point; the run replaces its directory "
+                             "whole, so give a directory inside it")
+        try:
+            ok = _holds_a_run(self.real)
+        except OSError as exc:
+            raise ValueError(f"{self.flag}: cannot read directory {self.path!r}: {exc.strerror or exc}") from None
+        if not ok:
+            raise ValueError(f"{self.flag}: {self.path!r} is not empty and holds no parawrist run (no "
+                             f"{' or '.join(RUN_MARKERS)}); the run replaces the directory whole, so give a "
+                             "new or empty directory")
+
+    def final(self, staged: str | os.PathLike) -> str:
+        """The path a staged file will have in the output directory."""
+        return os.path.join(self.path, self.relative(staged))
+
+    def relative(self, staged: str | os.PathLike) -> str:
+        """The name of a staged file relative to the output directory (``/``-separated)."""
+        return os.path.relpath(os.fspath(staged), self.stage).replace(os.sep, "/")
+
+    def named(self, exc: OSError) -> OSError:
+        """``exc`` with a staged file name replaced by its final path (an :class:`OutputError` for write
+        failures)."""
+        fn = exc.filename
+        if isinstance(fn, str) and (fn == self.stage or fn.startswith(self.stage + os.sep)):
+            fn = self.path if fn == self.stage else self.final(fn)
+            if isinstance(exc, OutputError) or is_output_failure(exc) or exc.errno in _DENIED_ERRNOS:
+                return OutputError(exc.errno, exc.strerror or str(exc), fn)
+            e = OSError(exc.errno, exc.strerror or str(exc), fn)
+            return e
+        return exc
+
+    # ------------------------------------------------------------------ commit / discard
+    def _unlock(self) -> None:
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
+            self._fd = None
+
+    def commit(self) -> None:
+        """Swap the staging directory in as the output directory (atomically); remove the old run."""
+        if self.done:
+            return
+        old = None
+        with _sigint_held():
+            try:
+                self._check_replaceable()
+                try:
+                    mode = stat.S_IMODE(os.stat(self.real).st_mode)
+                except FileNotFoundError:
+                    mode = 0o777 & ~_umask()
+                os.chmod(self.stage, mode)  # mkdtemp makes 0700
+                if os.path.isdir(self.real):
+                    if exchange(self.stage, self.real):
+                        old = self.stage  # the staging name now holds the previous run
+                    else:
+                        old = self.stage + "-old"
+                        os.rename(self.real, old)
+                        try:
+                            os.rename(self.stage, self.real)
+                        except OSError:
+                            os.rename(old, self.real)  # put the old run back
+                            raise
+                else:
+                    os.rename(self.stage, self.real)
+            except OSError as exc:
+                self.discard()
+                raise output_error(exc, self.path) from exc
+            except BaseException:
+                self.discard()
+                raise
+            self.done = True
+            self._unlock()
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+
+    def discard(self) -> None:
+        """Drop the staging directory; the output directory stays as it was."""
+        if self.done:
+            return
+        self.done = True
+        self._unlock()
+        shutil.rmtree(self.stage, ignore_errors=True)
+
+    def __enter__(self) -> OutputDir:
+        return self
+
+    def __exit__(self, et: Any, ev: Any, tb: Any) -> None:
+        if et is None:
+            self.commit()
+            return
+        self.discard()
+        if isinstance(ev, OSError):
+            named = self.named(ev)
+            if named is not ev:
+                raise named from ev
+
+
+# ---------------------------------------------------------------------------- JSON values
 def plain(x: Any) -> Any:
     """A copy of ``x`` with NumPy scalars and arrays turned into Python ones, tuples into lists
     and non-finite floats into None (JSON has no NaN or infinity).

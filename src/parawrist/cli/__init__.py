@@ -5,10 +5,24 @@ Each subcommand parses its arguments, calls library functions and prints the res
 Degrees appear only here, and every flag or key that holds degrees says so (``_deg``);
 lengths are metres.
 
-A bad argument (argparse error, unknown preset, wrong count of numbers, a non-finite number, or
-a ``ValueError`` / :class:`parawrist.ParawristError` from the library) exits with status 2 and
-one line on stderr -- a JSON object ``{"error": ...}`` when ``--json`` is given -- and nothing
-on stdout.
+Exit statuses (every failure prints one line on stderr -- a JSON object ``{"error": ...}`` when
+``--json`` is given -- and nothing on stdout; never a traceback):
+
+* 0: done.
+* 2: a bad argument (argparse error, unknown preset, wrong count of numbers, a non-finite number,
+  an ``--out`` that is not a directory or not writable, or a ``ValueError`` /
+  :class:`parawrist.ParawristError` from the library).
+* 74 (``EX_IOERR``): an output could not be written -- a full disk or a write error on a file
+  (the line names the file, as it would be in ``--out DIR``) or on stdout (the line says
+  "stdout").  ``--out DIR`` is then left as it was (:class:`parawrist._io.OutputDir`).
+* 130: interrupted (Ctrl-C, SIGINT); ``--out DIR`` is left as it was and no staging remains.
+* 141 (128 + SIGPIPE, as a shell reports ``yes | head``): the reader of stdout went away
+  (``parawrist --json demo | head -c 10``); nothing more is printed.
+
+The commands that write ``--out DIR`` replace it whole, atomically (:mod:`parawrist._io`); the
+JSON files in it name files relative to ``DIR`` and hold no wall times (those go to
+``timings.json``), so identical runs write identical bytes.  The printed JSON keeps absolute paths
+in ``files``.
 
 Modules: :mod:`._common` (parser, shared options ``--json`` / ``--design`` / ``--out`` /
 ``--progress``, typed options, the error path), :mod:`.kinematics` (``ik``, ``fk``,
@@ -27,12 +41,22 @@ from collections.abc import Sequence
 import numpy as np
 
 from .. import __version__
-from .._io import plain
+from .._io import is_output_failure, plain
 from ..errors import ParawristError
 from . import kinematics, optimize, sentry, workspace
-from ._common import PROG, Parser, UsageError, fail
+from ._common import (
+    EXIT_BROKEN_PIPE,
+    EXIT_INTERRUPTED,
+    EXIT_IO,
+    EXIT_USAGE,
+    PROG,
+    Parser,
+    UsageError,
+    fail,
+    silence,
+)
 
-__all__ = ["main", "build_parser", "UsageError"]
+__all__ = ["main", "build_parser", "UsageError", "EXIT_USAGE", "EXIT_IO", "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -49,26 +73,61 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``parawrist`` command; return the exit status (0 ok, 2 bad argument)."""
+    """Run the ``parawrist`` command; return the exit status (0 ok, 2 bad argument, 74 output not
+    written, 130 interrupted, 141 stdout closed by its reader)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     want_json = "--json" in argv
-    parser = build_parser()
+    prog = PROG
     try:
-        args = parser.parse_args(argv)
-    except UsageError as exc:
-        return fail(exc.prog, exc.message, want_json)
-    except SystemExit as exc:  # --help / --version
-        return exc.code if isinstance(exc.code, int) else 0
-    as_json = bool(args.json)
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except UsageError as exc:
+            return fail(exc.prog, exc.message, want_json)
+        except SystemExit as exc:  # --help / --version
+            code = exc.code if isinstance(exc.code, int) else 0
+            return _flush_stdout(prog, want_json, code)
+        as_json = want_json = bool(args.json)
+        prog = f"{PROG} {args.command}"
+        try:
+            # one line on stderr on failure, so numerical warnings are not printed (the library raises instead)
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                warnings.simplefilter("ignore")
+                out, lines = args.func(args)
+            text = json.dumps(plain(out), allow_nan=False) if as_json else "\n".join(lines)
+        except BrokenPipeError:  # progress on a stderr whose reader went away
+            raise
+        except (ValueError, ParawristError, np.linalg.LinAlgError) as exc:
+            return fail(prog, str(exc), as_json)
+        except OSError as exc:
+            status = EXIT_IO if is_output_failure(exc) else EXIT_USAGE
+            return fail(prog, f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "), as_json, status)
+        try:
+            sys.stdout.write(text + "\n")
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            silence(sys.stdout)
+            return fail(prog, f"stdout: {exc.strerror or exc}", as_json, EXIT_IO)
+        return _flush_stdout(prog, as_json, 0)
+    except KeyboardInterrupt:
+        return fail(prog, "interrupted", want_json, EXIT_INTERRUPTED)
+    except BrokenPipeError:
+        silence(sys.stdout)
+        silence(sys.stderr)
+        return EXIT_BROKEN_PIPE
+
+
+def _flush_stdout(prog: str, as_json: bool, status: int) -> int:
+    """Flush stdout now (not at exit, where a failure could only be a traceback); return ``status``,
+    or the status of the failure."""
     try:
-        # one line on stderr on failure, so numerical warnings are not printed (the library raises instead)
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            out, lines = args.func(args)
-        text = json.dumps(plain(out), allow_nan=False) if as_json else "\n".join(lines)
-    except (ValueError, ParawristError, np.linalg.LinAlgError) as exc:
-        return fail(f"{PROG} {args.command}", str(exc), as_json)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        raise
     except OSError as exc:
-        return fail(f"{PROG} {args.command}", f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "), as_json)
-    print(text)
-    return 0
+        silence(sys.stdout)
+        return fail(prog, f"stdout: {exc.strerror or exc}", as_json, EXIT_IO)
+    except ValueError:  # stdout closed
+        pass
+    return status

@@ -3,7 +3,8 @@
 A bad argument (argparse error, unknown preset, wrong count of numbers, a non-finite number, or
 a ``ValueError`` / :class:`parawrist.ParawristError` from the library) exits with status 2 and
 one line on stderr -- a JSON object ``{"error": ...}`` when ``--json`` is given -- and nothing
-on stdout (:func:`fail`).
+on stdout (:func:`fail`).  The other exit statuses are :data:`EXIT_IO`, :data:`EXIT_INTERRUPTED`
+and :data:`EXIT_BROKEN_PIPE`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import re
 import sys
 from typing import Any, NoReturn, TypeVar
@@ -19,6 +21,16 @@ from typing import Any, NoReturn, TypeVar
 from ..design import Design
 
 PROG = "parawrist"
+#: Exit status of a bad argument.
+EXIT_USAGE = 2
+#: Exit status of an output that could not be written (a full disk, a write error on a file or on
+#: stdout): ``EX_IOERR`` of sysexits.h; one line on stderr names the file, or "stdout".
+EXIT_IO = 74
+#: Exit status after Ctrl-C (SIGINT), as a shell reports a process ended by SIGINT (128 + 2).
+EXIT_INTERRUPTED = 130
+#: Exit status when the reader of stdout (or stderr) went away (``... | head``): 128 + SIGPIPE, as a
+#: shell reports ``yes | head``; nothing more is printed.
+EXIT_BROKEN_PIPE = 141
 #: The design preset of every command that takes ``--design``.
 DEFAULT_DESIGN = "paper-optimized"
 
@@ -115,11 +127,32 @@ def one_line(msg: str) -> str:
     return " ".join(str(msg).split()) or "error"
 
 
-def fail(prog: str, msg: str, as_json: bool) -> int:
-    """Report a bad argument: one line on stderr (a JSON object with ``as_json``); return status 2."""
+def fail(prog: str, msg: str, as_json: bool, status: int = EXIT_USAGE) -> int:
+    """Report an error: one line on stderr (a JSON object with ``as_json``); return ``status``
+    (default :data:`EXIT_USAGE`, a bad argument).  A stderr nobody reads is not an error."""
     msg = one_line(msg)
-    if as_json:
-        print(json.dumps({"error": f"{prog}: {msg}"}), file=sys.stderr)
-    else:
-        print(f"{prog}: error: {msg}", file=sys.stderr)
-    return 2
+    line = json.dumps({"error": f"{prog}: {msg}"}) if as_json else f"{prog}: error: {msg}"
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):  # stderr closed or broken: nothing more can be said
+        silence(sys.stderr)
+    return status
+
+
+def silence(stream: Any) -> None:
+    """Point ``stream``'s file descriptor at the null device (so that nothing still buffered for a
+    broken or full stream fails again when Python exits); streams without one are left alone."""
+    try:
+        fd = stream.fileno()
+    except (AttributeError, OSError, ValueError):
+        return
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+    except OSError:  # pragma: no cover
+        return
+    try:
+        os.dup2(null, fd)
+    except OSError:  # pragma: no cover
+        pass
+    finally:
+        os.close(null)

@@ -3,10 +3,13 @@
 ``parawrist optimize --method ga|nsga2 --seed N [--workers K] [--scheduler ADDR] [--pop-size N]
 [--generations N] --out DIR [--json]``
 
-Writes into DIR (created if missing; every file atomically, via a temporary file in DIR and
-``os.replace``): ``result.json`` (best design, fitness, history, ...) and, for ``nsga2``,
+Writes into DIR, replacing it whole (:class:`parawrist._io.OutputDir`: staged next to it and
+swapped in atomically; a failure leaves DIR as it was): ``result.json`` (best design, fitness,
+history, ...; file names relative to DIR; the same bytes for the same command), ``timings.json``
+(``elapsed_s``, and ``evaluation`` with the address of a local cluster) and, for ``nsga2``,
 ``pareto.csv`` and the figure ``pareto.png``.  :func:`run` returns the JSON object (keys
-``best``, ``fitness``, ``paper_fitness``, ``initial_fitness``, ``files``, ...).  Lengths are
+``best``, ``fitness``, ``paper_fitness``, ``initial_fitness``, ``elapsed_s``, ``evaluation``,
+``files`` -- absolute paths, ``result.json`` last --, ...).  Lengths are
 metres; degrees only where a name says ``_deg``.  Bad options raise :class:`ValueError`
 naming the option.
 """
@@ -23,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import atomic_write_text, ensure_out_dir, plain, write_json
+from .._io import OutputDir, atomic_write_text, plain, write_json
 from ._common import add_json, add_out, add_progress, finite, options, show_progress
 
 __all__ = ["add_parser", "run", "command", "OptimizeOptions", "METHODS"]
@@ -128,8 +131,7 @@ def run(args: Any) -> dict:
     ValueError
         Unknown method, pop size < 2, generations < 1, bad bounds, an unreachable scheduler, ...
     """
-    from ..optimize.distributed import Evaluator, StderrProgress
-    from ..optimize.fitness import fitness as eq3_fitness
+    from ..optimize.distributed import StderrProgress
 
     o = args if isinstance(args, OptimizeOptions) else options(OptimizeOptions, args)
     method = o.method
@@ -163,7 +165,18 @@ def run(args: Any) -> dict:
     if workers is not None and scheduler is not None:
         raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
 
-    out_dir = ensure_out_dir(out_dir)
+    with OutputDir(out_dir) as od:
+        out = _optimize(o, method, kw, progress, workers, scheduler, od)
+    return out
+
+
+def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers: Any, scheduler: Any,
+              od: OutputDir) -> dict:
+    """Run the optimiser and write its files into ``od.stage``; the printed JSON object."""
+    from ..optimize.distributed import Evaluator
+    from ..optimize.fitness import fitness as eq3_fitness
+
+    out_dir = od.stage
     files: list[str] = []
     with Evaluator(workers, scheduler, connect_timeout=o.connect_timeout) as ev:
         evaluation = {"mode": ev.mode, "workers": ev.n_workers, "scheduler": ev.address}
@@ -211,10 +224,15 @@ def run(args: Any) -> dict:
 
                 files.append(plot_pareto(front, os.path.join(out_dir, "pareto.png"), reference=out["reference"]))
     out["evaluation"] = evaluation
-    path = os.path.join(out_dir, "result.json")
-    files.append(path)
-    out["files"] = files
-    write_json(path, plain(out))
+    names = [od.relative(p) for p in files] + ["timings.json", "result.json"]
+    saved = {k: v for k, v in out.items() if k != "elapsed_s"}
+    # the address of a local cluster differs from run to run: timings.json keeps it
+    saved["evaluation"] = {**evaluation, "scheduler": evaluation["scheduler"] if ev.mode == "remote" else None}
+    saved["files"] = names
+    write_json(os.path.join(out_dir, "timings.json"),
+               plain({"elapsed_s": out.get("elapsed_s"), "evaluation": evaluation}))
+    write_json(os.path.join(out_dir, "result.json"), plain(saved))
+    out["files"] = [os.path.join(od.path, n) for n in names]
     return out
 
 

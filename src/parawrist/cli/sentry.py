@@ -10,15 +10,21 @@ writes into ``DIR``:
 
 * ``metrics.json`` -- ``scenario`` {variant: Scenario.summary()}, ``controllers``
   {controller: metrics of the walking variant}, ``variants`` {variant: {controller:
-  metrics}}, ``targets``, ``findings``, ``wall_s``, ``csv_columns`` {column: unit}, ``files``;
+  metrics}}, ``targets``, ``findings``, ``csv_columns`` {column: unit}, ``files`` (names
+  relative to ``DIR``, ``metrics.json`` last): the same bytes for the same command;
+* ``timings.json`` -- ``wall_s`` (the wall times, s: ``runs`` {variant: {controller: s}},
+  ``reference`` {variant: s}, ``study``, ``outputs``, ``total``);
 * ``trajectory_<controller>.csv`` for the walking variant and, with ``--all-trajectories``,
   ``trajectory_<variant>_<controller>.csv`` for the others (SI, control rate, columns
   :data:`parawrist.report.csv.TRAJECTORY_COLUMNS`);
 * the figures (unless ``--no-figures``, :mod:`parawrist.report.figures`) and ``report.html``
   (self-contained, :mod:`parawrist.report.html`).
 
-Nothing is half-written: every file is staged in a hidden temporary directory inside ``DIR``
-and moved into place only when all of them are complete; a failure leaves ``DIR`` as it was.
+``DIR`` is replaced whole (:class:`parawrist._io.OutputDir`): every file is written into a
+staging directory next to it, ``.DIR.parawrist-<pid>-<random>/``, which is swapped in as ``DIR``
+in one atomic step when all of them are complete; at any instant ``DIR`` holds the previous
+complete run or the new one, never a mix.  A failure, or Ctrl-C, leaves ``DIR`` as it was and
+removes the staging; staging left by a killed run is removed by the next run.
 When the walking variant is not run, ``controllers`` holds the first variant run
 (``primary_variant`` says which).  Progress (one line per run) goes to stderr when stderr is a
 terminal, or with ``--progress``.  Bad options raise :class:`ValueError` naming the option.
@@ -28,15 +34,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, TextIO
 
-from .._io import ensure_out_dir, plain, write_json
+from .._io import OutputDir, plain, write_json
 from ..assessment import assess
 from ..control.controllers import CONTROLLERS
 from ..report import csv as report_csv
@@ -131,33 +135,34 @@ def run(args: Any) -> dict:
     Returns
     -------
     dict
-        The content of ``metrics.json``: ``scenario``, ``primary_variant``, ``controllers``
+        The content of ``metrics.json`` (``scenario``, ``primary_variant``, ``controllers``
         {name: metrics of the walking variant}, ``variants`` {variant: {name: metrics}},
-        ``targets``, ``findings``, ``wall_s``, ``csv_columns``, ``files`` (every path written,
-        ``metrics.json`` last).
+        ``targets``, ``findings``, ``csv_columns``), with ``wall_s`` (of ``timings.json``) and
+        ``files`` as absolute paths (every file written, ``metrics.json`` last).
 
     Raises
     ------
     ValueError
-        Unknown variant or controller, output directory not creatable or not writable.
+        Unknown variant or controller; an output directory that cannot be created or written, or
+        that is not empty and holds no parawrist run.
+    parawrist._io.OutputError
+        An output could not be written (a full disk, ...), naming the file; ``DIR`` is left as it was.
     """
     t_start = time.perf_counter()
     o = args if isinstance(args, SentryOptions) else options(SentryOptions, args)
     variants = _names(o.variants, tuple(VARIANTS), "--variants", "variant")
     controllers = _names(o.controllers, CONTROLLERS, "--controllers", "controller")
-    out = ensure_out_dir(o.out)
     show = show_progress(o.progress)
+    with OutputDir(o.out) as out:  # swapped in as a whole on success; untouched on a failure
+        study = run_study({v: VARIANTS[v] for v in variants}, tuple(controllers),
+                          progress=_Progress() if show else None)
+        t_study = time.perf_counter() - t_start
+        primary = PRIMARY_VARIANT if PRIMARY_VARIANT in study.runs else variants[0]
+        judged = assess(study)
+        fnd = findings_text(judged.findings)
 
-    study = run_study({v: VARIANTS[v] for v in variants}, tuple(controllers),
-                      progress=_Progress() if show else None)
-    t_study = time.perf_counter() - t_start
-    primary = PRIMARY_VARIANT if PRIMARY_VARIANT in study.runs else variants[0]
-    judged = assess(study)
-    fnd = findings_text(judged.findings)
-
-    t_write = time.perf_counter()
-    stage = tempfile.mkdtemp(prefix=".sentry-", dir=out)
-    try:
+        t_write = time.perf_counter()
+        stage = out.stage
         staged: list[str] = []
         for v in variants:
             if v != primary and not o.all_trajectories:
@@ -170,36 +175,34 @@ def run(args: Any) -> dict:
 
             figs = figures.study_figures(study, stage, variant=primary)
         staged += figs
-        final = lambda p: os.path.join(out, os.path.basename(p))  # noqa: E731
-        files = [final(p) for p in staged] + [os.path.join(out, "report.html"), os.path.join(out, "metrics.json")]
-        staged.append(report_html.write_html_report(
+        names = [out.relative(p) for p in staged] + ["report.html", "timings.json", "metrics.json"]
+        report_html.write_html_report(
             study, os.path.join(stage, "report.html"), targets=judged.targets, findings=fnd,
             tunings=tuned_controllers(controllers), figures=figs, variant=primary,
-            files=[f for f in files if f.endswith(".csv")],
-            note=f"parawrist sentry: variants {', '.join(variants)}; controllers {', '.join(controllers)}."))
-        result = {
+            files=[n for n in names if n.endswith(".csv")],
+            note=f"parawrist sentry: variants {', '.join(variants)}; controllers {', '.join(controllers)}.")
+        saved = plain({
             "scenario": {v: study.variants[v].summary() for v in variants},
             "primary_variant": primary,
             "controllers": {c: study.runs[primary][c].metrics for c in controllers},
             "variants": {v: {c: study.runs[v][c].metrics for c in controllers} for v in variants},
             "targets": judged.targets_dict(),
             "findings": fnd,
-            "wall_s": {
-                "runs": study.wall,
-                "reference": study.reference_wall,
-                "study": t_study,
-                "outputs": time.perf_counter() - t_write,
-                "total": time.perf_counter() - t_start,
-            },
             "csv_columns": dict(report_csv.TRAJECTORY_UNITS),
-            "files": files,
-        }
-        result = plain(result)
-        staged.append(write_json(os.path.join(stage, "metrics.json"), result))
-        for p in staged:  # everything is complete: move it into place
-            os.replace(p, final(p))
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
+            "files": names,
+        })
+        wall = plain({
+            "runs": study.wall,
+            "reference": study.reference_wall,
+            "study": t_study,
+            "outputs": time.perf_counter() - t_write,
+            "total": time.perf_counter() - t_start,
+        })
+        write_json(os.path.join(stage, "timings.json"), {"wall_s": wall})
+        write_json(os.path.join(stage, "metrics.json"), saved)
+    result = dict(saved)
+    result["wall_s"] = wall
+    result["files"] = [os.path.join(out.path, n) for n in names]
     return result
 
 

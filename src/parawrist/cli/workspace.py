@@ -4,8 +4,9 @@
 
 Computes the workspace map of one design preset on an Euler grid of ``S`` deg, its metrics
 (:func:`parawrist.workspace.metrics.workspace_metrics`) and the figures
-(:mod:`parawrist.report.workspace_figs`), and writes ``metrics.json`` and the PNGs into ``DIR``
-(every file atomically).  ``--compare`` adds the paper's comparison of ``paper-initial`` and
+(:mod:`parawrist.report.workspace_figs`), and writes ``metrics.json`` (file names relative to
+``DIR``) and the PNGs into ``DIR``, replacing it whole (:class:`parawrist._io.OutputDir`: staged
+next to it and swapped in atomically; a failure leaves ``DIR`` as it was).  ``--compare`` adds the paper's comparison of ``paper-initial`` and
 ``paper-optimized`` (§5, Fig. 4) at the same step.  Progress goes to stderr for maps of more
 than two million nodes.  Bad options raise :class:`ValueError` naming the option.
 """
@@ -22,7 +23,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .._io import ensure_out_dir, plain, write_json
+from .._io import OutputDir, plain, write_json
 from ..design import Design
 from ..workspace.maps import EulerGrid, workspace_map
 from ..workspace.metrics import workspace_metrics
@@ -73,7 +74,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 # ---------------------------------------------------------------------------- validation and output
-def _check(o: WorkspaceOptions) -> tuple[str, float, str, int | None]:
+def _check(o: WorkspaceOptions) -> tuple[str, float, int | None]:
     name = o.design
     if name not in Design.preset_names():
         raise ValueError(f"--design: unknown design {name!r}; choose one of {', '.join(Design.preset_names())}")
@@ -92,8 +93,7 @@ def _check(o: WorkspaceOptions) -> tuple[str, float, str, int | None]:
         EulerGrid.make(math.radians(step_deg))  # refuses grids too large to hold
     except ValueError as exc:
         raise ValueError(f"--step-deg: {str(exc).split(': ', 1)[-1]}") from None
-    out = ensure_out_dir(o.out)
-    return name, step_deg, out, workers
+    return name, step_deg, workers
 
 
 class _Progress:
@@ -160,15 +160,27 @@ def run(args: Any) -> dict:
         at this step, deg), ``limits_deg``, ``range_refined_deg``, the volume, pointing,
         dexterity and singularity metrics (``*_deg`` in degrees, the rest as in
         :func:`workspace_metrics`), ``metrics`` (the SI dict), ``comparison`` (with
-        ``--compare``) and ``files`` (every path written, ``metrics.json`` last).
+        ``--compare``) and ``files`` (every path written, absolute, ``metrics.json`` last; the
+        file holds the same object with the names relative to ``DIR``).
 
     Raises
     ------
     ValueError
-        Unknown design, step outside (0, 30] deg, bad workers, output directory not writable.
+        Unknown design, step outside (0, 30] deg, bad workers, output directory not writable (or not
+        empty and holding no parawrist run).
+    parawrist._io.OutputError
+        An output could not be written (a full disk, ...), naming the file; ``DIR`` is left as it was.
     """
     o = args if isinstance(args, WorkspaceOptions) else options(WorkspaceOptions, args)
-    name, step_deg, out, workers = _check(o)
+    name, step_deg, workers = _check(o)
+    out = OutputDir(o.out)  # checks --out and makes the staging directory
+    with out:
+        result = _compute(o, name, step_deg, workers, out)
+    return result
+
+
+def _compute(o: WorkspaceOptions, name: str, step_deg: float, workers: int | None, out: OutputDir) -> dict:
+    """The map, metrics and figures, written into ``out.stage``; the printed JSON object."""
     from ..report import workspace_figs as figs  # plotting only at the edge
 
     step = math.radians(step_deg)
@@ -181,9 +193,10 @@ def run(args: Any) -> dict:
         print(f"workspace {name}: metrics (dexterity, singularity distance) ...", file=sys.stderr, flush=True)
     metrics = workspace_metrics(wmap, workers=workers)
 
-    files: list[str] = []
-    files += figs.workspace_3d_figure(wmap, os.path.join(out, "workspace_3d.png"), metrics=metrics, svg=o.svg)
-    files += figs.pointing_figure(wmap, os.path.join(out, "pointing.png"), svg=o.svg)
+    stage = out.stage
+    staged: list[str] = []
+    staged += figs.workspace_3d_figure(wmap, os.path.join(stage, "workspace_3d.png"), metrics=metrics, svg=o.svg)
+    staged += figs.pointing_figure(wmap, os.path.join(stage, "pointing.png"), svg=o.svg)
 
     result: dict = {"design": name, "step_deg": step_deg, **_summary(metrics)}
     if o.compare:
@@ -202,14 +215,13 @@ def run(args: Any) -> dict:
             "designs": {n: _summary(m) for n, m in mets.items()},
             "changes": {n: metric_changes(mets[base], mets[n]) for n in designs if n != base},
         }
-        files += figs.comparison_figure(maps, os.path.join(out, "comparison.png"), metrics=mets, svg=o.svg)
+        staged += figs.comparison_figure(maps, os.path.join(stage, "comparison.png"), metrics=mets, svg=o.svg)
 
-    path = os.path.join(out, "metrics.json")
-    files.append(path)
-    result["files"] = files
+    names = [out.relative(p) for p in staged] + ["metrics.json"]
+    result["files"] = names
     result = plain(result)
-    write_json(path, result)
-    return result
+    write_json(os.path.join(stage, "metrics.json"), result)
+    return {**result, "files": [os.path.join(out.path, n) for n in names]}
 
 
 def command(args: Any) -> tuple[dict, list[str]]:
