@@ -61,7 +61,7 @@ try:  # POSIX; elsewhere staging is judged by its pid alone
 except ImportError:  # pragma: no cover - not POSIX
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["OutputError", "OutputDir", "ensure_out_dir", "atomic_open", "atomic_write_text", "write_json",
+__all__ = ["OutputError", "OutputDir", "ensure_out_dir", "note_interrupt", "check_interrupt", "atomic_open", "atomic_write_text", "write_json",
            "plain", "STALE_AFTER_S"]
 
 #: A staging directory nobody holds locked is a leftover once it is this old, s, even if the pid in its
@@ -173,6 +173,26 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> str:
 def write_json(path: str | os.PathLike, obj: Any) -> str:
     """Write ``obj`` (already :func:`plain`) as indented JSON plus a newline, atomically; return the path."""
     return atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+
+
+# ---------------------------------------------------------------------------- interrupts
+#: Set when a Ctrl-C was swallowed where Python cannot raise it (a callback from C code, for
+#: example llvmlite's while numba loads its cache); checked before anything is committed.
+_INTERRUPTED = threading.Event()
+
+
+def note_interrupt(pending: bool = True) -> None:
+    """Record (or, with ``pending=False``, clear) an interrupt that could not be raised where it came."""
+    if pending:
+        _INTERRUPTED.set()
+    else:
+        _INTERRUPTED.clear()
+
+
+def check_interrupt() -> None:
+    """Raise ``KeyboardInterrupt`` if :func:`note_interrupt` recorded one."""
+    if _INTERRUPTED.is_set():
+        raise KeyboardInterrupt
 
 
 # ---------------------------------------------------------------------------- the output directory
@@ -408,6 +428,7 @@ class OutputDir:
         old = None
         with _sigint_held():
             try:
+                check_interrupt()
                 self._check_replaceable()
                 try:
                     mode = stat.S_IMODE(os.stat(self.real).st_mode)

@@ -33,15 +33,18 @@ command function returns ``(json_object, human_lines)``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from typing import Any
 
 import numpy as np
 
 from .. import __version__
-from .._io import is_output_failure, plain
+from .._io import check_interrupt, is_output_failure, note_interrupt, plain
 from ..errors import ParawristError
 from . import kinematics, optimize, sentry, workspace
 from ._common import (
@@ -74,8 +77,43 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``parawrist`` command; return the exit status (0 ok, 2 bad argument, 74 output not
-    written, 130 interrupted, 141 stdout closed by its reader)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
+    written, 130 interrupted, 141 stdout closed by its reader).
+
+    Called without ``argv`` it is the program (``parawrist``, ``python -m parawrist``): it also
+    catches a Ctrl-C that C code swallowed (:func:`_program_hooks`) and ignores Ctrl-C once it is
+    done (while Python exits).
+    """
+    if argv is not None:
+        return _main(list(argv))
+    with _program_hooks():
+        status = _main(sys.argv[1:])
+    with contextlib.suppress(ValueError, OSError):  # done: a Ctrl-C now must not turn into a signal death
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return status
+
+
+@contextlib.contextmanager
+def _program_hooks() -> Iterator[None]:
+    """A KeyboardInterrupt raised inside a callback from C code (llvmlite's, while numba loads its cache)
+    is swallowed by ctypes and printed as "Exception ignored ..."; record it instead, silently, so
+    that the run stops before it commits anything (:func:`parawrist._io.check_interrupt`)."""
+    previous = sys.unraisablehook
+
+    def hook(unraisable: Any) -> None:
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            note_interrupt()
+        else:
+            previous(unraisable)
+
+    note_interrupt(False)
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        sys.unraisablehook = previous
+
+
+def _main(argv: list[str]) -> int:
     want_json = "--json" in argv
     prog = PROG
     try:
@@ -94,6 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             with warnings.catch_warnings(), np.errstate(all="ignore"):
                 warnings.simplefilter("ignore")
                 out, lines = args.func(args)
+            check_interrupt()  # a Ctrl-C swallowed on the way: nothing is printed
             text = json.dumps(plain(out), allow_nan=False) if as_json else "\n".join(lines)
         except BrokenPipeError:  # progress on a stderr whose reader went away
             raise

@@ -40,7 +40,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, TextIO
 
-from .._io import OutputDir, plain, write_json
+from .._io import OutputDir, check_interrupt, plain, write_json
 from ..assessment import assess
 from ..control.controllers import CONTROLLERS
 from ..report import csv as report_csv
@@ -154,8 +154,14 @@ def run(args: Any) -> dict:
     controllers = _names(o.controllers, CONTROLLERS, "--controllers", "controller")
     show = show_progress(o.progress)
     with OutputDir(o.out) as out:  # swapped in as a whole on success; untouched on a failure
-        study = run_study({v: VARIANTS[v] for v in variants}, tuple(controllers),
-                          progress=_Progress() if show else None)
+        printer = _Progress() if show else None
+
+        def progress(done: int, total: int, label: str) -> None:
+            check_interrupt()  # a Ctrl-C swallowed inside a run stops the study here
+            if printer is not None:
+                printer(done, total, label)
+
+        study = run_study({v: VARIANTS[v] for v in variants}, tuple(controllers), progress=progress)
         t_study = time.perf_counter() - t_start
         primary = PRIMARY_VARIANT if PRIMARY_VARIANT in study.runs else variants[0]
         judged = assess(study)

@@ -17,6 +17,7 @@ import math
 import os
 from collections.abc import Mapping
 
+import matplotlib as mpl
 import numpy as np
 import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -31,6 +32,8 @@ __all__ = ["workspace_3d_figure", "pointing_figure", "comparison_figure", "bound
 
 #: Resolution of every PNG, dots per inch.
 DPI = 150
+#: Salt of the SVG element ids (matplotlib draws a random one otherwise, so two runs would differ).
+SVG_HASH_SALT = "parawrist"
 #: Colour map of the dexterity (inverse condition number, 0 = singular).
 DEX_CMAP = "viridis"
 #: Colour map of the roll freedom of a pointing direction.
@@ -41,7 +44,8 @@ ROLL_CMAP = "magma"
 def save_figure(fig: Figure, path: str | os.PathLike, *, svg: bool = False) -> list[str]:
     """Write ``fig`` to ``path`` (PNG, dpi :data:`DPI`) and, with ``svg``, next to it as SVG; atomically.
 
-    Returns the written paths.
+    The same figure gives the same bytes: no date in the SVG, and its element ids from a fixed
+    salt (:data:`SVG_HASH_SALT`).  Returns the written paths.
     """
     path = os.fspath(path)
     root, ext = os.path.splitext(path)
@@ -53,8 +57,9 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, svg: bool = False) -> l
     written = []
     for target, fmt in targets:
         os.makedirs(os.path.dirname(os.path.abspath(target)), exist_ok=True)
-        with atomic_open(target, "wb") as fh:
-            fig.savefig(fh, format=fmt, dpi=DPI, bbox_inches="tight")
+        with atomic_open(target, "wb") as fh, mpl.rc_context({"svg.hashsalt": SVG_HASH_SALT}):
+            fig.savefig(fh, format=fmt, dpi=DPI, bbox_inches="tight",
+                        metadata={"Date": None} if fmt == "svg" else None)
         written.append(target)
     return written
 
