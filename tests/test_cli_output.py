@@ -340,3 +340,59 @@ def test_output_error_names_the_final_path(tmp_path):
     assert os.listdir(tmp_path) == []
     with pytest.raises(ValueError, match="--out"):
         _io.OutputDir(None)
+
+
+# ---------------------------------------------------------------------------- the commit, step by step
+_COMMIT_SCRIPT = r'''
+import importlib.util, os, shutil, signal, sys
+spec = importlib.util.spec_from_file_location("pw_io", sys.argv[1])
+io = importlib.util.module_from_spec(spec); spec.loader.exec_module(io)
+K, exchange_works, d = int(sys.argv[2]), sys.argv[3] == "1", sys.argv[4]
+n = [0]
+def killing(f):
+    def g(*a, **k):
+        n[0] += 1
+        if n[0] == K:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return f(*a, **k)
+    return g
+os.replace, os.rename, shutil.rmtree = killing(os.replace), killing(os.rename), killing(shutil.rmtree)
+io.exchange = killing(io.exchange if exchange_works else (lambda a, b: False))
+with io.OutputDir(d) as out:
+    for name in ("a.csv", "b.html", "metrics.json"):
+        io.atomic_write_text(os.path.join(out.stage, name), "NEW " + name + "\n")
+'''
+
+
+@pytest.mark.parametrize("exchange_works", [True, False])
+def test_sigkill_at_every_step_of_the_commit(tmp_path, exchange_works):
+    # every rename-like call of a run (the atomic writes into the staging directory, the swap, the
+    # removal of the old run): SIGKILL just before it leaves the old run or the new one, never a mix
+    new = {n: ("NEW " + n + "\n").encode() for n in ("a.csv", "b.html", "metrics.json")}
+    outcomes = []
+    for k in range(1, 9):
+        parent = tmp_path / f"k{k}"
+        d = parent / "out"
+        d.mkdir(parents=True)
+        old = {"metrics.json": b"OLD\n", "x.csv": b"OLD\n"}
+        for n, b in old.items():
+            (d / n).write_bytes(b)
+        r = subprocess.run([sys.executable, "-c", _COMMIT_SCRIPT, _io.__file__, str(k), "1" if exchange_works else "0",
+                            str(d)], capture_output=True, text=True, timeout=60)
+        now = {n: (d / n).read_bytes() for n in os.listdir(d)} if d.exists() else None
+        if exchange_works:
+            assert now in (old, new), (k, now)
+        else:  # two renames: between them DIR is missing, the old run complete under the -old name
+            assert now in (old, new, None), (k, now)
+        outcomes.append("done" if r.returncode == 0 else ("new" if now == new else "old" if now == old else "none"))
+        if now is None:  # the next run puts the old run back first
+            _io.remove_stale_staging(str(parent), f".out{_io.STAGE_TAG}", restore_to=str(d))
+            assert {n: (d / n).read_bytes() for n in os.listdir(d)} == old
+        if r.returncode == 0:
+            assert os.listdir(parent) == ["out"]
+            break
+        # the next run removes what the killed one left next to DIR
+        assert _io.remove_stale_staging(str(parent), f".out{_io.STAGE_TAG}") or not staging(parent)
+        assert not staging(parent)
+    assert "old" in outcomes and "new" in outcomes and outcomes[-1] == "done", outcomes
+    assert ("none" in outcomes) is not exchange_works, outcomes

@@ -30,7 +30,7 @@ pid in its name is not running or it is older than :data:`STALE_AFTER_S`; the ne
 Where ``RENAME_EXCHANGE`` is missing (other systems, some network file systems) the commit falls
 back to two renames (``DIR`` to ``.DIR.parawrist-<pid>-<random>-old``, the staging directory to
 ``DIR``): still never a mix, but a kill between them leaves ``DIR`` missing, with the old run under
-the ``-old`` name until the next run removes it.
+the ``-old`` name, until the next run of ``DIR`` renames it back.
 
 Nothing is fsync'ed: the guarantee is against the process being killed, not against a power cut.
 """
@@ -270,18 +270,20 @@ def _pid_alive(pid: int | None) -> bool:
     return True
 
 
-def remove_stale_staging(parent: str, prefix: str) -> list[str]:
+def remove_stale_staging(parent: str, prefix: str, restore_to: str | None = None) -> list[str]:
     """Remove the staging directories ``parent/prefix*`` that no live run uses; return their paths.
 
     In use: locked by a run (``flock``), or young (below :data:`STALE_AFTER_S`) with its pid
-    running (a run between making and locking it).
+    running (a run between making and locking it).  With ``restore_to`` (the output directory)
+    missing, a previous run left under a ``-old`` name by a commit killed between its two renames
+    (the fallback without ``RENAME_EXCHANGE``) is renamed back to ``restore_to`` instead.
     """
     removed: list[str] = []
     try:
         names = os.listdir(parent)
     except OSError:
         return removed
-    for n in sorted(names):
+    for n in sorted(names, key=lambda n: not n.endswith("-old")):
         if not n.startswith(prefix):
             continue
         p = os.path.join(parent, n)
@@ -303,6 +305,10 @@ def remove_stale_staging(parent: str, prefix: str) -> list[str]:
                 young = False
             if young and _pid_alive(_stage_pid(n, prefix)):
                 continue
+            if restore_to is not None and n.endswith("-old") and not os.path.lexists(restore_to):
+                with contextlib.suppress(OSError):
+                    os.rename(p, restore_to)
+                    continue
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
         finally:
@@ -361,7 +367,7 @@ class OutputDir:
             raise ValueError(f"{flag}: {parent!r} is not a directory")
         self.parent = parent
         self.prefix = f".{name}{STAGE_TAG}"
-        remove_stale_staging(parent, self.prefix)
+        remove_stale_staging(parent, self.prefix, restore_to=self.real)
         try:
             self.stage = tempfile.mkdtemp(prefix=f"{self.prefix}{os.getpid()}-", dir=parent)
         except OSError as exc:
