@@ -396,3 +396,36 @@ def test_sigkill_at_every_step_of_the_commit(tmp_path, exchange_works):
         assert not staging(parent)
     assert "old" in outcomes and "new" in outcomes and outcomes[-1] == "done", outcomes
     assert ("none" in outcomes) is not exchange_works, outcomes
+
+
+def test_write_error_in_process_exits_74_naming_the_file(tmp_path, monkeypatch, capsys):
+    # the same path as a full disk, where no tmpfs can be mounted: every write into DIR fails with ENOSPC
+    from parawrist.cli import main
+
+    real_fdopen = os.fdopen
+
+    class Full:
+        def __init__(self, fh):
+            self.fh = fh
+
+        def write(self, data):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        def __getattr__(self, name):
+            return getattr(self.fh, name)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.fh.close()
+
+    monkeypatch.setattr(os, "fdopen", lambda *a, **k: Full(real_fdopen(*a, **k)))
+    d = tmp_path / "out"
+    old = fake_old_run(d)
+    code = main([*SENTRY, "--out", str(d), "--json"])
+    out, err = capsys.readouterr()
+    assert code == 74 and out == ""
+    assert err.splitlines() == [json.dumps(
+        {"error": f"parawrist sentry: {d / 'trajectory_running_pid.csv'}: No space left on device"})]
+    assert snapshot(d) == old and os.listdir(tmp_path) == ["out"]

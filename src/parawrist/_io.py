@@ -32,7 +32,10 @@ back to two renames (``DIR`` to ``.DIR.parawrist-<pid>-<random>-old``, the stagi
 ``DIR``): still never a mix, but a kill between them leaves ``DIR`` missing, with the old run under
 the ``-old`` name, until the next run of ``DIR`` renames it back.
 
-Nothing is fsync'ed: the guarantee is against the process being killed, not against a power cut.
+The file system of ``DIR`` needs room for both runs while the new one is staged (the old one is
+removed only after the swap); when it is full, the run fails (:class:`OutputError` naming the
+file, exit status 74 on the command line) and ``DIR`` keeps the old run.  Nothing is fsync'ed:
+the guarantee is against the process being killed, not against a power cut.
 """
 
 from __future__ import annotations
