@@ -75,8 +75,10 @@ STAGE_TAG = ".parawrist-"
 #: Files whose presence marks a directory as the output of a parawrist run.
 RUN_MARKERS = ("metrics.json", "result.json")
 #: Names a parawrist run writes (or its older versions left behind): a directory holding only these
-#: may be replaced whole.
-_RUN_ENTRY = re.compile(r"^(\.(tmp|sentry|probe)-.*|[^.].*\.(csv|png|svg|html|json))$")
+#: may be replaced whole (a killed older version could leave some files without its ``metrics.json``).
+_RUN_ENTRY = re.compile(
+    r"^(\.(tmp|sentry|probe)-.+|trajectory_\w+\.csv|pareto\.(csv|png)|report\.html|(metrics|result|timings|design)"
+    r"\.json|(fig\d+_\w+|pointing_error|variants|workspace_3d|pointing|comparison)\.(png|svg))$")
 #: errno values of an output that cannot be written because of the file system's state (not the
 #: argument): full disk, quota, I/O error, file too large.
 _OUTPUT_ERRNOS = frozenset(getattr(errno, n) for n in ("ENOSPC", "EDQUOT", "EIO", "EFBIG") if hasattr(errno, n))
