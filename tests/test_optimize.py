@@ -255,17 +255,18 @@ def test_cli_ga_writes_result(tmp_path):
         assert k in out
     assert set(out["best"]) >= {"h", "rb", "rp", "delta"}
     assert out["fitness"] > max(out["paper_fitness"], out["initial_fitness"])
-    assert os.listdir(out_dir) == ["result.json"]  # no temporary file left behind
+    assert sorted(os.listdir(out_dir)) == ["result.json", "timings.json"]  # no temporary file left behind
     saved = json.loads((out_dir / "result.json").read_text())
     assert saved["fitness"] == out["fitness"] and saved["best"] == out["best"]
-    assert out["files"] == [str(out_dir / "result.json")]
+    assert out["files"] == [str(out_dir / "timings.json"), str(out_dir / "result.json")]
+    assert saved["files"] == ["timings.json", "result.json"] and "elapsed_s" not in saved  # the same bytes each run
 
 
 def test_cli_nsga2_writes_pareto(tmp_path):
     out = run(_args(["--method", "nsga2", "--seed", "1", "--pop-size", "6", "--generations", "2",
                      "--grid-step-deg", "12", "--out", str(tmp_path), "--no-progress"]))
     names = sorted(os.listdir(tmp_path))
-    assert names == ["pareto.csv", "pareto.png", "result.json"]
+    assert names == ["pareto.csv", "pareto.png", "result.json", "timings.json"]
     rows = (tmp_path / "pareto.csv").read_text().splitlines()
     assert rows[0].startswith("h_m,rb_m,rp_m,delta_deg,coverage_sr") and len(rows) == len(out["pareto"]) + 1
     assert "delta" in out["best"] and math.isfinite(out["fitness"])

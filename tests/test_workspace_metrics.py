@@ -312,7 +312,7 @@ def test_cli_run_writes_metrics(tmp_path):
     assert all(isinstance(v, float) and v > 0 for v in r["range_deg"].values())
     path = out / "metrics.json"
     assert str(path) in r["files"] and all(os.path.exists(f) for f in r["files"])
-    assert json.loads(path.read_text()) == r
+    assert json.loads(path.read_text()) == {**r, "files": [os.path.basename(f) for f in r["files"]]}  # names relative to DIR
     json.dumps(r, allow_nan=False)
     assert {os.path.basename(f) for f in r["files"]} == {"workspace_3d.png", "pointing.png", "comparison.png",
                                                          "metrics.json"}
