@@ -72,3 +72,35 @@ LIMIT_TOL = 1e-9
 #: against the Jacobian's smallest singular value (~0.02 m/rad) away from singularities, and it
 #: bounds the leg forces near them.
 DEFAULT_DAMPING = 2e-3
+#: Largest |Euler-angle rate| (rad/s) the dynamics, simulators and controllers accept: 1e6 rad/s is
+#: 1.6e5 turns a second, far beyond any wrist whose legs move at most ``max_speed`` (0.5 m/s); the
+#: velocity terms (~ m r w^2 <= 1e12 m r) then stay finite for every design, while 1e160 rad/s
+#: squares to an overflow (NaN forces).
+MAX_RATE = 1e6
+#: Largest |Euler-angle acceleration| (rad/s^2) inverse dynamics accepts: MAX_RATE squared, the
+#: scale of the velocity terms; inertial forces stay below ~1e14 N for every design.
+MAX_ACCEL = 1e12
+#: Largest |leg force| (N) forward dynamics and the simulators accept as a command: 1e5 times
+#: the largest ``Design.max_force`` (1e7 N); accelerations stay finite for every design.
+MAX_LEG_FORCE = 1e12
+#: Largest tube radius or length (m) and material density (kg/m^3) :func:`parawrist.dynamics.tube`
+#: accepts: the Design ranges of the fields a tube is built from (100 m; 1e5 kg/m^3, four times
+#: osmium), so mass ``rho pi r^2 L`` and inertia ``m L^2`` stay finite.
+TUBE_MAX_SIZE = 100.0
+TUBE_MAX_DENSITY = 1e5
+#: Longest simulated horizon, s, and most control periods or physics steps per run: a run's trace
+#: holds (n + 1) x 13 floats, so 1e8 periods (~10 GB) bound the memory and time of one call
+#: (the sentry scenario is 55 s = 5.5e4 periods at 1 ms).
+MAX_SIM_TIME = 1e6
+MAX_SIM_STEPS = 100_000_000
+#: Largest controller gain or scale accepted at construction (SI units of each gain): a gain above
+#: 1e12 times its error unit turns a micro-radian error into more force than any actuator has, and
+#: products of gains and states stay finite.
+MAX_GAIN = 1e12
+#: Smallest input scale of a fuzzy controller (rad, rad/s): below it the normalised input
+#: ``x / scale`` of any meaningful error overflows the universe by more than 1e300.
+MIN_FUZZY_SCALE = 1e-12
+#: Range of the MJCF export's physics step, s: below 1 ns a second of simulation is 1e9 steps
+#: (unbounded work); above 1 s the RK4 step cannot resolve the wrist's dynamics (periods of ms).
+MJCF_MIN_TIMESTEP = 1e-9
+MJCF_MAX_TIMESTEP = 1.0

@@ -16,9 +16,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .._core.dynamics import Bodies
-from ..design import Design
+from ..design import Design, as_design
+from ..tolerances import TUBE_MAX_DENSITY, TUBE_MAX_SIZE
+from ._checks import number
 
-__all__ = ["Tube", "MassModel", "mass_model", "tube"]
+__all__ = ["Tube", "MassModel", "mass_model", "tube", "bodies_arg"]
 
 
 @dataclass(frozen=True)
@@ -39,9 +41,18 @@ class Tube:
 def tube(inner: float, outer: float, length: float, density: float) -> Tube:
     """Mass properties of a hollow cylinder (radii and length in m, density kg/m^3).
 
+    ``0 <= inner < outer <= 100 m``, ``0 < length <= 100 m``, ``0 <= density <= 1e5 kg/m^3``
+    (:data:`~parawrist.tolerances.TUBE_MAX_SIZE`, ``TUBE_MAX_DENSITY``), else ``ValueError``.
+
     ``m = rho pi (ro^2 - ri^2) L``, ``I_axial = m (ro^2 + ri^2) / 2``,
     ``I_transverse = m (3 (ro^2 + ri^2) + L^2) / 12``.
     """
+    inner = number("inner", inner, lo=0.0, hi=TUBE_MAX_SIZE, unit="m")
+    outer = number("outer", outer, lo=0.0, hi=TUBE_MAX_SIZE, unit="m")
+    length = number("length", length, positive=True, hi=TUBE_MAX_SIZE, unit="m")
+    density = number("density", density, lo=0.0, hi=TUBE_MAX_DENSITY, unit="kg/m^3")
+    if not outer > inner:
+        raise ValueError(f"outer: the outer radius must exceed the inner one, got outer={outer:g} m, inner={inner:g} m")
     m = density * math.pi * (outer**2 - inner**2) * length
     r2 = outer**2 + inner**2
     return Tube(m, length, 0.5 * m * r2, m * (3.0 * r2 + length**2) / 12.0)
@@ -106,6 +117,13 @@ class MassModel:
                       np.array(self.platform_inertia, dtype=np.float64), np.array(self.gravity, dtype=np.float64))
 
 
+def bodies_arg(bodies: object, name: str = "bodies") -> MassModel | None:
+    """``bodies`` if it is ``None`` or a :class:`MassModel`; else ``TypeError`` naming ``name``."""
+    if bodies is not None and not isinstance(bodies, MassModel):
+        raise TypeError(f"{name}: expected a parawrist.dynamics.MassModel or None, got {type(bodies).__name__}")
+    return bodies
+
+
 def mass_model(design: Design) -> MassModel:
     """The default bodies of a design (``docs/conventions.md``).
 
@@ -117,6 +135,7 @@ def mass_model(design: Design) -> MassModel:
     -------
     MassModel
     """
+    design = as_design(design)
     cyl = tube(design.cylinder_inner_radius, design.cylinder_outer_radius, design.cylinder_length, design.density)
     pis = tube(design.piston_inner_radius, design.piston_outer_radius, design.piston_length, design.density)
     r, t = design.rp, design.platform_thickness

@@ -22,8 +22,10 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
-from ..design import Design
-from .bodies import MassModel, mass_model
+from ..design import Design, as_design
+from ..tolerances import MAX_RATE, MJCF_MAX_TIMESTEP, MJCF_MIN_TIMESTEP
+from ._checks import number, vectors
+from .bodies import MassModel, bodies_arg, mass_model
 
 __all__ = ["to_mjcf", "mujoco_state", "leg_frame_rotation", "quat_wxyz"]
 
@@ -50,6 +52,16 @@ def leg_frame_rotation(s: npt.ArrayLike) -> np.ndarray:
     return np.eye(3) + K + K @ K / (1.0 + c)
 
 
+_INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
+
+
+def _numbers(name: str, v: object, n: int) -> tuple[float, ...]:
+    """``v`` as ``n`` finite real numbers (MuJoCo reads exactly ``n``); else ``ValueError`` naming ``name``."""
+    if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") or len(v) != n:  # type: ignore[arg-type]
+        raise ValueError(f"{name}: expected {n} numbers, got {v!r}")
+    return tuple(number(name, x) for x in v)  # type: ignore[union-attr]
+
+
 def to_mjcf(design: Design, *, bodies: MassModel | None = None, timestep: float = 1e-4,
             solref: tuple[float, float] | None = None, solimp: tuple = (0.9999, 0.9999, 0.001, 0.5, 2),
             integrator: str = "RK4") -> str:
@@ -61,10 +73,11 @@ def to_mjcf(design: Design, *, bodies: MassModel | None = None, timestep: float 
     bodies : MassModel, optional
         Default: :func:`mass_model` of the design.
     timestep : float, s
+        In ``[1e-9, 1]`` s (:data:`~parawrist.tolerances.MJCF_MIN_TIMESTEP`, ``MJCF_MAX_TIMESTEP``).
     solref : (timeconst s, dampratio), optional
-        Equality-constraint reference; default ``(2 * timestep, 1)``.
+        Equality-constraint reference, two finite numbers; default ``(2 * timestep, 1)``.
     solimp : tuple
-        Equality-constraint impedance (MuJoCo's five numbers).
+        Equality-constraint impedance (MuJoCo's five numbers, finite).
     integrator : str
         MuJoCo integrator name (``"RK4"``, ``"Euler"``, ``"implicit"``, ``"implicitfast"``).
 
@@ -75,12 +88,15 @@ def to_mjcf(design: Design, *, bodies: MassModel | None = None, timestep: float 
         ``base1..3`` (ball), ``slide1..3``; motors ``leg1..3``; sites ``B1..3``.
         At ``qpos0`` the wrist is at home, assembled.
     """
-    if not (np.isfinite(timestep) and timestep > 0):
-        raise ValueError(f"timestep: must be positive, got {timestep!r}")
-    if integrator not in ("RK4", "Euler", "implicit", "implicitfast"):
-        raise ValueError(f"integrator: unknown {integrator!r}")
-    bm = mass_model(design) if bodies is None else bodies
-    solref = (2.0 * timestep, 1.0) if solref is None else solref
+    design = as_design(design)
+    timestep = number("timestep", timestep, positive=True, hi=MJCF_MAX_TIMESTEP, unit="s")
+    if timestep < MJCF_MIN_TIMESTEP:
+        raise ValueError(f"timestep: must be >= {MJCF_MIN_TIMESTEP:g} s, got {timestep:g}")
+    if not isinstance(integrator, str) or integrator not in _INTEGRATORS:
+        raise ValueError(f"integrator: unknown {integrator!r}; choose one of {_INTEGRATORS}")
+    bm = mass_model(design) if bodies_arg(bodies) is None else bodies
+    solref = (2.0 * timestep, 1.0) if solref is None else _numbers("solref", solref, 2)
+    solimp = _numbers("solimp", solimp, 5)
     d0 = design.home_leg_length
     root = ET.Element("mujoco", model=f"parawrist-{design.name}")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
@@ -139,8 +155,12 @@ def mujoco_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike) -> tuple[n
     from ..kinematics.inverse import leg_geometry
     from ..rotations import euler_rate_matrix
 
-    q = np.asarray(q, dtype=np.float64)
-    qd = np.asarray(qd, dtype=np.float64)
+    design = as_design(design)
+    q = vectors(q, "q")
+    qd = vectors(qd, "qd", MAX_RATE, "rad/s")
+    for name, v in (("q", q), ("qd", qd)):
+        if v.shape != (3,):
+            raise ValueError(f"{name}: expected shape (3,), got {v.shape}")
     g = leg_geometry(design, q)
     w = euler_rate_matrix(q) @ qd
     qpos = np.zeros(19)

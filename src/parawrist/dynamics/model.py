@@ -37,19 +37,19 @@ differentiation of this module's complex-safe ``M``, exact to rounding.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import overload
+from typing import Any, overload
 
 import numpy as np
 import numpy.typing as npt
 
 from .._core import dynamics as _kd
-from .._validate import as_vectors
-from ..design import Design
+from ..design import Design, as_design
 from ..errors import SingularPoseError, UnreachableError
 from ..kinematics.inverse import ik, leg_geometry
 from ..rotations import euler_rate_array, euler_rate_matrix_dot, rotation_array
-from ..tolerances import EULER_LOCK, JACOBIAN_SINGULAR, STROKE_TOL
-from .bodies import MassModel, mass_model
+from ..tolerances import EULER_LOCK, JACOBIAN_SINGULAR, MAX_ACCEL, MAX_LEG_FORCE, MAX_RATE, STROKE_TOL
+from ._checks import flag, vectors
+from .bodies import MassModel, bodies_arg, mass_model
 
 __all__ = [
     "plant_record", "DynamicsTerms", "LegWrenches", "check_state", "mass_matrix", "coriolis_matrix", "gravity_vector",
@@ -59,50 +59,62 @@ __all__ = [
 
 
 
-def _bodies(design: Design, bodies: MassModel | None) -> MassModel:
-    return mass_model(design) if bodies is None else bodies
+def _bodies(design: Design, bodies: MassModel | None, name: str = "bodies") -> MassModel:
+    return mass_model(design) if bodies_arg(bodies, name) is None else bodies
 
 
-def plant_record(design: Design, bodies: MassModel | _kd.Bodies | None = None, *, limits: bool = True) -> _kd.Plant:
+def plant_record(design: Design, bodies: MassModel | _kd.Bodies | None = None, *, limits: bool = True,
+                 name: str = "bodies") -> _kd.Plant:
     """The compiled kernels' record of a plant: the design's geometry, ``bodies`` (default
     :func:`mass_model`; or an already built record), the actuator envelope (applied when ``limits``)
-    and the stroke."""
+    and the stroke.  ``name`` is the bodies argument's name in error messages."""
     geo = _kd.Geometry(np.array(design.a, dtype=np.float64), np.array(design.b, dtype=np.float64),
                        np.array(design.p, dtype=np.float64))
-    rec = bodies if isinstance(bodies, _kd.Bodies) else _bodies(design, bodies).record()
+    rec = bodies if isinstance(bodies, _kd.Bodies) else _bodies(design, bodies, name).record()
     return _kd.Plant(geo, rec, float(design.max_force), float(design.max_speed), bool(limits),
                      float(design.stroke[0]), float(design.stroke[1]))
 
 
+#: The magnitude bound and unit of each named state array (``check_state``'s ``more`` and ``qd``).
+_BOUNDS = {"qd": (MAX_RATE, "rad/s"), "qdd": (MAX_ACCEL, "rad/s^2"), "tau": (MAX_LEG_FORCE, "N")}
+_NO_RATES = object()
+
+
 @overload
-def check_state(design: Design, q: npt.ArrayLike, qd: None = None, *, stroke: bool = True,
+def check_state(design: Design, q: npt.ArrayLike, *, stroke: bool = True, names: tuple[str, str] = ("q", "qd"),
                 **more: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
 
 
 @overload
 def check_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *, stroke: bool = True,
-                **more: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]: ...
+                names: tuple[str, str] = ("q", "qd"), **more: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]: ...
 
 
-def check_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike | None = None, *, stroke: bool = True,
+def check_state(design: Design, q: npt.ArrayLike, qd: Any = _NO_RATES, *, stroke: bool = True,
+                names: tuple[str, str] = ("q", "qd"),
                 **more: npt.ArrayLike) -> npt.NDArray[np.float64] | tuple[npt.NDArray[np.float64], ...]:
     """Validate a state: finite ``(..., 3)`` arrays, away from gimbal lock, legs within the stroke.
 
-    Returns ``q``, or ``(q, qd, *more)`` broadcast together: ``more`` are further named
-    ``(..., 3)`` arrays of the state (``qdd=...``, ``tau=...``), validated under their names.
+    Returns ``q``, or, when ``qd`` is passed (``None`` is refused), ``(q, qd, *more)`` broadcast
+    together: ``more`` are further named ``(..., 3)`` arrays of the state (``qdd=...``,
+    ``tau=...``), validated under their names.  ``names`` are the names of the ``q`` and ``qd``
+    arguments in the messages (``("q0", "qd0")`` for a simulator's start).  Rates, accelerations
+    and forces are bounded by :data:`~parawrist.tolerances.MAX_RATE`, ``MAX_ACCEL`` and
+    ``MAX_LEG_FORCE`` (beyond them the dynamics overflow).
 
     Raises
     ------
     ValueError
-        Non-finite or wrongly shaped input.
+        Non-finite, too large or wrongly shaped input.
     SingularPoseError
         ``|cos(pitch)| < EULER_LOCK`` (1e-6) (the Euler-angle coordinates break down).
     UnreachableError
         A leg outside ``design.stroke`` (when ``stroke`` is True).
     """
-    q = as_vectors(q, "q")
+    qn, qdn = names
+    q = vectors(q, qn)
     if np.any(np.abs(np.cos(q[..., 1])) < EULER_LOCK):
-        raise SingularPoseError("q: pitch is at +-90 deg, where the ZYX Euler angles (and E(q)) are singular")
+        raise SingularPoseError(f"{qn}: pitch is at +-90 deg, where the ZYX Euler angles (and E(q)) are singular")
     if stroke:
         d = ik(design, q)
         lo, hi = design.stroke
@@ -110,12 +122,19 @@ def check_state(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike | None = Non
         if np.any(bad):
             k = np.argwhere(bad)[0]
             raise UnreachableError(
-                f"q: leg {k[-1] + 1} would be {d[tuple(k)]:.5f} m long, outside the stroke [{lo}, {hi}] m"
+                f"{qn}: leg {k[-1] + 1} would be {d[tuple(k)]:.5f} m long, outside the stroke [{lo}, {hi}] m"
             )
-    if qd is None:
+    if qd is _NO_RATES:
         return q
-    arrays = [q, as_vectors(qd, "qd")] + [as_vectors(v, name) for name, v in more.items()]
-    return tuple(np.broadcast_arrays(*arrays))
+    arrays = [q, vectors(qd, qdn, *_BOUNDS["qd"])] + [vectors(v, name, *_BOUNDS.get(name, (None, "")))
+                                                       for name, v in more.items()]
+    if all(a.shape == q.shape for a in arrays):
+        return tuple(arrays)
+    try:
+        return tuple(np.broadcast_arrays(*arrays))
+    except ValueError:
+        raise ValueError(f"{', '.join((qn, qdn, *more))}: shapes {[a.shape for a in arrays]} do not broadcast together"
+                         ) from None
 
 
 # ------------------------------------------------------------------ complex-safe NumPy reference
@@ -196,6 +215,7 @@ def mass_matrix(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = 
     M : ndarray, shape (..., 3, 3), kg m^2
         Symmetric positive definite away from pitch = +-90 deg.
     """
+    design = as_design(design)
     q = check_state(design, q, stroke=False)
     return _mass_matrix_q(design, _bodies(design, bodies), q)
 
@@ -225,6 +245,7 @@ def coriolis_matrix(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
     -------
     C : ndarray, shape (..., 3, 3), kg m^2 / s
     """
+    design = as_design(design)
     q, qd = check_state(design, q, qd, stroke=False)
     dM = _dM_dq(design, _bodies(design, bodies), q)  # [..., i, k, j] = dM_kj / dq_i
     term1 = np.einsum("...ikj,...i->...kj", dM, qd)
@@ -240,6 +261,7 @@ def omega_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
     Returns ``(M_w (..., 3, 3), h_w (..., 3), J (..., 3, 3))``; ``h_w`` holds the
     velocity and gravity terms (N m).
     """
+    design = as_design(design)
     q, qd = check_state(design, q, qd, stroke=False)
     bm = _bodies(design, bodies)
     shp = q.shape[:-1]
@@ -263,6 +285,7 @@ def euler_lagrange(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
     -------
     DynamicsTerms
     """
+    design = as_design(design)
     q, qd = check_state(design, q, qd, stroke=False)
     bm = _bodies(design, bodies)
     E = euler_rate_array(q)
@@ -275,6 +298,7 @@ def euler_lagrange(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
 
 def gravity_vector(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = None) -> np.ndarray:
     """The gravity term ``K(q)`` of Eq. 18, ``(..., 3)`` N m (``= dV/dq``)."""
+    design = as_design(design)
     q = check_state(design, q, stroke=False)
     _, h0, _ = omega_dynamics(design, q, np.zeros_like(q), bodies=bodies)
     return np.einsum("...ji,...j->...i", euler_rate_array(q), h0)
@@ -339,7 +363,8 @@ def inverse_dynamics_wrenches(design: Design, q: npt.ArrayLike, qd: npt.ArrayLik
     UnreachableError
         A leg outside the stroke.
     """
-    q, qd, qdd = check_state(design, q, qd, stroke=check_stroke, qdd=qdd)
+    design = as_design(design)
+    q, qd, qdd = check_state(design, q, qd, stroke=flag("check_stroke", check_stroke), qdd=qdd)
     bm = _bodies(design, bodies)
     R = rotation_array(q)
     E = euler_rate_array(q)
@@ -426,8 +451,10 @@ def forward_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, tau: n
     ------
     ValueError, SingularPoseError (gimbal lock), UnreachableError (outside the stroke)
     """
+    design = as_design(design)
     q, qd, tau = check_state(design, q, qd, tau=tau)
     bm = _bodies(design, bodies)
+    limits = flag("limits", limits)
     shp = q.shape
     qf, qdf, tf = (np.ascontiguousarray(x.reshape(-1, 3)) for x in (q, qd, tau))
     out = np.empty_like(qf)
@@ -456,6 +483,7 @@ def forward_dynamics_simplified(design: Design, q: npt.ArrayLike, qd: npt.ArrayL
 
     Parameters and returns as :func:`forward_dynamics` (``qdd`` rad/s^2).
     """
+    design = as_design(design)
     q, qd, tau = check_state(design, q, qd, tau=tau)
     bm = _bodies(design, bodies)
     R, b, _, d, s = leg_geometry(design, q)
@@ -484,13 +512,15 @@ def forward_dynamics_simplified(design: Design, q: npt.ArrayLike, qd: npt.ArrayL
 def kinetic_energy(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, *,
                    bodies: MassModel | None = None) -> np.ndarray:
     """``T = 1/2 q_dot^T M(q) q_dot``, J, ``(..., 3) -> (...)``."""
-    M = mass_matrix(design, q, bodies=bodies)
-    qd = as_vectors(qd, "qd")
+    design = as_design(design)
+    q, qd = check_state(design, q, qd, stroke=False)
+    M = _mass_matrix_q(design, _bodies(design, bodies), q)
     return 0.5 * np.einsum("...i,...ij,...j->...", qd, M, qd)
 
 
 def potential_energy(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = None) -> np.ndarray:
     """Gravitational potential ``V = -sum m g . x_com`` (J, zero at the base origin), ``(..., 3) -> (...)``."""
+    design = as_design(design)
     q = check_state(design, q, stroke=False)
     bm = _bodies(design, bodies)
     R, _, _, d, s = leg_geometry(design, q)

@@ -1,0 +1,52 @@
+"""Argument checks shared by the dynamics, the simulators and the controllers (internal).
+
+Each names the offending argument in a one-line ``ValueError``/``TypeError`` and gives the
+accepted range (the bounds, with their reasons, are in :mod:`parawrist.tolerances`).  They are
+cheap on the single-state paths: one pass over a ``(3,)`` array each.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .._validate import as_vectors, real_number
+
+__all__ = ["vectors", "number", "flag"]
+
+
+def vectors(x: npt.ArrayLike, name: str, bound: float | None = None, unit: str = "") -> npt.NDArray[np.float64]:
+    """``x`` as a finite float64 ``(..., 3)`` array with ``|x| <= bound`` (if given); else ``ValueError``."""
+    try:
+        arr = as_vectors(x, name)
+    except ValueError as exc:
+        if str(exc).startswith(f"{name}:"):
+            raise
+        raise ValueError(f"{name}: expected a regular array of numbers of shape (..., 3), got {type(x).__name__}"
+                         ) from exc
+    if bound is not None and arr.size and not np.abs(arr).max() <= bound:
+        raise ValueError(f"{name}: |values| must be at most {bound:g} {unit}, got {np.abs(arr).max():g} {unit}".rstrip())
+    return arr
+
+
+def number(name: str, v: Any, *, lo: float | None = None, hi: float | None = None, positive: bool = False,
+           unit: str = "") -> float:
+    """``v`` as a finite float (not a bool, string or complex), ``> 0`` if ``positive``, in ``[lo, hi]``;
+    else ``ValueError`` naming ``name``."""
+    x = real_number(name, v, positive=positive)
+    u = f" {unit}" if unit else ""
+    if lo is not None and x < lo:
+        raise ValueError(f"{name}: must be >= {lo:g}{u}, got {x:g}")
+    if hi is not None and x > hi:
+        raise ValueError(f"{name}: must be <= {hi:g}{u}, got {x:g}")
+    return x
+
+
+def flag(name: str, v: Any) -> bool:
+    """``v`` as a bool (Python or NumPy); else ``ValueError`` naming ``name``."""
+    if not isinstance(v, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected True or False, got {v!r}")
+    return bool(v)
+
