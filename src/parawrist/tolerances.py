@@ -104,3 +104,7 @@ MIN_FUZZY_SCALE = 1e-12
 #: (unbounded work); above 1 s the RK4 step cannot resolve the wrist's dynamics (periods of ms).
 MJCF_MIN_TIMESTEP = 1e-9
 MJCF_MAX_TIMESTEP = 1.0
+#: Tolerances of the ``solve_ivp`` reference path: a relative tolerance below 1e-14 (~50 ulp) cannot
+#: be met in float64 and makes DOP853 take steps without end; above 1 (100 %) nothing is controlled.
+IVP_MIN_RTOL = 1e-14
+IVP_MAX_TOL = 1.0

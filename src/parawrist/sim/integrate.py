@@ -21,11 +21,12 @@ import numpy.typing as npt
 
 from .._core import sim as _ks
 from .._core.dynamics import accelerations, new_dyn_work
-from .._validate import as_vectors
-from ..design import Design
+from ..design import Design, as_design
+from ..dynamics._checks import flag, number, vectors
 from ..dynamics.bodies import MassModel
 from ..dynamics.model import check_state, plant_record
-from ..tolerances import SUBSTEP_RATIO_TOL
+from ..tolerances import (IVP_MAX_TOL, IVP_MIN_RTOL, MAX_LEG_FORCE, MAX_RATE, MAX_SIM_STEPS, MAX_SIM_TIME,
+                          SUBSTEP_RATIO_TOL)
 from .result import TimeResponse, from_trace
 
 __all__ = ["simulate", "simulate_ivp", "control_substeps"]
@@ -37,15 +38,51 @@ Control = Callable[[float, np.ndarray, np.ndarray], npt.ArrayLike]
 def control_substeps(control_dt: float, physics_dt: float) -> int:
     """Physics steps per control period; raise ``ValueError`` unless it is a whole number >= 1."""
     for name, v in (("control_dt", control_dt), ("physics_dt", physics_dt)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ValueError(f"{name}: must be a positive number of seconds, got {v!r}")
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= MAX_SIM_TIME):
+            raise ValueError(f"{name}: must be a positive number of seconds <= {MAX_SIM_TIME:g}, got {v!r}")
     r = control_dt / physics_dt
+    if r > MAX_SIM_STEPS:
+        raise ValueError(f"physics_dt: {physics_dt} s gives {r:.3g} physics steps per control period "
+                         f"(control_dt {control_dt} s), more than {MAX_SIM_STEPS:g}")
     n = int(round(r))
     if n < 1 or abs(r - n) > SUBSTEP_RATIO_TOL * max(1.0, r):
         raise ValueError(
             f"control_dt: {control_dt} s is not a whole multiple of physics_dt {physics_dt} s (ratio {r:.9g})"
         )
     return n
+
+
+class _Diverged(Exception):
+    """The state left the range the dynamics is defined on (inside :func:`simulate_ivp`)."""
+
+
+def _command(u: Any, name: str, t: float) -> np.ndarray:
+    """A control callable's result as 3 finite forces (N) within MAX_LEG_FORCE; else ``ValueError``."""
+    try:
+        a = np.asarray(u, dtype=np.float64)
+    except (TypeError, ValueError):
+        a = np.zeros(0)
+    if a.shape != (3,) or not np.all(np.abs(a) <= MAX_LEG_FORCE):
+        raise ValueError(f"{name}: returned {u!r} at t = {t:.4f} s; expected 3 finite forces within "
+                         f"{MAX_LEG_FORCE:g} N")
+    return a
+
+
+def periods(t_end: float, control_dt: float, n_sub: int) -> int:
+    """Control periods of a run, ``round(t_end / control_dt)``, bounded by MAX_SIM_STEPS physics steps."""
+    n = int(round(t_end / control_dt))
+    if n * n_sub > MAX_SIM_STEPS:
+        raise ValueError(f"t_end: {t_end:g} s at physics_dt {control_dt / n_sub:g} s is {n * n_sub:g} physics steps, "
+                         f"more than {MAX_SIM_STEPS:g}")
+    return n
+
+
+def start_state(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """A simulator's initial state: one (3,) state within the stroke, as fresh float64 arrays."""
+    q0, qd0 = check_state(design, q0, qd0, names=("q0", "qd0"))
+    if q0.shape != (3,):
+        raise ValueError(f"q0, qd0: expected one state of shape (3,), got {q0.shape}")
+    return np.array(q0, dtype=np.float64), np.array(qd0, dtype=np.float64)
 
 
 def simulate(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, control: Control | npt.ArrayLike | None,
@@ -83,19 +120,17 @@ def simulate(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, control: Con
     ValueError
         Invalid arguments, or a ``control`` callable returning anything but 3 finite forces.
     """
+    design = as_design(design)
     n_sub = control_substeps(control_dt, physics_dt)
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"t_end: must be positive, got {t_end!r}")
-    q0, qd0 = check_state(design, q0, qd0)
-    if q0.shape != (3,):
-        raise ValueError(f"q0: expected shape (3,), got {q0.shape}")
-    q0, qd0 = np.array(q0, dtype=np.float64), np.array(qd0, dtype=np.float64)
-    n = int(round(t_end / control_dt))
-    plant = plant_record(design, bodies, limits=limits)
+    t_end = number("t_end", t_end, positive=True, hi=MAX_SIM_TIME, unit="s")
+    n = periods(t_end, control_dt, n_sub)
+    q0, qd0 = start_state(design, q0, qd0)
+    plant = plant_record(design, bodies, limits=flag("limits", limits))
+    check_stroke = flag("check_stroke", check_stroke)
     trace = _ks.new_trace(n)
     if control is None or not callable(control):
         if control is not None:
-            series = as_vectors(control, "control")
+            series = vectors(control, "control", MAX_LEG_FORCE, "N")
             if series.shape != (n, 3):
                 raise ValueError(f"control: expected an array of shape ({n}, 3), got {series.shape}")
             trace.command[:] = series
@@ -107,9 +142,7 @@ def simulate(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, control: Con
     status, m = _ks.OK, n
     for k in range(n):
         tk = k * control_dt
-        u = np.asarray(control(tk, qc.copy(), vc.copy()), dtype=np.float64)
-        if u.shape != (3,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"control: returned {u!r} at t = {tk:.4f} s; expected 3 finite forces (N)")
+        u = _command(control(tk, qc.copy(), vc.copy()), "control", tk)
         trace.command[k] = u
         status = _ks.advance(plant, qc, vc, k, physics_dt, n_sub, check_stroke, trace)
         if status != _ks.OK:
@@ -128,16 +161,36 @@ def simulate_ivp(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, tau_fn: 
     """
     from scipy.integrate import solve_ivp
 
-    q0, qd0 = check_state(design, q0, qd0)
+    design = as_design(design)
+    if not callable(tau_fn):
+        raise TypeError(f"tau_fn: expected a callable (t, q, qd) -> (3,) N, got {type(tau_fn).__name__}")
+    t_end = number("t_end", t_end, positive=True, hi=MAX_SIM_TIME, unit="s")
+    rtol = number("rtol", rtol, lo=IVP_MIN_RTOL, hi=IVP_MAX_TOL)
+    atol = number("atol", atol, positive=True, hi=IVP_MAX_TOL)
+    if t_eval is not None:
+        try:
+            te = np.asarray(t_eval, dtype=np.float64)
+        except (TypeError, ValueError):
+            te = np.zeros((0, 0))
+        if te.ndim != 1 or np.iscomplexobj(t_eval) or not np.all(np.isfinite(te)) or np.any(te < 0.0) or np.any(te > t_end):
+            raise ValueError(f"t_eval: expected a 1-D array of finite times within [0, t_end = {t_end:g}] s")
+        t_eval = te
+    q0, qd0 = start_state(design, q0, qd0)
     plant = plant_record(design, bodies, limits=False)
     ws = new_dyn_work()
     out = np.empty(3)
 
     def f(t, y):
         qv, vv = y[:3].copy(), y[3:].copy()
-        u = np.asarray(tau_fn(t, qv, vv), dtype=np.float64)
+        u = _command(tau_fn(t, qv, vv), "tau_fn", t)
         accelerations(plant, qv, vv, u, ws, out)
+        if not (np.all(np.isfinite(out)) and np.abs(vv).max() <= MAX_RATE):
+            raise _Diverged
         return np.concatenate([vv, out])
 
-    return solve_ivp(f, (0.0, t_end), np.concatenate([q0, qd0]), method="DOP853", rtol=rtol, atol=atol,
-                     t_eval=t_eval)
+    try:
+        return solve_ivp(f, (0.0, t_end), np.concatenate([q0, qd0]), method="DOP853", rtol=rtol, atol=atol,
+                         t_eval=t_eval)
+    except _Diverged:
+        raise ValueError(f"qd0: the state diverged (rates above {MAX_RATE:g} rad/s) within t_end = {t_end:g} s"
+                         ) from None
