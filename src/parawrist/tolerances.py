@@ -108,3 +108,12 @@ MJCF_MAX_TIMESTEP = 1.0
 #: be met in float64 and makes DOP853 take steps without end; above 1 (100 %) nothing is controlled.
 IVP_MIN_RTOL = 1e-14
 IVP_MAX_TOL = 1.0
+#: Largest damping of the controllers' least-squares force map, m/rad: above the leg Jacobian's
+#: largest singular value (~0.3 m/rad) the map no longer tracks the generalised force at all.
+MAX_DAMPING = 1.0
+#: Largest closed-loop bandwidth :func:`parawrist.control.tuned` designs for, rad/s: 1e4 rad/s is
+#: ten times the 1 kHz control rate; the gains ``omega^3`` stay within MAX_GAIN.
+MAX_BANDWIDTH = 1e4
+#: Most output samples of a fuzzy system: one evaluation costs O(n_sets n_out); 1e5 samples resolve
+#: the centroid far below 1e-8 of the universe (the paper's systems use 201).
+FUZZY_MAX_GRID = 100_001

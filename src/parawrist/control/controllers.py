@@ -35,11 +35,14 @@ from .._core import loop as _kl
 from .._core.dynamics import Bodies
 from .._core.fuzzy import FIS_WORK
 from .._validate import readonly
-from ..design import Design
-from ..dynamics.bodies import MassModel, mass_model
-from ..dynamics.model import mass_matrix, plant_record
+from ..design import Design, as_design
+from ..dynamics._checks import integer_in, number
+from ..dynamics.bodies import MassModel, bodies_arg, mass_model
+from ..dynamics.model import check_state, mass_matrix, plant_record
+from ..errors import SingularPoseError
 from ..kinematics.jacobian import jacobian_euler
-from ..tolerances import DEFAULT_DAMPING
+from ..tolerances import (DEFAULT_DAMPING, FUZZY_MAX_GRID, JACOBIAN_SINGULAR, MAX_BANDWIDTH, MAX_DAMPING, MAX_GAIN,
+                          MIN_FUZZY_SCALE)
 from .fuzzy import FuzzySystem, fuzzy_pd_system, fuzzy_smc_system
 
 __all__ = ["Controller", "LegServo", "PID", "FuzzyPD", "FuzzySMC", "ComputedTorque", "tuned", "CONTROLLERS",
@@ -54,11 +57,28 @@ _NO_MODEL = Bodies(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(3), np.zeros((3, 
 _ZERO3 = (0.0, 0.0, 0.0)
 
 
-def _v3(x, name):
-    a = np.broadcast_to(np.asarray(x, dtype=np.float64), (3,)).copy()
-    if not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise ValueError(f"{name}: gains must be finite and >= 0, got {x!r}")
-    return tuple(float(v) for v in a)
+def _v3(x, name, *, lo=0.0, positive=False):
+    """A per-axis gain: a number or three, each finite and in ``[lo, MAX_GAIN]`` (``> 0`` if
+    ``positive``), as a tuple of three floats; else ``ValueError`` naming ``name``."""
+    items = x if isinstance(x, (tuple, list, np.ndarray)) else (x,)
+    if np.ndim(items) != 1 or len(items) not in (1, 3):
+        raise ValueError(f"{name}: expected a number or 3 numbers, got {x!r}")
+    vals = tuple(number(name, v, lo=lo, hi=MAX_GAIN, positive=positive) for v in items)
+    return vals * 3 if len(vals) == 1 else vals
+
+
+def _set(obj, **values):
+    """Store normalised field values on a frozen controller (in ``__post_init__``)."""
+    for k, v in values.items():
+        object.__setattr__(obj, k, v)
+
+
+def _damping(v):
+    return number("damping", v, lo=0.0, hi=MAX_DAMPING, unit="m/rad")
+
+
+def _n_out(v):
+    return integer_in("n_out", v, 3, FUZZY_MAX_GRID)
 
 
 def _law(kind: int, damping: float, *, kp=_ZERO3, kd=_ZERO3, ki=_ZERO3, i_limit=_ZERO3, lam=_ZERO3,
@@ -125,10 +145,12 @@ class LegServo(Controller):
     damping: float = DEFAULT_DAMPING
     name: str = field(default="kinematic", init=False)
 
+    def __post_init__(self) -> None:
+        _set(self, **{k: number(k, getattr(self, k), lo=0.0, hi=MAX_GAIN) for k in ("kp", "kd", "ki", "i_limit")},
+             damping=_damping(self.damping))
+
     def pack(self, design: Design) -> _kl.Law:
         prm = np.array([self.kp, self.kd, self.ki, self.i_limit], dtype=np.float64)
-        if not np.all(np.isfinite(prm)) or np.any(prm < 0):
-            raise ValueError("LegServo: gains must be finite and >= 0")
         kp, kd, ki, il = ((float(x),) * 3 for x in prm)
         return _law(_kl.KINEMATIC, self.damping, kp=kp, kd=kd, ki=ki, i_limit=il)
 
@@ -146,6 +168,10 @@ class PID(Controller):
     i_limit: tuple = (0.05, 0.05, 0.05)
     damping: float = DEFAULT_DAMPING
     name: str = field(default="pid", init=False)
+
+    def __post_init__(self) -> None:
+        _set(self, **{k: _v3(getattr(self, k), k) for k in ("kp", "kd", "ki", "i_limit")},
+             damping=_damping(self.damping))
 
     def pack(self, design: Design) -> _kl.Law:
         return _law(_kl.PID, self.damping, kp=_v3(self.kp, "kp"), kd=_v3(self.kd, "kd"), ki=_v3(self.ki, "ki"),
@@ -166,6 +192,11 @@ class FuzzyPD(Controller):
     n_out: int = 201
     damping: float = DEFAULT_DAMPING
     name: str = field(default="fuzzy_pd", init=False)
+
+    def __post_init__(self) -> None:
+        _set(self, e_scale=_v3(self.e_scale, "e_scale", lo=MIN_FUZZY_SCALE),
+             de_scale=_v3(self.de_scale, "de_scale", lo=MIN_FUZZY_SCALE), out_gain=_v3(self.out_gain, "out_gain"),
+             n_out=_n_out(self.n_out), damping=_damping(self.damping))
 
     def system(self) -> FuzzySystem:
         """The normalised Tab. 1 system (unit scales and gain; the controller scales around it)."""
@@ -192,6 +223,10 @@ class FuzzySMC(Controller):
     n_out: int = 201
     damping: float = DEFAULT_DAMPING
     name: str = field(default="fuzzy_smc", init=False)
+
+    def __post_init__(self) -> None:
+        _set(self, lam=_v3(self.lam, "lam", positive=True), v_scale=_v3(self.v_scale, "v_scale", lo=MIN_FUZZY_SCALE),
+             out_gain=_v3(self.out_gain, "out_gain"), n_out=_n_out(self.n_out), damping=_damping(self.damping))
 
     def system(self) -> FuzzySystem:
         """The normalised Tab. 3 system (unit scale and gain; the controller scales around it)."""
@@ -221,6 +256,10 @@ class ComputedTorque(Controller):
     model: MassModel | None = None
     damping: float = DEFAULT_DAMPING
     name: str = field(default="computed_torque", init=False)
+
+    def __post_init__(self) -> None:
+        _set(self, **{k: _v3(getattr(self, k), k) for k in ("kp", "kd", "ki", "i_limit")},
+             model=bodies_arg(self.model, "model"), damping=_damping(self.damping))
 
     def pack(self, design: Design) -> _kl.Law:
         model = mass_model(design) if self.model is None else self.model
@@ -258,8 +297,15 @@ def tuned(name: str, design: Design, omega: float, *, q_nom: npt.ArrayLike = NOM
     * ``kinematic``: the PID design in leg space with the reflected inertia
       ``diag(J_q^-T M J_q^-1)`` at ``q_nom``.
     """
-    if not (np.isfinite(omega) and omega > 0):
-        raise ValueError(f"omega: must be positive, got {omega!r} rad/s")
+    if not isinstance(name, str) or name not in CONTROLLERS:
+        raise ValueError(f"name: unknown controller family {name!r}; choose one of {CONTROLLERS}")
+    design = as_design(design)
+    omega = number("omega", omega, positive=True, hi=MAX_BANDWIDTH, unit="rad/s")
+    e_scale = number("e_scale", e_scale, lo=MIN_FUZZY_SCALE, hi=MAX_GAIN, unit="rad")
+    bodies_arg(bodies)
+    q_nom = check_state(design, q_nom, stroke=False, names=("q_nom", "qd"))
+    if q_nom.shape != (3,):
+        raise ValueError(f"q_nom: expected one pose of shape (3,), got shape {q_nom.shape}")
     m, M = _axis_inertia(design, q_nom, bodies)
     if name == "pid":
         return PID(kp=tuple(3 * m * omega**2), kd=tuple(3 * m * omega), ki=tuple(m * omega**3))
@@ -278,8 +324,12 @@ def tuned(name: str, design: Design, omega: float, *, q_nom: npt.ArrayLike = NOM
         return FuzzySMC(lam=(omega,) * 3, v_scale=(vs,) * 3, out_gain=tuple(g))
     if name == "kinematic":
         Jq = jacobian_euler(design, q_nom)
+        sv = np.linalg.svd(Jq, compute_uv=False)
+        if not sv[-1] > JACOBIAN_SINGULAR * sv[0]:
+            raise SingularPoseError(f"q_nom: the leg Jacobian is singular there (inverse condition "
+                                    f"{sv[-1] / sv[0]:.2e}); choose a nominal pose away from singularities")
         Jinv = np.linalg.inv(Jq)
         Md = Jinv.T @ M @ Jinv
         ml = float(np.mean(np.diag(Md)))
         return LegServo(kp=3 * ml * omega**2, kd=3 * ml * omega, ki=ml * omega**3)
-    raise ValueError(f"controller: unknown family {name!r}; choose one of {CONTROLLERS}")
+    raise AssertionError(name)  # pragma: no cover - every family of CONTROLLERS is handled above

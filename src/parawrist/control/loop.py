@@ -7,11 +7,12 @@ import numpy.typing as npt
 
 from .._core import loop as _kl
 from .._core import sim as _ks
-from .._validate import as_vectors
-from ..design import Design
+from ..design import Design, as_design
+from ..dynamics._checks import vectors
 from ..dynamics.bodies import MassModel
-from ..dynamics.model import check_state, plant_record
-from ..sim.integrate import control_substeps
+from ..dynamics.model import plant_record
+from ..sim.integrate import control_substeps, start_state
+from ..tolerances import MAX_ACCEL, MAX_RATE, MAX_SIM_STEPS
 from ..sim.result import TimeResponse, from_trace
 from .controllers import Controller
 
@@ -45,19 +46,28 @@ def closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd
         ``n + 1`` states, ``n`` commands (``saturated``: the controller limited the command); a
         divergence or a leg out of the stroke ends it early with ``success`` False.
     """
+    design = as_design(design)
+    if not isinstance(controller, Controller):
+        raise TypeError(f"controller: expected a controller of parawrist.control (PID, FuzzyPD, ...), "
+                        f"got {type(controller).__name__}")
     n_sub = control_substeps(control_dt, physics_dt)
-    q_ref, qd_ref, qdd_ref = (np.ascontiguousarray(as_vectors(x, nm)) for x, nm in
-                              ((q_ref, "q_ref"), (qd_ref, "qd_ref"), (qdd_ref, "qdd_ref")))
-    if q_ref.ndim != 2 or not (q_ref.shape == qd_ref.shape == qdd_ref.shape):
-        raise ValueError(f"q_ref, qd_ref, qdd_ref: expected three (n, 3) arrays, got {q_ref.shape}, "
+    q_ref, qd_ref, qdd_ref = (np.ascontiguousarray(vectors(x, nm, *bound)) for x, nm, bound in
+                              ((q_ref, "q_ref", (None, "")), (qd_ref, "qd_ref", (MAX_RATE, "rad/s")),
+                               (qdd_ref, "qdd_ref", (MAX_ACCEL, "rad/s^2"))))
+    for x, nm in ((q_ref, "q_ref"), (qd_ref, "qd_ref"), (qdd_ref, "qdd_ref")):
+        if x.ndim != 2 or x.shape[0] < 1:
+            raise ValueError(f"{nm}: expected an (n, 3) array with n >= 1, got shape {x.shape}")
+    if not (q_ref.shape == qd_ref.shape == qdd_ref.shape):
+        raise ValueError(f"q_ref, qd_ref, qdd_ref: expected three (n, 3) arrays of one length, got {q_ref.shape}, "
                          f"{qd_ref.shape}, {qdd_ref.shape}")
+    n = q_ref.shape[0]
+    if n * n_sub > MAX_SIM_STEPS:
+        raise ValueError(f"q_ref: {n} periods of {n_sub} physics steps is more than {MAX_SIM_STEPS:g} steps")
     q0 = q_ref[0] if q0 is None else q0
     qd0 = np.zeros(3) if qd0 is None else qd0
-    q0, qd0 = check_state(design, q0, qd0)
+    q0, qd0 = start_state(design, q0, qd0)
     law = controller.pack(design)
-    n = q_ref.shape[0]
     trace = _ks.new_trace(n)
-    status, m = _kl.run_loop(law, plant_record(design, plant), q_ref, qd_ref, qdd_ref,
-                             np.array(q0, dtype=np.float64), np.array(qd0, dtype=np.float64), float(control_dt),
-                             n_sub, trace)
+    status, m = _kl.run_loop(law, plant_record(design, plant, name="plant"), q_ref, qd_ref, qdd_ref,
+                             q0, qd0, float(control_dt), n_sub, trace)
     return from_trace(trace, control_dt, status, m, f"{controller.name} closed loop", design.stroke)
