@@ -148,7 +148,7 @@ def test_bad_controller_options(design):
         FuzzyPD(e_scale=(0.0, 1.0, 1.0)).pack(design)
     with pytest.raises(ValueError, match="lam"):
         FuzzySMC(lam=(0.0, 1.0, 1.0)).pack(design)
-    with pytest.raises(ValueError, match="gains"):
+    with pytest.raises(ValueError, match="kp"):
         LegServo(kp=float("nan")).pack(design)
     with pytest.raises(ValueError, match="unknown"):
         tuned("lqr", design, 10.0)

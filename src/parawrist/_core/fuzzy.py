@@ -25,7 +25,12 @@ of the fired sets, memberships of input 2.
 
 from __future__ import annotations
 
-from .jit import njit
+import math
+
+import numpy as np
+from numba.extending import overload
+
+from .jit import JIT, njit
 
 N_IN, N1, N2, N_OUT_SETS, N_GRID, MODE = 0, 1, 2, 3, 4, 5
 IN_SCALE1, IN_SCALE2, OUT_GAIN, LO1, HI1, LO2, HI2 = 6, 7, 8, 9, 10, 11, 12
@@ -83,7 +88,7 @@ def _agg_at(p, work, na, no, om, mm, m):
 
 
 @njit
-def fis_eval2(p, x1, x2, work):
+def fis_eval2_kernel(p, x1, x2, work):
     """Crisp output of the packed system ``p`` at inputs ``(x1, x2)`` (physical units).
 
     p : (L,) float64 from :meth:`FuzzySystem.packed`; work : float64 scratch of at
@@ -187,13 +192,61 @@ def fis_eval2(p, x1, x2, work):
 
 
 @njit
-def fis_eval1(p, x, work):
+def fis_eval1_kernel(p, x, work):
     """Crisp output of the packed 1-input system ``p`` at ``x`` (see :func:`fis_eval2`)."""
-    return fis_eval2(p, x, 0.0, work)
+    return fis_eval2_kernel(p, x, 0.0, work)
 
 
 @njit
 def eval_batch(p, x1, x2, out, work):
     """:func:`fis_eval2` at each ``(x1[n], x2[n])`` into ``out[n]``."""
     for n in range(x1.shape[0]):
-        out[n] = fis_eval2(p, x1[n], x2[n], work)
+        out[n] = fis_eval2_kernel(p, x1[n], x2[n], work)
+
+
+# ---------------------------------------------------------------------------- the public entry points
+def _check_packed(p, work, n_inputs):
+    """Refuse, by name, a ``p`` that is not a packed system of ``n_inputs`` inputs or a short ``work``."""
+    if not (isinstance(p, np.ndarray) and p.dtype == np.float64 and p.ndim == 1 and p.size > HEADER
+            and p[TOTAL] == p.size and p[N_IN] == n_inputs and np.all(np.isfinite(p))):
+        raise ValueError(f"p: expected the packed array of a {n_inputs}-input FuzzySystem (FuzzySystem.packed()), "
+                         f"got {type(p).__name__} {getattr(p, 'shape', '')}")
+    need = 2 * int(p[N_OUT_SETS]) + (int(p[N2]) if n_inputs == 2 else 0)
+    if not (isinstance(work, np.ndarray) and work.dtype == np.float64 and work.ndim == 1 and work.size >= need
+            and work.flags.writeable):
+        raise ValueError(f"work: expected a writeable float64 scratch array of at least {need} entries "
+                         f"(FuzzySystem.new_work()), got {type(work).__name__} {getattr(work, 'shape', '')}")
+
+
+def _crisp(name, x):
+    """A crisp input: a real number (+-inf saturates); NaN, bools, strings, complex refused by name."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)) or math.isnan(x):
+        raise ValueError(f"{name}: expected a real number (not NaN), got {x!r}")
+    return float(x)
+
+
+def fis_eval2(p, x1, x2, work):
+    """Crisp output of the packed 2-input system ``p`` (:meth:`FuzzySystem.packed`) at ``(x1, x2)``
+    (physical units; +-inf saturate), using the scratch ``work`` (:meth:`FuzzySystem.new_work`).
+
+    Called from Python it checks its arguments (``ValueError`` naming ``p``, ``x1``, ``x2`` or
+    ``work``); called from numba code it is the unchecked kernel (:func:`fis_eval2_kernel`).
+    """
+    _check_packed(p, work, 2)
+    return fis_eval2_kernel(p, _crisp("x1", x1), _crisp("x2", x2), work)
+
+
+def fis_eval1(p, x, work):
+    """Crisp output of the packed 1-input system ``p`` at ``x`` (see :func:`fis_eval2`)."""
+    _check_packed(p, work, 1)
+    return fis_eval1_kernel(p, _crisp("x", x), work)
+
+
+@overload(fis_eval2, jit_options=JIT)
+def _fis_eval2_compiled(p, x1, x2, work):
+    return lambda p, x1, x2, work: fis_eval2_kernel(p, x1, x2, work)
+
+
+@overload(fis_eval1, jit_options=JIT)
+def _fis_eval1_compiled(p, x, work):
+    return lambda p, x, work: fis_eval1_kernel(p, x, work)

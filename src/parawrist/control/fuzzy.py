@@ -39,7 +39,9 @@ for every rule base.
 For a control loop in numba code use the compiled scalar kernels
 :func:`fis_eval1` / :func:`fis_eval2` (:mod:`parawrist._core.fuzzy`) on :meth:`FuzzySystem.packed` with a scratch
 array from :meth:`FuzzySystem.new_work`: one evaluation then costs
-``O(n_active_sets * n_out)`` and allocates nothing.
+``O(n_active_sets * n_out)`` and allocates nothing.  Called from Python they check their
+arguments first (a ``ValueError`` naming ``p``, ``x``, ``x1``, ``x2`` or ``work``); inside numba
+code they are the unchecked kernels.
 
 The packed layout (float64, 1-D) and the scratch are documented, with named header offsets,
 in :mod:`parawrist._core.fuzzy`.
@@ -57,6 +59,8 @@ import numpy.typing as npt
 
 from .._core import fuzzy as _fk
 from .._core.fuzzy import eval_batch, fis_eval1, fis_eval2
+from ..dynamics._checks import number
+from ..tolerances import FUZZY_MAX_GRID, MAX_GAIN, MIN_FUZZY_SCALE
 
 __all__ = ["PD_LABELS", "SMC_LABELS", "TAB1", "TAB3", "FuzzySystem", "FuzzyVariable", "fis_eval1", "fis_eval2",
            "fuzzy_pd_system", "fuzzy_smc_system", "rule_table", "uniform_sets"]
@@ -130,6 +134,8 @@ class FuzzyVariable:
         for k, (a, b, c) in enumerate(arr):
             if not (a <= b <= c and a < c):
                 raise ValueError(f"sets: set {k} = ({a}, {b}, {c}) needs left <= peak <= right and left < right")
+        if isinstance(self.labels, (str, bytes)) or not isinstance(self.labels, Sequence):
+            raise ValueError(f"labels: expected a sequence of names, got {self.labels!r}")
         labels = tuple(str(s) for s in self.labels) if len(self.labels) else tuple(str(k) for k in range(len(arr)))
         if len(labels) != len(arr):
             raise ValueError(f"labels: expected {len(arr)} labels, got {len(labels)}")
@@ -171,10 +177,12 @@ def uniform_sets(labels: Sequence[str], lo: float = -1.0, hi: float = 1.0) -> Fu
     peaks, the two extreme sets are edge triangles ``(lo, lo, p_1)`` and
     ``(p_{n-2}, hi, hi)``.  Memberships sum to 1 everywhere on the universe.
     """
+    if isinstance(labels, (str, bytes)) or not isinstance(labels, Sequence):
+        raise ValueError(f"labels: expected a sequence of set names, got {labels!r}")
     labels = tuple(labels)
     if len(labels) < 2:
         raise ValueError(f"labels: a uniform partition needs at least 2 sets, got {len(labels)}")
-    lo, hi = float(lo), float(hi)
+    lo, hi = number("lo", lo), number("hi", hi)
     if not lo < hi:
         raise ValueError(f"lo, hi: the universe needs lo < hi, got lo={lo}, hi={hi}")
     p = np.linspace(lo, hi, len(labels))
@@ -189,6 +197,21 @@ def rule_table(table: Sequence, inputs: tuple[FuzzyVariable, ...], output: Fuzzy
     ``table`` is nested labels (rows = input 1) for two inputs; for one input
     either a sequence of output labels or of ``(input label, output label)`` pairs.
     """
+    if not (isinstance(inputs, (tuple, list)) and len(inputs) in (1, 2)
+            and all(isinstance(v, FuzzyVariable) for v in inputs)):
+        raise ValueError(f"inputs: expected 1 or 2 FuzzyVariable, got {inputs!r}")
+    if not isinstance(output, FuzzyVariable):
+        raise ValueError(f"output: expected a FuzzyVariable, got {type(output).__name__}")
+    if isinstance(table, (str, bytes)) or not isinstance(table, Sequence):
+        raise ValueError(f"table: expected a nested sequence of output labels, got {table!r}")
+    try:
+        return _rule_indices(table, tuple(inputs), output)
+    except (TypeError, ValueError) as exc:
+        msg = str(exc)
+        raise ValueError(msg if msg.startswith("table:") else f"table: {msg}") from None
+
+
+def _rule_indices(table: Sequence, inputs: tuple[FuzzyVariable, ...], output: FuzzyVariable) -> np.ndarray:
     if len(inputs) == 2:
         if len(table) != inputs[0].n_sets or any(len(r) != inputs[1].n_sets for r in table):
             raise ValueError(f"table: expected {inputs[0].n_sets} rows of {inputs[1].n_sets} labels")
@@ -248,8 +271,9 @@ class FuzzySystem:
             if x is not None:
                 raise ValueError(f"inputs: the sets of input {k} do not cover its universe (no membership at x={x:g})")
 
-        if isinstance(self.n_out, bool) or not isinstance(self.n_out, (int, np.integer)) or self.n_out < 3:
-            raise ValueError(f"n_out: expected an integer >= 3, got {self.n_out!r}")
+        if (isinstance(self.n_out, bool) or not isinstance(self.n_out, (int, np.integer))
+                or not 3 <= self.n_out <= FUZZY_MAX_GRID):
+            raise ValueError(f"n_out: expected an integer in [3, {FUZZY_MAX_GRID}], got {self.n_out!r}")
         object.__setattr__(self, "n_out", int(self.n_out))
 
         raw = (1.0,) * len(inputs) if self.in_scale is None else self.in_scale
@@ -259,10 +283,8 @@ class FuzzySystem:
         if not np.all(np.isfinite(scale) & (scale > 0)):
             raise ValueError(f"in_scale: scales must be finite and > 0, got {tuple(scale)}")
         object.__setattr__(self, "in_scale", tuple(float(s) for s in scale))
-        if not _is_numeric(self.out_gain) or not (math.isfinite(float(self.out_gain)) and float(self.out_gain) > 0):
-            raise ValueError(f"out_gain: must be finite and > 0, got {self.out_gain!r}")
-        object.__setattr__(self, "out_gain", float(self.out_gain))
-        if self.centroid not in _MODES:
+        object.__setattr__(self, "out_gain", number("out_gain", self.out_gain, positive=True, hi=MAX_GAIN))
+        if not isinstance(self.centroid, str) or self.centroid not in _MODES:
             raise ValueError(f"centroid: expected one of {tuple(_MODES)}, got {self.centroid!r}")
 
         shape = tuple(v.n_sets for v in inputs)
@@ -432,6 +454,8 @@ def fuzzy_pd_system(e_scale: float, de_scale: float, out_gain: float, n_out: int
     Five uniform sets NB..PB on ``[-1, 1]`` for e, de and the output;
     ``u = out_gain * FIS(clip(e / e_scale), clip(de / de_scale))``.
     """
+    e_scale, de_scale = (number(k, x, lo=MIN_FUZZY_SCALE, hi=MAX_GAIN) for k, x in (("e_scale", e_scale),
+                                                                                   ("de_scale", de_scale)))
     v = uniform_sets(PD_LABELS)
     return FuzzySystem(inputs=(v, v), output=v, rules=rule_table(TAB1, (v, v), v), n_out=n_out,
                        in_scale=(e_scale, de_scale), out_gain=out_gain, centroid=centroid, name="fuzzy-pd")
@@ -443,6 +467,7 @@ def fuzzy_smc_system(v_scale: float, out_gain: float, n_out: int = 201, *, centr
     Seven uniform sets NB..PB on ``[-1, 1]`` for v and the output w;
     ``w = out_gain * FIS(clip(v / v_scale))`` with ``v = de + lambda e``.
     """
+    v_scale = number("v_scale", v_scale, lo=MIN_FUZZY_SCALE, hi=MAX_GAIN)
     v = uniform_sets(SMC_LABELS)
     return FuzzySystem(inputs=(v,), output=v, rules=rule_table(TAB3, (v,), v), n_out=n_out,
                        in_scale=(v_scale,), out_gain=out_gain, centroid=centroid, name="fuzzy-smc")
@@ -462,11 +487,15 @@ def _to_tuple(a: np.ndarray):
 
 
 def _as_input(x, name: str) -> np.ndarray:
-    if np.iscomplexobj(x):
-        raise ValueError(f"{name}: expected real numbers, got complex values")
     try:
+        if np.iscomplexobj(x):
+            raise ValueError(f"{name}: expected real numbers, got complex values")
+        if isinstance(x, (str, bytes)) or x is None:
+            raise TypeError
         a = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:
+        if str(exc).startswith(f"{name}:"):
+            raise
         raise ValueError(f"{name}: expected numbers, got {type(x).__name__}") from exc
     if np.isnan(a).any():
         raise ValueError(f"{name}: contains NaN at index {tuple(int(i) for i in np.argwhere(np.isnan(a))[0])}")
