@@ -335,9 +335,9 @@ def test_bad_parameters():
         fuzzy_pd_system(1, 1, 1, n_out=2)
     with pytest.raises(ValueError, match="n_out"):
         fuzzy_pd_system(1, 1, 1, n_out=10.0)
-    with pytest.raises(ValueError, match="in_scale"):
+    with pytest.raises(ValueError, match="e_scale"):
         fuzzy_pd_system(0.0, 1, 1)
-    with pytest.raises(ValueError, match="in_scale"):
+    with pytest.raises(ValueError, match="v_scale"):
         fuzzy_smc_system(-1.0, 1)
     with pytest.raises(ValueError, match="in_scale"):
         FuzzySystem((v, v), v, r, in_scale=(1.0,))

@@ -117,3 +117,18 @@ MAX_BANDWIDTH = 1e4
 #: Most output samples of a fuzzy system: one evaluation costs O(n_sets n_out); 1e5 samples resolve
 #: the centroid far below 1e-8 of the universe (the paper's systems use 201).
 FUZZY_MAX_GRID = 100_001
+#: Ranges of the sentry scenario's options (:class:`parawrist.sentry.scenario.Scenario`): an intruder
+#: faster than 100 m/s (360 km/h) crosses the 77.5 m site in under a second; position-fix noise
+#: above 100 m is larger than the site; fixes above 10 kHz are ten per 1 ms control period; a
+#: control period above 1 s cannot aim at anything that moves; mount and target heights up to
+#: 10 km (the aiming geometry's range).
+SCENARIO_MAX_SPEED = 100.0
+SCENARIO_MAX_NOISE = 100.0
+SCENARIO_MAX_FIX_RATE = 1e4
+SCENARIO_MAX_CONTROL_DT = 1.0
+SCENARIO_MAX_HEIGHT = 1e4
+#: Largest white-acceleration density (m^2/s^3) and prediction lead (s) of the target filter: 1e4
+#: m^2/s^3 is a 100 m/s^2 change of pace each second, far beyond a person; a lead above 10 s
+#: predicts past the next two corners of the path.
+KALMAN_MAX_ACCEL_PSD = 1e4
+KALMAN_MAX_LEAD = 10.0

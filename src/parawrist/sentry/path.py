@@ -9,7 +9,10 @@ import numpy.typing as npt
 
 from ..aiming import TAB2_POINTS, aim_angles
 
-__all__ = ["IntruderPath", "tab2_path", "reference_trajectory"]
+__all__ = ["IntruderPath", "tab2_path", "reference_trajectory", "TAB2_PATH_LENGTH"]
+
+#: Length of the Tab. 2 path, m (77.5 m: the 11 straight segments between its 12 points).
+TAB2_PATH_LENGTH = float(np.sum(np.linalg.norm(np.diff(TAB2_POINTS[:, :2], axis=0), axis=1)))
 
 
 @dataclass(frozen=True)

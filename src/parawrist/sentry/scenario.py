@@ -26,9 +26,12 @@ from ..dynamics.bodies import mass_model
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
 from ..sim.integrate import control_substeps
-from ..tolerances import KALMAN_ACCEL_PSD, LIMIT_TOL
+from .._validate import seed_value
+from ..tolerances import (KALMAN_ACCEL_PSD, KALMAN_MAX_ACCEL_PSD, KALMAN_MAX_LEAD, LIMIT_TOL, MAX_SIM_STEPS,
+                          SCENARIO_MAX_CONTROL_DT, SCENARIO_MAX_FIX_RATE, SCENARIO_MAX_HEIGHT, SCENARIO_MAX_NOISE,
+                          SCENARIO_MAX_SPEED)
 from ..workspace.metrics import jacobian_measures
-from .path import tab2_path
+from .path import TAB2_PATH_LENGTH, tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes
 
 __all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_scenario", "scenario_metrics",
@@ -47,8 +50,10 @@ FOV_HALF_ANGLE = math.radians(1.1)
 DEFAULT_BANDWIDTH = {"kinematic": 100.0, "pid": 100.0, "fuzzy_pd": 120.0, "fuzzy_smc": 120.0, "computed_torque": 120.0}
 
 
-def _number(name: str, v: object, *, lo: float | None = None, positive: bool = False, unit: str = "") -> float:
-    """``v`` as a finite float (not a bool), ``>= lo`` or ``> 0`` if asked; else ``ValueError`` naming ``name``.
+def _number(name: str, v: object, *, lo: float | None = None, hi: float | None = None, positive: bool = False,
+            unit: str = "") -> float:
+    """``v`` as a finite float (not a bool), ``>= lo`` or ``> 0`` if asked, ``<= hi``; else ``ValueError``
+    naming ``name``.
 
     The shared check of the option records' number fields.
     """
@@ -60,6 +65,8 @@ def _number(name: str, v: object, *, lo: float | None = None, positive: bool = F
         raise ValueError(f"{name}: must be positive, got {v!r} {unit}".rstrip())
     if lo is not None and not v >= lo:
         raise ValueError(f"{name}: must be >= {lo:g}, got {v!r} {unit}".rstrip())
+    if hi is not None and not v <= hi:
+        raise ValueError(f"{name}: must be <= {hi:g}, got {v!r} {unit}".rstrip())
     return float(v)
 
 
@@ -78,9 +85,10 @@ class KalmanOptions:
     lead: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("sigma", "accel_psd", "lead"):
+        for name, hi, unit in (("sigma", SCENARIO_MAX_NOISE, "m"), ("accel_psd", KALMAN_MAX_ACCEL_PSD, "m^2/s^3"),
+                               ("lead", KALMAN_MAX_LEAD, "s")):
             if not (name == "sigma" and self.sigma is None):
-                _number(f"kalman.{name}", getattr(self, name), lo=0.0)
+                _number(name, getattr(self, name), lo=0.0, hi=hi, unit=unit)
 
 
 @dataclass(frozen=True)
@@ -108,22 +116,33 @@ class Scenario:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("control_dt", "physics_dt", "mount_height", "target_height"):
-            _number(name, getattr(self, name))
-        _number("speed", self.speed, positive=True, unit="m/s")
-        _number("noise", self.noise, lo=0.0, unit="m")
-        _number("fix_rate", self.fix_rate, positive=True, unit="Hz")
+        _number("control_dt", self.control_dt, positive=True, hi=SCENARIO_MAX_CONTROL_DT, unit="s")
+        _number("physics_dt", self.physics_dt, positive=True, hi=SCENARIO_MAX_CONTROL_DT, unit="s")
+        for name in ("mount_height", "target_height"):
+            _number(name, getattr(self, name), positive=True, hi=SCENARIO_MAX_HEIGHT, unit="m")
+        speed = _number("speed", self.speed, positive=True, hi=SCENARIO_MAX_SPEED, unit="m/s")
+        _number("noise", self.noise, lo=0.0, hi=SCENARIO_MAX_NOISE, unit="m")
+        _number("fix_rate", self.fix_rate, positive=True, hi=SCENARIO_MAX_FIX_RATE, unit="Hz")
         if not -0.9 < _number("mass_error", self.mass_error) < 10:
             raise ValueError(f"mass_error: must lie in (-0.9, 10), got {self.mass_error!r}")
-        if not (isinstance(self.roll, str) and self.roll == "schedule") and not (
-                isinstance(self.roll, (int, float)) and not isinstance(self.roll, bool) and math.isfinite(self.roll)):
-            raise ValueError(f"roll: expected 'schedule' or a finite angle in rad, got {self.roll!r}")
-        q0 = np.asarray(self.q0, dtype=np.float64) if np.ndim(self.q0) == 1 else np.zeros(0)
-        if q0.shape != (3,) or not np.all(np.isfinite(q0)):
-            raise ValueError(f"q0: expected three finite angles (rad), got {self.q0!r}")
+        if not (isinstance(self.roll, str) and self.roll == "schedule"):
+            if isinstance(self.roll, str):
+                raise ValueError(f"roll: expected 'schedule' or a finite angle in rad, got {self.roll!r}")
+            _number("roll", self.roll, lo=-math.pi, hi=math.pi, unit="rad")
+        try:
+            q0 = np.asarray(self.q0, dtype=np.float64) if np.ndim(self.q0) == 1 else np.zeros(0)
+        except (TypeError, ValueError):
+            q0 = np.zeros(0)
+        if isinstance(self.q0, (str, bytes)) or q0.shape != (3,) or not np.all(np.abs(q0) <= math.pi):
+            raise ValueError(f"q0: expected three finite angles within [-pi, pi] rad, got {self.q0!r}")
         if not isinstance(self.kalman, KalmanOptions):
             raise ValueError(f"kalman: expected KalmanOptions, got {type(self.kalman).__name__}")
-        control_substeps(self.control_dt, self.physics_dt)
+        seed_value(self.seed)
+        n_sub = control_substeps(self.control_dt, self.physics_dt)
+        steps = TAB2_PATH_LENGTH / speed / self.control_dt * n_sub
+        if steps > MAX_SIM_STEPS:
+            raise ValueError(f"physics_dt: the run would take {steps:.3g} physics steps "
+                             f"(path {TAB2_PATH_LENGTH:.1f} m at {speed:g} m/s), more than {MAX_SIM_STEPS:g}")
 
     def summary(self) -> dict[str, Any]:
         """The scenario's fields as plain JSON values (tuples as lists)."""
