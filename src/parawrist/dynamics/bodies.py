@@ -53,9 +53,33 @@ def tube(inner: float, outer: float, length: float, density: float) -> Tube:
     density = number("density", density, lo=0.0, hi=TUBE_MAX_DENSITY, unit="kg/m^3")
     if not outer > inner:
         raise ValueError(f"outer: the outer radius must exceed the inner one, got outer={outer:g} m, inner={inner:g} m")
+    return _tube(inner, outer, length, density)
+
+
+def _tube(inner: float, outer: float, length: float, density: float) -> Tube:
     m = density * math.pi * (outer**2 - inner**2) * length
     r2 = outer**2 + inner**2
     return Tube(m, length, 0.5 * m * r2, m * (3.0 * r2 + length**2) / 12.0)
+
+
+#: The Design fields the default bodies are built from, with their range (the ranges of :func:`tube`).
+_SIZE_FIELDS = ("cylinder_inner_radius", "cylinder_outer_radius", "cylinder_length", "piston_inner_radius",
+                "piston_outer_radius", "piston_length", "rp", "platform_thickness")
+
+
+def _check_body_fields(design: Design) -> None:
+    """Refuse, naming the field, a design whose bodies would overflow (sizes above TUBE_MAX_SIZE, a
+    density above TUBE_MAX_DENSITY, a payload whose inertia overflows)."""
+    for f in _SIZE_FIELDS:
+        if not getattr(design, f) <= TUBE_MAX_SIZE:
+            raise ValueError(f"{f}: must be <= {TUBE_MAX_SIZE:g} m for the mass model, got {getattr(design, f):g}")
+    if not design.density <= TUBE_MAX_DENSITY:
+        raise ValueError(f"density: must be <= {TUBE_MAX_DENSITY:g} kg/m^3 for the mass model, got {design.density:g}")
+    if not max(abs(v) for v in design.payload_com) <= TUBE_MAX_SIZE:
+        raise ValueError(f"payload_com: components must lie within +-{TUBE_MAX_SIZE:g} m for the mass model, "
+                         f"got {design.payload_com}")
+    if not design.payload_mass * TUBE_MAX_SIZE**2 < 1e300:
+        raise ValueError(f"payload_mass: {design.payload_mass:g} kg overflows the payload's inertia")
 
 
 @dataclass(frozen=True)
@@ -136,8 +160,9 @@ def mass_model(design: Design) -> MassModel:
     MassModel
     """
     design = as_design(design)
-    cyl = tube(design.cylinder_inner_radius, design.cylinder_outer_radius, design.cylinder_length, design.density)
-    pis = tube(design.piston_inner_radius, design.piston_outer_radius, design.piston_length, design.density)
+    _check_body_fields(design)
+    cyl = _tube(design.cylinder_inner_radius, design.cylinder_outer_radius, design.cylinder_length, design.density)
+    pis = _tube(design.piston_inner_radius, design.piston_outer_radius, design.piston_length, design.density)
     r, t = design.rp, design.platform_thickness
     md = design.density * math.pi * r**2 * t
     I_disc = np.diag([md * (3 * r**2 + t**2) / 12.0, md * (3 * r**2 + t**2) / 12.0, 0.5 * md * r**2])
