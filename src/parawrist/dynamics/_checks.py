@@ -26,8 +26,14 @@ def vectors(x: npt.ArrayLike, name: str, bound: float | None = None, unit: str =
             raise
         raise ValueError(f"{name}: expected a regular array of numbers of shape (..., 3), got {type(x).__name__}"
                          ) from exc
-    if bound is not None and arr.size and not np.abs(arr).max() <= bound:
-        raise ValueError(f"{name}: |values| must be at most {bound:g} {unit}, got {np.abs(arr).max():g} {unit}".rstrip())
+    if bound is not None and arr.size:
+        if arr.ndim == 1:  # one state: plain floats are 3x cheaper than two NumPy reductions
+            v = arr.tolist()
+            big = max(max(v), -min(v))
+        else:
+            big = float(np.abs(arr).max())
+        if not big <= bound:
+            raise ValueError(f"{name}: |values| must be at most {bound:g} {unit}, got {big:g} {unit}".rstrip())
     return arr
 
 

@@ -36,6 +36,7 @@ differentiation of this module's complex-safe ``M``, exact to rounding.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, overload
 
@@ -113,7 +114,7 @@ def check_state(design: Design, q: npt.ArrayLike, qd: Any = _NO_RATES, *, stroke
     """
     qn, qdn = names
     q = vectors(q, qn)
-    if np.any(np.abs(np.cos(q[..., 1])) < EULER_LOCK):
+    if (abs(math.cos(q[1])) < EULER_LOCK) if q.ndim == 1 else np.any(np.abs(np.cos(q[..., 1])) < EULER_LOCK):
         raise SingularPoseError(f"{qn}: pitch is at +-90 deg, where the ZYX Euler angles (and E(q)) are singular")
     if stroke:
         d = ik(design, q)
