@@ -242,11 +242,11 @@ def fis_eval1(p, x, work):
     return fis_eval1_kernel(p, _crisp("x", x), work)
 
 
-@overload(fis_eval2, jit_options=JIT)
+@overload(fis_eval2, jit_options=JIT)  # type: ignore[arg-type]  # numba stubs name their own TypedDict
 def _fis_eval2_compiled(p, x1, x2, work):
     return lambda p, x1, x2, work: fis_eval2_kernel(p, x1, x2, work)
 
 
-@overload(fis_eval1, jit_options=JIT)
+@overload(fis_eval1, jit_options=JIT)  # type: ignore[arg-type]
 def _fis_eval1_compiled(p, x, work):
     return lambda p, x, work: fis_eval1_kernel(p, x, work)

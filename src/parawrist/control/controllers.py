@@ -41,8 +41,15 @@ from ..dynamics.bodies import MassModel, bodies_arg, mass_model
 from ..dynamics.model import check_state, mass_matrix, plant_record
 from ..errors import SingularPoseError
 from ..kinematics.jacobian import jacobian_euler
-from ..tolerances import (DEFAULT_DAMPING, FUZZY_MAX_GRID, JACOBIAN_SINGULAR, MAX_BANDWIDTH, MAX_DAMPING, MAX_GAIN,
-                          MIN_FUZZY_SCALE)
+from ..tolerances import (
+    DEFAULT_DAMPING,
+    FUZZY_MAX_GRID,
+    JACOBIAN_SINGULAR,
+    MAX_BANDWIDTH,
+    MAX_DAMPING,
+    MAX_GAIN,
+    MIN_FUZZY_SCALE,
+)
 from .fuzzy import FuzzySystem, fuzzy_pd_system, fuzzy_smc_system
 
 __all__ = ["Controller", "LegServo", "PID", "FuzzyPD", "FuzzySMC", "ComputedTorque", "tuned", "CONTROLLERS",

@@ -12,8 +12,8 @@ from ..dynamics._checks import vectors
 from ..dynamics.bodies import MassModel
 from ..dynamics.model import plant_record
 from ..sim.integrate import control_substeps, start_state
-from ..tolerances import MAX_ACCEL, MAX_RATE, MAX_SIM_STEPS
 from ..sim.result import TimeResponse, from_trace
+from ..tolerances import MAX_ACCEL, MAX_RATE, MAX_SIM_STEPS
 from .controllers import Controller
 
 __all__ = ["closed_loop"]

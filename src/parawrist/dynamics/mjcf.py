@@ -17,6 +17,7 @@ closed loop is held to about 1e-4 of the constraint force.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -57,9 +58,9 @@ _INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 
 def _numbers(name: str, v: object, n: int) -> tuple[float, ...]:
     """``v`` as ``n`` finite real numbers (MuJoCo reads exactly ``n``); else ``ValueError`` naming ``name``."""
-    if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") or len(v) != n:  # type: ignore[arg-type]
+    if isinstance(v, (str, bytes)) or not isinstance(v, Sequence | np.ndarray) or len(v) != n:
         raise ValueError(f"{name}: expected {n} numbers, got {v!r}")
-    return tuple(number(name, x) for x in v)  # type: ignore[union-attr]
+    return tuple(number(name, x) for x in v)
 
 
 def to_mjcf(design: Design, *, bodies: MassModel | None = None, timestep: float = 1e-4,
@@ -94,9 +95,10 @@ def to_mjcf(design: Design, *, bodies: MassModel | None = None, timestep: float 
         raise ValueError(f"timestep: must be >= {MJCF_MIN_TIMESTEP:g} s, got {timestep:g}")
     if not isinstance(integrator, str) or integrator not in _INTEGRATORS:
         raise ValueError(f"integrator: unknown {integrator!r}; choose one of {_INTEGRATORS}")
-    bm = mass_model(design) if bodies_arg(bodies) is None else bodies
-    solref = (2.0 * timestep, 1.0) if solref is None else _numbers("solref", solref, 2)
-    solimp = _numbers("solimp", solimp, 5)
+    bm = mass_model(design) if bodies is None else bodies_arg(bodies)
+    assert bm is not None
+    ref = (2.0 * timestep, 1.0) if solref is None else _numbers("solref", solref, 2)
+    imp = _numbers("solimp", solimp, 5)
     d0 = design.home_leg_length
     root = ET.Element("mujoco", model=f"parawrist-{design.name}")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
@@ -139,7 +141,7 @@ def to_mjcf(design: Design, *, bodies: MassModel | None = None, timestep: float 
         ET.SubElement(pb, "geom", type="cylinder", fromto=_fmt([0, 0, d0 - design.piston_length, 0, 0, d0]),
                       size=f"{design.piston_outer_radius:.17g}", rgba="0.85 0.6 0.2 1", mass="0")
         ET.SubElement(eq, "connect", name=f"loop{i + 1}", body1=f"piston{i + 1}", body2="platform",
-                      anchor=_fmt([0, 0, d0]), solref=_fmt(solref), solimp=_fmt(solimp))
+                      anchor=_fmt([0, 0, d0]), solref=_fmt(ref), solimp=_fmt(imp))
         ET.SubElement(act, "motor", name=f"leg{i + 1}", joint=f"slide{i + 1}", gear="1",
                       ctrlrange=_fmt([-design.max_force, design.max_force]))
     ET.indent(root)

@@ -61,7 +61,8 @@ __all__ = [
 
 
 def _bodies(design: Design, bodies: MassModel | None, name: str = "bodies") -> MassModel:
-    return mass_model(design) if bodies_arg(bodies, name) is None else bodies
+    checked = bodies_arg(bodies, name)
+    return mass_model(design) if checked is None else checked
 
 
 def plant_record(design: Design, bodies: MassModel | _kd.Bodies | None = None, *, limits: bool = True,

@@ -18,6 +18,7 @@ from typing import Any, cast
 import numpy as np
 import numpy.typing as npt
 
+from .._validate import seed_value
 from ..aiming import line_of_sight, pointing_error
 from ..control.controllers import CONTROLLERS, Controller, tuned
 from ..control.loop import closed_loop
@@ -26,10 +27,18 @@ from ..dynamics.bodies import mass_model
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
 from ..sim.integrate import control_substeps
-from .._validate import seed_value
-from ..tolerances import (KALMAN_ACCEL_PSD, KALMAN_MAX_ACCEL_PSD, KALMAN_MAX_LEAD, LIMIT_TOL, MAX_SIM_STEPS,
-                          SCENARIO_MAX_CONTROL_DT, SCENARIO_MAX_FIX_RATE, SCENARIO_MAX_HEIGHT, SCENARIO_MAX_NOISE,
-                          SCENARIO_MAX_SPEED)
+from ..tolerances import (
+    KALMAN_ACCEL_PSD,
+    KALMAN_MAX_ACCEL_PSD,
+    KALMAN_MAX_LEAD,
+    LIMIT_TOL,
+    MAX_SIM_STEPS,
+    SCENARIO_MAX_CONTROL_DT,
+    SCENARIO_MAX_FIX_RATE,
+    SCENARIO_MAX_HEIGHT,
+    SCENARIO_MAX_NOISE,
+    SCENARIO_MAX_SPEED,
+)
 from ..workspace.metrics import jacobian_measures
 from .path import TAB2_PATH_LENGTH, tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes

@@ -25,8 +25,15 @@ from ..design import Design, as_design
 from ..dynamics._checks import flag, number, vectors
 from ..dynamics.bodies import MassModel
 from ..dynamics.model import check_state, plant_record
-from ..tolerances import (IVP_MAX_TOL, IVP_MIN_RTOL, MAX_LEG_FORCE, MAX_RATE, MAX_SIM_STEPS, MAX_SIM_TIME,
-                          SUBSTEP_RATIO_TOL)
+from ..tolerances import (
+    IVP_MAX_TOL,
+    IVP_MIN_RTOL,
+    MAX_LEG_FORCE,
+    MAX_RATE,
+    MAX_SIM_STEPS,
+    MAX_SIM_TIME,
+    SUBSTEP_RATIO_TOL,
+)
 from .result import TimeResponse, from_trace
 
 __all__ = ["simulate", "simulate_ivp", "control_substeps"]
@@ -172,7 +179,8 @@ def simulate_ivp(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, tau_fn: 
             te = np.asarray(t_eval, dtype=np.float64)
         except (TypeError, ValueError):
             te = np.zeros((0, 0))
-        if te.ndim != 1 or np.iscomplexobj(t_eval) or not np.all(np.isfinite(te)) or np.any(te < 0.0) or np.any(te > t_end):
+        if (te.ndim != 1 or np.iscomplexobj(t_eval) or not np.all(np.isfinite(te)) or np.any(te < 0.0)
+                or np.any(te > t_end)):
             raise ValueError(f"t_eval: expected a 1-D array of finite times within [0, t_end = {t_end:g}] s")
         t_eval = te
     q0, qd0 = start_state(design, q0, qd0)
@@ -192,5 +200,5 @@ def simulate_ivp(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, tau_fn: 
         return solve_ivp(f, (0.0, t_end), np.concatenate([q0, qd0]), method="DOP853", rtol=rtol, atol=atol,
                          t_eval=t_eval)
     except _Diverged:
-        raise ValueError(f"qd0: the state diverged (rates above {MAX_RATE:g} rad/s) within t_end = {t_end:g} s"
-                         ) from None
+        raise ValueError(f"qd0, tau_fn: the state diverged (rates above {MAX_RATE:g} rad/s) within "
+                         f"t_end = {t_end:g} s") from None
