@@ -87,3 +87,63 @@ LIMIT_TOL = 1e-9
 #: against the Jacobian's smallest singular value (~0.02 m/rad) away from singularities, and it
 #: bounds the leg forces near them.
 DEFAULT_DAMPING = 2e-3
+#: Largest |Euler-angle rate| (rad/s) the dynamics, simulators and controllers accept: 1e6 rad/s is
+#: 1.6e5 turns a second, far beyond any wrist whose legs move at most ``max_speed`` (0.5 m/s); the
+#: velocity terms (~ m r w^2 <= 1e12 m r) then stay finite for every design, while 1e160 rad/s
+#: squares to an overflow (NaN forces).
+MAX_RATE = 1e6
+#: Largest |Euler-angle acceleration| (rad/s^2) inverse dynamics accepts: MAX_RATE squared, the
+#: scale of the velocity terms; inertial forces stay below ~1e14 N for every design.
+MAX_ACCEL = 1e12
+#: Largest |leg force| (N) forward dynamics and the simulators accept as a command: 1e5 times
+#: the largest ``Design.max_force`` (1e7 N); accelerations stay finite for every design.
+MAX_LEG_FORCE = 1e12
+#: Largest tube radius or length (m) and material density (kg/m^3) :func:`parawrist.dynamics.tube`
+#: accepts: the Design ranges of the fields a tube is built from (100 m; 1e5 kg/m^3, four times
+#: osmium), so mass ``rho pi r^2 L`` and inertia ``m L^2`` stay finite.
+TUBE_MAX_SIZE = 100.0
+TUBE_MAX_DENSITY = 1e5
+#: Longest simulated horizon, s, and most control periods or physics steps per run: a run's trace
+#: holds (n + 1) x 13 floats, so 1e8 periods (~10 GB) bound the memory and time of one call
+#: (the sentry scenario is 55 s = 5.5e4 periods at 1 ms).
+MAX_SIM_TIME = 1e6
+MAX_SIM_STEPS = 100_000_000
+#: Largest controller gain or scale accepted at construction (SI units of each gain): a gain above
+#: 1e12 times its error unit turns a micro-radian error into more force than any actuator has, and
+#: products of gains and states stay finite.
+MAX_GAIN = 1e12
+#: Smallest input scale of a fuzzy controller (rad, rad/s): below it the normalised input
+#: ``x / scale`` of any meaningful error overflows the universe by more than 1e300.
+MIN_FUZZY_SCALE = 1e-12
+#: Range of the MJCF export's physics step, s: below 1 ns a second of simulation is 1e9 steps
+#: (unbounded work); above 1 s the RK4 step cannot resolve the wrist's dynamics (periods of ms).
+MJCF_MIN_TIMESTEP = 1e-9
+MJCF_MAX_TIMESTEP = 1.0
+#: Tolerances of the ``solve_ivp`` reference path: a relative tolerance below 1e-14 (~50 ulp) cannot
+#: be met in float64 and makes DOP853 take steps without end; above 1 (100 %) nothing is controlled.
+IVP_MIN_RTOL = 1e-14
+IVP_MAX_TOL = 1.0
+#: Largest damping of the controllers' least-squares force map, m/rad: above the leg Jacobian's
+#: largest singular value (~0.3 m/rad) the map no longer tracks the generalised force at all.
+MAX_DAMPING = 1.0
+#: Largest closed-loop bandwidth :func:`parawrist.control.tuned` designs for, rad/s: 1e4 rad/s is
+#: ten times the 1 kHz control rate; the gains ``omega^3`` stay within MAX_GAIN.
+MAX_BANDWIDTH = 1e4
+#: Most output samples of a fuzzy system: one evaluation costs O(n_sets n_out); 1e5 samples resolve
+#: the centroid far below 1e-8 of the universe (the paper's systems use 201).
+FUZZY_MAX_GRID = 100_001
+#: Ranges of the sentry scenario's options (:class:`parawrist.sentry.scenario.Scenario`): an intruder
+#: faster than 100 m/s (360 km/h) crosses the 77.5 m site in under a second; position-fix noise
+#: above 100 m is larger than the site; fixes above 10 kHz are ten per 1 ms control period; a
+#: control period above 1 s cannot aim at anything that moves; mount and target heights up to
+#: 10 km (the aiming geometry's range).
+SCENARIO_MAX_SPEED = 100.0
+SCENARIO_MAX_NOISE = 100.0
+SCENARIO_MAX_FIX_RATE = 1e4
+SCENARIO_MAX_CONTROL_DT = 1.0
+SCENARIO_MAX_HEIGHT = 1e4
+#: Largest white-acceleration density (m^2/s^3) and prediction lead (s) of the target filter: 1e4
+#: m^2/s^3 is a 100 m/s^2 change of pace each second, far beyond a person; a lead above 10 s
+#: predicts past the next two corners of the path.
+KALMAN_MAX_ACCEL_PSD = 1e4
+KALMAN_MAX_LEAD = 10.0
