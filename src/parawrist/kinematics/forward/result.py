@@ -48,6 +48,8 @@ class NewtonOptions:
         for name in ("tol", "max_step", "sing_tol", "mu0"):
             real_number(name, getattr(self, name), positive=True)
         integer("max_iter", self.max_iter, 1)
+        if not isinstance(self.fallback, (bool, np.bool_)):
+            raise TypeError(f"fallback: expected True or False, got {self.fallback!r}")
 
     @cached_property
     def packed(self) -> NDArray[np.float64]:
