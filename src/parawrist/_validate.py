@@ -20,14 +20,56 @@ def as_vectors(x: ArrayLike, name: str, last: int = 3) -> NDArray[np.float64]:
     Rejects non-numeric input, a wrong trailing dimension and non-finite values,
     naming ``name`` in the message.
     """
-    if np.iscomplexobj(x):
-        raise ValueError(f"{name}: expected real numbers, got complex values")
-    try:
-        arr = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected numbers, got {type(x).__name__}") from exc
+    arr = real_array(name, x)
     if arr.ndim == 0 or arr.shape[-1] != last:
         raise ValueError(f"{name}: expected an array of shape (..., {last}), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"{name}: contains a non-finite value at index {tuple(int(i) for i in bad)}")
+    return arr
+
+
+def real_array(name: str, x: Any) -> NDArray[np.float64]:
+    """``x`` as a float64 array of any shape (not checked for finiteness); else ``ValueError`` naming ``name``.
+
+    Refuses complex values, strings, ragged nested lists and objects NumPy cannot read as numbers.
+    """
+    if isinstance(x, np.ndarray) and x.dtype == np.float64:
+        return x
+    if isinstance(x, (str, bytes)):
+        raise ValueError(f"{name}: expected numbers, got the string {x!r}")
+    if x is None:
+        raise ValueError(f"{name}: expected numbers, got None")
+    if not isinstance(x, np.ndarray):
+        try:  # the fast path of lists of floats; a failure is diagnosed below
+            return np.asarray(x, dtype=np.float64)
+        except (TypeError, ValueError):
+            pass
+    try:
+        raw = np.asarray(x)
+    except (TypeError, ValueError) as exc:  # ragged nested sequences
+        raise ValueError(f"{name}: expected a regular array of numbers (not a ragged list), got {type(x).__name__}") from exc
+    if raw.dtype.kind == "c":
+        raise ValueError(f"{name}: expected real numbers, got complex values")
+    if raw.dtype.kind not in "biufO":
+        raise ValueError(f"{name}: expected numbers, got {type(x).__name__} of dtype {raw.dtype}")
+    try:
+        return np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected numbers, got {type(x).__name__}") from exc
+
+
+def as_matrices(x: ArrayLike, name: str, rows: int | None, cols: int) -> NDArray[np.float64]:
+    """``x`` as a finite float64 array of shape ``(..., rows, cols)`` (``rows=None``: ``(n, cols)``, 2-D).
+
+    Refuses complex values, strings, ragged lists, a wrong shape and non-finite values, naming ``name``.
+    """
+    arr = real_array(name, x)
+    if rows is None:
+        if arr.ndim != 2 or arr.shape[1] != cols:
+            raise ValueError(f"{name}: expected an array of shape (n, {cols}), got shape {arr.shape}")
+    elif arr.ndim < 2 or arr.shape[-2:] != (rows, cols):
+        raise ValueError(f"{name}: expected an array of shape (..., {rows}, {cols}), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(f"{name}: contains a non-finite value at index {tuple(int(i) for i in bad)}")
@@ -59,11 +101,49 @@ def real_number(name: str, v: Any, *, positive: bool = False, nonnegative: bool 
     return x
 
 
-def integer(name: str, v: Any, lo: int) -> int:
-    """``v`` as an int ``>= lo`` (Python or NumPy integer, not a bool); else ``ValueError``."""
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-        raise ValueError(f"{name}: must be an integer >= {lo}, got {v!r}")
+def bounded(name: str, v: Any, lo: float, hi: float, *, unit: str = "", open_lo: bool = False) -> float:
+    """``v`` as a finite float in ``[lo, hi]`` (``(lo, hi]`` if ``open_lo``); else ``ValueError`` naming ``name``.
+
+    The check of a size, step or tolerance whose range bounds the work (a step too small for
+    the work to end) or keeps the downstream arithmetic finite (a length too large to square).
+    """
+    x = real_number(name, v)
+    if x < lo or x > hi or (open_lo and x == lo):
+        left = "(" if open_lo else "["
+        u = f" {unit}" if unit else ""
+        raise ValueError(f"{name}: must lie in {left}{lo:g}, {hi:g}]{u}, got {x:g}")
+    return x
+
+
+def integer(name: str, v: Any, lo: int, hi: int | None = None) -> int:
+    """``v`` as an int in ``[lo, hi]`` (Python or NumPy integer; not a bool, a float such as 1.5 or
+    inf, or None); else ``ValueError``."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < lo or (hi is not None and v > hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise ValueError(f"{name}: must be an integer {rng}, got {v!r}")
     return int(v)
+
+
+def instance_of(name: str, v: Any, cls: type | tuple[type, ...]) -> Any:
+    """``v`` itself if it is an instance of ``cls``; else ``TypeError`` naming ``name``."""
+    if not isinstance(v, cls):
+        want = cls.__name__ if isinstance(cls, type) else " or ".join(c.__name__ for c in cls)
+        raise TypeError(f"{name}: expected a {want}, got {type(v).__name__}")
+    return v
+
+
+def callable_or_none(name: str, v: Any) -> Any:
+    """``v`` if it is ``None`` or callable; else ``TypeError`` naming ``name``."""
+    if v is not None and not callable(v):
+        raise TypeError(f"{name}: expected a callable or None, got {type(v).__name__}")
+    return v
+
+
+def flag(name: str, v: Any) -> bool:
+    """``v`` as a bool (a Python or NumPy bool only); else ``ValueError`` naming ``name``."""
+    if not isinstance(v, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected True or False, got {v!r}")
+    return bool(v)
 
 
 def seed_value(seed: Any) -> int:

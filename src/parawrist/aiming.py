@@ -15,10 +15,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import as_vectors
+from ._validate import as_vectors, bounded, real_array
 from .errors import UnreachableError
 from .rotations import rotation_unchecked
-from .tolerances import GIMBAL_LOCK
+from .tolerances import GIMBAL_LOCK, MAX_AIM_HEIGHT
 
 __all__ = ["TAB2_POINTS", "line_of_sight", "aim_angles", "pointing_error"]
 
@@ -42,10 +42,15 @@ TAB2_POINTS = np.array(
 TAB2_POINTS.setflags(write=False)
 
 
+_SCALE_ABOVE = 1e100  # |los| beyond which (or below whose inverse) pointing_error rescales it first
+
+
 def _heights(mount_height: float, target_height: float) -> float:
     for name, v in (("mount_height", mount_height), ("target_height", target_height)):
         if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
             raise ValueError(f"{name}: must be a finite number of metres, got {v!r}")
+        if abs(v) > MAX_AIM_HEIGHT:
+            raise ValueError(f"{name}: must lie in [0, {MAX_AIM_HEIGHT:g}] m, got {v!r}")
     if mount_height <= 0:
         raise ValueError(f"mount_height: the rotation centre must be above the ground, got {mount_height} m")
     if target_height < 0:
@@ -74,11 +79,14 @@ def line_of_sight(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0,
         If the target is at the rotation centre (no direction).
     """
     dz = _heights(mount_height, target_height)
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
+    x = real_array("x", x)
+    y = real_array("y", y)
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise ValueError("x, y: target coordinates must be finite")
-    x, y = np.broadcast_arrays(x, y)
+    try:
+        x, y = np.broadcast_arrays(x, y)
+    except ValueError:
+        raise ValueError(f"x, y: shapes {x.shape} and {y.shape} do not broadcast") from None
     v = np.stack([x, -y, np.full(x.shape, dz)], axis=-1)
     big = np.max(np.abs(v), axis=-1)
     if np.any(big == 0.0):
@@ -114,10 +122,7 @@ def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_
             "target: straight below (or above) the mount, pitch = +-90 deg is the Euler-angle singularity; "
             "yaw is undefined there"
         )
-    try:
-        roll = np.asarray(roll, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"roll: expected a number or an array of numbers (rad), got {roll!r}") from exc
+    roll = real_array("roll", roll)
     if not np.all(np.isfinite(roll)):
         raise ValueError("roll: must be finite")
     pitch = np.arctan2(-los[..., 2], rho)
@@ -144,7 +149,11 @@ def pointing_error(q: ArrayLike, los: ArrayLike) -> NDArray[np.float64]:
     """
     u = rotation_unchecked(as_vectors(q, "q"))[..., :, 0]
     los = as_vectors(los, "los")
-    if np.any(np.linalg.norm(los, axis=-1) == 0.0):
+    big = np.max(np.abs(los), axis=-1)
+    if np.any(big == 0.0):
         raise ValueError("los: a zero line of sight has no direction")
+    far = (big > _SCALE_ABOVE) | (big < 1.0 / _SCALE_ABOVE)
+    if np.any(far):  # scale first: a far line of sight (1e200) must not overflow the products
+        los = np.where(far[..., None], los / big[..., None], los)
     c = np.cross(u, los)
     return np.arctan2(np.linalg.norm(c, axis=-1), np.sum(u * los, axis=-1))

@@ -23,7 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._core.layout import pack_geometry
-from ._validate import readonly, real_number
+from ._validate import bounded, readonly, real_number
+from .tolerances import DESIGN_LENGTH, MAX_DENSITY, MAX_FORCE, MAX_GRAVITY, MAX_PAYLOAD_MASS, MAX_SPEED
 
 #: Angular positions of the three joints on base and platform, rad.
 JOINT_ANGLES = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
@@ -104,12 +105,15 @@ class Design:
         # Normalise sequences to tuples of floats so the value stays hashable/immutable.
         for fname, n in (("stroke", 2), ("beta", 2), ("payload_com", 3), ("gravity", 3)):
             raw = getattr(self, fname)
-            if isinstance(raw, (str, bytes)) or any(isinstance(v, (bool, str, bytes)) for v in np.atleast_1d(raw)):
-                raise ValueError(f"{fname}: expected {n} numbers, got {raw!r}")
             try:
-                vals = tuple(float(v) for v in raw)
+                if isinstance(raw, (str, bytes)):
+                    raise TypeError
+                items = list(raw)
+                if any(isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating)) for v in items):
+                    raise TypeError
+                vals = tuple(float(v) for v in items)
             except (TypeError, ValueError) as exc:
-                raise ValueError(f"{fname}: expected {n} numbers, got {raw!r}") from exc
+                raise ValueError(f"{fname}: expected {n} real numbers, got {raw!r}") from exc
             if len(vals) != n:
                 raise ValueError(f"{fname}: expected {n} numbers, got {len(vals)}")
             if not all(math.isfinite(v) for v in vals):
@@ -125,6 +129,26 @@ class Design:
         for fname in positive + nonneg + ("delta",):
             v = real_number(fname, getattr(self, fname), positive=fname in positive, nonnegative=fname in nonneg)
             object.__setattr__(self, fname, v)
+        if not isinstance(self.name, str):
+            raise ValueError(f"name: expected a string, got {self.name!r}")
+        # Physically sane ranges (tolerances.py gives the reasons): they keep every derived
+        # quantity (leg lengths, masses, inertias, forces) finite downstream.
+        lmin, lmax = DESIGN_LENGTH
+        for fname in ("h", "rb", "rp", "cylinder_length", "cylinder_outer_radius", "piston_length",
+                      "piston_outer_radius", "mast_radius", "platform_thickness"):
+            bounded(fname, getattr(self, fname), lmin, lmax, unit="m")
+        for fname in ("cylinder_inner_radius", "piston_inner_radius"):
+            bounded(fname, getattr(self, fname), 0.0, lmax, unit="m")
+        bounded("density", self.density, 0.0, MAX_DENSITY, unit="kg/m^3")
+        bounded("payload_mass", self.payload_mass, 0.0, MAX_PAYLOAD_MASS, unit="kg")
+        bounded("max_force", self.max_force, 0.0, MAX_FORCE, unit="N")
+        bounded("max_speed", self.max_speed, 0.0, MAX_SPEED, unit="m/s")
+        for fname, lim, unit in (("payload_com", lmax, "m"), ("gravity", MAX_GRAVITY, "m/s^2")):
+            if max(abs(v) for v in getattr(self, fname)) > lim:
+                raise ValueError(f"{fname}: every component must lie in [-{lim:g}, {lim:g}] {unit}, "
+                                 f"got {getattr(self, fname)}")
+        for v in self.stroke:  # a leg is at most a cylinder plus a piston
+            bounded("stroke", v, 0.0, 2 * lmax, unit="m")
 
         if not -math.pi <= self.delta <= math.pi:
             raise ValueError(f"delta: twist offset must lie in [-pi, pi] rad, got {self.delta}")
@@ -166,6 +190,8 @@ class Design:
         ``overrides`` replace any field (e.g. ``gravity=(0, 0, 9.81)`` for an inverted mount).
         """
         try:
+            if not isinstance(name, str):
+                raise KeyError(name)
             geom = _PRESETS[name]
         except KeyError:
             raise ValueError(f"design: unknown preset {name!r}; choose one of {sorted(_PRESETS)}") from None

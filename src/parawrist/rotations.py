@@ -18,8 +18,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._core.so3 import euler_rate_batch, rotation_batch
-from ._validate import as_vectors
-from .tolerances import GIMBAL_LOCK
+from ._validate import as_matrices, as_vectors
+from .tolerances import GIMBAL_LOCK, ROTATION_ORTHO_TOL
 
 __all__ = [
     "rotation",
@@ -31,6 +31,7 @@ __all__ = [
     "rotation_angle",
     "rotation_unchecked",
     "euler_rate_matrix_unchecked",
+    "euler_from_matrix_unchecked",
     "rotation_array",
     "euler_rate_array",
 ]
@@ -97,12 +98,27 @@ def euler_from_matrix(R: ArrayLike, near: ArrayLike | None = None) -> NDArray[np
         ``[roll, pitch, yaw]`` rad, pitch in ``[-pi/2, pi/2]``, roll and yaw in
         ``(-pi, pi]`` (or near ``near``).  At pitch = +-pi/2 (gimbal lock) roll
         is set to 0 and the whole rotation about z is put into yaw.
+
+    Raises
+    ------
+    ValueError
+        If ``R`` is not real, finite, of shape (..., 3, 3), or not a proper rotation:
+        ``max |R^T R - I|`` above ``tolerances.ROTATION_ORTHO_TOL`` or ``det R < 0``.
     """
-    R = np.asarray(R, dtype=np.float64)
-    if R.shape[-2:] != (3, 3):
-        raise ValueError(f"R: expected shape (..., 3, 3), got {R.shape}")
-    if not np.all(np.isfinite(R)):
-        raise ValueError("R: contains non-finite values")
+    R = as_matrices(R, "R", 3, 3)
+    if R.size:
+        ortho = np.max(np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)))
+        if not ortho <= ROTATION_ORTHO_TOL:
+            raise ValueError(f"R: not a rotation matrix, max |R^T R - I| = {ortho:.3g} > {ROTATION_ORTHO_TOL:g}")
+        if np.any(np.linalg.det(R) < 0.0):
+            raise ValueError("R: not a proper rotation (det R = -1: a reflection)")
+    if near is not None:
+        near = as_vectors(near, "near")
+    return euler_from_matrix_unchecked(R, near)
+
+
+def euler_from_matrix_unchecked(R: NDArray[np.float64], near: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """:func:`euler_from_matrix` of matrices the caller knows are rotations (float64, (..., 3, 3))."""
     s = np.clip(-R[..., 2, 0], -1.0, 1.0)
     pitch = np.arcsin(s)
     cp = np.hypot(R[..., 2, 1], R[..., 2, 2])
@@ -113,7 +129,10 @@ def euler_from_matrix(R: ArrayLike, near: ArrayLike | None = None) -> NDArray[np
     pitch = np.where(lock, pitch, np.arctan2(-R[..., 2, 0], cp))
     q = np.stack([roll, pitch, yaw], axis=-1)
     if near is not None:
-        near = np.broadcast_to(as_vectors(near, "near"), q.shape)
+        try:
+            near = np.broadcast_to(near, q.shape)
+        except ValueError:
+            raise ValueError(f"near: shape {np.shape(near)} does not match the rotations' shape {q.shape}") from None
         two_pi = 2.0 * np.pi
         q[..., 0] += two_pi * np.round((near[..., 0] - q[..., 0]) / two_pi)
         q[..., 2] += two_pi * np.round((near[..., 2] - q[..., 2]) / two_pi)

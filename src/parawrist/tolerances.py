@@ -39,6 +39,72 @@ MAX_GUESS = 1e6
 #: this close to the vertical has no yaw.
 GIMBAL_LOCK = 1e-12
 
+#: Range of every length of a :class:`parawrist.Design` (h, rb, rp, tube lengths and radii, mast
+#: radius, platform thickness; |payload_com| per component), m.  The wrist is a hand-sized mechanism
+#: (the paper's is 0.25 m); 0.1 mm to 100 m covers any real build with decades to spare, keeps
+#: squares and cubes of lengths (leg lengths, masses ``density * L^3``, inertias ``m L^2``) far
+#: from float64 overflow, and refuses a radius of 1e-308 m whose geometry is degenerate.
+DESIGN_LENGTH = (1e-4, 100.0)
+
+#: Largest tube material density, kg/m^3: osmium, the densest element, is 22,600; 1e5 leaves room.
+MAX_DENSITY = 1e5
+
+#: Largest payload mass, kg (a tonne on a hand-sized wrist is already absurd; 1e4 leaves room).
+MAX_PAYLOAD_MASS = 1e4
+
+#: Largest |gravity| component, m/s^2: 100 g covers any test rig or centrifuge of interest.
+MAX_GRAVITY = 1e3
+
+#: Largest actuator force (N) and speed (m/s) of a design: far beyond any linear actuator of this
+#: size (a 100 N / 0.5 m/s default), small enough that powers and forces stay finite in the dynamics.
+MAX_FORCE = 1e7
+MAX_SPEED = 1e3
+
+#: Smallest and largest angular step of a workspace walk or a scan, rad: below 1e-6 rad (0.2 arc
+#: seconds) a D-range walk or a grid has more than 10^6 nodes per axis (the work is unbounded in
+#: practice); above 1 rad it no longer samples anything.
+MIN_ANGLE_STEP = 1e-6
+MAX_ANGLE_STEP = 1.0
+
+#: Largest number of poses one scan evaluates at a time or in all (a singular-curve slice, an
+#: integer count of directions or samples): 2e7 poses are ~0.5 GB of work arrays and a few seconds.
+MAX_SCAN_POINTS = 20_000_000
+
+#: Smallest step of the geometric FK scan (``fk_geometric``), rad: its work grows as ``step^-2``
+#: (``(2 pi / step)^2`` distance checks); at 2e-3 rad that is 1e7 checks, about a second (0.11 deg,
+#: a ninth of the paper's 1 deg step).
+FK_SCAN_MIN_STEP = 2e-3
+
+#: Smallest bisection tolerance of the D-range refinement, rad: 1e-12 rad is ~ 2000 ulp of pi, the
+#: resolution float64 angles near pi support; a smaller tolerance never terminates.
+MIN_REFINE_TOL = 1e-12
+
+#: Largest angle accepted where a real angle is a parameter (a pitch, a range end), rad: a few
+#: turns suffice for every range; 1e3 rad keeps the spacing of float64 angles below 1e-13 rad.
+MAX_ANGLE = 1e3
+
+#: Bound on the standardised inputs of the ANN's first layer (training-set standard deviations):
+#: valid inputs lie within a few; an absurd leg (1e308 m) is clipped so the tanh layer saturates
+#: instead of the products overflowing into inf - inf = NaN.
+ANN_INPUT_CLIP = 1e6
+
+#: Largest ANN training grid per axis (200^3 = 8e6 samples: minutes of training) and hidden layer.
+ANN_MAX_SAMPLES_PER_AXIS = 200
+ANN_MAX_LAYER = 10_000
+
+#: Largest iteration count accepted by an iterative solver option (training, Newton): far above any
+#: convergent run, small enough that a call ends.
+MAX_ITERATIONS = 100_000
+
+#: Largest mount or target height of the aiming geometry, m: 10 km; beyond it a ground target a
+#: few metres away is straight below the mount to float64 precision.
+MAX_AIM_HEIGHT = 1e4
+
+#: ``max |R^T R - I|`` above which a 3x3 matrix is not taken as a rotation by ``euler_from_matrix``:
+#: products of a few float64 rotations stay within ~1e-15; 1e-6 accepts matrices rounded to
+#: single precision and refuses a scaled matrix, a reflection or zeros.
+ROTATION_ORTHO_TOL = 1e-6
+
 
 # --- dynamics, simulation, control and the sentry -------------------------------------------
 

@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._core import newton
 from .._validate import as_vectors
-from ..design import Design
+from ..design import Design, as_design
 from ..rotations import rotation_unchecked
 
 __all__ = ["LegGeometry", "leg_geometry", "ik"]
@@ -55,6 +55,7 @@ def leg_geometry(design: Design, q: ArrayLike) -> LegGeometry:
     LegGeometry
         Arrays of shape (..., 3, 3) (row i = leg i) and (..., 3).
     """
+    as_design(design)
     q = as_vectors(q, "q")
     R = rotation_unchecked(q)
     b = np.einsum("...jk,ik->...ij", R, design.b)
@@ -81,6 +82,7 @@ def ik(design: Design, q: ArrayLike) -> NDArray[np.float64]:
         Leg lengths (joint centre to joint centre).  They are not checked against
         the stroke: use :func:`parawrist.feasible` for that.
     """
+    as_design(design)
     q = as_vectors(q, "q")
     flat = np.ascontiguousarray(q.reshape(-1, 3))
     out = np.empty_like(flat)

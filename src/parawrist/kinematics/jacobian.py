@@ -12,13 +12,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._core import measures
-from .._validate import as_vectors
-from ..design import Design
+from .._validate import as_matrices, as_vectors
+from ..design import Design, as_design
 from ..rotations import euler_rate_matrix_unchecked
 from .inverse import leg_geometry
 
 __all__ = ["jacobian", "jacobian_euler", "jacobian_det", "jacobian_cond", "inverse_condition",
            "jacobian_measures", "singular_values3", "dexterity"]
+
+
+_SV_RESCALE = 1e100  # |J| entries beyond this (or below its inverse) are rescaled before the closed form
 
 
 def jacobian(design: Design, q: ArrayLike) -> NDArray[np.float64]:
@@ -57,6 +60,7 @@ def jacobian_euler(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     -------
     J_q : ndarray, shape (..., 3, 3), m/rad
     """
+    as_design(design)
     q = as_vectors(q, "q")
     return jacobian(design, q) @ euler_rate_matrix_unchecked(q)
 
@@ -95,13 +99,21 @@ def singular_values3(J: ArrayLike) -> NDArray[np.float64]:
     sv : ndarray, shape (..., 3)
         ``sigma_1 >= sigma_2 >= sigma_3 >= 0`` (the values ``np.linalg.svd`` gives).
     """
-    J = np.asarray(J, dtype=np.float64)
-    if J.ndim < 2 or J.shape[-2:] != (3, 3):
-        raise ValueError(f"J: expected shape (..., 3, 3), got {J.shape}")
+    J = as_matrices(J, "J", 3, 3)
     flat = np.ascontiguousarray(J.reshape(-1, 3, 3))
+    # The closed form squares the entries: matrices of extreme magnitude are scaled by a power of
+    # two first (exact) and the values scaled back; the usual magnitudes take the path untouched.
+    big = np.max(np.abs(flat), axis=(1, 2), initial=0.0)
+    extreme = (big > _SV_RESCALE) | ((big < 1.0 / _SV_RESCALE) & (big > 0.0))
+    scale = None
+    if extreme.any():
+        scale = np.where(extreme, np.exp2(np.floor(np.log2(np.where(extreme, big, 1.0)))), 1.0)
+        flat = flat / scale[:, None, None]
     sv = np.empty((flat.shape[0], 3))
     det = np.empty(flat.shape[0])
     measures.sv3_batch(flat, sv, det)
+    if scale is not None:
+        sv *= scale[:, None]
     return sv.reshape(J.shape[:-2] + (3,))
 
 
@@ -120,6 +132,7 @@ def jacobian_measures(design: Design, q: ArrayLike) -> tuple[NDArray[np.float64]
     det : ndarray, shape (...), m^3
     inverse_condition : ndarray, shape (...), in [0, 1]
     """
+    as_design(design)
     q = as_vectors(q, "q")
     flat = np.ascontiguousarray(q.reshape(-1, 3))
     det = np.empty(flat.shape[0])

@@ -31,10 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import as_vectors, freeze
-from ..design import Design
+from .._validate import as_vectors, bounded, flag, freeze, integer, real_array, real_number
+from ..design import Design, as_design
 from ..rotations import euler_from_matrix, rotation_unchecked
-from ..tolerances import DET_ZERO
+from ..tolerances import DET_ZERO, MAX_ANGLE, MAX_SCAN_POINTS, MIN_ANGLE_STEP
 from .jacobian import inverse_condition, jacobian
 
 __all__ = [
@@ -57,9 +57,7 @@ _KINDS = ("det", "inverse_condition")
 
 
 def _check_design(design) -> Design:
-    if not isinstance(design, Design):
-        raise ValueError(f"design: expected a parawrist.Design, got {type(design).__name__}")
-    return design
+    return as_design(design)
 
 
 def _det(design: Design, q: np.ndarray) -> np.ndarray:
@@ -68,17 +66,14 @@ def _det(design: Design, q: np.ndarray) -> np.ndarray:
 
 
 def _positive(name: str, v, *, integer: bool = False):
-    try:
-        x = float(v)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected a number, got {v!r}") from exc
-    if not (math.isfinite(x) and x > 0.0):
-        raise ValueError(f"{name}: must be a positive finite number, got {v!r}")
+    """A positive finite number (not a bool); with ``integer``, an int in ``[1, MAX_SCAN_POINTS]``."""
     if integer:
-        if x != int(x):
-            raise ValueError(f"{name}: must be a positive integer, got {v!r}")
-        return int(x)
-    return x
+        return _int(name, v)
+    return real_number(name, v, positive=True)
+
+
+def _int(name: str, v, hi: int = MAX_SCAN_POINTS) -> int:
+    return integer(name, v, 1, hi)
 
 
 # ---------------------------------------------------------------------------- measures
@@ -227,16 +222,28 @@ class SingularSet:
         return int(self.q.shape[0])
 
 
-def _axis(name: str, rng, step: float) -> np.ndarray:
+def _range(name: str, rng) -> tuple[float, float]:
+    """A ``(min, max)`` pair of angles, rad, each finite with ``|v| <= MAX_ANGLE``; else ``ValueError``."""
     try:
-        lo, hi = (float(v) for v in rng)
+        if isinstance(rng, (str, bytes)):
+            raise TypeError
+        lo, hi = rng
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name}: expected (min, max) in rad, got {rng!r}") from exc
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise ValueError(f"{name}: bounds must be finite, got {rng!r}")
+    lo = bounded(name, lo, -MAX_ANGLE, MAX_ANGLE, unit="rad")
+    hi = bounded(name, hi, -MAX_ANGLE, MAX_ANGLE, unit="rad")
     if lo > hi:
         raise ValueError(f"{name}: need min <= max, got {rng!r}")
-    n = int(math.ceil((hi - lo) / step - 1e-9)) + 1
+    return lo, hi
+
+
+def _axis_size(lo: float, hi: float, step: float) -> int:
+    return int(math.ceil((hi - lo) / step - 1e-9)) + 1
+
+
+def _axis(name: str, rng, step: float) -> np.ndarray:
+    lo, hi = _range(name, rng)
+    n = _axis_size(lo, hi, step)
     return np.linspace(lo, hi, n) if n > 1 else np.array([lo])
 
 
@@ -323,15 +330,19 @@ def find_singularities(
         then yaw, then roll.
     """
     _check_design(design)
-    step = _positive("step", step)
+    step = bounded("step", step, MIN_ANGLE_STEP, math.inf, unit="rad")
     near_zero = _positive("near_zero", near_zero)
     xtol = _positive("xtol", xtol)
-    dedupe = _positive("dedupe", dedupe)
-    chunk = _positive("chunk", chunk, integer=True)
-    axes = (_axis("roll_range", roll_range, step), _axis("pitch_range", pitch_range, step),
-            _axis("yaw_range", yaw_range, step))
-    shape = tuple(a.size for a in axes)
-    n_total = int(np.prod(shape))
+    dedupe = bounded("dedupe", dedupe, 0.0, MAX_ANGLE, unit="rad", open_lo=True)
+    chunk = integer("chunk", chunk, 1)
+    max_grid_points = integer("max_grid_points", max_grid_points, 1)
+    tangent = flag("tangent", tangent)
+    ranges = {n: _range(n, r) for n, r in (("roll_range", roll_range), ("pitch_range", pitch_range),
+                                           ("yaw_range", yaw_range))}
+    shape = tuple(_axis_size(lo, hi, step) for lo, hi in ranges.values())
+    n_total = math.prod(shape)
+    if n_total <= max_grid_points:
+        axes = tuple(_axis(n, r, step) for n, r in ranges.items())
     if n_total > max_grid_points:
         raise ValueError(
             f"step: a grid of {shape} = {n_total} poses exceeds max_grid_points = {max_grid_points}; "
@@ -421,10 +432,7 @@ def find_singularities(
 
 # ---------------------------------------------------------------------------- the paper's line
 def _pitch_values(pitch) -> np.ndarray:
-    try:
-        pitch = np.asarray(pitch, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"pitch: expected numbers, got {type(pitch).__name__}") from exc
+    pitch = real_array("pitch", pitch)
     if not np.all(np.isfinite(pitch)):
         raise ValueError("pitch: contains a non-finite value")
     return pitch
@@ -641,9 +649,12 @@ def singular_curve(
     """
     _check_design(design)
     pitch = np.atleast_1d(_pitch_values(pitch)).ravel()
-    radius = _positive("radius", radius)
-    n_directions = _positive("n_directions", n_directions, integer=True)
-    n_radii = _positive("n_radii", n_radii, integer=True)
+    radius = bounded("radius", radius, 0.0, MAX_ANGLE, unit="rad", open_lo=True)
+    n_directions = _int("n_directions", n_directions, 100_000)
+    n_radii = _int("n_radii", n_radii, 100_000)
+    if n_directions * (n_radii + 1) > MAX_SCAN_POINTS:
+        raise ValueError(f"n_directions, n_radii: {n_directions} x {n_radii + 1} poses per slice exceed "
+                         f"{MAX_SCAN_POINTS}; use fewer")
     near_zero = _positive("near_zero", near_zero)
     n = pitch.size
     zeros = np.zeros(n)

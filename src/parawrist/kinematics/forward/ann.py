@@ -59,8 +59,9 @@ from typing import NamedTuple, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..._validate import MetricsRecord, as_legs, as_vectors, readonly
-from ...design import Design
+from ..._validate import MetricsRecord, as_legs, as_vectors, bounded, instance_of, integer, readonly, real_number, seed_value
+from ...design import Design, as_design
+from ...tolerances import ANN_INPUT_CLIP, ANN_MAX_LAYER, ANN_MAX_SAMPLES_PER_AXIS, MAX_ANGLE_STEP, MAX_ITERATIONS, MIN_ANGLE_STEP
 from ...rotations import rotation_angle, rotation_unchecked
 from ..inverse import ik
 from .local import fk
@@ -163,15 +164,9 @@ def _check_box(centre, step, n_per_axis) -> tuple[np.ndarray, float, int]:
     centre = as_vectors(centre, "centre")
     if centre.shape != (3,):
         raise ValueError(f"centre: expected one pose of shape (3,), got shape {centre.shape}")
-    try:
-        step = float(step)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"step: expected a number (rad), got {step!r}") from exc
-    if not (np.isfinite(step) and step > 0.0):
-        raise ValueError(f"step: must be a positive finite angle in rad, got {step!r}")
-    if isinstance(n_per_axis, bool) or not isinstance(n_per_axis, (int, np.integer)) or n_per_axis < 2:
-        raise ValueError(f"n_per_axis: must be an integer >= 2, got {n_per_axis!r}")
-    return centre, step, int(n_per_axis)
+    step = bounded("step", step, MIN_ANGLE_STEP, MAX_ANGLE_STEP, unit="rad")
+    n_per_axis = integer("n_per_axis", n_per_axis, 2, ANN_MAX_SAMPLES_PER_AXIS)
+    return centre, step, n_per_axis
 
 
 def _box(centre: np.ndarray, step: float, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -340,7 +335,9 @@ class AnnFK:
     def _forward(self, X: np.ndarray) -> np.ndarray:
         """The network on encoded inputs (N, n_in) -> (N, 3) rad (scalers included)."""
         x_mean, x_scale, coefs, intercepts, y_mean, y_scale = self._weights
-        h = (X - x_mean) / x_scale
+        # Clipped far outside the training data (many standard deviations; valid inputs are
+        # untouched): an absurd input (1e308 m) saturates the tanh layer instead of giving inf - inf.
+        h = np.clip((X - x_mean) / x_scale, -ANN_INPUT_CLIP, ANN_INPUT_CLIP)
         for W, c in zip(coefs[:-1], intercepts[:-1]):
             h = np.tanh(h @ W + c)
         return (h @ coefs[-1] + intercepts[-1]) * y_scale + y_mean
@@ -413,26 +410,25 @@ def train_ann(
     from sklearn.preprocessing import StandardScaler
     from threadpoolctl import threadpool_limits
 
-    if not isinstance(design, Design):
-        raise ValueError(f"design: expected a parawrist.Design, got {type(design).__name__}")
+    as_design(design)
     centre, step, n = _check_box(centre, step, n_per_axis)
     try:
-        hidden = tuple(int(h) for h in hidden)
+        if isinstance(hidden, (str, bytes)):
+            raise TypeError
+        hidden = tuple(integer("hidden", h, 1, ANN_MAX_LAYER) for h in hidden)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"hidden: expected a sequence of positive integers, got {hidden!r}") from exc
-    if not hidden or min(hidden) < 1:
+        raise ValueError(f"hidden: expected a non-empty sequence of integers in [1, {ANN_MAX_LAYER}], "
+                         f"got {hidden!r}") from exc
+    if not hidden:
         raise ValueError(f"hidden: expected a non-empty sequence of positive integers, got {hidden!r}")
     if octant_encoding not in _ENCODINGS:
         raise ValueError(f"octant_encoding: expected one of {_ENCODINGS}, got {octant_encoding!r}")
     if solver not in _SOLVERS:
         raise ValueError(f"solver: expected one of {_SOLVERS}, got {solver!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ValueError(f"seed: expected an integer, got {seed!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise ValueError(f"max_iter: must be a positive integer, got {max_iter!r}")
-    for name, v in (("tol", tol), ("alpha", alpha)):
-        if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
-            raise ValueError(f"{name}: must be a non-negative finite number, got {v!r}")
+    seed = seed_value(seed)
+    max_iter = integer("max_iter", max_iter, 1, MAX_ITERATIONS)
+    tol = bounded("tol", tol, 0.0, 1.0)
+    alpha = bounded("alpha", alpha, 0.0, 1e6)
 
     data = ann_training_set(design, centre=centre, step=step, n_per_axis=n, sampling=sampling, seed=int(seed))
     X = _encode(data.legs, data.octants, octant_encoding)
@@ -526,6 +522,7 @@ def fk_ann(model: AnnFK, legs: ArrayLike, guess: ArrayLike | None = None, *,
     """
     if not isinstance(model, AnnFK):
         raise ValueError(f"model: expected an AnnFK (see train_ann), got {type(model).__name__}")
+    instance_of("options", options, NewtonOptions)
     estimate = model.predict(legs, guess)
     legs = np.broadcast_to(as_legs(legs), estimate.shape)
     return fk(model.design, legs, estimate, options=options)
@@ -635,12 +632,12 @@ def validate_ann(
     """
     if not isinstance(model, AnnFK):
         raise ValueError(f"model: expected an AnnFK (see train_ann), got {type(model).__name__}")
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n: must be a positive integer, got {n!r}")
-    if initial not in ("perturbed", "centre"):
+    n = integer("n", n, 1, ANN_MAX_SAMPLES_PER_AXIS**3)
+    seed = seed_value(seed)
+    if not isinstance(initial, str) or initial not in ("perturbed", "centre"):
         raise ValueError(f"initial: expected 'perturbed' or 'centre', got {initial!r}")
-    if not (np.isfinite(perturb) and perturb >= 0.0):
-        raise ValueError(f"perturb: must be a non-negative angle in rad, got {perturb!r}")
+    perturb = bounded("perturb", perturb, 0.0, MAX_ANGLE_STEP, unit="rad")
+    instance_of("options", options, NewtonOptions)
     design = model.design
     rng = np.random.default_rng(seed)
     lo, hi = model.box

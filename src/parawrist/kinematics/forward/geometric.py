@@ -27,9 +27,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..._core import newton
-from ..._validate import as_legs
-from ...design import Design
-from ...rotations import euler_from_matrix, rotation_angle
+from ..._validate import as_legs, bounded, instance_of, integer
+from ...design import Design, as_design
+from ...tolerances import FK_SCAN_MIN_STEP
+from ...rotations import euler_from_matrix_unchecked, rotation_angle
 from .circles import circles, platform_rotation
 from .result import NewtonOptions
 
@@ -114,13 +115,14 @@ def fk_geometric(
         ``q`` is empty when no mode is found (which includes leg sets that
         cannot be assembled: a circle is empty when a leg cannot reach the platform sphere).
     """
+    as_design(design)
+    instance_of("options", options, NewtonOptions)
     legs = as_legs(legs)
     if legs.shape != (3,):
         raise ValueError(f"legs: expected one leg set of shape (3,), got {legs.shape}")
-    if not (np.isfinite(step) and 0.0 < step <= np.radians(30.0)):
-        raise ValueError(f"step: must lie in (0, 30 deg], got {step!r} rad")
-    if int(chunk) < 1:
-        raise ValueError(f"chunk: must be a positive integer, got {chunk!r}")
+    # the scan is O(step^-2): below FK_SCAN_MIN_STEP it would run for minutes
+    step = bounded("step", step, FK_SCAN_MIN_STEP, float(np.radians(30.0)), unit="rad")
+    chunk = integer("chunk", chunk, 1)
     uh, kappa, rho, f, g = circles(design, legs[None])
     kappa, rho = kappa[0], rho[0]
     if np.any(np.abs(kappa) > 1.0):
@@ -155,7 +157,7 @@ def fk_geometric(
     for k in np.flatnonzero(conv):
         if all(rotation_angle(Rs[k], Rs[j]) > 1e-7 for j in kept):
             kept.append(int(k))
-    q = euler_from_matrix(Rs[kept]) if kept else np.zeros((0, 3))
+    q = euler_from_matrix_unchecked(Rs[kept]) if kept else np.zeros((0, 3))
     order = np.argsort(q[:, 2], kind="stable")
     return GeometricResult(q[order], res[kept][order] if kept else np.zeros(0), float(step), int(ii.size),
                            f"{len(kept)} mode(s) from {ii.size} bracket(s)")

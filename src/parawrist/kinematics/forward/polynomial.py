@@ -31,10 +31,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..._core import newton
-from ..._validate import as_legs
-from ...design import Design
+from ..._validate import as_legs, instance_of
+from ...design import Design, as_design
 from ...errors import NoAssemblyError
-from ...rotations import euler_from_matrix, rotation_angle
+from ...rotations import euler_from_matrix_unchecked, rotation_angle
 from .circles import circles, platform_rotation
 from .result import AssemblyModes, NewtonOptions
 
@@ -81,6 +81,7 @@ def mode_polynomial(design: Design, legs) -> np.ndarray:
         Highest power first (``numpy.roots`` order).  Roots with ``|z| = 1`` are the
         real assembly modes, ``t = arg z`` the angle of B_1 on its circle.
     """
+    as_design(design)
     legs = np.atleast_2d(as_legs(legs))
     uh, kappa, rho, f, g = circles(design, legs)
     return _coefficients(uh, kappa, rho, f, g)
@@ -162,6 +163,8 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
         Padded to 8 modes per leg set; ``count`` is 0 where a leg set cannot be
         assembled (a leg that cannot reach the platform sphere, or no real root).
     """
+    as_design(design)
+    instance_of("options", options, NewtonOptions)
     legs = np.atleast_2d(as_legs(legs))
     if legs.ndim != 2:
         raise ValueError(f"legs: expected shape (N, 3), got {legs.shape}")
@@ -215,7 +218,7 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
         res[sel] = r_sel
     ok = (conv & cand.ravel()).reshape(n, 8)
     Rp = Rflat.reshape(n, 8, 3, 3)
-    q_all = euler_from_matrix(Rp)
+    q_all = euler_from_matrix_unchecked(Rp)
     res = res.reshape(n, 8)
 
     q_out = np.zeros((n, 8, 3))
@@ -257,6 +260,8 @@ def fk_all(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> np.nda
     NoAssemblyError
         If the wrist cannot be assembled with these legs.
     """
+    as_design(design)
+    instance_of("options", options, NewtonOptions)
     legs = as_legs(legs)
     if legs.shape != (3,):
         raise ValueError(f"legs: fk_all takes one leg set of shape (3,), got {legs.shape}; use fk_all_batch")
