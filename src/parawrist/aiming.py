@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import as_vectors, bounded, real_array
+from ._validate import as_vectors, real_array
 from .errors import UnreachableError
 from .rotations import rotation_unchecked
 from .tolerances import GIMBAL_LOCK, MAX_AIM_HEIGHT

@@ -96,6 +96,23 @@ ANN_MAX_LAYER = 10_000
 #: convergent run, small enough that a call ends.
 MAX_ITERATIONS = 100_000
 
+#: Largest worker (thread or process) count accepted: far above any machine this runs on, small
+#: enough that a pool of them can be created.
+MAX_WORKERS = 4096
+
+#: Largest leg length the assembly-mode polynomial takes, m (its coefficients are quartic in the
+#: legs): 1e6 m is ten thousand times the largest design, and keeps every coefficient finite.
+MAX_LEG = 1e6
+
+#: Largest local Dask cluster (worker processes) an optimiser starts: a process per core is the
+#: point of it; 256 covers the largest single machine, and a pool of 2^62 would never start.
+MAX_LOCAL_WORKERS = 256
+
+#: Largest population and generation count of the optimisers (GA, NSGA-II): 1e4 x 1e5 evaluations
+#: bound the work; the paper's GA uses 3 x 200.
+MAX_POPULATION = 10_000
+MAX_GENERATIONS = 100_000
+
 #: Largest mount or target height of the aiming geometry, m: 10 km; beyond it a ground target a
 #: few metres away is straight below the mount to float64 precision.
 MAX_AIM_HEIGHT = 1e4

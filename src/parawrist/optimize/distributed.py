@@ -47,6 +47,9 @@ import time
 
 import numpy as np
 
+from .._validate import callable_or_none, integer, real_array, real_number
+from ..tolerances import MAX_LOCAL_WORKERS
+
 __all__ = ["Evaluator", "evaluate", "StderrProgress"]
 
 
@@ -67,8 +70,12 @@ class StderrProgress:
     """
 
     def __init__(self, label: str, *, interval: float = 0.5, stream=None):
+        if not isinstance(label, str):
+            raise TypeError(f"label: expected a string, got {type(label).__name__}")
+        if stream is not None and not callable(getattr(stream, "write", None)):
+            raise TypeError(f"stream: expected a writable text stream, got {type(stream).__name__}")
         self.label = label
-        self.interval = float(interval)
+        self.interval = real_number("interval", interval, nonnegative=True)
         self.stream = sys.stderr if stream is None else stream
         self._last = -math.inf
 
@@ -114,16 +121,11 @@ class Evaluator:
         if workers is not None and scheduler is not None:
             raise ValueError("workers, scheduler: give one or the other (a scheduler brings its own workers)")
         if workers is not None:
-            if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
-                raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
-            workers = int(workers)
-        if isinstance(min_chunk, bool) or not isinstance(min_chunk, (int, np.integer)) or min_chunk < 1:
-            raise ValueError(f"min_chunk: must be an integer >= 1, got {min_chunk!r}")
-        if isinstance(tasks_per_worker, bool) or not isinstance(tasks_per_worker, (int, np.integer)) \
-                or tasks_per_worker < 1:
-            raise ValueError(f"tasks_per_worker: must be an integer >= 1, got {tasks_per_worker!r}")
-        if not (isinstance(connect_timeout, (int, float)) and math.isfinite(connect_timeout) and connect_timeout > 0):
-            raise ValueError(f"connect_timeout: must be a positive number of seconds, got {connect_timeout!r}")
+            workers = integer("workers", workers, 1, MAX_LOCAL_WORKERS)
+        integer("min_chunk", min_chunk, 1)
+        integer("tasks_per_worker", tasks_per_worker, 1)
+        connect_timeout = real_number("connect_timeout", connect_timeout, positive=True)
+        callable_or_none("progress", progress)
         self.min_chunk = int(min_chunk)
         self.tasks_per_worker = int(tasks_per_worker)
         self.progress = progress
@@ -198,9 +200,11 @@ class Evaluator:
         ``func`` must be importable by the workers (a module-level function) and
         return an array with one leading entry per row.
         """
-        X = np.ascontiguousarray(np.asarray(X, dtype=np.float64))
+        X = np.ascontiguousarray(real_array("X", X))
         if X.ndim != 2:
             raise ValueError(f"X: expected a 2-D array of rows, got shape {X.shape}")
+        if not np.all(np.isfinite(X)):
+            raise ValueError("X: contains a non-finite value")
         n = X.shape[0]
         fn = functools.partial(func, **kwargs) if kwargs else func
         if n == 0:
@@ -230,5 +234,12 @@ class Evaluator:
 def evaluate(func, X, *, workers: int | None = None, scheduler: str | None = None, min_chunk: int = 1000,
              progress=None, **kwargs) -> np.ndarray:
     """One-shot :meth:`Evaluator.map` (starts and stops a local cluster when ``workers`` is given)."""
+    if not callable(func):
+        raise TypeError(f"func: expected a module-level function of rows, got {type(func).__name__}")
+    X = real_array("X", X)
+    if X.ndim != 2:
+        raise ValueError(f"X: expected a 2-D array of rows, got shape {X.shape}")
+    if not np.all(np.isfinite(X)):
+        raise ValueError("X: contains a non-finite value")
     with Evaluator(workers, scheduler, min_chunk=min_chunk, progress=progress) as ev:
         return ev.map(func, X, **kwargs)

@@ -24,8 +24,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..design import Design
-from ..workspace.maps import ranges_many
+from .._validate import as_vectors, real_array
+from ..design import Design, as_design
+from ..tolerances import DESIGN_LENGTH
+from ..workspace.maps import ranges_many, walk_options
 
 __all__ = [
     "Weights", "Desired", "PAPER_WEIGHTS", "PAPER_DESIRED", "INVALID_FITNESS", "DEFAULT_STEP",
@@ -69,10 +71,16 @@ class _NumberFields:
         """An instance from itself, a mapping of its fields or a sequence of its values in order."""
         if isinstance(x, cls):
             return x
-        if isinstance(x, dict):
-            return cls(**x)
-        vals = tuple(x)
         names = [fl.name for fl in fields(cls)]
+        if isinstance(x, dict):
+            unknown = sorted(set(x) - set(names))
+            if unknown:
+                raise ValueError(f"{cls._label}: unknown field(s) {unknown}; expected {', '.join(names)}")
+            return cls(**x)
+        if isinstance(x, (str, bytes)) or not isinstance(x, (tuple, list, np.ndarray)):
+            raise TypeError(f"{cls._label}: expected a {cls.__name__}, a mapping of its fields or a sequence of "
+                            f"{len(names)} numbers, got {type(x).__name__}")
+        vals = tuple(x)
         if len(vals) != len(names):
             count = {3: "three", 6: "six"}.get(len(names), str(len(names)))
             raise ValueError(f"{cls._label}: expected {count} numbers ({', '.join(names)}), got {len(vals)}")
@@ -137,8 +145,23 @@ def fitness_from_ranges(D, geom, *, weights=PAPER_WEIGHTS, desired=PAPER_DESIRED
     """
     w = Weights.coerce(weights)
     des = Desired.coerce(desired)
-    Dd = np.degrees(np.asarray(D, dtype=np.float64))
-    g = np.asarray(geom, dtype=np.float64) * 100.0  # m -> cm
+    D = as_vectors(D, "D")
+    geom = as_vectors(geom, "geom")
+    if np.any(np.abs(D) > 2.0 * math.pi + 1e-9):
+        raise ValueError("D: a range of an angle lies in [0, 2 pi] rad")
+    if np.any(np.abs(geom) > DESIGN_LENGTH[1]):
+        raise ValueError(f"geom: h, rb, rp must lie in [-{DESIGN_LENGTH[1]:g}, {DESIGN_LENGTH[1]:g}] m")
+    try:
+        np.broadcast_shapes(D.shape, geom.shape)
+    except ValueError:
+        raise ValueError(f"D, geom: shapes {D.shape} and {geom.shape} do not broadcast") from None
+    return _eq3(D, geom, w, des)
+
+
+def _eq3(D: np.ndarray, geom: np.ndarray, w: Weights, des: Desired) -> np.ndarray:
+    """Eq. 3 of validated D ranges (rad) and sizes (m)."""
+    Dd = np.degrees(D)
+    g = geom * 100.0  # m -> cm
     return (w.a * Dd[..., 1] + w.b * Dd[..., 2] + w.c * Dd[..., 0]
             - w.d * np.abs(g[..., 0] - 100.0 * des.h)
             - w.e * np.abs(g[..., 1] - 100.0 * des.rb)
@@ -148,16 +171,22 @@ def fitness_from_ranges(D, geom, *, weights=PAPER_WEIGHTS, desired=PAPER_DESIRED
 def size_deviation(geom, desired=PAPER_DESIRED) -> np.ndarray:
     """``|h - h_d| + |r_b - r_bd| + |r_p - r_pd|``, m, of rows ``(h, rb, rp, ...)``, shape (..., >=3) -> (...)."""
     des = Desired.coerce(desired)
-    g = np.asarray(geom, dtype=np.float64)
+    g = real_array("geom", geom)
+    if g.ndim == 0 or g.shape[-1] < 3:
+        raise ValueError(f"geom: expected rows (h, rb, rp, ...) of shape (..., >=3), got shape {g.shape}")
+    if not np.all(np.isfinite(g)):
+        raise ValueError("geom: contains a non-finite value")
     return np.abs(g[..., 0] - des.h) + np.abs(g[..., 1] - des.rb) + np.abs(g[..., 2] - des.rp)
 
 
 def _as_rows(X) -> np.ndarray:
-    X = np.asarray(X, dtype=np.float64)
+    X = real_array("X", X)
     if X.ndim == 1:
         X = X[None]
     if X.ndim != 2 or X.shape[1] not in (3, 4):
         raise ValueError(f"X: expected rows (h, rb, rp) or (h, rb, rp, delta), got shape {X.shape}")
+    if not np.all(np.isfinite(X)):
+        raise ValueError("X: contains a non-finite value")
     if X.shape[1] == 3:
         X = np.column_stack([X, np.zeros(len(X))])
     return X
@@ -168,7 +197,7 @@ def designs_from_array(X, base: Design | None = None) -> list[Design | None]:
 
     The other fields (stroke, bodies, limits) are those of ``base`` (default :func:`default_base`).
     """
-    base = default_base() if base is None else base
+    base = default_base() if base is None else as_design(base, "base")
     out: list[Design | None] = []
     for h, rb, rp, delta in _as_rows(X):
         try:
@@ -189,6 +218,7 @@ def ranges_array(X, *, base: Design | None = None, step: float = DEFAULT_STEP,
     valid : ndarray bool, shape (n,)
         Whether the row's design passed validation.
     """
+    step, refine_tol = walk_options(step, refine_tol)
     designs = designs_from_array(X, base)
     valid = np.array([d is not None for d in designs], dtype=bool)
     lim = np.zeros((len(designs), 3, 2))
@@ -210,9 +240,12 @@ def fitness_array(X, *, base: Design | None = None, weights=PAPER_WEIGHTS, desir
     ndarray, shape (n,)
     """
     X = _as_rows(X)
+    w, des = Weights.coerce(weights), Desired.coerce(desired)
     lim, valid = ranges_array(X, base=base, step=step, refine_tol=refine_tol)
-    f = fitness_from_ranges(lim[..., 1] - lim[..., 0], X[:, :3], weights=weights, desired=desired)
-    return np.where(valid, f, INVALID_FITNESS)
+    f = np.full(len(X), INVALID_FITNESS)
+    # only valid rows are scored: an invalid row's sizes may be absurd (1e308 m)
+    f[valid] = _eq3(lim[valid, :, 1] - lim[valid, :, 0], X[valid, :3], w, des)
+    return f
 
 
 def fitness(design_or_list, *, weights=PAPER_WEIGHTS, desired=PAPER_DESIRED, step: float = DEFAULT_STEP,
@@ -230,11 +263,14 @@ def fitness(design_or_list, *, weights=PAPER_WEIGHTS, desired=PAPER_DESIRED, ste
         Of the D ranges (:func:`parawrist.workspace.ranges_many`).
     """
     single = isinstance(design_or_list, Design)
+    if not single and not isinstance(design_or_list, (list, tuple)):
+        as_design(design_or_list, "design_or_list")
     designs = [design_or_list] if single else list(design_or_list)
     for d in designs:
-        if not isinstance(d, Design):
-            raise ValueError(f"fitness: expected Design objects, got {type(d).__name__}")
+        as_design(d, "design_or_list")
+    w, des = Weights.coerce(weights), Desired.coerce(desired)
+    step, refine_tol = walk_options(step, refine_tol)
     lim = ranges_many(designs, step=step, refine_tol=refine_tol)
     geom = np.array([[d.h, d.rb, d.rp] for d in designs]).reshape(-1, 3)
-    f = fitness_from_ranges(lim[..., 1] - lim[..., 0], geom, weights=weights, desired=desired)
+    f = _eq3(lim[..., 1] - lim[..., 0], geom, w, des)
     return float(f[0]) if single else f

@@ -30,8 +30,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import integer, readonly, seed_value
-from ..design import Design
+from .._validate import callable_or_none, instance_of, integer, readonly, real_number, seed_value
+from ..design import Design, as_design
+from ..tolerances import MAX_GENERATIONS, MAX_POPULATION
+from ..workspace.maps import walk_options
 from .bounds import Bounds
 from .distributed import Evaluator
 from .fitness import (
@@ -178,20 +180,19 @@ def paper_ga(*, seed: int = 0, pop_size: int = DEFAULT_POP_SIZE, generations: in
         Bad options (pop size < 2, generations < 1, bad bounds, unreachable scheduler...).
     """
     seed = seed_value(seed)
-    pop_size = integer("pop_size", pop_size, 2)
-    generations = integer("generations", generations, 1)
+    pop_size = integer("pop_size", pop_size, 2, MAX_POPULATION)
+    generations = integer("generations", generations, 1, MAX_GENERATIONS)
     bounds = Bounds.coerce(bounds)
-    try:
-        delta = float(delta)
-    except (TypeError, ValueError):
-        raise ValueError(f"delta: expected a number in rad, got {delta!r}") from None
-    if not (math.isfinite(delta) and -math.pi <= delta <= math.pi):
+    delta = real_number("delta", delta)
+    if not -math.pi <= delta <= math.pi:
         raise ValueError(f"delta: must lie in [-pi, pi] rad, got {delta}")
     weights = Weights.coerce(weights)
     desired = Desired.coerce(desired)
-    base = default_base() if base is None else base
-    if not isinstance(base, Design):
-        raise ValueError(f"base: expected a Design, got {type(base).__name__}")
+    step, refine_tol = walk_options(step, refine_tol)
+    base = default_base() if base is None else as_design(base, "base")
+    if evaluator is not None:
+        instance_of("evaluator", evaluator, Evaluator)
+    callable_or_none("progress", progress)
     bounds.check_has_valid(base, delta=delta)
     if evaluator is not None and (workers is not None or scheduler is not None):
         raise ValueError("evaluator: give an evaluator or workers / scheduler, not both")

@@ -30,17 +30,19 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import integer, readonly, seed_value
+from .._validate import callable_or_none, instance_of, integer, readonly, real_array, real_number, seed_value
 from ..aiming import TAB2_POINTS, aim_angles
-from ..design import Design
+from ..design import Design, as_design
 from ..errors import UnreachableError
 from ..kinematics import inverse_condition
+from ..tolerances import DESIGN_LENGTH, MAX_ANGLE, MAX_GENERATIONS, MAX_POPULATION, MAX_SCAN_POINTS
 from ..workspace import feasible
-from ..workspace.maps import EulerGrid, ranges_many, workspace_map
+from ..workspace.maps import EulerGrid, ranges_many, walk_options, workspace_map
 from .bounds import Bounds
 from .distributed import Evaluator
 from .fitness import (
@@ -49,6 +51,7 @@ from .fitness import (
     PAPER_DESIRED,
     PAPER_WEIGHTS,
     Desired,
+    _as_rows,
     default_base,
     fitness_from_ranges,
 )
@@ -88,10 +91,14 @@ def objectives_array(X, *, base: Design | None = None, grid_step: float = DEFAUL
     ndarray, shape (n, 10)
         Columns :data:`OBJECTIVE_COLUMNS`.
     """
-    X = np.asarray(X, dtype=np.float64).reshape(-1, 4)
-    base = default_base() if base is None else base
+    X = _as_rows(X)
+    if np.any(np.abs(X[:, :3]) > DESIGN_LENGTH[1]):  # keeps the home leg length of every row finite
+        raise ValueError(f"X: h, rb, rp must lie in [-{DESIGN_LENGTH[1]:g}, {DESIGN_LENGTH[1]:g}] m")
+    base = default_base() if base is None else as_design(base, "base")
     des = Desired.coerce(desired)
-    grid = EulerGrid.make(grid_step)
+    min_yaw_range = real_number("min_yaw_range", min_yaw_range)
+    step, refine_tol = walk_options(step, refine_tol)
+    grid = EulerGrid.make(real_number("grid_step", grid_step))
     w_pitch = np.cos(grid.pitch)
     out = np.zeros((len(X), len(OBJECTIVE_COLUMNS)))
     h, rb, rp, de = X.T
@@ -134,7 +141,11 @@ def objectives_array(X, *, base: Design | None = None, grid_step: float = DEFAUL
 
 def non_dominated(F) -> np.ndarray:
     """Mask of the rows of ``F`` (n, m) that no other row dominates (all objectives minimised)."""
-    F = np.asarray(F, dtype=np.float64)
+    F = real_array("F", F)
+    if F.ndim != 2:
+        raise ValueError(f"F: expected an (n, m) array of objective rows, got shape {F.shape}")
+    if not np.all(np.isfinite(F)):
+        raise ValueError("F: contains a non-finite value")
     le = np.all(F[:, None, :] <= F[None, :, :], axis=-1)
     lt = np.any(F[:, None, :] < F[None, :, :], axis=-1)
     dominated = np.any(le & lt, axis=0)  # [i, j]: i dominates j
@@ -272,17 +283,22 @@ def nsga2(*, seed: int = 0, pop_size: int = DEFAULT_NSGA2_POP_SIZE, generations:
         Empty (k = 0) when no feasible design was found.
     """
     seed = seed_value(seed)
-    pop_size = integer("pop_size", pop_size, 2)
-    generations = integer("generations", generations, 1)
+    pop_size = integer("pop_size", pop_size, 2, MAX_POPULATION)
+    generations = integer("generations", generations, 1, MAX_GENERATIONS)
     bounds = Bounds.coerce(bounds)
-    if not (isinstance(grid_step, (int, float)) and 0 < grid_step <= math.radians(30)):
+    grid_step = real_number("grid_step", grid_step)
+    if not 0 < grid_step <= math.radians(30):
         raise ValueError(f"grid_step: must lie in (0, 30 deg] (rad), got {grid_step!r}")
-    if not (isinstance(min_yaw_range, (int, float)) and 0 <= min_yaw_range <= 2 * math.pi):
+    min_yaw_range = real_number("min_yaw_range", min_yaw_range)
+    if not 0 <= min_yaw_range <= 2 * math.pi:
         raise ValueError(f"min_yaw_range: must lie in [0, 2 pi] rad, got {min_yaw_range!r}")
     desired = Desired.coerce(desired)
-    base = default_base() if base is None else base
-    if not isinstance(base, Design):
-        raise ValueError(f"base: expected a Design, got {type(base).__name__}")
+    step, refine_tol = walk_options(step, refine_tol)
+    base = default_base() if base is None else as_design(base, "base")
+    if evaluator is not None:
+        instance_of("evaluator", evaluator, Evaluator)
+    callable_or_none("progress", progress)
+    EulerGrid.make(grid_step)  # refuses a grid too large to hold before any work
     bounds.check_has_valid(base)
     if evaluator is not None and (workers is not None or scheduler is not None):
         raise ValueError("evaluator: give an evaluator or workers / scheduler, not both")
@@ -382,8 +398,18 @@ def delta_study(design: Design | None = None, deltas=None, *, grid_step: float =
     -------
     dict of lists (one entry per delta; None where the twisted design is invalid)
     """
-    design = Design.preset("paper-optimized") if design is None else design
-    deltas = np.radians(DELTA_SWEEP_DEG) if deltas is None else np.asarray(deltas, dtype=np.float64).ravel()
+    design = Design.preset("paper-optimized") if design is None else as_design(design)
+    if deltas is None:
+        deltas = np.radians(DELTA_SWEEP_DEG)
+    else:
+        deltas = real_array("deltas", deltas)
+        if deltas.ndim > 1:
+            raise ValueError(f"deltas: expected a sequence of twists in rad, got shape {deltas.shape}")
+        deltas = deltas.ravel()
+        if not np.all(np.isfinite(deltas)) or np.any(np.abs(deltas) > MAX_ANGLE):
+            raise ValueError(f"deltas: twists must be finite, within [-{MAX_ANGLE:g}, {MAX_ANGLE:g}] rad")
+    grid_step = real_number("grid_step", grid_step)
+    line_samples = integer("line_samples", line_samples, 2, MAX_SCAN_POINTS)
     grid = EulerGrid.make(grid_step)
     qpath = _path_angles()
     keys = ("home_inverse_condition", "pitch_line_min_inverse_condition", "untwist_inverse_condition", "D_deg",
@@ -426,12 +452,22 @@ def delta_finding(study: dict | None = None, **kwargs) -> dict:
 
     Returns the study's numbers with one more key, ``text``: a short paragraph quoting them.
     """
-    s = delta_study(**kwargs) if study is None else study
+    if study is None:
+        return _delta_finding(delta_study(**kwargs))
+    if not isinstance(study, Mapping):
+        raise TypeError(f"study: expected the dict of delta_study, got {type(study).__name__}")
+    try:
+        return _delta_finding(study)
+    except (KeyError, TypeError, IndexError, AttributeError) as exc:
+        raise ValueError(f"study: not a delta_study result ({type(exc).__name__}: {exc})") from None
+
+
+def _delta_finding(s: Mapping) -> dict:
     dd = np.array(s["delta_deg"])
     ok = [i for i, v in enumerate(s["home_inverse_condition"]) if v is not None]
     i0 = int(np.argmin(np.abs(dd)))
     if i0 not in ok:
-        raise ValueError("delta_finding: the sweep needs delta = 0 with a valid design")
+        raise ValueError("study: the sweep needs delta = 0 with a valid design")
     pos = [i for i in ok if dd[i] > 0]
     cov = np.array([s["pointing_coverage_sr"][i] for i in ok])
     ib = ok[int(np.argmax(cov))]

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._core import feasibility as core
 from .._core.layout import pack_limits
 from .._validate import as_vectors
-from ..design import Design
+from ..design import Design, as_design
 from ..kinematics.inverse import leg_geometry
 
 __all__ = ["Feasibility", "feasible", "joint_angles", "segment_distance", "limits_vector"]
@@ -85,6 +85,7 @@ def feasible(design: Design, q: ArrayLike) -> Feasibility:
     Feasibility
         Boolean arrays of shape (...) and the clearance (m).
     """
+    as_design(design)
     q = as_vectors(q, "q")
     flat = np.ascontiguousarray(q.reshape(-1, 3))
     n = flat.shape[0]
@@ -131,8 +132,24 @@ def segment_distance(p: ArrayLike, q: ArrayLike, r: ArrayLike, s: ArrayLike) -> 
     dist : ndarray, shape (...), m
     """
     p, q, r, s = (as_vectors(x, name) for x, name in ((p, "p"), (q, "q"), (r, "r"), (s, "s")))
-    p, q, r, s = np.broadcast_arrays(p, q, r, s)
+    try:
+        p, q, r, s = np.broadcast_arrays(p, q, r, s)
+    except ValueError:
+        raise ValueError(f"p, q, r, s: shapes {p.shape}, {q.shape}, {r.shape}, {s.shape} do not broadcast") from None
     out = np.empty(p.shape[:-1])
     pf, qf, rf, sf = (np.ascontiguousarray(x.reshape(-1, 3)) for x in (p, q, r, s))
+    # The closed form squares coordinates: points of extreme magnitude are scaled by a power of
+    # two first (exact) and the distance scaled back; the usual magnitudes take the path untouched.
+    big = np.max(np.abs(np.stack([pf, qf, rf, sf])), axis=(0, 2), initial=0.0)
+    extreme = big > _RESCALE_ABOVE
+    if extreme.any():
+        scale = np.where(extreme, np.exp2(np.floor(np.log2(np.where(extreme, big, 1.0)))), 1.0)[:, None]
+        pf, qf, rf, sf = (np.ascontiguousarray(x / scale) for x in (pf, qf, rf, sf))
+        core.segment_distance_batch(pf, qf, rf, sf, out.reshape(-1))
+        out.reshape(-1)[:] *= scale[:, 0]
+        return out
     core.segment_distance_batch(pf, qf, rf, sf, out.reshape(-1))
     return out
+
+
+_RESCALE_ABOVE = 1e100  # m: segment_distance rescales coordinates beyond this before squaring

@@ -25,8 +25,10 @@ from scipy import ndimage
 
 from .._core import feasibility as core
 from .._core.layout import GEOMETRY_ROWS, LIMITS_SIZE
-from ..design import Design
+from .._validate import bounded, callable_or_none, instance_of, integer, real_array, real_number
+from ..design import Design, as_design
 from ..errors import UnreachableError
+from ..tolerances import MAX_WORKERS, MIN_ANGLE_STEP, MIN_REFINE_TOL
 from .feasibility import limits_vector
 
 __all__ = ["EulerGrid", "WorkspaceMap", "workspace_map", "angle_ranges", "ranges_many", "run_chunks", "thread_count"]
@@ -66,11 +68,13 @@ class EulerGrid:
     def make(cls, step: float, *, roll_max: float = math.pi, pitch_max: float = math.pi / 2,
              yaw_max: float = math.pi) -> EulerGrid:
         """Grid over ``[-roll_max, roll_max] x [-pitch_max, pitch_max] x [-yaw_max, yaw_max]`` (rad)."""
-        if not (np.isfinite(step) and 0.0 < step <= math.radians(30)):
+        step = real_number("step", step)
+        if not 0.0 < step <= math.radians(30):
             raise ValueError(f"step: must lie in (0, 30 deg], got {step!r} rad")
         for name, v, top in (("roll_max", roll_max, math.pi), ("pitch_max", pitch_max, math.pi / 2),
                              ("yaw_max", yaw_max, math.pi)):
-            if not (np.isfinite(v) and 0.0 < v <= top + 1e-12):
+            v = real_number(name, v)
+            if not 0.0 < v <= top + 1e-12:
                 raise ValueError(f"{name}: must lie in (0, {top:.6g}] rad, got {v!r}")
         nodes = (2 * roll_max / step + 1) * (2 * pitch_max / step + 1) * (2 * yaw_max / step + 1)
         if nodes > MAX_NODES:
@@ -159,10 +163,9 @@ Progress = Callable[[int, int], Any]
 
 def thread_count(workers: int | None) -> int:
     """``workers`` threads, default every core; ``ValueError`` below 1."""
-    w = (os.cpu_count() or 1) if workers is None else int(workers)
-    if w < 1:
-        raise ValueError(f"workers: must be >= 1, got {workers}")
-    return w
+    if workers is None:
+        return os.cpu_count() or 1
+    return integer("workers", workers, 1, MAX_WORKERS)
 
 
 def run_chunks(n: int, work: Callable[[int, int], None], *, workers: int, per_worker: int = 8,
@@ -264,8 +267,10 @@ def workspace_map(design: Design, step: float = math.radians(2.0), *, grid: Eule
     UnreachableError
         If the home pose itself is infeasible (the workspace is empty).
     """
-    grid = EulerGrid.make(step) if grid is None else grid
+    as_design(design)
+    grid = EulerGrid.make(step) if grid is None else instance_of("grid", grid, EulerGrid)
     workers = thread_count(workers)
+    callable_or_none("progress", progress)
     ok = _evaluate_grid(design, grid, workers, progress)
     if not ok[grid.home_index]:
         raise UnreachableError(f"design {design.name!r}: the home pose violates a condition; the workspace is empty")
@@ -292,16 +297,48 @@ def ranges_many(designs: Iterable[Design], *, step: float = math.radians(1.0), r
         Lower and upper limit of roll, pitch, yaw; ``D = lim[..., 1] - lim[..., 0]``
         (0 where home is infeasible).
     """
-    if not (np.isfinite(step) and step > 0):
-        raise ValueError(f"step: must be positive, got {step!r}")
-    if not (np.isfinite(refine_tol) and refine_tol >= 0):
-        raise ValueError(f"refine_tol: must be >= 0, got {refine_tol!r}")
-    designs = list(designs)
+    step, refine_tol = walk_options(step, refine_tol)
+    limits = _walk_limits(limits)
+    if isinstance(designs, Design) or designs is None or isinstance(designs, (str, bytes)):
+        raise TypeError(f"designs: expected a sequence of parawrist.Design, got {type(designs).__name__}")
+    try:
+        designs = list(designs)
+    except TypeError as exc:
+        raise TypeError(f"designs: expected a sequence of parawrist.Design, got {type(designs).__name__}") from exc
+    for d in designs:
+        as_design(d, "designs")
     geoms = np.stack([d.packed_geometry for d in designs]) if designs else np.zeros((0, GEOMETRY_ROWS, 3))
     lims = np.stack([limits_vector(d) for d in designs]) if designs else np.zeros((0, LIMITS_SIZE))
     out = np.zeros((len(designs), 3, 2))
-    core.ranges_batch(geoms, lims, float(step), np.asarray(limits, dtype=np.float64), float(refine_tol), out)
+    core.ranges_batch(geoms, lims, float(step), limits, float(refine_tol), out)
     return out
+
+
+def walk_options(step: Any, refine_tol: Any) -> tuple[float, float]:
+    """The step and bisection tolerance of a D-range walk, checked so that the walk ends.
+
+    ``step`` in ``[MIN_ANGLE_STEP, pi]`` rad (a smaller step walks millions of poses per axis);
+    ``refine_tol`` 0 (no refinement) or in ``[MIN_REFINE_TOL, pi]`` rad (a smaller tolerance is below
+    the spacing of float64 angles, and the bisection never ends).  Else ``ValueError`` naming it.
+    """
+    step = bounded("step", step, MIN_ANGLE_STEP, math.pi, unit="rad")
+    refine_tol = real_number("refine_tol", refine_tol, nonnegative=True)
+    if refine_tol != 0.0:
+        refine_tol = bounded("refine_tol", refine_tol, MIN_REFINE_TOL, math.pi, unit="rad (or 0: no refinement)")
+    return step, refine_tol
+
+
+def _walk_limits(limits: Any) -> NDArray[np.float64]:
+    """Largest |roll|, |pitch|, |yaw| walked: three angles in (0, pi], (0, pi/2], (0, pi] rad."""
+    if isinstance(limits, (tuple, list)) and any(isinstance(v, (bool, np.bool_)) for v in limits):
+        raise ValueError(f"limits: expected three angles in rad, got {limits!r}")
+    arr = real_array("limits", limits)
+    if arr.shape != (3,):
+        raise ValueError(f"limits: expected three angles (roll, pitch, yaw) in rad, got shape {arr.shape}")
+    for v, top, k in zip(arr, (math.pi, math.pi / 2, math.pi), ("roll", "pitch", "yaw")):
+        if not 0.0 < v <= top + 1e-12:
+            raise ValueError(f"limits: the {k} limit must lie in (0, {top:.6g}] rad, got {v!r}")
+    return np.ascontiguousarray(arr)
 
 
 def angle_ranges(design: Design, *, step: float = math.radians(1.0), refine_tol: float = 1e-6) -> dict[str, Any]:
@@ -316,6 +353,7 @@ def angle_ranges(design: Design, *, step: float = math.radians(1.0), refine_tol:
     dict
         ``{"roll": (lo, hi), "pitch": ..., "yaw": ..., "D": (D_roll, D_pitch, D_yaw)}``, rad.
     """
+    as_design(design)
     lim = ranges_many([design], step=step, refine_tol=refine_tol)[0]
     out: dict[str, Any] = {k: (float(lim[i, 0]), float(lim[i, 1])) for i, k in enumerate(("roll", "pitch", "yaw"))}
     out["D"] = tuple(float(lim[i, 1] - lim[i, 0]) for i in range(3))

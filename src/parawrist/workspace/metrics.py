@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._core import grids, measures
-from .._validate import MetricsRecord
+from .._validate import MetricsRecord, bounded, instance_of
 from ..design import Design
 from ..kinematics.jacobian import dexterity, jacobian_measures, singular_values3
 from ..tolerances import SINGULAR_DET
@@ -268,10 +268,11 @@ def workspace_metrics(wmap: WorkspaceMap, *, singular_tol: float = SINGULAR_TOL,
     fractions are of that grid, singular nodes are looked for inside it only, and the Eq. 3
     ranges are still walked up to +-180 / +-90 deg.
     """
-    if not (np.isfinite(singular_tol) and singular_tol >= 0.0):
-        raise ValueError(f"singular_tol: must be a finite number >= 0, got {singular_tol!r}")
-    if not (np.isfinite(clear_angle) and clear_angle >= 0.0):
-        raise ValueError(f"clear_angle: must be a finite angle >= 0 rad, got {clear_angle!r}")
+    instance_of("wmap", wmap, WorkspaceMap)
+    # |det J| / rp^3 lies in [0, 1] (Hadamard): a threshold above 1 marks every node singular
+    singular_tol = bounded("singular_tol", singular_tol, 0.0, 1.0)
+    clear_angle = bounded("clear_angle", clear_angle, 0.0, math.pi, unit="rad")
+    thread_count(workers)
     design, grid, reach = wmap.design, wmap.grid, wmap.reachable
     step = grid.step
     n_reach = int(reach.sum())

@@ -23,10 +23,10 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-import numpy as np
-
-from ..design import Design
-from .maps import WorkspaceMap, angle_ranges, workspace_map
+from .._validate import bounded, callable_or_none, flag
+from ..design import Design, as_design
+from ..tolerances import DESIGN_LENGTH
+from .maps import WorkspaceMap, angle_ranges, thread_count, workspace_map
 from .metrics import VOLUME_METRICS, workspace_metrics
 
 __all__ = [
@@ -60,6 +60,36 @@ _SAME = 1e-9
 #: Absolute change below which a metric counts as unchanged (e.g. a dexterity minimum of 1e-17
 #: against 2e-17: both designs are singular there, the difference is rounding).
 _SAME_ABS = 1e-12
+
+
+def _design_map(designs: Any) -> dict[str, Design]:
+    """``designs`` as a dict name -> Design; else ``TypeError``/``ValueError`` naming ``designs``."""
+    if not isinstance(designs, Mapping):
+        raise TypeError(f"designs: expected a mapping name -> parawrist.Design, got {type(designs).__name__}")
+    out = {}
+    for k, v in designs.items():
+        if not isinstance(k, str):
+            raise ValueError(f"designs: names must be strings, got {k!r}")
+        out[k] = as_design(v, f"designs[{k!r}]")
+    return out
+
+
+def _map_step(step: Any) -> float:
+    """A map's grid step, rad, in (0, 30 deg] (``EulerGrid.make`` refuses grids too large to hold)."""
+    return bounded("step", step, 0.0, math.radians(30.0), unit="rad", open_lo=True)
+
+
+def _strokes(name: str, values: Any) -> list[float]:
+    """A non-empty sequence of stroke limits, m, each a real number in (0, 2 * DESIGN_LENGTH max]."""
+    if isinstance(values, (str, bytes)) or values is None:
+        raise ValueError(f"{name}: expected a sequence of leg lengths in m, got {values!r}")
+    try:
+        vals = list(values)
+    except TypeError as exc:
+        raise ValueError(f"{name}: expected a sequence of leg lengths in m, got {values!r}") from exc
+    if not vals:
+        raise ValueError(f"{name}: need at least one value")
+    return [bounded(name, v, 0.0, 2 * DESIGN_LENGTH[1], unit="m", open_lo=True) for v in vals]
 
 
 def paper_designs(**overrides: Any) -> dict[str, Design]:
@@ -119,9 +149,13 @@ def compare_designs(designs: Mapping[str, Design], step: float, *, workers: int 
         ``changes`` {name: :func:`metric_changes` against the baseline} for every other design,
         ``maps`` {name: WorkspaceMap} when ``keep_maps``.
     """
-    designs = dict(designs)
+    designs = _design_map(designs)
     if not designs:
         raise ValueError("designs: need at least one design")
+    step = _map_step(step)
+    thread_count(workers)
+    keep_maps = flag("keep_maps", keep_maps)
+    callable_or_none("progress", progress)
     names = list(designs)
     metrics, maps = {}, {}
     for name in names:
@@ -214,15 +248,14 @@ def stroke_sensitivity(designs: Mapping[str, Design] | None = None, *, step: flo
         metrics with ratio > 1); ``claim_cells`` (list of [lo, hi] where it holds),
         ``best`` (the valid row with the largest smallest volume ratio, or None).
     """
-    designs = paper_designs() if designs is None else dict(designs)
+    designs = paper_designs() if designs is None else _design_map(designs)
     if len(designs) != 2:
         raise ValueError(f"designs: need exactly two (baseline, candidate), got {len(designs)}")
-    if not (np.isfinite(step) and 0.0 < step <= math.radians(30.0)):
-        raise ValueError(f"step: must lie in (0, 30 deg], got {step!r} rad")
-    lows = [float(v) for v in stroke_min]
-    highs = [float(v) for v in stroke_max]
-    if not lows or not highs:
-        raise ValueError("stroke_min, stroke_max: need at least one value each")
+    step = _map_step(step)
+    lows = _strokes("stroke_min", stroke_min)
+    highs = _strokes("stroke_max", stroke_max)
+    thread_count(workers)
+    full_default = flag("full_default", full_default)
     (bname, bdes), (cname, cdes) = designs.items()
 
     if full_default:
@@ -302,7 +335,19 @@ def _fmt_metric(k: str, v: float | None) -> str:
 
 
 def finding_text(result: Mapping) -> str:
-    """The measured finding of :func:`stroke_sensitivity` in plain words, quoting the numbers."""
+    """The measured finding of :func:`stroke_sensitivity` in plain words, quoting the numbers.
+
+    Raises ``TypeError``/``ValueError`` naming ``result`` if it is not such a result.
+    """
+    if not isinstance(result, Mapping):
+        raise TypeError(f"result: expected the dict of stroke_sensitivity, got {type(result).__name__}")
+    try:
+        return _finding_text(result)
+    except (KeyError, TypeError, IndexError, AttributeError, ValueError) as exc:
+        raise ValueError(f"result: not a stroke_sensitivity result ({type(exc).__name__}: {exc})") from None
+
+
+def _finding_text(result: Mapping) -> str:
     b, c = result["baseline"], result["candidate"]
     step_deg = math.degrees(result["step"])
     d = result["default"]

@@ -59,10 +59,26 @@ from typing import NamedTuple, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..._validate import MetricsRecord, as_legs, as_vectors, bounded, instance_of, integer, readonly, real_number, seed_value
+from ..._validate import (
+    MetricsRecord,
+    as_legs,
+    as_vectors,
+    bounded,
+    instance_of,
+    integer,
+    readonly,
+    seed_value,
+)
 from ...design import Design, as_design
-from ...tolerances import ANN_INPUT_CLIP, ANN_MAX_LAYER, ANN_MAX_SAMPLES_PER_AXIS, MAX_ANGLE_STEP, MAX_ITERATIONS, MIN_ANGLE_STEP
 from ...rotations import rotation_angle, rotation_unchecked
+from ...tolerances import (
+    ANN_INPUT_CLIP,
+    ANN_MAX_LAYER,
+    ANN_MAX_SAMPLES_PER_AXIS,
+    MAX_ANGLE_STEP,
+    MAX_ITERATIONS,
+    MIN_ANGLE_STEP,
+)
 from ..inverse import ik
 from .local import fk
 from .result import FKResult, NewtonOptions
@@ -164,6 +180,8 @@ def _check_box(centre, step, n_per_axis) -> tuple[np.ndarray, float, int]:
     centre = as_vectors(centre, "centre")
     if centre.shape != (3,):
         raise ValueError(f"centre: expected one pose of shape (3,), got shape {centre.shape}")
+    if np.any(np.abs(centre) > 2.0 * np.pi):
+        raise ValueError(f"centre: angles must lie in [-2 pi, 2 pi] rad, got {centre.tolist()}")
     step = bounded("step", step, MIN_ANGLE_STEP, MAX_ANGLE_STEP, unit="rad")
     n_per_axis = integer("n_per_axis", n_per_axis, 2, ANN_MAX_SAMPLES_PER_AXIS)
     return centre, step, n_per_axis

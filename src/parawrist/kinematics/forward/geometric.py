@@ -29,8 +29,8 @@ from numpy.typing import ArrayLike
 from ..._core import newton
 from ..._validate import as_legs, bounded, instance_of, integer
 from ...design import Design, as_design
-from ...tolerances import FK_SCAN_MIN_STEP
 from ...rotations import euler_from_matrix_unchecked, rotation_angle
+from ...tolerances import FK_SCAN_MIN_STEP
 from .circles import circles, platform_rotation
 from .result import NewtonOptions
 

@@ -35,6 +35,7 @@ from ..._validate import as_legs, instance_of
 from ...design import Design, as_design
 from ...errors import NoAssemblyError
 from ...rotations import euler_from_matrix_unchecked, rotation_angle
+from ...tolerances import MAX_LEG
 from .circles import circles, platform_rotation
 from .result import AssemblyModes, NewtonOptions
 
@@ -83,6 +84,8 @@ def mode_polynomial(design: Design, legs) -> np.ndarray:
     """
     as_design(design)
     legs = np.atleast_2d(as_legs(legs))
+    if np.any(legs > MAX_LEG):  # the coefficients are quartic in the legs: keep them finite
+        raise ValueError(f"legs: leg lengths must be at most {MAX_LEG:g} m, got {legs.max():g}")
     uh, kappa, rho, f, g = circles(design, legs)
     return _coefficients(uh, kappa, rho, f, g)
 
