@@ -71,7 +71,7 @@ def test_fitness_batch_and_invalid_rows():
     assert np.all(np.isfinite(fa))
     assert fa[0] == INVALID_FITNESS and fa[2] == INVALID_FITNESS and fa[3] == INVALID_FITNESS
     assert fa[1] == pytest.approx(fitness(pw.Design.preset("paper-initial")), abs=1e-12)
-    with pytest.raises(ValueError, match="Design"):
+    with pytest.raises(TypeError, match="Design"):
         fitness([pw.Design.preset("paper-initial"), (0.2, 0.15, 0.15)])
     with pytest.raises(ValueError, match="six"):
         fitness(ds[0], weights=(1, 2, 3))

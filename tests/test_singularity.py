@@ -256,7 +256,7 @@ def test_measures_reject_bad_input(optimized):
         singularity_measure(optimized, [0, 0])
     with pytest.raises(ValueError, match="kind"):
         singularity_measure(optimized, [0, 0, 0], kind="cond")
-    with pytest.raises(ValueError, match="design"):
+    with pytest.raises(TypeError, match="design"):
         singularity_measure("paper-optimized", [0, 0, 0])
     with pytest.raises(ValueError, match="pitch"):
         singular_curve(optimized, [0.0, np.inf])
