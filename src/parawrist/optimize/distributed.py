@@ -242,4 +242,9 @@ def evaluate(func, X, *, workers: int | None = None, scheduler: str | None = Non
     if not np.all(np.isfinite(X)):
         raise ValueError("X: contains a non-finite value")
     with Evaluator(workers, scheduler, min_chunk=min_chunk, progress=progress) as ev:
-        return ev.map(func, X, **kwargs)
+        try:
+            return ev.map(func, X, **kwargs)
+        except (TypeError, ValueError) as exc:  # func refused the rows it was given
+            name = getattr(func, "__name__", type(func).__name__)
+            cls = TypeError if isinstance(exc, TypeError) else ValueError
+            raise cls(f"X: {name} refused the rows: {exc}") from exc

@@ -42,7 +42,7 @@ from ..errors import UnreachableError
 from ..kinematics import inverse_condition
 from ..tolerances import DESIGN_LENGTH, MAX_ANGLE, MAX_GENERATIONS, MAX_POPULATION, MAX_SCAN_POINTS
 from ..workspace import feasible
-from ..workspace.maps import EulerGrid, ranges_many, walk_options, workspace_map
+from ..workspace.maps import EulerGrid, map_step, ranges_many, walk_options, workspace_map
 from .bounds import Bounds
 from .distributed import Evaluator
 from .fitness import (
@@ -98,7 +98,7 @@ def objectives_array(X, *, base: Design | None = None, grid_step: float = DEFAUL
     des = Desired.coerce(desired)
     min_yaw_range = real_number("min_yaw_range", min_yaw_range)
     step, refine_tol = walk_options(step, refine_tol)
-    grid = EulerGrid.make(real_number("grid_step", grid_step))
+    grid = EulerGrid.make(map_step(grid_step, "grid_step"))
     w_pitch = np.cos(grid.pitch)
     out = np.zeros((len(X), len(OBJECTIVE_COLUMNS)))
     h, rb, rp, de = X.T
@@ -286,9 +286,7 @@ def nsga2(*, seed: int = 0, pop_size: int = DEFAULT_NSGA2_POP_SIZE, generations:
     pop_size = integer("pop_size", pop_size, 2, MAX_POPULATION)
     generations = integer("generations", generations, 1, MAX_GENERATIONS)
     bounds = Bounds.coerce(bounds)
-    grid_step = real_number("grid_step", grid_step)
-    if not 0 < grid_step <= math.radians(30):
-        raise ValueError(f"grid_step: must lie in (0, 30 deg] (rad), got {grid_step!r}")
+    grid_step = map_step(grid_step, "grid_step")
     min_yaw_range = real_number("min_yaw_range", min_yaw_range)
     if not 0 <= min_yaw_range <= 2 * math.pi:
         raise ValueError(f"min_yaw_range: must lie in [0, 2 pi] rad, got {min_yaw_range!r}")
@@ -298,7 +296,6 @@ def nsga2(*, seed: int = 0, pop_size: int = DEFAULT_NSGA2_POP_SIZE, generations:
     if evaluator is not None:
         instance_of("evaluator", evaluator, Evaluator)
     callable_or_none("progress", progress)
-    EulerGrid.make(grid_step)  # refuses a grid too large to hold before any work
     bounds.check_has_valid(base)
     if evaluator is not None and (workers is not None or scheduler is not None):
         raise ValueError("evaluator: give an evaluator or workers / scheduler, not both")
@@ -408,7 +405,7 @@ def delta_study(design: Design | None = None, deltas=None, *, grid_step: float =
         deltas = deltas.ravel()
         if not np.all(np.isfinite(deltas)) or np.any(np.abs(deltas) > MAX_ANGLE):
             raise ValueError(f"deltas: twists must be finite, within [-{MAX_ANGLE:g}, {MAX_ANGLE:g}] rad")
-    grid_step = real_number("grid_step", grid_step)
+    grid_step = map_step(grid_step, "grid_step")
     line_samples = integer("line_samples", line_samples, 2, MAX_SCAN_POINTS)
     grid = EulerGrid.make(grid_step)
     qpath = _path_angles()

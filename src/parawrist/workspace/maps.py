@@ -48,6 +48,28 @@ def _axis(step: float, half: float, periodic: bool) -> np.ndarray:
     return v
 
 
+def map_step(step: Any, name: str = "step", *, roll_max: Any = math.pi, pitch_max: Any = math.pi / 2,
+             yaw_max: Any = math.pi) -> float:
+    """A map's grid step, rad, checked: in (0, 30 deg] and a grid of at most :data:`MAX_NODES` nodes.
+
+    ``ValueError`` naming ``name`` (or the box bound) otherwise.
+    """
+    step = real_number(name, step)
+    if not 0.0 < step <= math.radians(30):
+        raise ValueError(f"{name}: must lie in (0, 30 deg], got {step!r} rad")
+    for bname, v, top in (("roll_max", roll_max, math.pi), ("pitch_max", pitch_max, math.pi / 2),
+                          ("yaw_max", yaw_max, math.pi)):
+        v = real_number(bname, v)
+        if not 0.0 < v <= top + 1e-12:
+            raise ValueError(f"{bname}: must lie in (0, {top:.6g}] rad, got {v!r}")
+    nodes = (2 * roll_max / step + 1) * (2 * pitch_max / step + 1) * (2 * yaw_max / step + 1)
+    if nodes > MAX_NODES:
+        raise ValueError(
+            f"{name}: a {math.degrees(step):.3g} deg grid has {nodes:.3g} nodes, more than the {MAX_NODES:.0e} "
+            "a map may hold (about 6 bytes per node); use a coarser step or a smaller box")
+    return step
+
+
 @dataclass(frozen=True)
 class EulerGrid:
     """A regular Euler-angle grid, symmetric about home.
@@ -68,19 +90,7 @@ class EulerGrid:
     def make(cls, step: float, *, roll_max: float = math.pi, pitch_max: float = math.pi / 2,
              yaw_max: float = math.pi) -> EulerGrid:
         """Grid over ``[-roll_max, roll_max] x [-pitch_max, pitch_max] x [-yaw_max, yaw_max]`` (rad)."""
-        step = real_number("step", step)
-        if not 0.0 < step <= math.radians(30):
-            raise ValueError(f"step: must lie in (0, 30 deg], got {step!r} rad")
-        for name, v, top in (("roll_max", roll_max, math.pi), ("pitch_max", pitch_max, math.pi / 2),
-                             ("yaw_max", yaw_max, math.pi)):
-            v = real_number(name, v)
-            if not 0.0 < v <= top + 1e-12:
-                raise ValueError(f"{name}: must lie in (0, {top:.6g}] rad, got {v!r}")
-        nodes = (2 * roll_max / step + 1) * (2 * pitch_max / step + 1) * (2 * yaw_max / step + 1)
-        if nodes > MAX_NODES:
-            raise ValueError(
-                f"step: a {math.degrees(step):.3g} deg grid has {nodes:.3g} nodes, more than the {MAX_NODES:.0e} "
-                "a map may hold (about 6 bytes per node); use a coarser step or a smaller box")
+        step = map_step(step, roll_max=roll_max, pitch_max=pitch_max, yaw_max=yaw_max)
         return cls(float(step), _axis(step, roll_max, roll_max >= math.pi - 1e-12),
                    _axis(step, pitch_max, False), _axis(step, yaw_max, yaw_max >= math.pi - 1e-12))
 

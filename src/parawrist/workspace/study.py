@@ -26,7 +26,7 @@ from typing import Any
 from .._validate import bounded, callable_or_none, flag
 from ..design import Design, as_design
 from ..tolerances import DESIGN_LENGTH
-from .maps import WorkspaceMap, angle_ranges, thread_count, workspace_map
+from .maps import WorkspaceMap, angle_ranges, map_step, thread_count, workspace_map
 from .metrics import VOLUME_METRICS, workspace_metrics
 
 __all__ = [
@@ -76,7 +76,7 @@ def _design_map(designs: Any) -> dict[str, Design]:
 
 def _map_step(step: Any) -> float:
     """A map's grid step, rad, in (0, 30 deg] (``EulerGrid.make`` refuses grids too large to hold)."""
-    return bounded("step", step, 0.0, math.radians(30.0), unit="rad", open_lo=True)
+    return map_step(step)
 
 
 def _strokes(name: str, values: Any) -> list[float]:
