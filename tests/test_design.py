@@ -76,3 +76,20 @@ def test_home_outside_stroke_is_rejected():
 def test_unknown_preset():
     with pytest.raises(ValueError, match="unknown preset"):
         pw.Design.preset("paper-best")
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("density", 1e300), ("payload_com", (1e200, 0, 0)), ("cylinder_length", 1e308), ("platform_thickness", 1e300),
+    ("rb", 1e-308), ("h", 1e308), ("name", None), ("beta", (True, True)), ("gravity", (0, 0, 1e9)),
+    ("max_force", 1e300), ("payload_mass", 1e300),
+])
+def test_design_refuses_out_of_range_fields(field, value):
+    """Issue 9 section 5: every field has a physically sane range, so downstream numbers stay finite."""
+    d = pw.Design.preset("paper-optimized")
+    with pytest.raises(ValueError, match=rf"^{field}:"):
+        d.replace(**{field: value})
+
+
+def test_preset_name_must_be_a_string():
+    with pytest.raises(ValueError, match="design"):
+        pw.Design.preset(["paper-optimized"])

@@ -102,3 +102,16 @@ def test_numpy_reference_agrees_with_the_compiled_rotation():
     dR = rotation_array(q[:5] + 1j * h * np.array([0.0, 1.0, 0.0])).imag / h
     fd = (pw.rotation(q[:5] + [0, 1e-6, 0]) - pw.rotation(q[:5] - [0, 1e-6, 0])) / 2e-6
     np.testing.assert_allclose(dR, fd, atol=1e-9)
+
+
+@pytest.mark.parametrize("R", [np.zeros((3, 3)), 5 * np.eye(3), np.diag([1.0, 1.0, -1.0]),
+                               pw.rotation([0.1, 0.2, 0.3]) + 1e-3j, [[1, 0, 0], [0, 1]]])
+def test_euler_from_matrix_refuses_non_rotations(R):
+    with pytest.raises(ValueError, match="^R:"):
+        pw.euler_from_matrix(R)
+
+
+def test_pointing_error_of_a_far_line_of_sight_does_not_overflow():
+    with np.errstate(over="raise", invalid="raise"):
+        assert float(pw.pointing_error([0.0, 0.0, 0.0], [1e200, 1e200, 0.0])) == pytest.approx(np.pi / 4, abs=1e-15)
+        assert float(pw.pointing_error([0.0, 0.0, 0.0], [1e-200, 0.0, 1e-200])) == pytest.approx(np.pi / 4, abs=1e-15)

@@ -254,3 +254,17 @@ def test_bad_grid_and_unreachable_home(optimized):
         EulerGrid.make(math.radians(45))
     with pytest.raises(pw.UnreachableError, match="home"):
         pw.workspace_map(optimized.replace(beta=(0.05, math.pi / 2)), math.radians(10))
+
+
+@pytest.mark.parametrize(("kw", "name"), [({"step": 1e-17}, "step"), ({"step": 1e-7}, "step"),
+                                          ({"refine_tol": 1e-13}, "refine_tol"), ({"refine_tol": 1e-308}, "refine_tol"),
+                                          ({"step": None}, "step"), ({"refine_tol": True}, "refine_tol")])
+def test_angle_ranges_refuses_unbounded_work(kw, name):
+    """Issue 9 section 1: a step or tolerance that would make the walk unbounded is refused by name."""
+    with pytest.raises(ValueError, match=f"^{name}:"):
+        pw.angle_ranges(pw.Design.preset("paper-optimized"), **kw)
+
+
+def test_segment_distance_of_far_points_is_finite():
+    d = segment_distance([1e308, 1e308, 1e308], [1, 0, 0], [0, 1, 0.5], [1, 1, 0.5])
+    assert np.isfinite(d) and d >= 0.0
