@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import as_vectors, real_array
 from .errors import UnreachableError
 from .rotations import rotation_unchecked
-from .tolerances import GIMBAL_LOCK, MAX_AIM_HEIGHT
+from .tolerances import GIMBAL_LOCK, MAX_AIM_HEIGHT, RESCALE_MAGNITUDE
 
 __all__ = ["TAB2_POINTS", "line_of_sight", "aim_angles", "pointing_error"]
 
@@ -40,9 +40,6 @@ TAB2_POINTS = np.array(
     ]
 )
 TAB2_POINTS.setflags(write=False)
-
-
-_SCALE_ABOVE = 1e100  # |los| beyond which (or below whose inverse) pointing_error rescales it first
 
 
 def _heights(mount_height: float, target_height: float) -> float:
@@ -152,7 +149,7 @@ def pointing_error(q: ArrayLike, los: ArrayLike) -> NDArray[np.float64]:
     big = np.max(np.abs(los), axis=-1)
     if np.any(big == 0.0):
         raise ValueError("los: a zero line of sight has no direction")
-    far = (big > _SCALE_ABOVE) | (big < 1.0 / _SCALE_ABOVE)
+    far = (big > RESCALE_MAGNITUDE) | (big < 1.0 / RESCALE_MAGNITUDE)
     if np.any(far):  # scale first: a far line of sight (1e200) must not overflow the products
         los = np.where(far[..., None], los / big[..., None], los)
     c = np.cross(u, los)

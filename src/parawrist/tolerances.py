@@ -71,9 +71,9 @@ MAX_ANGLE_STEP = 1.0
 MAX_SCAN_POINTS = 20_000_000
 
 #: Smallest step of the geometric FK scan (``fk_geometric``), rad: its work grows as ``step^-2``
-#: (``(2 pi / step)^2`` distance checks); at 2e-3 rad that is 1e7 checks, about a second (0.11 deg,
-#: a ninth of the paper's 1 deg step).
-FK_SCAN_MIN_STEP = 2e-3
+#: (``(2 pi / step)^2`` distance checks); at 1e-3 rad that is 4e7 checks, a few seconds (the tests
+#: use 0.1 deg = 1.7e-3 rad, a tenth of the paper's 1 deg step).
+FK_SCAN_MIN_STEP = 1e-3
 
 #: Smallest bisection tolerance of the D-range refinement, rad: 1e-12 rad is ~ 2000 ulp of pi, the
 #: resolution float64 angles near pi support; a smaller tolerance never terminates.
@@ -112,6 +112,11 @@ MAX_LOCAL_WORKERS = 256
 #: bound the work; the paper's GA uses 3 x 200.
 MAX_POPULATION = 10_000
 MAX_GENERATIONS = 100_000
+
+#: Magnitude beyond which (or below whose inverse) a closed form that squares its inputs
+#: (``singular_values3``, ``segment_distance``, ``pointing_error``) first rescales them by a power of
+#: two: squares of 1e100 are 1e200, still finite; the usual magnitudes take the path untouched.
+RESCALE_MAGNITUDE = 1e100
 
 #: Largest mount or target height of the aiming geometry, m: 10 km; beyond it a ground target a
 #: few metres away is straight below the mount to float64 precision.

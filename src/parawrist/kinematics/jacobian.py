@@ -15,13 +15,11 @@ from .._core import measures
 from .._validate import as_matrices, as_vectors
 from ..design import Design, as_design
 from ..rotations import euler_rate_matrix_unchecked
+from ..tolerances import RESCALE_MAGNITUDE
 from .inverse import leg_geometry
 
 __all__ = ["jacobian", "jacobian_euler", "jacobian_det", "jacobian_cond", "inverse_condition",
            "jacobian_measures", "singular_values3", "dexterity"]
-
-
-_SV_RESCALE = 1e100  # |J| entries beyond this (or below its inverse) are rescaled before the closed form
 
 
 def jacobian(design: Design, q: ArrayLike) -> NDArray[np.float64]:
@@ -104,7 +102,7 @@ def singular_values3(J: ArrayLike) -> NDArray[np.float64]:
     # The closed form squares the entries: matrices of extreme magnitude are scaled by a power of
     # two first (exact) and the values scaled back; the usual magnitudes take the path untouched.
     big = np.max(np.abs(flat), axis=(1, 2), initial=0.0)
-    extreme = (big > _SV_RESCALE) | ((big < 1.0 / _SV_RESCALE) & (big > 0.0))
+    extreme = (big > RESCALE_MAGNITUDE) | ((big < 1.0 / RESCALE_MAGNITUDE) & (big > 0.0))
     scale = None
     if extreme.any():
         scale = np.where(extreme, np.exp2(np.floor(np.log2(np.where(extreme, big, 1.0)))), 1.0)
