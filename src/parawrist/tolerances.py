@@ -189,8 +189,8 @@ MAX_LEG_FORCE = 1e12
 #: Largest tube radius or length (m) and material density (kg/m^3) :func:`parawrist.dynamics.tube`
 #: accepts: the Design ranges of the fields a tube is built from (100 m; 1e5 kg/m^3, four times
 #: osmium), so mass ``rho pi r^2 L`` and inertia ``m L^2`` stay finite.
-TUBE_MAX_SIZE = 100.0
-TUBE_MAX_DENSITY = 1e5
+TUBE_MAX_SIZE = DESIGN_LENGTH[1]
+TUBE_MAX_DENSITY = MAX_DENSITY
 #: Longest simulated horizon, s, and most control periods or physics steps per run: a run's trace
 #: holds (n + 1) x 13 floats, so 1e8 periods (~10 GB) bound the memory and time of one call
 #: (the sentry scenario is 55 s = 5.5e4 periods at 1 ms).
@@ -229,7 +229,7 @@ SCENARIO_MAX_SPEED = 100.0
 SCENARIO_MAX_NOISE = 100.0
 SCENARIO_MAX_FIX_RATE = 1e4
 SCENARIO_MAX_CONTROL_DT = 1.0
-SCENARIO_MAX_HEIGHT = 1e4
+SCENARIO_MAX_HEIGHT = MAX_AIM_HEIGHT
 #: Largest white-acceleration density (m^2/s^3) and prediction lead (s) of the target filter: 1e4
 #: m^2/s^3 is a 100 m/s^2 change of pace each second, far beyond a person; a lead above 10 s
 #: predicts past the next two corners of the path.

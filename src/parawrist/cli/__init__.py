@@ -136,7 +136,7 @@ def _main(argv: list[str]) -> int:
             text = json.dumps(plain(out), allow_nan=False) if as_json else "\n".join(lines)
         except BrokenPipeError:  # progress on a stderr whose reader went away
             raise
-        except (ValueError, ParawristError, np.linalg.LinAlgError) as exc:
+        except (ValueError, TypeError, ParawristError, np.linalg.LinAlgError) as exc:
             return fail(prog, str(exc), as_json)
         except OSError as exc:
             status = EXIT_IO if is_output_failure(exc) else EXIT_USAGE

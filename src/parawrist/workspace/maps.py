@@ -308,7 +308,7 @@ def ranges_many(designs: Iterable[Design], *, step: float = math.radians(1.0), r
         (0 where home is infeasible).
     """
     step, refine_tol = walk_options(step, refine_tol)
-    limits = _walk_limits(limits)
+    lim3 = _walk_limits(limits)
     if isinstance(designs, Design) or designs is None or isinstance(designs, (str, bytes)):
         raise TypeError(f"designs: expected a sequence of parawrist.Design, got {type(designs).__name__}")
     try:
@@ -320,7 +320,7 @@ def ranges_many(designs: Iterable[Design], *, step: float = math.radians(1.0), r
     geoms = np.stack([d.packed_geometry for d in designs]) if designs else np.zeros((0, GEOMETRY_ROWS, 3))
     lims = np.stack([limits_vector(d) for d in designs]) if designs else np.zeros((0, LIMITS_SIZE))
     out = np.zeros((len(designs), 3, 2))
-    core.ranges_batch(geoms, lims, float(step), limits, float(refine_tol), out)
+    core.ranges_batch(geoms, lims, float(step), lim3, float(refine_tol), out)
     return out
 
 
