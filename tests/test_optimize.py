@@ -71,7 +71,7 @@ def test_fitness_batch_and_invalid_rows():
     assert np.all(np.isfinite(fa))
     assert fa[0] == INVALID_FITNESS and fa[2] == INVALID_FITNESS and fa[3] == INVALID_FITNESS
     assert fa[1] == pytest.approx(fitness(pw.Design.preset("paper-initial")), abs=1e-12)
-    with pytest.raises(ValueError, match="Design"):
+    with pytest.raises(TypeError, match="Design"):
         fitness([pw.Design.preset("paper-initial"), (0.2, 0.15, 0.15)])
     with pytest.raises(ValueError, match="six"):
         fitness(ds[0], weights=(1, 2, 3))
@@ -255,17 +255,18 @@ def test_cli_ga_writes_result(tmp_path):
         assert k in out
     assert set(out["best"]) >= {"h", "rb", "rp", "delta"}
     assert out["fitness"] > max(out["paper_fitness"], out["initial_fitness"])
-    assert os.listdir(out_dir) == ["result.json"]  # no temporary file left behind
+    assert sorted(os.listdir(out_dir)) == ["result.json", "timings.json"]  # no temporary file left behind
     saved = json.loads((out_dir / "result.json").read_text())
     assert saved["fitness"] == out["fitness"] and saved["best"] == out["best"]
-    assert out["files"] == [str(out_dir / "result.json")]
+    assert out["files"] == [str(out_dir / "timings.json"), str(out_dir / "result.json")]
+    assert saved["files"] == ["timings.json", "result.json"] and "elapsed_s" not in saved  # the same bytes each run
 
 
 def test_cli_nsga2_writes_pareto(tmp_path):
     out = run(_args(["--method", "nsga2", "--seed", "1", "--pop-size", "6", "--generations", "2",
                      "--grid-step-deg", "12", "--out", str(tmp_path), "--no-progress"]))
     names = sorted(os.listdir(tmp_path))
-    assert names == ["pareto.csv", "pareto.png", "result.json"]
+    assert names == ["pareto.csv", "pareto.png", "result.json", "timings.json"]
     rows = (tmp_path / "pareto.csv").read_text().splitlines()
     assert rows[0].startswith("h_m,rb_m,rp_m,delta_deg,coverage_sr") and len(rows) == len(out["pareto"]) + 1
     assert "delta" in out["best"] and math.isfinite(out["fitness"])

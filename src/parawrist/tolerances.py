@@ -34,10 +34,113 @@ SINGULAR_INVERSE_CONDITION = 1e-9
 #: resolution.
 MAX_GUESS = 1e6
 
+#: ``fk_track`` flags a step *ambiguous* when another assembly mode may lie within this many
+#: step lengths of the solution (the step length: the larger of this and the previous step's
+#: rotation, rad).  The predictor errs by a small fraction of a step on a smooth path, so a mode
+#: farther than a few steps cannot capture the solve; far from singular poses
+#: (``|det J| / rp^3 >= 0.1``, the nearest other mode >= 0.18 rad away) 4 steps of 1e-2 rad stay
+#: below the bound on the separation, so the flag stays quiet there.  Measured on the 1,106
+#: paths of ``tests/test_fk_track_branches.py`` (each with and without ``q_prev``): every switch
+#: is flagged for any value from 0.5 up, the first false alarm comes at 8 (a factor 2 of margin).
+TRACK_REACH = 4.0
+
+#: ... plus this absolute margin (rad), so a step that does not move (a start at rest) on the
+#: singular set itself, where the modes coincide, is flagged too: far above the ~1e-15 rad the
+#: separation bound gives there, far below any step a sensor resolves.
+TRACK_REACH_FLOOR = 1e-9
+
 #: ``|cos pitch|`` below which roll and yaw are not separable (gimbal lock, pitch = +-90 deg):
 #: ``euler_from_matrix`` then puts the whole rotation about z into yaw, and a line of sight
 #: this close to the vertical has no yaw.
 GIMBAL_LOCK = 1e-12
+
+#: Range of every length of a :class:`parawrist.Design` (h, rb, rp, tube lengths and radii, mast
+#: radius, platform thickness; |payload_com| per component), m.  The wrist is a hand-sized mechanism
+#: (the paper's is 0.25 m); 0.1 mm to 100 m covers any real build with decades to spare, keeps
+#: squares and cubes of lengths (leg lengths, masses ``density * L^3``, inertias ``m L^2``) far
+#: from float64 overflow, and refuses a radius of 1e-308 m whose geometry is degenerate.
+DESIGN_LENGTH = (1e-4, 100.0)
+
+#: Largest tube material density, kg/m^3: osmium, the densest element, is 22,600; 1e5 leaves room.
+MAX_DENSITY = 1e5
+
+#: Largest payload mass, kg (a tonne on a hand-sized wrist is already absurd; 1e4 leaves room).
+MAX_PAYLOAD_MASS = 1e4
+
+#: Largest |gravity| component, m/s^2: 100 g covers any test rig or centrifuge of interest.
+MAX_GRAVITY = 1e3
+
+#: Largest actuator force (N) and speed (m/s) of a design: far beyond any linear actuator of this
+#: size (a 100 N / 0.5 m/s default), small enough that powers and forces stay finite in the dynamics.
+MAX_FORCE = 1e7
+MAX_SPEED = 1e3
+
+#: Smallest and largest angular step of a workspace walk or a scan, rad: below 1e-6 rad (0.2 arc
+#: seconds) a D-range walk or a grid has more than 10^6 nodes per axis (the work is unbounded in
+#: practice); above 1 rad it no longer samples anything.
+MIN_ANGLE_STEP = 1e-6
+MAX_ANGLE_STEP = 1.0
+
+#: Largest number of poses one scan evaluates at a time or in all (a singular-curve slice, an
+#: integer count of directions or samples): 2e7 poses are ~0.5 GB of work arrays and a few seconds.
+MAX_SCAN_POINTS = 20_000_000
+
+#: Smallest step of the geometric FK scan (``fk_geometric``), rad: its work grows as ``step^-2``
+#: (``(2 pi / step)^2`` distance checks); at 1e-3 rad that is 4e7 checks, a few seconds (the tests
+#: use 0.1 deg = 1.7e-3 rad, a tenth of the paper's 1 deg step).
+FK_SCAN_MIN_STEP = 1e-3
+
+#: Smallest bisection tolerance of the D-range refinement, rad: 1e-12 rad is ~ 2000 ulp of pi, the
+#: resolution float64 angles near pi support; a smaller tolerance never terminates.
+MIN_REFINE_TOL = 1e-12
+
+#: Largest angle accepted where a real angle is a parameter (a pitch, a range end), rad: a few
+#: turns suffice for every range; 1e3 rad keeps the spacing of float64 angles below 1e-13 rad.
+MAX_ANGLE = 1e3
+
+#: Bound on the standardised inputs of the ANN's first layer (training-set standard deviations):
+#: valid inputs lie within a few; an absurd leg (1e308 m) is clipped so the tanh layer saturates
+#: instead of the products overflowing into inf - inf = NaN.
+ANN_INPUT_CLIP = 1e6
+
+#: Largest ANN training grid per axis (200^3 = 8e6 samples: minutes of training) and hidden layer.
+ANN_MAX_SAMPLES_PER_AXIS = 200
+ANN_MAX_LAYER = 10_000
+
+#: Largest iteration count accepted by an iterative solver option (training, Newton): far above any
+#: convergent run, small enough that a call ends.
+MAX_ITERATIONS = 100_000
+
+#: Largest worker (thread or process) count accepted: far above any machine this runs on, small
+#: enough that a pool of them can be created.
+MAX_WORKERS = 4096
+
+#: Largest leg length the assembly-mode polynomial takes, m (its coefficients are quartic in the
+#: legs): 1e6 m is ten thousand times the largest design, and keeps every coefficient finite.
+MAX_LEG = 1e6
+
+#: Largest local Dask cluster (worker processes) an optimiser starts: a process per core is the
+#: point of it; 256 covers the largest single machine, and a pool of 2^62 would never start.
+MAX_LOCAL_WORKERS = 256
+
+#: Largest population and generation count of the optimisers (GA, NSGA-II): 1e4 x 1e5 evaluations
+#: bound the work; the paper's GA uses 3 x 200.
+MAX_POPULATION = 10_000
+MAX_GENERATIONS = 100_000
+
+#: Magnitude beyond which (or below whose inverse) a closed form that squares its inputs
+#: (``singular_values3``, ``segment_distance``, ``pointing_error``) first rescales them by a power of
+#: two: squares of 1e100 are 1e200, still finite; the usual magnitudes take the path untouched.
+RESCALE_MAGNITUDE = 1e100
+
+#: Largest mount or target height of the aiming geometry, m: 10 km; beyond it a ground target a
+#: few metres away is straight below the mount to float64 precision.
+MAX_AIM_HEIGHT = 1e4
+
+#: ``max |R^T R - I|`` above which a 3x3 matrix is not taken as a rotation by ``euler_from_matrix``:
+#: products of a few float64 rotations stay within ~1e-15; 1e-6 accepts matrices rounded to
+#: single precision and refuses a scaled matrix, a reflection or zeros.
+ROTATION_ORTHO_TOL = 1e-6
 
 
 # --- dynamics, simulation, control and the sentry -------------------------------------------
@@ -72,3 +175,63 @@ LIMIT_TOL = 1e-9
 #: against the Jacobian's smallest singular value (~0.02 m/rad) away from singularities, and it
 #: bounds the leg forces near them.
 DEFAULT_DAMPING = 2e-3
+#: Largest |Euler-angle rate| (rad/s) the dynamics, simulators and controllers accept: 1e6 rad/s is
+#: 1.6e5 turns a second, far beyond any wrist whose legs move at most ``max_speed`` (0.5 m/s); the
+#: velocity terms (~ m r w^2 <= 1e12 m r) then stay finite for every design, while 1e160 rad/s
+#: squares to an overflow (NaN forces).
+MAX_RATE = 1e6
+#: Largest |Euler-angle acceleration| (rad/s^2) inverse dynamics accepts: MAX_RATE squared, the
+#: scale of the velocity terms; inertial forces stay below ~1e14 N for every design.
+MAX_ACCEL = 1e12
+#: Largest |leg force| (N) forward dynamics and the simulators accept as a command: 1e5 times
+#: the largest ``Design.max_force`` (1e7 N); accelerations stay finite for every design.
+MAX_LEG_FORCE = 1e12
+#: Largest tube radius or length (m) and material density (kg/m^3) :func:`parawrist.dynamics.tube`
+#: accepts: the Design ranges of the fields a tube is built from (100 m; 1e5 kg/m^3, four times
+#: osmium), so mass ``rho pi r^2 L`` and inertia ``m L^2`` stay finite.
+TUBE_MAX_SIZE = DESIGN_LENGTH[1]
+TUBE_MAX_DENSITY = MAX_DENSITY
+#: Longest simulated horizon, s, and most control periods or physics steps per run: a run's trace
+#: holds (n + 1) x 13 floats, so 1e8 periods (~10 GB) bound the memory and time of one call
+#: (the sentry scenario is 55 s = 5.5e4 periods at 1 ms).
+MAX_SIM_TIME = 1e6
+MAX_SIM_STEPS = 100_000_000
+#: Largest controller gain or scale accepted at construction (SI units of each gain): a gain above
+#: 1e12 times its error unit turns a micro-radian error into more force than any actuator has, and
+#: products of gains and states stay finite.
+MAX_GAIN = 1e12
+#: Smallest input scale of a fuzzy controller (rad, rad/s): below it the normalised input
+#: ``x / scale`` of any meaningful error overflows the universe by more than 1e300.
+MIN_FUZZY_SCALE = 1e-12
+#: Range of the MJCF export's physics step, s: below 1 ns a second of simulation is 1e9 steps
+#: (unbounded work); above 1 s the RK4 step cannot resolve the wrist's dynamics (periods of ms).
+MJCF_MIN_TIMESTEP = 1e-9
+MJCF_MAX_TIMESTEP = 1.0
+#: Tolerances of the ``solve_ivp`` reference path: a relative tolerance below 1e-14 (~50 ulp) cannot
+#: be met in float64 and makes DOP853 take steps without end; above 1 (100 %) nothing is controlled.
+IVP_MIN_RTOL = 1e-14
+IVP_MAX_TOL = 1.0
+#: Largest damping of the controllers' least-squares force map, m/rad: above the leg Jacobian's
+#: largest singular value (~0.3 m/rad) the map no longer tracks the generalised force at all.
+MAX_DAMPING = 1.0
+#: Largest closed-loop bandwidth :func:`parawrist.control.tuned` designs for, rad/s: 1e4 rad/s is
+#: ten times the 1 kHz control rate; the gains ``omega^3`` stay within MAX_GAIN.
+MAX_BANDWIDTH = 1e4
+#: Most output samples of a fuzzy system: one evaluation costs O(n_sets n_out); 1e5 samples resolve
+#: the centroid far below 1e-8 of the universe (the paper's systems use 201).
+FUZZY_MAX_GRID = 100_001
+#: Ranges of the sentry scenario's options (:class:`parawrist.sentry.scenario.Scenario`): an intruder
+#: faster than 100 m/s (360 km/h) crosses the 77.5 m site in under a second; position-fix noise
+#: above 100 m is larger than the site; fixes above 10 kHz are ten per 1 ms control period; a
+#: control period above 1 s cannot aim at anything that moves; mount and target heights up to
+#: 10 km (the aiming geometry's range).
+SCENARIO_MAX_SPEED = 100.0
+SCENARIO_MAX_NOISE = 100.0
+SCENARIO_MAX_FIX_RATE = 1e4
+SCENARIO_MAX_CONTROL_DT = 1.0
+SCENARIO_MAX_HEIGHT = MAX_AIM_HEIGHT
+#: Largest white-acceleration density (m^2/s^3) and prediction lead (s) of the target filter: 1e4
+#: m^2/s^3 is a 100 m/s^2 change of pace each second, far beyond a person; a lead above 10 s
+#: predicts past the next two corners of the path.
+KALMAN_MAX_ACCEL_PSD = 1e4
+KALMAN_MAX_LEAD = 10.0
