@@ -19,8 +19,8 @@ PKG = SRC / "parawrist"
 #: from its own component or from a lower layer; components that share a layer are siblings and
 #: do not import each other.
 LAYERS = {
-    "errors": 0, "tolerances": 0, "_validate": 0, "_io": 0,
-    "_core": 1,
+    "errors": 0, "tolerances": 0,
+    "_validate": 1, "_io": 1, "_core": 1,
     "design": 2,
     "rotations": 3,
     "kinematics": 4, "aiming": 4,

@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
+from .tolerances import MAX_LEG
+
 
 def as_vectors(x: ArrayLike, name: str, last: int = 3) -> NDArray[np.float64]:
     """Return ``x`` as a float64 array of shape ``(..., last)``; raise ``ValueError`` otherwise.
@@ -81,6 +83,8 @@ def as_legs(legs: ArrayLike) -> NDArray[np.float64]:
     legs = as_vectors(legs, "legs")
     if np.any(legs <= 0.0):
         raise ValueError(f"legs: leg lengths must be positive, got min {legs.min():g} m")
+    if np.any(legs > MAX_LEG):
+        raise ValueError(f"legs: leg lengths must be <= {MAX_LEG:g} m, got max {legs.max():g} m")
     return legs
 
 

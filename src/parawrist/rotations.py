@@ -107,6 +107,9 @@ def euler_from_matrix(R: ArrayLike, near: ArrayLike | None = None) -> NDArray[np
     """
     R = as_matrices(R, "R", 3, 3)
     if R.size:
+        big = np.max(np.abs(R))
+        if not big <= 1.0 + ROTATION_ORTHO_TOL:  # checked first: R^T R of huge entries overflows
+            raise ValueError(f"R: not a rotation matrix, an entry of magnitude {big:.3g} > 1")
         ortho = np.max(np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)))
         if not ortho <= ROTATION_ORTHO_TOL:
             raise ValueError(f"R: not a rotation matrix, max |R^T R - I| = {ortho:.3g} > {ROTATION_ORTHO_TOL:g}")

@@ -211,6 +211,9 @@ MJCF_MAX_TIMESTEP = 1.0
 #: be met in float64 and makes DOP853 take steps without end; above 1 (100 %) nothing is controlled.
 IVP_MIN_RTOL = 1e-14
 IVP_MAX_TOL = 1.0
+#: Smallest absolute tolerance of the ``solve_ivp`` path (rad, rad/s): below 1e-20 the error
+#: norm's scale underflows towards the subnormals and the step-size control divides by ~0.
+IVP_MIN_ATOL = 1e-20
 #: Largest damping of the controllers' least-squares force map, m/rad: above the leg Jacobian's
 #: largest singular value (~0.3 m/rad) the map no longer tracks the generalised force at all.
 MAX_DAMPING = 1.0

@@ -27,6 +27,7 @@ from ..dynamics.bodies import MassModel
 from ..dynamics.model import check_state, plant_record
 from ..tolerances import (
     IVP_MAX_TOL,
+    IVP_MIN_ATOL,
     IVP_MIN_RTOL,
     MAX_LEG_FORCE,
     MAX_RATE,
@@ -173,7 +174,7 @@ def simulate_ivp(design: Design, q0: npt.ArrayLike, qd0: npt.ArrayLike, tau_fn: 
         raise TypeError(f"tau_fn: expected a callable (t, q, qd) -> (3,) N, got {type(tau_fn).__name__}")
     t_end = number("t_end", t_end, positive=True, hi=MAX_SIM_TIME, unit="s")
     rtol = number("rtol", rtol, lo=IVP_MIN_RTOL, hi=IVP_MAX_TOL)
-    atol = number("atol", atol, positive=True, hi=IVP_MAX_TOL)
+    atol = number("atol", atol, lo=IVP_MIN_ATOL, hi=IVP_MAX_TOL)
     if t_eval is not None:
         try:
             te = np.asarray(t_eval, dtype=np.float64)
