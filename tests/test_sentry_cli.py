@@ -305,3 +305,71 @@ def test_targets_pass_and_fail_from_the_metrics():
     # a variant not run: not judged
     tg = targets(SentryStudy({"walking": runs["walking"]}, {}, {}, {"walking": Scenario()}))
     assert tg["running_rms"]["passed"] is None and tg["limits"]["passed"] is True
+
+
+# ---------------------------------------------------------------------------- --track: any target track
+TRACK_CSV = "t,x,y\n1.0,20,-10\n8.0,20,0\n15.0,20,10\n"  # a straight walk 20 m in front, from t = 1 s
+
+
+def test_a_user_track_runs_end_to_end(tmp_path):
+    track = tmp_path / "walk.csv"
+    track.write_text(TRACK_CSV)
+    out = tmp_path / "out"
+    code, res, err = sentry(["--out", str(out), "--track", str(track), "--variants", "walking", "paper_roll",
+                             "--controllers", "pid", "computed_torque", "--no-figures", "--mount-height", "3.5",
+                             "--fov-deg", "2"])
+    assert code == 0, err
+    assert METRICS_KEYS <= set(res) and set(res["controllers"]) == {"pid", "computed_torque"}
+    assert set(res["variants"]) == {"walking", "paper_roll"}
+    assert all(m["status"] == "ok" for v in res["variants"].values() for m in v.values())
+    sc = res["scenario"]["walking"]
+    assert sc["track"]["name"] == "walk.csv" and sc["track"]["rows"] == 3 and sc["track"]["start_s"] == 1.0
+    assert sc["mount_height"] == 3.5 and sc["fov_deg"] == 2.0 and sc["target_height"] == 1.5
+    m = res["controllers"]["pid"]
+    assert m["duration_s"] == pytest.approx(14.0, abs=1e-3) and m["rms_error_at_turns_mrad"] is None  # no turns
+    header, a = load_csv(out / "trajectory_pid.csv")
+    assert header == HEADER and a[0, COL["t"]] == 1.0 and a[-1, COL["t"]] == pytest.approx(15.0, abs=1e-3)
+    np.testing.assert_allclose(a[:, COL["target_x"]], 20.0)
+    # the CSV's pointing error is the angle to the line of sight from P at 3.5 m
+    los = pw.line_of_sight(a[:, COL["target_x"]], a[:, COL["target_y"]], mount_height=3.5)
+    e = pw.pointing_error(a[:, [COL["roll"], COL["pitch"], COL["yaw"]]], los)
+    np.testing.assert_allclose(a[:, COL["pointing_error"]], e, atol=1e-8)
+    # default variants on a track: all but those tied to Tab. 2
+    opts = scli.SentryOptions(out=str(tmp_path / "x"), track=str(track))
+    assert list(scli._scenarios(opts)[0]) == [v for v in scli.VARIANTS if v != "running"]
+
+
+@pytest.mark.parametrize("text, row", [
+    ("t,x,y\n0,1,2\n1,nan,3\n", "row 3"),
+    ("t,x,y\n0,1,2\n0,2,3\n", "row 3"),
+    ("t,x\n0,1\n1,2\n", "row 1"),
+    ("t,x,y\n0,1,2\n", "only one row"),
+    ("", "empty file"),
+])
+def test_a_bad_track_file_exits_2_naming_file_and_row(tmp_path, text, row):
+    track = tmp_path / "bad.csv"
+    track.write_text(text)
+    out = tmp_path / "never"
+    code, stdout, err = sentry(["--out", str(out), "--track", str(track), "--controllers", "pid"])
+    assert code == 2 and stdout == ""
+    lines = err.splitlines()
+    assert len(lines) == 1 and "Traceback" not in err
+    msg = json.loads(lines[0])["error"]
+    assert "--track" in msg and str(track) in msg and row in msg
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["--variants", "running"], "--variants"),
+    (["--mount-height", "-1"], "--mount-height"),
+    (["--fov-deg", "0"], "--fov-deg"),
+    (["--target-height", "1.2"], "--target-height"),  # the track has its own z
+    (["--fov-deg", "nan"], "--fov-deg"),
+])
+def test_bad_track_options_exit_2(tmp_path, argv, option):
+    track = tmp_path / "z.csv"
+    track.write_text("t,x,y,z\n0,20,-10,1\n10,20,10,1\n")
+    code, stdout, err = sentry(["--out", str(tmp_path / "never"), "--track", str(track), "--controllers", "pid",
+                                *argv])
+    assert code == 2 and stdout == "" and len(err.splitlines()) == 1
+    assert option in json.loads(err)["error"]

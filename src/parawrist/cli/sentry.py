@@ -1,7 +1,16 @@
 """``parawrist sentry``: the sentry study (paper §9), judged and written out.
 
-``parawrist sentry --out DIR [--variants NAME ...] [--controllers NAME ...] [--all-trajectories]
-[--no-figures] [--progress | --no-progress] [--json]``
+``parawrist sentry --out DIR [--track FILE.csv] [--mount-height M] [--target-height H] [--fov-deg F]
+[--variants NAME ...] [--controllers NAME ...] [--all-trajectories] [--no-figures]
+[--progress | --no-progress] [--json]``
+
+``--track FILE.csv`` aims at the target of a track file (:func:`parawrist.sentry.track.read_track_csv`:
+header ``t,x,y`` and optionally ``z``) instead of the Tab. 2 intruder; every variant runs on it but
+those tied to Tab. 2 (:data:`parawrist.sentry.study.TAB2_ONLY_VARIANTS`: ``running``), and
+``walking`` names the nominal run on the track.  ``--mount-height`` (m, P above the ground),
+``--target-height`` (m, the aim point above the ground, for a track without ``z``) and
+``--fov-deg`` (the camera's half field of view, deg) set the scenario's options on every variant.
+A bad track file exits with status 2 and one line naming the file and the row.
 
 Runs every controller (:data:`parawrist.control.controllers.CONTROLLERS`) on every scenario
 variant (:data:`parawrist.sentry.study.VARIANTS`), or the ones named
@@ -46,8 +55,9 @@ from ..control.controllers import CONTROLLERS
 from ..report import csv as report_csv
 from ..report import html as report_html
 from ..report.text import findings_text, verdict_word
-from ..sentry.study import VARIANTS, run_study, tuned_controllers
-from ._common import add_json, add_out, add_progress, options, show_progress
+from ..sentry.study import TAB2_ONLY_VARIANTS, VARIANTS, run_study, scenario_variants, tuned_controllers
+from ..sentry.track import Track, read_track_csv
+from ._common import add_json, add_out, add_progress, finite, options, show_progress
 
 __all__ = ["add_parser", "run", "command", "SentryOptions", "PRIMARY_VARIANT"]
 
@@ -65,6 +75,10 @@ class SentryOptions:
     all_trajectories: bool = False
     figures: bool = True
     progress: bool | None = None
+    track: str | None = None
+    mount_height: float | None = None
+    target_height: float | None = None
+    fov_deg: float | None = None
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -74,6 +88,15 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         description="Simulate every controller on every scenario variant of the sentry (paper §9.2, Tab. 2) "
                     "and write metrics.json, trajectory CSVs, figures and report.html into --out.")
     add_out(p, "directory for the outputs (created if missing)")
+    p.add_argument("--track", default=None, metavar="FILE.csv",
+                   help="the target's track: CSV with a header t,x,y[,z] (s, m in the ground map frame; z the aim "
+                        "height, default 1.5 m); default: the Tab. 2 intruder")
+    p.add_argument("--mount-height", type=finite, default=None, metavar="M",
+                   help="height of the rotation centre P above the ground, m (default 3)")
+    p.add_argument("--target-height", type=finite, default=None, metavar="H",
+                   help="height of the aim point above the ground, m, for a track without z (default 1.5)")
+    p.add_argument("--fov-deg", type=finite, default=None, metavar="F",
+                   help="the camera's half field of view, deg (default 1.1, a 30x zoom)")
     p.add_argument("--variants", nargs="+", default=None, metavar="NAME",
                    help=f"scenario variants to run, of {', '.join(VARIANTS)} (default: all)")
     p.add_argument("--controllers", nargs="+", default=None, metavar="NAME",
@@ -104,6 +127,38 @@ def _names(value: Sequence[str] | str | None, known: Sequence[str], option: str,
     return list(dict.fromkeys(value))  # keep the order, drop repeats
 
 
+#: The command's scenario options: field of Scenario -> option.
+_SCENARIO_OPTIONS = {"mount_height": "--mount-height", "target_height": "--target-height", "fov_deg": "--fov-deg"}
+
+
+def _scenarios(o: SentryOptions) -> tuple[dict, Track | None]:
+    """The variants to run (name -> Scenario) on the track of ``--track`` with the scenario options."""
+    track = None
+    if o.track is not None:
+        try:
+            track = read_track_csv(o.track)
+        except ValueError as e:
+            raise ValueError(f"--track: {e}") from None
+    known = [v for v in VARIANTS if track is None or v not in TAB2_ONLY_VARIANTS]
+    if track is not None and o.variants is not None:
+        names = [o.variants] if isinstance(o.variants, str) else list(o.variants)
+        tied = [v for v in names if v in TAB2_ONLY_VARIANTS]
+        if tied:
+            raise ValueError(f"--variants: {', '.join(map(repr, tied))} sets the intruder's speed on Tab. 2 and "
+                             f"does not apply to --track (the track's times set the speed); choose from "
+                             f"{', '.join(known)}")
+    variants = _names(o.variants, tuple(known) if o.variants is None else tuple(VARIANTS), "--variants", "variant")
+    opts = {k: getattr(o, k) for k in _SCENARIO_OPTIONS}
+    try:
+        return scenario_variants(variants, track=track, **opts), track
+    except ValueError as e:
+        msg = str(e)
+        for field, option in _SCENARIO_OPTIONS.items():
+            if msg.startswith(f"{field}:"):
+                raise ValueError(f"{option}{msg[len(field):]}") from None
+        raise
+
+
 def _csv_name(variant: str, controller: str) -> str:
     return f"trajectory_{controller}.csv" if variant == PRIMARY_VARIANT else f"trajectory_{variant}_{controller}.csv"
 
@@ -130,7 +185,9 @@ def run(args: Any) -> dict:
     args : argparse.Namespace or SentryOptions
         ``out`` (directory); optional ``variants`` (names, default all of :data:`VARIANTS`),
         ``controllers`` (names, default all of :data:`CONTROLLERS`), ``all_trajectories``,
-        ``figures`` (bool, default True), ``progress`` (bool or None = when stderr is a terminal).
+        ``figures`` (bool, default True), ``progress`` (bool or None = when stderr is a terminal),
+        ``track`` (a track file, default Tab. 2), ``mount_height``, ``target_height``, ``fov_deg``
+        (None = the scenario's defaults).
 
     Returns
     -------
@@ -143,14 +200,16 @@ def run(args: Any) -> dict:
     Raises
     ------
     ValueError
-        Unknown variant or controller; an output directory that cannot be created or written, or
-        that is not empty and holds no parawrist run.
+        Unknown variant or controller; a bad track file (naming the file and the row) or scenario
+        option; an output directory that cannot be created or written, or that is not empty and
+        holds no parawrist run.
     parawrist._io.OutputError
         An output could not be written (a full disk, ...), naming the file; ``DIR`` is left as it was.
     """
     t_start = time.perf_counter()
     o = args if isinstance(args, SentryOptions) else options(SentryOptions, args)
-    variants = _names(o.variants, tuple(VARIANTS), "--variants", "variant")
+    scenarios, track = _scenarios(o)
+    variants = list(scenarios)
     controllers = _names(o.controllers, CONTROLLERS, "--controllers", "controller")
     show = show_progress(o.progress)
     with OutputDir(o.out) as out:  # swapped in as a whole on success; untouched on a failure
@@ -161,7 +220,7 @@ def run(args: Any) -> dict:
             if printer is not None:
                 printer(done, total, label)
 
-        study = run_study({v: VARIANTS[v] for v in variants}, tuple(controllers), progress=progress)
+        study = run_study(scenarios, tuple(controllers), progress=progress)
         t_study = time.perf_counter() - t_start
         primary = PRIMARY_VARIANT if PRIMARY_VARIANT in study.runs else variants[0]
         judged = assess(study)
@@ -186,7 +245,9 @@ def run(args: Any) -> dict:
             study, os.path.join(stage, "report.html"), targets=judged.targets, findings=fnd,
             tunings=tuned_controllers(controllers), figures=figs, variant=primary,
             files=[n for n in names if n.endswith(".csv")],
-            note=f"parawrist sentry: variants {', '.join(variants)}; controllers {', '.join(controllers)}.")
+            note=f"parawrist sentry: variants {', '.join(variants)}; controllers {', '.join(controllers)}"
+                 + ("." if track is None else f"; track {o.track} ({track.t.size} rows, {track.start:g}-"
+                                              f"{track.end:g} s, {track.length:.1f} m)."))
         saved = plain({
             "scenario": {v: study.variants[v].summary() for v in variants},
             "primary_variant": primary,

@@ -26,20 +26,19 @@ import numpy as np
 import numpy.typing as npt
 
 from .._core.loop import jq_and_legs, new_ctrl_work
-from ..aiming import aim_angles
 from ..design import Design
 from ..dynamics.model import plant_record
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
 from ..tolerances import KALMAN_ACCEL_PSD
 from ..workspace.feasibility import feasible
-from .path import IntruderPath
+from .track import Track, track_aim_angles
 
 __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape_reference", "aim_reference",
            "AimReference"]
 
 
-def noisy_fixes(path: IntruderPath, *, rate: float = 25.0, sigma: float = 0.2,
+def noisy_fixes(path: Track, *, rate: float = 25.0, sigma: float = 0.2,
                 seed: int | np.random.Generator = 0) -> tuple[np.ndarray, np.ndarray]:
     """Position fixes of the target: times (n,) s and positions (n, 2) m with Gaussian noise.
 
@@ -51,7 +50,7 @@ def noisy_fixes(path: IntruderPath, *, rate: float = 25.0, sigma: float = 0.2,
     if not (np.isfinite(sigma) and sigma >= 0):
         raise ValueError(f"sigma: must be >= 0, got {sigma!r} m")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    t = np.arange(0.0, path.duration + 1e-12, 1.0 / rate)
+    t = np.arange(path.start, path.end + 1e-12, 1.0 / rate)
     return t, path.position(t) + sigma * rng.standard_normal((t.size, 2))
 
 
@@ -244,6 +243,8 @@ class AimReference:
 
     t : (n,) s ; q, qd, qdd : (n, 3) rad, rad/s, rad/s^2 ; target_xy : (n, 2) m (true position)
     aim_xy : (n, 2) m (the position the aim uses: true, or filtered and predicted)
+    target_z : (n,) m, the aim point's height above the ground from the track's ``z``, or None
+    (the scenario's ``target_height``)
     """
 
     t: np.ndarray
@@ -252,9 +253,15 @@ class AimReference:
     qdd: np.ndarray
     target_xy: np.ndarray
     aim_xy: np.ndarray
+    target_z: np.ndarray | None = None
+
+    def head(self, n: int) -> AimReference:
+        """The first ``n`` samples."""
+        return AimReference(self.t[:n], self.q[:n], self.qd[:n], self.qdd[:n], self.target_xy[:n], self.aim_xy[:n],
+                            None if self.target_z is None else self.target_z[:n])
 
 
-def aim_reference(design: Design, path: IntruderPath, dt: float, *, roll: str | float = "schedule",
+def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float = "schedule",
                   fixes: tuple[np.ndarray, np.ndarray] | None = None,
                   kalman: dict | None = None, mount_height: float = 3.0, target_height: float = 1.5,
                   rate_max: npt.ArrayLike = (3.0, 3.0, 3.0), accel_max: npt.ArrayLike = (60.0, 60.0, 60.0),
@@ -265,7 +272,9 @@ def aim_reference(design: Design, path: IntruderPath, dt: float, *, roll: str | 
     Parameters
     ----------
     design : Design
-    path : IntruderPath
+    path : Track
+        The target's track; the reference runs from its first time to its last, every ``dt``.
+        Its ``z`` (if any) is the aim height, else ``target_height``.
     dt : float, s
         Control period.
     roll : ``"schedule"`` | float
@@ -284,15 +293,16 @@ def aim_reference(design: Design, path: IntruderPath, dt: float, *, roll: str | 
         The initial orientation (the reference starts there and slews).
     """
     n = int(np.floor(path.duration / dt)) + 1
-    t = np.arange(n) * dt
+    t = path.start + np.arange(n) * dt
     true_xy = path.position(t)
+    z = None if path.z is None else path.aim_height(t)
     # The aim angles' rates come from the shaping filter (differences of the aimed angles), so
     # with noisy fixes the filter's velocity estimate enters through the predicted positions.
     if fixes is None:
         xy = true_xy
     else:
         xy = kalman_track(fixes[0], fixes[1], t, **(kalman or {})).position
-    q_aim = aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=target_height, roll=0.0)
+    q_aim = track_aim_angles(xy, target_height if z is None else z, mount_height=mount_height, roll=0.0)
     q_aim[:, 2] = np.unwrap(q_aim[:, 2])
     if isinstance(roll, str):
         if roll != "schedule":
@@ -304,4 +314,4 @@ def aim_reference(design: Design, path: IntruderPath, dt: float, *, roll: str | 
         q_aim[:, 0] = float(roll)
     q, qd, qdd = shape_reference(q_aim, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
                                  leg_speed_max=leg_speed_fraction * design.max_speed)
-    return AimReference(t, q, qd, qdd, true_xy, xy)
+    return AimReference(t, q, qd, qdd, true_xy, xy, z)

@@ -1,4 +1,5 @@
-"""The sentry scenario (paper §9.2, ``docs/conventions.md``): aim at an intruder walking the Tab. 2 path.
+"""The sentry scenario (paper §9.2, ``docs/conventions.md``): aim at a target on a track (default: an
+intruder walking the Tab. 2 path).
 
 The device is ``paper-optimized`` with the default bodies, hanging inverted
 (gravity +z in the base frame) with P at 3 m; it aims at a point 1.5 m above
@@ -6,7 +7,9 @@ the ground, starts at (0.01, 0, 0) rad and the full dynamics is the plant.
 Variants (:class:`Scenario` fields): a running intruder (``speed=5``), noisy
 position fixes (``noise=0.2`` m at ``fix_rate=25`` Hz, filtered by a Kalman
 filter), and plant masses and inertias off the controller's model
-(``mass_error=+-0.2``).
+(``mass_error=+-0.2``).  Any target track (:class:`~parawrist.sentry.track.Track`: waypoints walked at
+a speed, or timestamped positions read from a CSV file) replaces Tab. 2 with ``track=``; the mount
+height, the aim height and the camera's field of view are options too.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._validate import seed_value
-from ..aiming import line_of_sight, pointing_error
+from ..aiming import pointing_error
 from ..control.controllers import CONTROLLERS, Controller, tuned
 from ..control.loop import closed_loop
 from ..design import Design
@@ -42,12 +45,15 @@ from ..tolerances import (
 from ..workspace.metrics import jacobian_measures
 from .path import TAB2_PATH_LENGTH, tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes
+from .track import TURN_ANGLE_DEG, Track, track_line_of_sight
 
 __all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_scenario", "scenario_metrics",
-           "sentry_design", "FOV_HALF_ANGLE", "DEFAULT_BANDWIDTH"]
+           "sentry_design", "FOV_HALF_ANGLE", "FOV_HALF_ANGLE_DEG", "DEFAULT_BANDWIDTH"]
 
+#: Half field of view of a 30x zoom camera, deg (the default of ``Scenario.fov_deg``).
+FOV_HALF_ANGLE_DEG = 1.1
 #: Half field of view of a 30x zoom camera, rad (+-1.1 deg).
-FOV_HALF_ANGLE = math.radians(1.1)
+FOV_HALF_ANGLE = math.radians(FOV_HALF_ANGLE_DEG)
 #: Closed-loop bandwidth (rad/s) of each controller family, chosen by
 #: :func:`parawrist.sentry.tuning.tune_bandwidth` on the walking scenario over 10-120 rad/s
 #: (RMS pointing error after acquisition, mrad, at 10/20/30/40/60/80/100/120 rad/s; "-" = a limit
@@ -104,11 +110,19 @@ class KalmanOptions:
 class Scenario:
     """One sentry scenario.
 
-    speed : m/s (1.4 walking, 5 running) ; noise : m (0 = perfect fixes at every control step)
+    speed : m/s, the intruder's on Tab. 2 (1.4 walking, 5 running; only without ``track``) ;
+    noise : m (0 = perfect fixes at every control step) ;
     fix_rate : Hz ; mass_error : relative error of the plant's masses and inertias against the
     controller's model (the plant is ``mass_model(design).scaled(1 + mass_error)``) ;
     roll : "schedule" or a constant (rad; the paper's 0.01) ; control_dt, physics_dt : s ;
-    kalman : KalmanOptions of the target filter ; seed : noise seed.
+    mount_height : m, P above the ground ; target_height : m, the aim point above the ground (for a
+    track without ``z``; a track's ``z`` is its own) ; q0 : (3,) rad, the initial orientation ;
+    kalman : KalmanOptions of the target filter ; seed : noise seed ;
+    track : the target's :class:`~parawrist.sentry.track.Track` (None: Tab. 2 at ``speed``); the run
+    starts at its first time and ends at its last ;
+    fov_deg : deg, the camera's half field of view (acquisition and the in-view fractions) ;
+    turn_angle_deg : deg, a heading change above this is a turn of the track (the turn metrics;
+    ``CONVENTIONS.md``: 20; 0 takes every heading change, which on Tab. 2 is its points 2-11).
     """
 
     speed: float = 1.4
@@ -123,6 +137,19 @@ class Scenario:
     q0: tuple = (0.01, 0.0, 0.0)
     kalman: KalmanOptions = KalmanOptions()
     seed: int = 0
+    track: Track | None = None
+    fov_deg: float = FOV_HALF_ANGLE_DEG
+    turn_angle_deg: float = TURN_ANGLE_DEG
+
+    @property
+    def target_track(self) -> Track:
+        """The target's track: ``track``, or Tab. 2 walked at ``speed`` from t = 0."""
+        return tab2_path(self.speed) if self.track is None else self.track
+
+    @property
+    def fov(self) -> float:
+        """The camera's half field of view, rad."""
+        return math.radians(self.fov_deg)
 
     def __post_init__(self) -> None:
         _number("control_dt", self.control_dt, positive=True, hi=SCENARIO_MAX_CONTROL_DT, unit="s")
@@ -147,15 +174,34 @@ class Scenario:
         if not isinstance(self.kalman, KalmanOptions):
             raise ValueError(f"kalman: expected KalmanOptions, got {type(self.kalman).__name__}")
         seed_value(self.seed)
+        if not 0 < _number("fov_deg", self.fov_deg) <= 90:
+            raise ValueError(f"fov_deg: the half field of view must lie in (0, 90] deg, got {self.fov_deg!r}")
+        if not 0 <= _number("turn_angle_deg", self.turn_angle_deg) < 180:
+            raise ValueError(f"turn_angle_deg: must lie in [0, 180) deg, got {self.turn_angle_deg!r}")
+        if self.track is not None:
+            if not isinstance(self.track, Track):
+                raise ValueError(f"track: expected a Track (parawrist.sentry.track), got {type(self.track).__name__}")
+            if speed != Scenario.speed:
+                raise ValueError(f"speed: sets the speed on Tab. 2 only; a track's own times set its speed "
+                                 f"(got speed={speed!r} with track={self.track!r})")
+            if self.track.z is not None and self.target_height != Scenario.target_height:
+                raise ValueError(f"target_height: the track gives the aim height (its z); got target_height="
+                                 f"{self.target_height!r} as well")
         n_sub = control_substeps(self.control_dt, self.physics_dt)
-        steps = TAB2_PATH_LENGTH / speed / self.control_dt * n_sub
+        duration = TAB2_PATH_LENGTH / speed if self.track is None else self.track.duration
+        steps = duration / self.control_dt * n_sub
         if steps > MAX_SIM_STEPS:
-            raise ValueError(f"physics_dt: the run would take {steps:.3g} physics steps "
-                             f"(path {TAB2_PATH_LENGTH:.1f} m at {speed:g} m/s), more than {MAX_SIM_STEPS:g}")
+            what = (f"path {TAB2_PATH_LENGTH:.1f} m at {speed:g} m/s" if self.track is None
+                    else f"track of {duration:.6g} s")
+            raise ValueError(f"physics_dt: the run would take {steps:.3g} physics steps ({what}), "
+                             f"more than {MAX_SIM_STEPS:g}")
 
     def summary(self) -> dict[str, Any]:
-        """The scenario's fields as plain JSON values (tuples as lists)."""
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+        """The scenario's fields as plain JSON values (tuples as lists; ``track``: None for Tab. 2, else
+        :meth:`Track.summary`)."""
+        out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(replace(self, track=None)).items()}
+        out["track"] = None if self.track is None else self.track.summary()
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,7 +264,8 @@ class ScenarioRun:
     rad/s, the state at each instant ; ``command`` (n, 3) N, the leg forces commanded from that instant
     to the next ; ``tau`` (n, 3) N, the mean applied force over that period ; ``legs`` (n, 3) m ;
     ``leg_speed`` (n, 3) m/s ; ``saturated`` (n,) ; ``reference`` : AimReference ;
-    ``pointing_error`` (n,) rad ; ``metrics`` : ScenarioMetrics ; ``status`` : ``"ok"`` or why it failed.
+    ``pointing_error`` (n,) rad ; ``metrics`` : ScenarioMetrics ; ``status`` : ``"ok"`` or why it failed ;
+    ``track`` : the target's Track (its turns date the turn metrics), or None.
     """
 
     controller: str
@@ -234,11 +281,12 @@ class ScenarioRun:
     pointing_error: npt.NDArray[np.float64]
     metrics: ScenarioMetrics | None
     status: str
+    track: Track | None = None
 
 
 def build_reference(design: Design, scenario: Scenario) -> AimReference:
-    """The aim reference of a scenario (target fixes, Kalman filter, roll, shaping)."""
-    path = tab2_path(scenario.speed)
+    """The aim reference of a scenario (its track, target fixes, Kalman filter, roll, shaping)."""
+    path = scenario.target_track
     fixes = None
     if scenario.noise > 0:
         fixes = noisy_fixes(path, rate=scenario.fix_rate, sigma=scenario.noise, seed=scenario.seed)
@@ -277,15 +325,16 @@ def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), 
     q, qd, legs = res.q[:n], res.qd[:n], res.legs[:n]
     status = "ok" if res.success else res.message
     if n < ref.t.size:  # keep the run up to the failure: the report shows it
-        ref = AimReference(ref.t[:n], ref.q[:n], ref.qd[:n], ref.qdd[:n], ref.target_xy[:n], ref.aim_xy[:n])
-    los = line_of_sight(ref.target_xy[:, 0], ref.target_xy[:, 1], mount_height=scenario.mount_height,
-                        target_height=scenario.target_height)
-    perr = pointing_error(q, los) if n else np.zeros(0)
+        ref = ref.head(n)
+    height = scenario.target_height if ref.target_z is None else ref.target_z
+    perr = pointing_error(q, track_line_of_sight(ref.target_xy, height, mount_height=scenario.mount_height)) \
+        if n else np.zeros(0)
     leg_speed = np.einsum("nij,nj->ni", jacobian_euler(design, q), qd) if n else np.zeros((0, 3))
     run = ScenarioRun(controller=controller.name, t=ref.t, q=q, qd=qd, command=res.command, tau=res.tau, legs=legs,
                       leg_speed=leg_speed, saturated=res.saturated, reference=ref, pointing_error=perr, metrics=None,
-                      status=status)
-    return replace(run, metrics=scenario_metrics(design, run, status=status))
+                      status=status, track=scenario.target_track)
+    turns = run.track.turns(scenario.turn_angle_deg) if run.track is not None else None
+    return replace(run, metrics=scenario_metrics(design, run, fov=scenario.fov, turns=turns, status=status))
 
 
 def _acquisition_index(e: np.ndarray, threshold: float, need: int):
@@ -298,16 +347,18 @@ def _acquisition_index(e: np.ndarray, threshold: float, need: int):
 
 
 def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_ANGLE, hold: float = 0.5,
-                     turn_window: float = 1.0, status: str = "ok") -> ScenarioMetrics:
+                     turn_window: float = 1.0, turns: npt.ArrayLike | None = None,
+                     status: str = "ok") -> ScenarioMetrics:
     """Metrics of one run (SI; angles also in degrees or mrad where the key says so).
 
-    * acquisition time: the first instant at which the pointing error enters the
-      camera's field of view (``fov`` = 1.1 deg, the half-angle of a 30x zoom) and
-      stays inside it for ``hold`` s;
+    * acquisition time: from the run's start, the first instant at which the pointing error
+      enters the camera's field of view (``fov`` rad, default 1.1 deg, the half-angle of a 30x
+      zoom) and stays inside it for ``hold`` s;
     * tracking (after acquisition): RMS and maximum pointing error from the end of that
       hold window on; the fraction of time inside the field of view, over the whole
       run and after acquisition; RMS and maximum within ``turn_window`` s of each
-      waypoint where the intruder turns (Tab. 2 points 2-11);
+      of the track's turns: ``turns`` (s), default ``run.track.turns()`` (the heading changes of
+      more than 20 deg), none without a track;
     * effort: peak applied leg force (N) and leg speed (m/s), whether the actuator
       limits were respected, the fraction of saturated commands;
     * conditioning: the worst Jacobian condition number met (``1 / inverse
@@ -326,9 +377,10 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
     ic = jacobian_measures(design, run.q)[1] if run.q.size else np.zeros(0)
     q_err = run.reference.q - run.q
     leg_err = ik(design, run.reference.q) - run.legs
-    # the turns: waypoints 2..11 of the path the reference was built on
-    path = tab2_path(_path_speed(run))
-    tw = path.waypoint_times[1:-1]
+    # the turns: the track's own heading changes
+    if turns is None:
+        turns = run.track.turns() if run.track is not None else np.zeros(0)
+    tw = np.asarray(turns, dtype=np.float64).reshape(-1)
     near = np.zeros(e.size, dtype=bool)
     for tk in tw:
         near |= np.abs(t - tk) <= turn_window
@@ -339,7 +391,7 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
         return float(x) if x is not None else None
 
     return ScenarioMetrics(
-        acquisition_time_s=fl(t[acq]) if acq is not None else None,
+        acquisition_time_s=fl(t[acq] - t[0]) if acq is not None else None,
         rms_pointing_error_deg=fl(np.degrees(np.sqrt(np.mean(ea**2)))) if ea.size else None,
         rms_pointing_error_mrad=fl(1e3 * np.sqrt(np.mean(ea**2))) if ea.size else None,
         max_pointing_error_deg=fl(np.degrees(ea.max())) if ea.size else None,
@@ -361,15 +413,7 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
                                  tuple(float(v) for v in np.degrees(np.sqrt(np.mean(q_err**2, axis=0))))),
         rms_leg_error_mm=cast("tuple[float, float, float]",
                               tuple(float(v) for v in 1e3 * np.sqrt(np.mean(leg_err**2, axis=0)))),
-        duration_s=float(t[-1]) if t.size else 0.0,
+        duration_s=float(t[-1] - t[0]) if t.size else 0.0,
         status=status,
     )
 
-
-def _path_speed(run: ScenarioRun) -> float:
-    """The intruder's speed, recovered from the reference's true target track."""
-    xy = run.reference.target_xy
-    if xy.shape[0] < 2:
-        return 1.4
-    v = np.linalg.norm(np.diff(xy, axis=0), axis=1) / np.diff(run.reference.t)
-    return float(np.median(v[v > 0])) if np.any(v > 0) else 1.4

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from ..control.controllers import CONTROLLERS, tuned
@@ -20,8 +20,9 @@ from .scenario import (
     run_scenario,
     sentry_design,
 )
+from .track import Track
 
-__all__ = ["VARIANTS", "SentryStudy", "run_study", "tuned_controllers"]
+__all__ = ["VARIANTS", "TAB2_ONLY_VARIANTS", "SentryStudy", "run_study", "scenario_variants", "tuned_controllers"]
 
 #: The scenario variants of the sentry study (name -> Scenario).
 VARIANTS = {
@@ -32,6 +33,38 @@ VARIANTS = {
     "mass_minus_20": Scenario(mass_error=-0.2),
     "paper_roll": Scenario(roll=0.01),
 }
+#: The variants that only make sense on Tab. 2 (they set the intruder's speed on it): on a user's track,
+#: whose own times set the speed, they are not run.  The others (noisy fixes, mass errors, the paper's
+#: constant roll) apply to any track.
+TAB2_ONLY_VARIANTS = ("running",)
+
+
+def scenario_variants(names: Sequence[str] | None = None, *, track: Track | None = None,
+                      **options: Any) -> dict[str, Scenario]:
+    """The named variants of :data:`VARIANTS` (default: all; on a ``track``, all but
+    :data:`TAB2_ONLY_VARIANTS`), on ``track`` (None: Tab. 2) with the Scenario ``options`` (e.g.
+    ``mount_height``, ``target_height``, ``fov_deg``; ``None`` values are left at the variant's).
+
+    Raises
+    ------
+    ValueError
+        ``variants:`` an unknown name, or a Tab. 2-only variant with a track; or a bad option
+        (naming the Scenario field).
+    """
+    if names is None:
+        names = [v for v in VARIANTS if track is None or v not in TAB2_ONLY_VARIANTS]
+    bad = [v for v in names if v not in VARIANTS]
+    if bad:
+        raise ValueError(f"variants: unknown {', '.join(map(repr, bad))}; choose from {', '.join(VARIANTS)}")
+    if track is not None:
+        tied = [v for v in names if v in TAB2_ONLY_VARIANTS]
+        if tied:
+            raise ValueError(f"variants: {', '.join(map(repr, tied))} sets the intruder's speed on Tab. 2 and does "
+                             "not apply to a track (its own times set the speed)")
+    opts = {k: v for k, v in options.items() if v is not None}
+    if track is not None:
+        opts["track"] = track
+    return {v: replace(VARIANTS[v], **opts) if opts else VARIANTS[v] for v in names}
 
 
 @dataclass(frozen=True)
