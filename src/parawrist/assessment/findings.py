@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from ..kinematics import inverse_condition
-from ..sentry.path import tab2_path
 from ..sentry.scenario import sentry_design
 from .targets import ACQUIRE_WITHIN, TARGETS, best_controller
 
@@ -241,7 +240,7 @@ def findings(study: Any) -> list[Finding]:
         c, v = _lowest(n, "rms_pointing_error_mrad")
         if c:
             sc = study.variants["noisy_fixes"]
-            rng = float(np.min(np.linalg.norm(tab2_path(sc.speed).points, axis=1)))
+            rng = float(np.min(np.linalg.norm(sc.target_track.points, axis=1)))
             out.append(NoisyFixes("noisy_fixes", c, v, sc.noise, sc.fix_rate, rng, 1e3 * sc.noise / rng))
     for var in ("mass_plus_20", "mass_minus_20"):
         if var in study.runs and "computed_torque" in study.runs[var]:

@@ -34,7 +34,6 @@ from ..assessment import TARGETS
 from ..design import Design
 from ..kinematics.inverse import ik
 from ..rotations import rotation
-from ..sentry.path import tab2_path
 from ..sentry.scenario import FOV_HALF_ANGLE, Scenario, ScenarioRun, sentry_design
 from .text import fmt
 from .workspace_figs import save_figure
@@ -171,12 +170,12 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
         For the mount and aim heights and the speed (default walking).
     """
     scenario = Scenario() if scenario is None else scenario
-    tp = tab2_path(scenario.speed)
+    tp = scenario.target_track
     pts = tp.points
     fig = _figure((7.4, 7.6))
     ax = fig.add_subplot(111)
     # top view: X up, Y to the left (horizontal axis = Y, inverted)
-    ax.plot(pts[:, 1], pts[:, 0], color="k", lw=2.2, label=f"intruder's path ({tp.length:.1f} m)", zorder=2)
+    ax.plot(pts[:, 1], pts[:, 0], color="k", lw=2.2, label=f"intruder's track ({tp.length:.1f} m)" if scenario.track is not None else f"intruder's path ({tp.length:.1f} m)", zorder=2)
     lo = np.minimum(pts.min(axis=0), 0.0)
     hi = pts.max(axis=0)
     pad = 0.12 * (hi - lo)
@@ -211,7 +210,7 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
 
 
 def pointing_comparison_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, *,
-                               waypoint_times: npt.ArrayLike | None = None,
+                               waypoint_times: npt.ArrayLike | None = None, fov_half_angle: float = FOV_HALF_ANGLE,
                                title: str | None = None) -> list[str]:
     """The pointing error of every controller against time (log scale, mrad).
 
@@ -229,8 +228,8 @@ def pointing_comparison_figure(runs: Mapping[str, ScenarioRun], path: str | os.P
         ax.plot(run.t, np.maximum(1e3 * run.pointing_error, floor), lw=0.6, color=COLORS.get(name),
                 label=f"{name} (RMS after acquisition {fmt(rms)} mrad)")
     ax.set_yscale("log")
-    fov = 1e3 * FOV_HALF_ANGLE
-    ax.axhline(fov, color="k", lw=1.0, ls="--", label=f"field of view, {math.degrees(FOV_HALF_ANGLE):.1f} deg "
+    fov = 1e3 * fov_half_angle
+    ax.axhline(fov, color="k", lw=1.0, ls="--", label=f"field of view, {math.degrees(fov_half_angle):.1f} deg "
                f"= {fov:.1f} mrad")
     walk = _threshold("walking_rms")
     ax.axhline(walk * _MRAD_PER_DEG, color="tab:purple", lw=1.0, ls="-.",
@@ -303,10 +302,14 @@ def study_figures(study: Any, out_dir: str | os.PathLike, *, variant: str = "wal
             files += euler_error_figure(runs[c], os.path.join(out_dir, name), legs=legs,
                                         title=f"{fig_title}: errors against the aim reference, {variant} intruder")
     files += ground_map_figure(runs, os.path.join(out_dir, "fig8_ground_map.png"), scenario=sc,
-                               title=f"Fig. 8: intruder's path (Tab. 2) at {sc.speed:g} m/s and the aim points "
-                                     f"({variant})")
+                               title=(f"Fig. 8: intruder's path (Tab. 2) at {sc.speed:g} m/s and the aim points "
+                                      f"({variant})") if sc.track is None else
+                               f"Ground map: the intruder's track ({sc.target_track.name or 'user track'}) and the "
+                               f"aim points ({variant})")
     files += pointing_comparison_figure(runs, os.path.join(out_dir, "pointing_error.png"),
-                                        waypoint_times=tab2_path(sc.speed).waypoint_times,
-                                        title=f"Pointing error, {variant} intruder (numbers: Tab. 2 points)")
+                                        waypoint_times=sc.target_track.waypoint_times if sc.track is None else None,
+                                        fov_half_angle=sc.fov,
+                                        title=f"Pointing error, {variant} intruder"
+                                              + (" (numbers: Tab. 2 points)" if sc.track is None else ""))
     files += variant_comparison_figure(study, os.path.join(out_dir, "variants.png"))
     return files

@@ -18,7 +18,6 @@ from typing import Any
 from .._io import atomic_write_text
 from ..assessment import ACQUIRE_WITHIN, TargetResult
 from ..design import Design
-from ..sentry.path import tab2_path
 from ..sentry.scenario import FOV_HALF_ANGLE, ScenarioRun, sentry_design
 from .csv import TRAJECTORY_UNITS
 from .text import fmt, verdict_word
@@ -92,14 +91,47 @@ def _metrics_rows(runs: Mapping[str, ScenarioRun]) -> tuple[list[str], list[list
     return header, rows, cls
 
 
+#: Rows of a user's track listed in the report (the rest is summarised).
+TRACK_ROWS_SHOWN = 20
+
+
+def _track_html(sc: Any) -> list[str]:
+    """The target's path: Tab. 2 point by point, or a user's track summarised."""
+    tp = sc.target_track
+    pts = tp.points
+    roll = ("Roll about the barrel is free for aiming: by default a conditioning-aware roll schedule, the "
+            "paper's constant 0.01 rad in the <code>paper_roll</code> variant.")
+    if sc.track is None:
+        return [
+            "<h3>Path (Tab. 2)</h3>",
+            f"<p>The intruder walks the 12 points in order along straight segments, {tp.length:.1f} m at "
+            f"{sc.speed:g} m/s (walking), from point 1 at t = 0 to point 12 at t = {tp.duration:.2f} s. {roll}</p>",
+            _table(["point", "X (m)", "Y (m)", "reached at (s)"],
+                   [[k + 1, f"{x:g}", f"{y:g}", f"{tk:.2f}"] for k, ((x, y), tk) in
+                    enumerate(zip(pts, tp.waypoint_times))]),
+        ]
+    n = len(pts)
+    turns = tp.turns(sc.turn_angle_deg)
+    rows = [[k + 1, f"{tk:.3f}", f"{x:g}", f"{y:g}"] for k, ((x, y), tk) in
+            enumerate(zip(pts[:TRACK_ROWS_SHOWN], tp.waypoint_times[:TRACK_ROWS_SHOWN]))]
+    more = f" (the first {TRACK_ROWS_SHOWN} of {n} rows)" if n > TRACK_ROWS_SHOWN else ""
+    return [
+        f"<h3>Track ({_e(tp.name or 'user track')})</h3>",
+        f"<p>The target follows the user's track: {n} timestamped positions, {tp.length:.1f} m from "
+        f"t = {tp.start:g} s to t = {tp.end:g} s (mean speed {tp.length / tp.duration:.2f} m/s), linear in time "
+        f"between rows; {len(turns)} turns (heading changes above {sc.turn_angle_deg:g} deg). {roll}</p>",
+        _table(["row", "t (s)", "X (m)", "Y (m)"], rows),
+        f"<p class='small'>{_e(more)}</p>" if more else "",
+    ]
+
+
 def _scenario_html(study: Any, design: Design) -> str:
     sc = study.variants.get("walking", next(iter(study.variants.values())))
-    tp = tab2_path(sc.speed)
-    pts = tp.points
     g = design.gravity
     parts = [
         "<p>The sentry of paper §9.2: the 3-SPS-1S wrist carries a camera / barrel on its platform <code>u</code> "
-        "axis and aims it at an intruder walking the path of Tab. 2. Everything is simulated with the full "
+        f"axis and aims it at an intruder walking {'the path of Tab. 2' if sc.track is None else 'the user' + chr(39) + 's track'}. "
+        "Everything is simulated with the full "
         "rigid-body dynamics as the plant (legs, platform, payload), sampled-data control with actuator "
         "limits.</p>",
         "<h3>Device</h3>",
@@ -121,17 +153,10 @@ def _scenario_html(study: Any, design: Design) -> str:
             ["barrel", "platform u axis through P; pointing error = angle between R(q) e_x and the line of sight"],
             ["initial orientation", f"({', '.join(f'{v:g}' for v in sc.q0)}) rad (roll, pitch, yaw)"],
             ["control / physics period", f"{sc.control_dt:g} s / {sc.physics_dt:g} s"],
-            ["camera field of view", f"{math.degrees(FOV_HALF_ANGLE):.1f} deg half-angle "
-                                     f"({1e3 * FOV_HALF_ANGLE:.1f} mrad, 30x zoom)"],
+            ["camera field of view", f"{sc.fov_deg:.1f} deg half-angle "
+                                     f"({1e3 * sc.fov:.1f} mrad{', 30x zoom' if sc.fov == FOV_HALF_ANGLE else ''})"],
         ]),
-        "<h3>Path (Tab. 2)</h3>",
-        f"<p>The intruder walks the 12 points in order along straight segments, {tp.length:.1f} m at "
-        f"{sc.speed:g} m/s (walking), from point 1 at t = 0 to point 12 at t = {tp.duration:.2f} s. Roll about "
-        "the barrel is free for aiming: by default a conditioning-aware roll schedule, the paper's constant "
-        "0.01 rad in the <code>paper_roll</code> variant.</p>",
-        _table(["point", "X (m)", "Y (m)", "reached at (s)"],
-               [[k + 1, f"{x:g}", f"{y:g}", f"{tk:.2f}"] for k, ((x, y), tk) in
-                enumerate(zip(pts, tp.waypoint_times))]),
+        *_track_html(sc),
         "<h3>Variants</h3>",
         _table(["variant", "speed (m/s)", "fix noise (m)", "fix rate (Hz)", "mass error", "roll", "seed"],
                [[n, f"{s.speed:g}", f"{s.noise:g}", f"{s.fix_rate:g}" if s.noise > 0 else "every step",
@@ -244,9 +269,10 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     out.append(f"<h2>Metrics, {_e(variant)} intruder</h2>")
     header, rows, cls = _metrics_rows(study.runs[variant])
     out.append(_table(header, rows, cls=cls))
-    out.append("<p class='small'>Acquisition: the first instant the pointing error enters the 1.1 deg field of "
+    out.append("<p class='small'>Acquisition: the first instant the pointing error enters the camera's field of "
                "view and stays there for 0.5 s. Tracking metrics (after acquisition) start at the end of that hold. "
-               "Turns: within 1 s of Tab. 2 points 2-11. Peak force: the mean applied leg force over a control "
+               "Turns: within 1 s of the instants where the track's heading changes by more than the turn angle "
+               "(20 deg by default; on Tab. 2, points 2, 3, 4, 7, 8 and 9). Peak force: the mean applied leg force over a control "
                "period; peak command: the commanded force. Condition number: of the Jacobian J.</p>")
 
     out.append("<h2>Targets</h2>")
