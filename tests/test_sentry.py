@@ -79,7 +79,9 @@ def test_metrics_of_a_hand_made_trajectory(design):
 METRIC_KEYS = [
     "acquisition_time_s", "rms_pointing_error_deg", "rms_pointing_error_mrad", "max_pointing_error_deg",
     "rms_error_at_turns_mrad", "max_error_at_turns_deg", "fov_fraction", "fov_fraction_after_acquisition",
-    "peak_leg_force_N", "peak_command_N", "peak_leg_speed_m_s", "saturated_fraction", "force_limit_respected",
+    "peak_leg_force_N", "peak_command_N", "peak_leg_speed_m_s", "saturated_fraction", "chatter_fraction",
+    "chatter_fraction_run",
+    "force_limit_respected",
     "speed_limit_respected", "worst_condition_number", "worst_condition_number_after_acquisition",
     "rms_euler_error_deg", "rms_leg_error_mm", "duration_s", "status",
 ]
@@ -186,3 +188,23 @@ def test_bandwidth_search_picks_the_best_admissible():
     assert not np.isfinite(scan.rms_mrad[0]) and np.isfinite(scan.rms_mrad[1]) and scan.best == 40.0
     with pytest.raises(ValueError, match="omegas"):
         tune_bandwidth("pid", omegas=(-1.0,))
+
+
+def test_chatter_fraction_on_synthetic_commands():
+    from parawrist.sentry.scenario import chatter_fraction
+
+    n = 1000
+    smooth = np.column_stack([np.linspace(0.0, 50.0, n), np.sin(np.linspace(0, 6, n)) * 80.0, np.zeros(n)])
+    assert chatter_fraction(smooth) == 0.0
+    # a +-20 N alternation on leg 2 over the second half: every step there reverses its change by 40 N
+    alt = smooth.copy()
+    alt[n // 2:, 1] += 20.0 * (-1.0) ** np.arange(n - n // 2)
+    frac = chatter_fraction(alt)
+    assert frac == pytest.approx((n - n // 2 - 1) / (n - 2), abs=2.0 / n)
+    assert chatter_fraction(alt, start=n // 2 + 1) == pytest.approx(1.0)
+    # below the 5 N threshold it is not chatter (a 2 N alternation reverses by 4 N)
+    small = smooth.copy()
+    small[:, 0] += 2.0 * (-1.0) ** np.arange(n)
+    assert chatter_fraction(small) == 0.0
+    assert chatter_fraction(small, threshold=3.0) > 0.99
+    assert chatter_fraction(np.zeros((2, 3))) == 0.0

@@ -17,7 +17,9 @@ from parawrist.sentry.scenario import Scenario, build_reference, run_scenario, s
 from parawrist.sentry.study import VARIANTS, scenario_variants
 from parawrist.sentry.track import TURN_ANGLE_DEG, Track, read_track_csv
 
-BASE = "/tmp/base/sentry.json"  # the metrics of the default scenario before tracks existed
+BASE = os.path.join(os.path.dirname(__file__), "data", "sentry_walking_metrics_base.json")  # before tracks existed
+#: Metrics added since that reference was taken (not in it).
+NEW_KEYS = ("chatter_fraction", "chatter_fraction_run")
 TURN_KEYS = ("rms_error_at_turns_mrad", "max_error_at_turns_deg")
 
 
@@ -251,7 +253,6 @@ def test_variants_on_a_track():
 
 
 # ---------------------------------------------------------------------------- the default scenario unchanged
-@pytest.mark.skipif(not os.path.exists(BASE), reason=f"{BASE} (the metrics before tracks) is not on this machine")
 def test_default_scenario_metrics_unchanged(design):
     """Tab. 2 is the default track: every metric bit-identical to before, but the two at the turns, which
     now take the track's turns (heading changes above 20 deg: Tab. 2 points 2, 3, 4, 7, 8, 9) where they
@@ -263,10 +264,10 @@ def test_default_scenario_metrics_unchanged(design):
     ref = build_reference(design, sc)
     for c in CONTROLLERS:
         run = run_scenario(c, sc, design=design, reference=ref)
-        m = json.loads(json.dumps(run.metrics))
+        m = {k: v for k, v in json.loads(json.dumps(run.metrics)).items() if k not in NEW_KEYS}
         assert {k: v for k, v in m.items() if k not in TURN_KEYS} == \
             {k: v for k, v in base[c].items() if k not in TURN_KEYS}, c
         every = json.loads(json.dumps(scenario_metrics(design, run, turns=tab2_path().turns(0.0))))
-        assert every == base[c], c
+        assert {k: v for k, v in every.items() if k not in NEW_KEYS} == base[c], c
     run = run_scenario("pid", Scenario(turn_angle_deg=0.0), design=design, reference=ref)
-    assert json.loads(json.dumps(run.metrics)) == base["pid"]
+    assert {k: v for k, v in json.loads(json.dumps(run.metrics)).items() if k not in NEW_KEYS} == base["pid"]

@@ -238,3 +238,10 @@ SCENARIO_MAX_HEIGHT = MAX_AIM_HEIGHT
 #: predicts past the next two corners of the path.
 KALMAN_MAX_ACCEL_PSD = 1e4
 KALMAN_MAX_LEAD = 10.0
+
+#: A commanded leg force chatters at a control step when its change reverses sign against the
+#: previous step's change by more than this, N (docs/conventions.md, "Sensing and actuation"):
+#: 5 N is 5 % of the actuator's force limit, well above the quantisation of a sampled command.
+CHATTER_FORCE = 5.0
+#: A controller chatters when the fraction of such steps after acquisition exceeds this (1 %).
+CHATTER_LIMIT = 0.01

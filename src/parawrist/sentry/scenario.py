@@ -31,6 +31,7 @@ from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
 from ..sim.integrate import control_substeps
 from ..tolerances import (
+    CHATTER_FORCE,
     KALMAN_ACCEL_PSD,
     KALMAN_MAX_ACCEL_PSD,
     KALMAN_MAX_LEAD,
@@ -47,7 +48,7 @@ from .path import TAB2_PATH_LENGTH, tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes
 from .track import TURN_ANGLE_DEG, Track, track_line_of_sight
 
-__all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_scenario", "scenario_metrics",
+__all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_scenario", "scenario_metrics", "chatter_fraction",
            "sentry_design", "FOV_HALF_ANGLE", "FOV_HALF_ANGLE_DEG", "DEFAULT_BANDWIDTH"]
 
 #: Half field of view of a 30x zoom camera, deg (the default of ``Scenario.fov_deg``).
@@ -226,6 +227,8 @@ class ScenarioMetrics(dict):
     peak_command_N: float
     peak_leg_speed_m_s: float
     saturated_fraction: float
+    chatter_fraction: float
+    chatter_fraction_run: float
     force_limit_respected: bool
     speed_limit_respected: bool
     worst_condition_number: float | None
@@ -346,6 +349,23 @@ def _acquisition_index(e: np.ndarray, threshold: float, need: int):
     return None
 
 
+def chatter_fraction(command: npt.ArrayLike, start: int = 0, *, threshold: float = CHATTER_FORCE) -> float:
+    """Fraction of control steps from ``start`` at which some leg's command reverses its change.
+
+    Step k chatters when, for some leg, ``(tau_k - tau_k-1) (tau_k-1 - tau_k-2) < 0`` and the
+    reversing change ``|tau_k - tau_k-1|`` exceeds ``threshold`` N (docs/conventions.md). ``command``
+    (n, 3) N, one row per control period; the fraction is over the steps k >= max(start, 2) (0.0 when
+    there are none). A controller chatters when it exceeds :data:`~parawrist.tolerances.CHATTER_LIMIT`.
+    """
+    tau = np.asarray(command, dtype=np.float64)
+    if tau.ndim != 2 or tau.shape[0] < 3:
+        return 0.0
+    d = np.diff(tau, axis=0)  # d[k - 1] = tau_k - tau_k-1
+    rev = np.any((d[1:] * d[:-1] < 0.0) & (np.abs(d[1:]) > threshold), axis=1)  # step k = index + 2
+    rev = rev[max(int(start), 2) - 2:]
+    return float(rev.mean()) if rev.size else 0.0
+
+
 def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_ANGLE, hold: float = 0.5,
                      turn_window: float = 1.0, turns: npt.ArrayLike | None = None,
                      status: str = "ok") -> ScenarioMetrics:
@@ -361,6 +381,10 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
       more than 20 deg), none without a track;
     * effort: peak applied leg force (N) and leg speed (m/s), whether the actuator
       limits were respected, the fraction of saturated commands;
+    * chatter (:func:`chatter_fraction`): the fraction of control steps after acquisition at which
+      a leg's command reverses its change by more than 5 N (``chatter_fraction``, the conventions'
+      measure; from the start when the target is never acquired), and the same over the whole run
+      (``chatter_fraction_run``: a limit cycle during the first slew shows there);
     * conditioning: the worst Jacobian condition number met (``1 / inverse
       condition``), over the run and after acquisition;
     * the paper's plots: RMS Euler-angle errors (deg) and leg-length errors (mm)
@@ -403,6 +427,8 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
         peak_command_N=float(np.abs(run.command).max()) if run.command.size else 0.0,
         peak_leg_speed_m_s=float(np.abs(run.leg_speed).max()) if run.leg_speed.size else 0.0,
         saturated_fraction=float(run.saturated.mean()) if run.saturated.size else 0.0,
+        chatter_fraction=chatter_fraction(run.command, start if acq is not None else 0),
+        chatter_fraction_run=chatter_fraction(run.command, 0),
         force_limit_respected=bool(np.abs(run.tau).max() <= design.max_force + LIMIT_TOL) if run.tau.size else True,
         speed_limit_respected=bool(np.abs(run.leg_speed).max() <= design.max_speed + LIMIT_TOL)
         if run.leg_speed.size else True,
