@@ -15,6 +15,7 @@ SECTIONS = {
     "kinematics": "benchmarks.kinematics",
     "ann": "benchmarks.ann",
     "workspace": "benchmarks.workspace",
+    "reach": "benchmarks.reach",
     "dynamics": "benchmarks.dynamics",
     "optimize": "benchmarks.optimize",
     "fuzzy": "benchmarks.fuzzy",

@@ -142,6 +142,25 @@ MAX_AIM_HEIGHT = 1e4
 #: single precision and refuses a scaled matrix, a reflection or zeros.
 ROTATION_ORTHO_TOL = 1e-6
 
+#: Stroke margin of the safe set, m (``../shared/CONVENTIONS.md``, "Reachability and the safe
+#: set"): an aim orientation keeps every leg 2 mm inside its stroke at both ends.
+REACH_MARGIN = 0.002
+
+#: Roll step of the reachability scan, rad (1 deg): the feasible roll arcs of a reachable line of
+#: sight are tens of degrees wide except within ~0.02 deg of the reach boundary (an arc's width
+#: grows like the square root of the distance to the boundary), and the exact stroke boundaries
+#: catch the thinner stroke-limited arcs.
+REACH_ROLL_STEP = 0.017453292519943295
+
+#: Ring spacing of the nearest-feasible search, rad (1 deg): the rings around the line of sight are
+#: scanned at this step, then the boundary is bisected and the azimuth refined (the result is
+#: within 0.1 deg of a brute-force minimum, tests/test_reach.py).
+REACH_SEARCH_STEP = 0.017453292519943295
+
+#: Smallest roll step / ring spacing accepted, rad (0.01 deg): the scan costs ``2 pi / step``
+#: checks per line of sight (36,000 at the bound), the search about ``(rho / step)^2`` scans.
+REACH_MIN_STEP = 1.7453292519943295e-4
+
 
 # --- dynamics, simulation, control and the sentry -------------------------------------------
 

@@ -1,0 +1,172 @@
+"""Reachability of a line of sight with any roll, and the nearest feasible orientation.
+
+The safe set (``../shared/CONVENTIONS.md``, "Reachability and the safe set") is the set of
+orientations ``q`` with ``feasible(design, q).ok`` when every leg keeps a stroke margin (2 mm by
+default) at both ends.  A line of sight ``los`` is *reachable* when some orientation of the safe set
+points the barrel (the platform ``u`` axis, ``R[:, 0]``) exactly along it, with any roll.
+
+Method.  ``R e_x`` does not depend on roll in the ZYX convention, so the rotations pointing along
+``los`` are exactly ``R_los Rx(phi)`` with ``R_los = Rz(yaw) Ry(pitch)``, i.e. the Euler angles
+``(phi, pitch, yaw)`` with ``pitch = atan2(-los_z, |los_xy|)``, ``yaw = atan2(los_y, los_x)``
+(0 on the vertical) and the roll ``phi`` free.  A compiled kernel (:mod:`parawrist._core.reach`)
+walks the roll circle outwards from a preferred roll at ``roll_step`` (1 deg), filters with the
+leg lengths (each ``d_i^2`` is a sinusoid of the roll), runs the full check of ``pw.feasible`` where
+the stroke passes and stops at the first feasible roll; the exact stroke boundaries add a
+candidate in every stroke-feasible arc narrower than the step.  A reported orientation is always
+accepted by the same check as ``pw.feasible``; a line of sight whose only feasible rolls form an arc
+narrower than the step, limited by a collision, can be reported unreachable (it lies within a few
+hundredths of a degree of the reach boundary).
+
+Nearest feasible orientation, for an unreachable line of sight: the feasible orientation (any
+roll) whose barrel is nearest it, i.e. the minimum over the safe set of the pointing error.  Rings
+of directions at ``k search_step`` (k = 1, 2, ...) around ``los``, spaced about ``search_step``
+along the ring, are scanned until one holds a reachable direction; along each reachable azimuth the
+reach boundary is bisected between the two rings (to ~1e-6 rad), and a golden-section search over
+the azimuth refines the minimum.  The reported error is that of a verified feasible orientation, so
+it is never below the true minimum; against a brute force over a fine grid it agrees within 0.1 deg
+(tests/test_reach.py).  A feature of the reachable set narrower than the ring spacing can be missed
+(the search then returns a farther local minimum).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._core import reach as core
+from .._core.layout import pack_limits
+from .._validate import as_vectors, bounded, flag, freeze, real_array
+from ..design import Design, as_design
+from ..tolerances import MAX_ANGLE, MAX_ANGLE_STEP, REACH_MARGIN, REACH_MIN_STEP, REACH_ROLL_STEP, REACH_SEARCH_STEP
+from .maps import run_chunks, thread_count
+
+__all__ = ["Reach", "reachable", "nearest_feasible", "unit_lines_of_sight"]
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Reachability of lines of sight (read-only arrays).
+
+    Attributes
+    ----------
+    ok : ndarray (...,) bool
+        Some orientation of the safe set points the barrel exactly along the line of sight.
+    q : ndarray (..., 3), rad
+        ``[roll, pitch, yaw]``.  Where ``ok``: a feasible orientation pointing along the line of
+        sight, with the feasible roll (on the scan's grid) nearest the preferred ``roll``.  Where
+        not: with ``nearest``, the feasible orientation nearest the line of sight (see ``error``);
+        without, the orientation along the line of sight at the preferred roll (infeasible).
+    error : ndarray (...,), rad
+        Pointing error of ``q``: 0 where ``ok``; the nearest-feasible pointing error where not
+        (with ``nearest``), ``pi`` (not searched) without it, or if no feasible orientation was found.
+    margin : float, m
+        The stroke margin used.
+    """
+
+    ok: np.ndarray
+    q: np.ndarray
+    error: np.ndarray
+    margin: float
+
+
+def unit_lines_of_sight(los: ArrayLike, name: str = "los") -> np.ndarray:
+    """``los`` (..., 3) as finite unit vectors (scaled first, so huge or tiny vectors normalise exactly).
+
+    ``ValueError`` naming ``name`` for a wrong shape, a non-finite value or a zero vector.
+    """
+    v = as_vectors(los, name)
+    big = np.max(np.abs(v), axis=-1)
+    if np.any(big == 0.0):
+        bad = np.argwhere(big == 0.0)[0]
+        raise ValueError(f"{name}: a line of sight must be a nonzero vector; zero at index {tuple(int(i) for i in bad)}")
+    v = v / big[..., None]
+    return v / np.linalg.norm(v, axis=-1)[..., None]
+
+
+def _margin_limits(design: Design, margin: Any) -> tuple[float, np.ndarray]:
+    lo, hi = design.stroke
+    half = 0.5 * (hi - lo)
+    m = bounded("margin", margin, 0.0, half, unit="m")
+    if m >= half:
+        raise ValueError(f"margin: must be below half the stroke ({half:g} m), got {m:g} m")
+    lims = pack_limits((lo + m, hi - m), design.beta, design.cylinder_length, design.piston_length,
+                       design.cylinder_outer_radius, design.piston_outer_radius, design.mast_radius)
+    return m, lims
+
+
+def reachable(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN, roll: ArrayLike = 0.0,
+              nearest: bool = False, roll_step: float = REACH_ROLL_STEP,
+              search_step: float = REACH_SEARCH_STEP, workers: int | None = 1) -> Reach:
+    """Whether a feasible orientation (any roll) points the barrel along each line of sight.
+
+    Parameters
+    ----------
+    design : Design
+    los : array_like (..., 3)
+        Lines of sight in the base frame (any nonzero vectors; only the direction counts).
+    margin : float, m
+        Stroke margin at both ends (the conventions' 2 mm); in ``[0, half the stroke)``.
+    roll : float or array_like (...), rad
+        Preferred roll: the reported roll of a reachable line of sight is the feasible one nearest
+        it (the current roll keeps an aim continuous).  ``|roll| <= 1e3``.
+    nearest : bool
+        Also find, for each unreachable line of sight, the nearest feasible orientation
+        (:func:`nearest_feasible`); costs a search per unreachable one (~ms).
+    roll_step, search_step : float, rad
+        Roll scan step and ring spacing of the nearest search; in ``[1e-2 deg, 1 rad]``.
+    workers : int or None
+        Threads over the batch (None: every core).
+
+    Returns
+    -------
+    Reach
+    """
+    as_design(design)
+    u = unit_lines_of_sight(los)
+    m, lims = _margin_limits(design, margin)
+    rstep = bounded("roll_step", roll_step, REACH_MIN_STEP, MAX_ANGLE_STEP, unit="rad")
+    sstep = bounded("search_step", search_step, REACH_MIN_STEP, MAX_ANGLE_STEP, unit="rad")
+    near = flag("nearest", nearest)
+    w = thread_count(workers)
+    r = real_array("roll", roll)
+    if not np.all(np.isfinite(r)) or np.any(np.abs(r) > MAX_ANGLE):
+        raise ValueError(f"roll: must be finite angles with |roll| <= {MAX_ANGLE:g} rad")
+    shp = u.shape[:-1]
+    try:
+        r = np.broadcast_to(r, shp)
+    except ValueError:
+        raise ValueError(f"roll: shape {r.shape} does not broadcast to the lines of sight' shape {shp}") from None
+    uf = np.ascontiguousarray(u.reshape(-1, 3))
+    rf = np.ascontiguousarray(r.reshape(-1), dtype=np.float64)
+    n = uf.shape[0]
+    nroll = max(3, int(math.ceil(2.0 * math.pi / rstep - 1e-9)))
+    ok = np.zeros(n, dtype=np.bool_)
+    q = np.zeros((n, 3))
+    err = np.zeros(n)
+    geom = design.packed_geometry
+
+    def work(lo: int, hi: int) -> None:
+        core.reach_batch(uf[lo:hi], rf[lo:hi], nroll, sstep, near, geom, lims, ok[lo:hi], q[lo:hi], err[lo:hi])
+
+    if n:
+        run_chunks(n, work, workers=w, per_worker=4 if w > 1 else 1)
+    ok_s, q_s, err_s = ok.reshape(shp), q.reshape(*shp, 3), err.reshape(shp)
+    freeze(ok_s, q_s, err_s)
+    return Reach(ok=ok_s, q=q_s, error=err_s, margin=m)
+
+
+def nearest_feasible(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN, roll: ArrayLike = 0.0,
+                     roll_step: float = REACH_ROLL_STEP, search_step: float = REACH_SEARCH_STEP,
+                     workers: int | None = 1) -> Reach:
+    """The feasible orientation (any roll) whose barrel is nearest each line of sight, and its error.
+
+    :func:`reachable` with ``nearest=True``: ``error`` (rad) is 0 for a reachable line of sight and
+    the smallest pointing error over the safe set otherwise (what the aim holds while the target is
+    out of reach); ``q`` the orientation achieving it.  Accuracy: module docstring.
+    """
+    return reachable(design, los, margin=margin, roll=roll, nearest=True, roll_step=roll_step,
+                     search_step=search_step, workers=workers)
