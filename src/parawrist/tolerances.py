@@ -157,9 +157,14 @@ REACH_ROLL_STEP = 0.017453292519943295
 #: within 0.1 deg of a brute-force minimum, tests/test_reach.py).
 REACH_SEARCH_STEP = 0.017453292519943295
 
-#: Smallest roll step / ring spacing accepted, rad (0.01 deg): the scan costs ``2 pi / step``
-#: checks per line of sight (36,000 at the bound), the search about ``(rho / step)^2`` scans.
+#: Smallest roll step accepted, rad (0.01 deg): the scan costs up to ``2 pi / step`` checks per
+#: line of sight (36,000 at the bound, ~10 ms).
 REACH_MIN_STEP = 1.7453292519943295e-4
+
+#: Smallest ring spacing of the nearest-feasible search accepted, rad (0.1 deg): the search scans
+#: about ``pi (rho / step)^2`` directions out to the nearest reachable one at ``rho``, so a line of
+#: sight 90 deg out of reach costs ~3e6 scans (seconds) at the bound, 25,000 (0.1 s) at 1 deg.
+REACH_MIN_SEARCH_STEP = 1.7453292519943295e-3
 
 
 # --- dynamics, simulation, control and the sentry -------------------------------------------

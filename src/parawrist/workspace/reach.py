@@ -41,7 +41,15 @@ from .._core import reach as core
 from .._core.layout import pack_limits
 from .._validate import as_vectors, bounded, flag, freeze, real_array
 from ..design import Design, as_design
-from ..tolerances import MAX_ANGLE, MAX_ANGLE_STEP, REACH_MARGIN, REACH_MIN_STEP, REACH_ROLL_STEP, REACH_SEARCH_STEP
+from ..tolerances import (
+    MAX_ANGLE,
+    MAX_ANGLE_STEP,
+    REACH_MARGIN,
+    REACH_MIN_SEARCH_STEP,
+    REACH_MIN_STEP,
+    REACH_ROLL_STEP,
+    REACH_SEARCH_STEP,
+)
 from .maps import run_chunks, thread_count
 
 __all__ = ["Reach", "reachable", "nearest_feasible", "unit_lines_of_sight"]
@@ -117,7 +125,8 @@ def reachable(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN, r
         Also find, for each unreachable line of sight, the nearest feasible orientation
         (:func:`nearest_feasible`); costs a search per unreachable one (~ms).
     roll_step, search_step : float, rad
-        Roll scan step and ring spacing of the nearest search; in ``[1e-2 deg, 1 rad]``.
+        Roll scan step (in ``[0.01 deg, 1 rad]``) and ring spacing of the nearest search (in
+        ``[0.1 deg, 1 rad]``); the defaults are 1 deg.
     workers : int or None
         Threads over the batch (None: every core).
 
@@ -129,7 +138,7 @@ def reachable(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN, r
     u = unit_lines_of_sight(los)
     m, lims = _margin_limits(design, margin)
     rstep = bounded("roll_step", roll_step, REACH_MIN_STEP, MAX_ANGLE_STEP, unit="rad")
-    sstep = bounded("search_step", search_step, REACH_MIN_STEP, MAX_ANGLE_STEP, unit="rad")
+    sstep = bounded("search_step", search_step, REACH_MIN_SEARCH_STEP, MAX_ANGLE_STEP, unit="rad")
     near = flag("nearest", nearest)
     w = thread_count(workers)
     r = real_array("roll", roll)
