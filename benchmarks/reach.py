@@ -57,4 +57,13 @@ def run(quick: bool = False) -> list[dict]:
         e = nearest_feasible(d, out).error
         rows.append(row(f"nearest feasible, unreachable sentry-like ({len(out)}, median {np.degrees(np.median(e)):.1f} deg out)",
                         t_s * 1e3, "ms/los"))
+        # just out of reach (a target walking along the boundary): part way from the nearest barrel to the los
+        b = pw.rotations.rotation(nearest_feasible(d, out).q)[:, :, 0]
+        close = b + 0.1 * (out - b)
+        close /= np.linalg.norm(close, axis=1, keepdims=True)
+        close = close[~reachable(d, close).ok]
+        t_c = best_time(lambda: nearest_feasible(d, close), repeat=1, min_time=0.0) / len(close)
+        e = nearest_feasible(d, close).error
+        rows.append(row(f"nearest feasible, just out of reach ({len(close)}, median {np.degrees(np.median(e)):.2f} deg out)",
+                        t_c * 1e3, "ms/los"))
     return rows

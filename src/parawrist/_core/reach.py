@@ -34,10 +34,11 @@ from .so3 import euler_to_matrix
 REFINE_GAP = 3e-3
 #: Subdivisions of the roll step in that finer scan (1/16 deg at the default step).
 REFINE_DIV = 16
-#: Bisection steps of the boundary distance along one ray (a 1 deg bracket to ~6e-5 deg).
-BISECT_STEPS = 14
-#: Golden-section steps of the azimuth refinement of the nearest point (bracket x 0.618^n).
-GOLDEN_STEPS = 24
+#: Bisection steps of the boundary distance along one ray (a 1 deg bracket to ~2.4e-4 deg).
+BISECT_STEPS = 12
+#: Golden-section steps of the azimuth refinement of the nearest point: the bracket (+-1 ring spacing)
+#: shrinks to 0.003 of itself; the distance errs to second order in the azimuth, ~1e-6 deg.
+GOLDEN_STEPS = 14
 
 
 @njit_inline
@@ -51,13 +52,18 @@ def _frame(u0, u1, u2, F):
 
 
 @njit_inline
-def _stroke_ok(phi, C, lo2, hi2):
-    c, s = math.cos(phi), math.sin(phi)
+def _stroke_ok_cs(c, s, C, lo2, hi2):
+    """The stroke at the roll of cosine ``c`` and sine ``s`` from the sinusoid coefficients ``C``."""
     for i in range(3):
         d2 = C[i, 0] + C[i, 1] * c + C[i, 2] * s
         if d2 < lo2 or d2 > hi2:
             return False
     return True
+
+
+@njit_inline
+def _stroke_ok(phi, C, lo2, hi2):
+    return _stroke_ok_cs(math.cos(phi), math.sin(phi), C, lo2, hi2)
 
 
 @njit
@@ -81,13 +87,55 @@ def reach_dir(u0, u1, u2, r0, nroll, geom, lims, W, F, C, E, out):
         C[i, 0] = w0 * w0 + w1 * w1 + w2 * w2 + bx * bx + by * by + 2.0 * c0 * bx
         C[i, 1] = 2.0 * by * c1
         C[i, 2] = 2.0 * by * c2
-    step = 2.0 * math.pi / nroll
+    # the exact stroke boundaries (each d_i^2 = K + M cos(phi - theta) crosses a limit at most twice)
+    two_pi = 2.0 * math.pi
+    ne = 0
+    for i in range(3):
+        m = math.hypot(C[i, 1], C[i, 2])
+        if m <= 0.0:
+            continue
+        th = math.atan2(C[i, 2], C[i, 1])
+        for lim in (lo2, hi2):
+            x = (lim - C[i, 0]) / m
+            if -1.0 < x < 1.0:
+                ac = math.acos(x)
+                E[ne] = (th + ac) % two_pi
+                E[ne + 1] = (th - ac) % two_pi
+                ne += 2
+    for i in range(1, ne):  # insertion sort (at most 12)
+        x = E[i]
+        j = i - 1
+        while j >= 0 and E[j] > x:
+            E[j + 1] = E[j]
+            j -= 1
+        E[j + 1] = x
+    # no arc of stroke-feasible rolls at all: unreachable without a single full check
+    any_arc = _stroke_ok(r0, C, lo2, hi2) if ne == 0 else False
+    for i in range(ne):
+        nxt = E[i + 1] if i + 1 < ne else E[0] + two_pi
+        if _stroke_ok(0.5 * (E[i] + nxt), C, lo2, hi2):
+            any_arc = True
+            break
+    if not any_arc:
+        out[0], out[1], out[2] = r0, pitch, yaw
+        return False
+    step = two_pi / nroll
+    cd, sd = math.cos(step), math.sin(step)
+    cp, sp = math.cos(r0), math.sin(r0)  # cos, sin of r0 + j step (rotated step by step)
+    cm, sm = cp, sp  # ... of r0 - j step
     best_gap = -1e300
     best_phi = r0
     for k in range(nroll):
         j = (k + 1) // 2
-        phi = r0 + step * j if k % 2 == 1 else r0 - step * j
-        if _stroke_ok(phi, C, lo2, hi2):
+        if k % 2 == 1:
+            cp, sp = cp * cd - sp * sd, sp * cd + cp * sd
+            phi, c, sn = r0 + step * j, cp, sp
+        elif k > 0:
+            cm, sm = cm * cd + sm * sd, sm * cd - cm * sd
+            phi, c, sn = r0 - step * j, cm, sm
+        else:
+            phi, c, sn = r0, cp, sp
+        if _stroke_ok_cs(c, sn, C, lo2, hi2):
             s_ok, a_ok, gap = pose_check(phi, pitch, yaw, geom, lims, W)
             if s_ok and a_ok and gap > 0.0:
                 out[0], out[1], out[2] = phi, pitch, yaw
@@ -104,31 +152,11 @@ def reach_dir(u0, u1, u2, r0, nroll, geom, lims, W, F, C, E, out):
                 if s_ok and a_ok and gap > 0.0:
                     out[0], out[1], out[2] = phi, pitch, yaw
                     return True
-    # thin arcs: the exact stroke boundaries, then the midpoint of each arc between two of them
-    ne = 0
-    for i in range(3):
-        m = math.hypot(C[i, 1], C[i, 2])
-        if m <= 0.0:
-            continue
-        th = math.atan2(C[i, 2], C[i, 1])
-        for lim in (lo2, hi2):
-            x = (lim - C[i, 0]) / m
-            if -1.0 < x < 1.0:
-                ac = math.acos(x)
-                E[ne] = (th + ac) % (2.0 * math.pi)
-                E[ne + 1] = (th - ac) % (2.0 * math.pi)
-                ne += 2
-    for i in range(1, ne):  # insertion sort (at most 12)
-        x = E[i]
-        j = i - 1
-        while j >= 0 and E[j] > x:
-            E[j + 1] = E[j]
-            j -= 1
-        E[j + 1] = x
+    # a stroke-limited arc narrower than the step: the midpoint of each arc between two boundaries
     for i in range(ne):
-        nxt = E[i + 1] if i + 1 < ne else E[0] + 2.0 * math.pi
+        nxt = E[i + 1] if i + 1 < ne else E[0] + two_pi
         mid = 0.5 * (E[i] + nxt)
-        mid += 2.0 * math.pi * math.floor((r0 - mid) / (2.0 * math.pi) + 0.5)
+        mid += two_pi * math.floor((r0 - mid) / two_pi + 0.5)
         if _stroke_ok(mid, C, lo2, hi2):
             s_ok, a_ok, gap = pose_check(mid, pitch, yaw, geom, lims, W)
             if s_ok and a_ok and gap > 0.0:
