@@ -9,22 +9,24 @@ Method.  ``R e_x`` does not depend on roll in the ZYX convention, so the rotatio
 ``los`` are exactly ``R_los Rx(phi)`` with ``R_los = Rz(yaw) Ry(pitch)``, i.e. the Euler angles
 ``(phi, pitch, yaw)`` with ``pitch = atan2(-los_z, |los_xy|)``, ``yaw = atan2(los_y, los_x)``
 (0 on the vertical) and the roll ``phi`` free.  A compiled kernel (:mod:`parawrist._core.reach`)
-walks the roll circle outwards from a preferred roll at ``roll_step`` (1 deg), filters with the
-leg lengths (each ``d_i^2`` is a sinusoid of the roll), runs the full check of ``pw.feasible`` where
-the stroke passes and stops at the first feasible roll; the exact stroke boundaries add a
-candidate in every stroke-feasible arc narrower than the step.  A reported orientation is always
-accepted by the same check as ``pw.feasible``; a line of sight whose only feasible rolls form an arc
-narrower than the step, limited by a collision, can be reported unreachable (it lies within a few
-hundredths of a degree of the reach boundary).
+walks the roll circle outwards from a preferred roll at ``roll_step`` (1 deg).  Each squared leg
+length is a sinusoid of the roll, so the stroke-feasible arcs are known exactly: a direction with
+none is refused without a full check; otherwise the full check of ``pw.feasible`` runs at the grid
+rolls where the stroke passes and the walk stops at the first feasible one.  Arcs narrower than the
+step are caught by the midpoint of every exact stroke arc (stroke-limited) and by a 1/16-step scan
+around the roll of least tube overlap (collision-limited).  A reported orientation is always
+accepted by the same check as ``pw.feasible``; a feasible arc narrower than ~1/16 deg can still be
+missed (such a line of sight lies within ~0.01 deg of the reach boundary).
 
 Nearest feasible orientation, for an unreachable line of sight: the feasible orientation (any
 roll) whose barrel is nearest it, i.e. the minimum over the safe set of the pointing error.  Rings
 of directions at ``k search_step`` (k = 1, 2, ...) around ``los``, spaced about ``search_step``
 along the ring, are scanned until one holds a reachable direction; along each reachable azimuth the
-reach boundary is bisected between the two rings (to ~1e-6 rad), and a golden-section search over
+reach boundary is bisected between the two rings (to ~4e-6 rad), and a golden-section search over
 the azimuth refines the minimum.  The reported error is that of a verified feasible orientation, so
-it is never below the true minimum; against a brute force over a fine grid it agrees within 0.1 deg
-(tests/test_reach.py).  A feature of the reachable set narrower than the ring spacing can be missed
+it is never below the true minimum; in tests/test_reach.py it is never above a brute-force minimum
+(a 2 deg Euler grid refined at 0.1 deg) by more than 0.1 deg (usually below it, by up to 1 deg),
+and no random feasible orientation near the answer improves on it by 0.1 deg.  A feature of the reachable set narrower than the ring spacing can be missed
 (the search then returns a farther local minimum).
 """
 
