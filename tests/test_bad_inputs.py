@@ -124,6 +124,7 @@ EXEMPT = {
     "GAResult": "result record of paper_ga",
     "ParetoResult": "result record of nsga2",
     "AnnFK": "model record built by train_ann (its predict method is in the registry)",
+    "Reach": "result record of reachable and nearest_feasible",
 }
 
 
@@ -330,6 +331,13 @@ REGISTRY: dict[str, Entry] = {
     # ---- workspace
     "feasible": _e(pw.feasible, design=DES, q=ANG(Q, "q")),
     "joint_angles": _e(pw.workspace.joint_angles, design=DES, q=ANG(Q, "q")),
+    "reachable": _e(pw.workspace.reachable, design=DES, los=VEC([1.0, 0.2, 0.3], "los"), margin=POS(0.002, "margin"),
+                    roll=REAL(0.0, "roll"), nearest=BOOL(False, "nearest"), roll_step=POS(math.radians(1), "roll_step"),
+                    search_step=POS(math.radians(1), "search_step"), workers=INT(1, "workers")),
+    "nearest_feasible": _e(pw.workspace.nearest_feasible, design=DES, los=VEC([1.0, 0.2, 0.3], "los"),
+                           margin=POS(0.002, "margin"), roll=REAL(0.0, "roll"),
+                           roll_step=POS(math.radians(1), "roll_step"), search_step=POS(math.radians(1), "search_step"),
+                           workers=INT(1, "workers")),
     "dexterity": _e(pw.workspace.dexterity, design=DES, q=ANG(Q, "q")),
     "jacobian_measures": _e(pw.workspace.jacobian_measures, design=DES, q=ANG(Q, "q")),
     "singular_values3": _e(pw.workspace.singular_values3, J=MAT(pw.jacobian(D, Q), "J")),

@@ -131,6 +131,24 @@ def test_aim_tab2_point1(capsys):
     assert res["angles_deg"] == [res["roll_deg"], res["pitch_deg"], res["yaw_deg"]]
 
 
+def test_aim_with_a_design_says_reachability(capsys):
+    d = pw.Design.preset("paper-optimized")
+    res = run_json(capsys, ["aim", "--x", "30.8", "--y", "20.8", "--design", "paper-optimized"])
+    assert res["reachable"] is True and res["out_of_reach_deg"] == 0.0
+    q = np.radians(res["reach_angles_deg"])
+    assert pw.feasible(d, q).ok  # the reported aim is feasible and on target
+    assert pw.pointing_error(q, np.array(res["line_of_sight"])) < 1e-12
+    np.testing.assert_allclose(res["reach_legs"], pw.ik(d, q), rtol=0, atol=1e-15)
+    # behind the mount: out of reach, and the nearest feasible aim misses by its reported error
+    far = run_json(capsys, ["aim", "--x", "-10", "--y", "0", "--design", "paper-optimized"])
+    assert far["reachable"] is False and far["out_of_reach_deg"] > 1.0
+    qn = np.radians(far["reach_angles_deg"])
+    assert pw.feasible(d, qn).ok
+    assert math.degrees(pw.pointing_error(qn, np.array(far["line_of_sight"]))) == pytest.approx(
+        far["out_of_reach_deg"], abs=1e-9)
+    assert "design" not in run_json(capsys, ["aim", "--x", "30.8", "--y", "20.8"])  # unchanged without it
+
+
 def test_aim_options(capsys):
     res = run_json(capsys, ["aim", "--x", "3", "--y", "-4", "--mount-height", "6", "--target-height", "1",
                             "--roll-deg", "-7"])

@@ -25,6 +25,7 @@ from ..kinematics import (
     jacobian_euler,
 )
 from ..tolerances import SINGULAR_INVERSE_CONDITION
+from ..workspace import reachable
 from ._common import DEFAULT_DESIGN, add_design, add_json, finite
 
 __all__ = ["add_parsers", "cmd_ik", "cmd_fk", "cmd_jacobian", "cmd_aim", "cmd_demo"]
@@ -69,6 +70,9 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--target-height", type=finite, default=1.5, help="height of the aim point, m (default 1.5)")
     p.add_argument("--roll-deg", type=finite, default=None,
                    help=f"free roll about the barrel, deg (default {math.degrees(DEFAULT_AIM_ROLL):.4f} = 0.01 rad)")
+    p.add_argument("--design", default=None, choices=Design.preset_names(), metavar="NAME",
+                   help="also say whether this design can point at the target (any roll, 2 mm stroke margin), "
+                        "with a feasible orientation and its legs, or the nearest feasible aim and its error")
     add_json(p)
     p.set_defaults(func=cmd_aim)
 
@@ -181,7 +185,18 @@ def cmd_aim(args: argparse.Namespace) -> tuple[dict, list[str]]:
         "angles_deg": [r, p, y],
         "line_of_sight": los,
     }
-    return out, [f"roll {r:.4f} deg, pitch {p:.4f} deg, yaw {y:.4f} deg"]
+    lines = [f"roll {r:.4f} deg, pitch {p:.4f} deg, yaw {y:.4f} deg"]
+    if args.design is not None:
+        d = Design.preset(args.design)
+        res = reachable(d, los, roll=roll, nearest=True)
+        qf = np.degrees(res.q)
+        out.update(design=d.name, reachable=bool(res.ok), reach_angles_deg=list(qf),
+                   reach_legs=list(ik(d, res.q)), out_of_reach_deg=float(np.degrees(res.error)))
+        lines.append(f"{d.name}: reachable, e.g. at roll {qf[0]:.4f} deg (legs "
+                     + ", ".join(f"{v:.4f}" for v in out["reach_legs"]) + " m)" if res.ok else
+                     f"{d.name}: out of reach; the nearest feasible aim [" + ", ".join(f"{v:.4f}" for v in qf)
+                     + f"] deg misses by {out['out_of_reach_deg']:.3f} deg")
+    return out, lines
 
 
 def cmd_demo(args: argparse.Namespace) -> tuple[dict, list[str]]:
