@@ -268,3 +268,10 @@ def test_angle_ranges_refuses_unbounded_work(kw, name):
 def test_segment_distance_of_far_points_is_finite():
     d = segment_distance([1e308, 1e308, 1e308], [1, 0, 0], [0, 1, 0.5], [1, 1, 0.5])
     assert np.isfinite(d) and d >= 0.0
+
+
+def test_segment_distance_exact_at_extreme_magnitudes():
+    # the closed form squares coordinates: tiny and huge inputs are rescaled by a power of two first
+    for s in (1e-200, 1e-120, 1.0, 1e120, 1e200):
+        d = pw.workspace.segment_distance([0, 0, 0], [s, 0, 0], [0, s, 0], [s, s, 0])
+        assert d == s

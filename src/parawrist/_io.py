@@ -64,7 +64,7 @@ try:  # POSIX; elsewhere staging is judged by its pid alone
 except ImportError:  # pragma: no cover - not POSIX
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["OutputError", "OutputDir", "ensure_out_dir", "note_interrupt", "check_interrupt", "atomic_open", "atomic_write_text", "write_json",
+__all__ = ["OutputError", "OutputDir", "note_interrupt", "check_interrupt", "atomic_open", "atomic_write_text", "write_json",
            "plain", "STALE_AFTER_S"]
 
 #: A staging directory nobody holds locked is a leftover once it is this old, s, even if the pid in its
@@ -107,30 +107,6 @@ def is_output_failure(exc: BaseException) -> bool:
     """Whether ``exc`` is a failure to write an output: an :class:`OutputError`, or an ``OSError`` of a
     full disk, a quota, an I/O error or a file too large."""
     return isinstance(exc, OutputError) or (isinstance(exc, OSError) and exc.errno in _OUTPUT_ERRNOS)
-
-
-def ensure_out_dir(out: str | os.PathLike | None, flag: str = "--out") -> str:
-    """Create ``out`` if needed and check it is a writable directory; return its absolute path.
-
-    Raises ``ValueError`` naming ``flag`` with the reason (what the command line turns into exit 2).
-    (The commands replace their directory whole, with :class:`OutputDir`.)
-    """
-    if out is None or str(out) == "":
-        raise ValueError(f"{flag}: an output directory is required")
-    out = os.path.abspath(os.fspath(out))
-    try:
-        os.makedirs(out, exist_ok=True)
-    except OSError as exc:
-        raise ValueError(f"{flag}: cannot create directory {out!r}: {exc.strerror or exc}") from None
-    if not os.path.isdir(out):
-        raise ValueError(f"{flag}: {out!r} is not a directory")
-    try:  # the only reliable test of writability
-        fd, probe = tempfile.mkstemp(prefix=".probe-", dir=out)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise ValueError(f"{flag}: directory {out!r} is not writable: {exc.strerror or exc}") from None
-    return out
 
 
 def _umask() -> int:

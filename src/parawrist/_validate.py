@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from .tolerances import MAX_LEG
+from .tolerances import MAX_LEG, RESCALE_MAGNITUDE
 
 
 def as_vectors(x: ArrayLike, name: str, last: int = 3) -> NDArray[np.float64]:
@@ -195,3 +195,16 @@ class MetricsRecord(dict[str, Any]):
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (type(self), tuple(getattr(self, f.name) for f in fields(self)))  # type: ignore[arg-type]
+
+
+def pow2_scale(big: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """Exact power-of-two scales that bring magnitudes ``big`` (n,) near 1, or None when none is needed.
+
+    Closed forms that square coordinates over- or underflow beyond ``RESCALE_MAGNITUDE`` (or below
+    its inverse): divide those rows by the returned scale (1 for the usual magnitudes, which are
+    left bit-identical) and multiply the length-like result back.
+    """
+    extreme = (big > RESCALE_MAGNITUDE) | ((big < 1.0 / RESCALE_MAGNITUDE) & (big > 0.0))
+    if not extreme.any():
+        return None
+    return np.where(extreme, np.exp2(np.floor(np.log2(np.where(extreme, big, 1.0)))), 1.0)

@@ -12,6 +12,8 @@ therefore ``(X, -Y, mount_height - target_height)`` in the base frame.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -42,28 +44,44 @@ TAB2_POINTS = np.array(
 TAB2_POINTS.setflags(write=False)
 
 
-def _heights(mount_height: float, target_height: float) -> float:
-    for name, v in (("mount_height", mount_height), ("target_height", target_height)):
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
-            raise ValueError(f"{name}: must be a finite number of metres, got {v!r}")
-        if abs(v) > MAX_AIM_HEIGHT:
-            raise ValueError(f"{name}: must lie in [0, {MAX_AIM_HEIGHT:g}] m, got {v!r}")
-    if mount_height <= 0:
+def _height(name: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
+        raise ValueError(f"{name}: must be a finite number of metres, got {v!r}")
+    h = float(v)
+    if abs(h) > MAX_AIM_HEIGHT:
+        raise ValueError(f"{name}: must lie in [0, {MAX_AIM_HEIGHT:g}] m, got {v!r}")
+    return h
+
+
+def _heights(mount_height: float, target_height: Any) -> float | NDArray[np.float64]:
+    """``mount_height - target_height`` (m) after checking both; ``target_height`` may be an array (one
+    aim height per target, e.g. a track's ``z``), and then so is the result."""
+    mh = _height("mount_height", mount_height)
+    if mh <= 0:
         raise ValueError(f"mount_height: the rotation centre must be above the ground, got {mount_height} m")
-    if target_height < 0:
-        raise ValueError(f"target_height: the aim point cannot be below the ground, got {target_height} m")
-    return float(mount_height) - float(target_height)
+    if np.ndim(target_height) == 0 and not isinstance(target_height, (list, tuple)):
+        th = _height("target_height", target_height)
+        if th < 0:
+            raise ValueError(f"target_height: the aim point cannot be below the ground, got {target_height} m")
+        return mh - th
+    arr = real_array("target_height", target_height)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("target_height: must be finite numbers of metres")
+    if arr.size and (np.min(arr) < 0 or np.max(arr) > MAX_AIM_HEIGHT):
+        raise ValueError(f"target_height: must lie in [0, {MAX_AIM_HEIGHT:g}] m, got [{np.min(arr):g}, {np.max(arr):g}]")
+    return mh - arr
 
 
 def line_of_sight(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0,
-                  target_height: float = 1.5) -> NDArray[np.float64]:
+                  target_height: float | ArrayLike = 1.5) -> NDArray[np.float64]:
     """Unit line of sight from P to the target, in the base frame.
 
     Parameters
     ----------
     x, y : array_like, shape (...), m
         Target position on the ground map (X forward, Y left).
-    mount_height, target_height : float, m
+    mount_height : float, m
+    target_height : float or array_like broadcastable to ``x``, m (one aim height per target)
 
     Returns
     -------
@@ -84,7 +102,11 @@ def line_of_sight(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0,
         x, y = np.broadcast_arrays(x, y)
     except ValueError:
         raise ValueError(f"x, y: shapes {x.shape} and {y.shape} do not broadcast") from None
-    v = np.stack([x, -y, np.full(x.shape, dz)], axis=-1)
+    try:
+        dzv = np.broadcast_to(dz, x.shape)
+    except ValueError:
+        raise ValueError(f"target_height: shape {np.shape(dz)} does not match the targets' shape {x.shape}") from None
+    v = np.stack([x, -y, np.array(dzv, dtype=np.float64)], axis=-1)
     big = np.max(np.abs(v), axis=-1)
     if np.any(big == 0.0):
         raise UnreachableError("target: the aim point coincides with the rotation centre P; no direction to aim")
@@ -92,7 +114,7 @@ def line_of_sight(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0,
     return v / np.linalg.norm(v, axis=-1)[..., None]
 
 
-def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_height: float = 1.5,
+def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_height: float | ArrayLike = 1.5,
                roll: ArrayLike = 0.01) -> NDArray[np.float64]:
     """Euler angles that point the barrel (platform ``u`` axis) at a ground target.
 
@@ -104,7 +126,8 @@ def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_
     Parameters
     ----------
     x, y : array_like, shape (...), m
-    mount_height, target_height : float, m
+    mount_height : float, m
+    target_height : float or array_like broadcastable to ``x``, m
     roll : float or array_like, shape (...), rad
 
     Returns

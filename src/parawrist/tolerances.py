@@ -269,3 +269,6 @@ KALMAN_MAX_LEAD = 10.0
 CHATTER_FORCE = 5.0
 #: A controller chatters when the fraction of such steps after acquisition exceeds this (1 %).
 CHATTER_LIMIT = 0.01
+#: A target counts as acquired once the pointing error has stayed inside the field of view this
+#: long, s: half a second of steady tracking separates a lock from a pass through the view.
+ACQUISITION_HOLD = 0.5

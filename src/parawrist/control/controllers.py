@@ -34,9 +34,9 @@ import numpy.typing as npt
 from .._core import loop as _kl
 from .._core.dynamics import Bodies
 from .._core.fuzzy import FIS_WORK
-from .._validate import readonly
+from .._validate import integer, readonly
 from ..design import Design, as_design
-from ..dynamics._checks import integer_in, number
+from ..dynamics._checks import number
 from ..dynamics.bodies import MassModel, bodies_arg, mass_model
 from ..dynamics.model import check_state, mass_matrix, plant_record
 from ..errors import SingularPoseError
@@ -85,7 +85,7 @@ def _damping(v):
 
 
 def _n_out(v):
-    return integer_in("n_out", v, 3, FUZZY_MAX_GRID)
+    return integer("n_out", v, 3, FUZZY_MAX_GRID)
 
 
 def _law(kind: int, damping: float, *, kp=_ZERO3, kd=_ZERO3, ki=_ZERO3, i_limit=_ZERO3, lam=_ZERO3,

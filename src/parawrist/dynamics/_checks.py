@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from .._validate import as_vectors, real_number
 
-__all__ = ["vectors", "number", "integer_in", "flag"]
+__all__ = ["vectors", "number"]
 
 
 def vectors(x: npt.ArrayLike, name: str, bound: float | None = None, unit: str = "") -> npt.NDArray[np.float64]:
@@ -48,18 +48,3 @@ def number(name: str, v: Any, *, lo: float | None = None, hi: float | None = Non
     if hi is not None and x > hi:
         raise ValueError(f"{name}: must be <= {hi:g}{u}, got {x:g}")
     return x
-
-
-def flag(name: str, v: Any) -> bool:
-    """``v`` as a bool (Python or NumPy); else ``ValueError`` naming ``name``."""
-    if not isinstance(v, (bool, np.bool_)):
-        raise ValueError(f"{name}: expected True or False, got {v!r}")
-    return bool(v)
-
-
-
-def integer_in(name: str, v: Any, lo: int, hi: int) -> int:
-    """``v`` as an int in ``[lo, hi]`` (Python or NumPy integer, not a bool or a float); else ``ValueError``."""
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-        raise ValueError(f"{name}: must be an integer in [{lo}, {hi}], got {v!r}")
-    return int(v)

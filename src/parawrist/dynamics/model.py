@@ -44,12 +44,13 @@ import numpy as np
 import numpy.typing as npt
 
 from .._core import dynamics as _kd
+from .._validate import flag
 from ..design import Design, as_design
 from ..errors import SingularPoseError, UnreachableError
 from ..kinematics.inverse import ik, leg_geometry
 from ..rotations import euler_rate_array, euler_rate_matrix_dot, rotation_array
 from ..tolerances import EULER_LOCK, JACOBIAN_SINGULAR, MAX_ACCEL, MAX_LEG_FORCE, MAX_RATE, STROKE_TOL
-from ._checks import flag, vectors
+from ._checks import vectors
 from .bodies import MassModel, bodies_arg, mass_model
 
 __all__ = [

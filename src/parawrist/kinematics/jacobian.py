@@ -12,10 +12,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._core import measures
-from .._validate import as_matrices, as_vectors
+from .._validate import as_matrices, as_vectors, pow2_scale
 from ..design import Design, as_design
 from ..rotations import euler_rate_matrix_unchecked
-from ..tolerances import RESCALE_MAGNITUDE
 from .inverse import leg_geometry
 
 __all__ = ["jacobian", "jacobian_euler", "jacobian_det", "jacobian_cond", "inverse_condition",
@@ -102,10 +101,8 @@ def singular_values3(J: ArrayLike) -> NDArray[np.float64]:
     # The closed form squares the entries: matrices of extreme magnitude are scaled by a power of
     # two first (exact) and the values scaled back; the usual magnitudes take the path untouched.
     big = np.max(np.abs(flat), axis=(1, 2), initial=0.0)
-    extreme = (big > RESCALE_MAGNITUDE) | ((big < 1.0 / RESCALE_MAGNITUDE) & (big > 0.0))
-    scale = None
-    if extreme.any():
-        scale = np.where(extreme, np.exp2(np.floor(np.log2(np.where(extreme, big, 1.0)))), 1.0)
+    scale = pow2_scale(big)
+    if scale is not None:
         flat = flat / scale[:, None, None]
     sv = np.empty((flat.shape[0], 3))
     det = np.empty(flat.shape[0])

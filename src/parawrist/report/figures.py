@@ -35,6 +35,7 @@ from ..design import Design
 from ..kinematics.inverse import ik
 from ..rotations import rotation
 from ..sentry.scenario import FOV_HALF_ANGLE, Scenario, ScenarioRun, sentry_design
+from ..tolerances import ACQUISITION_HOLD
 from .text import fmt
 from .workspace_figs import save_figure
 
@@ -48,8 +49,6 @@ COLORS = {"kinematic": "tab:gray", "pid": "tab:blue", "fuzzy_pd": "tab:orange", 
           "computed_torque": "tab:red"}
 _ANGLE_LABELS = ("ω (roll)", "φ (pitch)", "ψ (yaw)")
 _MRAD_PER_DEG = 1e3 * math.pi / 180.0
-#: The hold of the acquisition (``scenario_metrics``' default ``hold``), s: tracking starts after it.
-_ACQUISITION_HOLD = 0.5
 
 
 def _figure(figsize: tuple[float, float]) -> Any:
@@ -68,16 +67,17 @@ def _threshold(key: str) -> float:
     return thr
 
 
-def _hold_start(run: ScenarioRun, hold: float = _ACQUISITION_HOLD) -> float | None:
+def _hold_start(run: ScenarioRun, hold: float = ACQUISITION_HOLD) -> float | None:
     """Start of the tracking phase (acquisition time + the hold of ``scenario_metrics``), s."""
     assert run.metrics is not None  # run_scenario always sets the metrics
     acq = run.metrics.get("acquisition_time_s")
     return None if acq is None else float(acq) + hold
 
 
-def _aim_ground(q: npt.NDArray[np.float64], *, mount_height: float, target_height: float
+def _aim_ground(q: npt.NDArray[np.float64], *, mount_height: float, target_height: float | npt.NDArray[np.float64]
                 ) -> npt.NDArray[np.float64]:
-    """Where the barrel ``u = R(q) e_x`` meets the plane at ``target_height``: (n, 2) ground X, Y (m).
+    """Where the barrel ``u = R(q) e_x`` meets the plane at ``target_height`` (m, scalar or (n,), the aim
+    point's height at each sample): (n, 2) ground X, Y (m).
 
     Base frame ``x = X, y = -Y, z = -Z`` with P at ``mount_height``: the point is ``s u`` with
     ``s u_z = mount_height - target_height``; NaN where the barrel does not point below the horizon.
@@ -183,7 +183,8 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
     for name, run in runs.items():
         if run.t.size == 0:
             continue
-        g = _aim_ground(run.q, mount_height=scenario.mount_height, target_height=scenario.target_height)
+        g = _aim_ground(run.q, mount_height=scenario.mount_height,  # a track's z is the aim height
+                        target_height=tp.aim_height(run.t, default=scenario.target_height))
         inside = np.all((g >= box_lo) & (g <= box_hi), axis=1)
         g = np.where(inside[:, None], g, np.nan)
         start = _hold_start(run)

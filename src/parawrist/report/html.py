@@ -125,6 +125,16 @@ def _track_html(sc: Any) -> list[str]:
     ]
 
 
+def _aim_point_text(sc: Any) -> str:
+    """Where the scenario aims: a fixed height above the ground, or the track's own z."""
+    z = sc.target_track.z
+    if z is None:
+        return (f"{sc.target_height:g} m above the intruder's ground position; line of sight from P "
+                f"(X, -Y, {sc.mount_height - sc.target_height:g}) m in the base frame")
+    return (f"the track's z, {min(z):g} to {max(z):g} m above the ground (linear in time); "
+            f"line of sight from P (X, -Y, {sc.mount_height:g} - z) m in the base frame")
+
+
 def _scenario_html(study: Any, design: Design) -> str:
     sc = study.variants.get("walking", next(iter(study.variants.values())))
     g = design.gravity
@@ -148,8 +158,7 @@ def _scenario_html(study: Any, design: Design) -> str:
             ["mount", f"inverted (hanging, like a dome camera): base x = X, y = -Y, z = -Z; rotation centre P at "
                       f"{sc.mount_height:g} m above the ground"],
             ["gravity (base frame)", f"({', '.join(f'{v:g}' for v in g)}) m/s^2"],
-            ["aim point", f"{sc.target_height:g} m above the intruder's ground position; line of sight from P "
-                          f"(X, -Y, {sc.mount_height - sc.target_height:g}) m in the base frame"],
+            ["aim point", _aim_point_text(sc)],
             ["barrel", "platform u axis through P; pointing error = angle between R(q) e_x and the line of sight"],
             ["initial orientation", f"({', '.join(f'{v:g}' for v in sc.q0)}) rad (roll, pitch, yaw)"],
             ["control / physics period", f"{sc.control_dt:g} s / {sc.physics_dt:g} s"],
@@ -159,7 +168,7 @@ def _scenario_html(study: Any, design: Design) -> str:
         *_track_html(sc),
         "<h3>Variants</h3>",
         _table(["variant", "speed (m/s)", "fix noise (m)", "fix rate (Hz)", "mass error", "roll", "seed"],
-               [[n, f"{s.speed:g}", f"{s.noise:g}", f"{s.fix_rate:g}" if s.noise > 0 else "every step",
+               [[n, f"{s.speed:g}" if s.track is None else "the track's", f"{s.noise:g}", f"{s.fix_rate:g}" if s.noise > 0 else "every step",
                  f"{s.mass_error:+g}", s.roll if isinstance(s.roll, str) else f"{s.roll:g} rad", s.seed]
                 for n, s in study.variants.items()]),
         "<p class='small'>Noisy fixes are filtered by a constant-velocity Kalman filter; the mass error scales "

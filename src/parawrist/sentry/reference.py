@@ -26,13 +26,14 @@ import numpy as np
 import numpy.typing as npt
 
 from .._core.loop import jq_and_legs, new_ctrl_work
+from ..aiming import aim_angles
 from ..design import Design
 from ..dynamics.model import plant_record
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
 from ..tolerances import KALMAN_ACCEL_PSD
 from ..workspace.feasibility import feasible
-from .track import Track, track_aim_angles
+from .track import Track
 
 __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape_reference", "aim_reference",
            "AimReference"]
@@ -302,7 +303,8 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
         xy = true_xy
     else:
         xy = kalman_track(fixes[0], fixes[1], t, **(kalman or {})).position
-    q_aim = track_aim_angles(xy, target_height if z is None else z, mount_height=mount_height, roll=0.0)
+    q_aim = aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height,
+                       target_height=target_height if z is None else z, roll=0.0)
     q_aim[:, 2] = np.unwrap(q_aim[:, 2])
     if isinstance(roll, str):
         if roll != "schedule":

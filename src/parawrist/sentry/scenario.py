@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._validate import seed_value
-from ..aiming import pointing_error
+from ..aiming import line_of_sight, pointing_error
 from ..control.controllers import CONTROLLERS, Controller, tuned
 from ..control.loop import closed_loop
 from ..design import Design
@@ -31,6 +31,7 @@ from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
 from ..sim.integrate import control_substeps
 from ..tolerances import (
+    ACQUISITION_HOLD,
     CHATTER_FORCE,
     KALMAN_ACCEL_PSD,
     KALMAN_MAX_ACCEL_PSD,
@@ -46,7 +47,7 @@ from ..tolerances import (
 from ..workspace.metrics import jacobian_measures
 from .path import TAB2_PATH_LENGTH, tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes
-from .track import TURN_ANGLE_DEG, Track, track_line_of_sight
+from .track import TURN_ANGLE_DEG, Track
 
 __all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_scenario", "scenario_metrics", "chatter_fraction",
            "sentry_design", "FOV_HALF_ANGLE", "FOV_HALF_ANGLE_DEG", "DEFAULT_BANDWIDTH"]
@@ -330,7 +331,8 @@ def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), 
     if n < ref.t.size:  # keep the run up to the failure: the report shows it
         ref = ref.head(n)
     height = scenario.target_height if ref.target_z is None else ref.target_z
-    perr = pointing_error(q, track_line_of_sight(ref.target_xy, height, mount_height=scenario.mount_height)) \
+    perr = pointing_error(q, line_of_sight(ref.target_xy[:, 0], ref.target_xy[:, 1], mount_height=scenario.mount_height,
+                                           target_height=height)) \
         if n else np.zeros(0)
     leg_speed = np.einsum("nij,nj->ni", jacobian_euler(design, q), qd) if n else np.zeros((0, 3))
     run = ScenarioRun(controller=controller.name, t=ref.t, q=q, qd=qd, command=res.command, tau=res.tau, legs=legs,
@@ -366,7 +368,7 @@ def chatter_fraction(command: npt.ArrayLike, start: int = 0, *, threshold: float
     return float(rev.mean()) if rev.size else 0.0
 
 
-def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_ANGLE, hold: float = 0.5,
+def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_ANGLE, hold: float = ACQUISITION_HOLD,
                      turn_window: float = 1.0, turns: npt.ArrayLike | None = None,
                      status: str = "ok") -> ScenarioMetrics:
     """Metrics of one run (SI; angles also in degrees or mrad where the key says so).

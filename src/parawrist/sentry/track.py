@@ -28,11 +28,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ..aiming import aim_angles, line_of_sight
 from ..tolerances import MAX_AIM_HEIGHT
 
-__all__ = ["Track", "read_track_csv", "TURN_ANGLE_DEG", "DEFAULT_AIM_HEIGHT", "TRACK_COLUMNS",
-           "track_line_of_sight", "track_aim_angles"]
+__all__ = ["Track", "read_track_csv", "TURN_ANGLE_DEG", "DEFAULT_AIM_HEIGHT", "TRACK_COLUMNS"]
 
 #: A track "turns" where its heading changes by more than this, deg (``CONVENTIONS.md``).
 TURN_ANGLE_DEG = 20.0
@@ -248,43 +246,6 @@ def _as_float(name: str, v: Any) -> np.ndarray:
         return np.array(v, dtype=np.float64)
     except (TypeError, ValueError):
         raise ValueError(f"{name}: expected an array of numbers, got {type(v).__name__}") from None
-
-
-# ---------------------------------------------------------------------------- lines of sight
-def track_line_of_sight(xy: npt.ArrayLike, height: float | npt.ArrayLike, *, mount_height: float) -> np.ndarray:
-    """Unit lines of sight (n, 3) from P to targets at ground positions ``xy`` (n, 2) m, ``height`` m above the
-    ground (a number, or (n,) per target); :func:`parawrist.line_of_sight` for one height."""
-    xy = np.asarray(xy, dtype=np.float64)
-    if np.ndim(height) == 0:
-        return line_of_sight(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=float(np.asarray(height)))
-    h = np.asarray(height, dtype=np.float64)
-    v = np.stack([xy[:, 0], -xy[:, 1], mount_height - h], axis=-1)
-    big = np.max(np.abs(v), axis=-1)
-    if np.any(big == 0.0):
-        from ..errors import UnreachableError
-
-        raise UnreachableError("target: the aim point coincides with the rotation centre P; no direction to aim")
-    v = v / big[:, None]
-    return v / np.linalg.norm(v, axis=-1)[:, None]
-
-
-def track_aim_angles(xy: npt.ArrayLike, height: float | npt.ArrayLike, *, mount_height: float,
-                     roll: float = 0.0) -> np.ndarray:
-    """Aim angles (n, 3) rad at targets ``xy`` (n, 2) m, ``height`` m (a number or (n,));
-    :func:`parawrist.aim_angles` for one height."""
-    xy = np.asarray(xy, dtype=np.float64)
-    if np.ndim(height) == 0:
-        return aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=float(np.asarray(height)), roll=roll)
-    los = track_line_of_sight(xy, height, mount_height=mount_height)
-    rho = np.hypot(los[:, 0], los[:, 1])
-    from ..tolerances import GIMBAL_LOCK
-
-    if np.any(rho <= GIMBAL_LOCK):
-        from ..errors import UnreachableError
-
-        raise UnreachableError("target: straight below (or above) the mount; yaw is undefined there")
-    return np.stack([np.full(rho.shape, float(roll)), np.arctan2(-los[:, 2], rho),
-                     np.arctan2(los[:, 1], los[:, 0])], axis=-1)
 
 
 # ---------------------------------------------------------------------------- the CSV file

@@ -21,8 +21,9 @@ import numpy.typing as npt
 
 from .._core import sim as _ks
 from .._core.dynamics import accelerations, new_dyn_work
+from .._validate import flag
 from ..design import Design, as_design
-from ..dynamics._checks import flag, number, vectors
+from ..dynamics._checks import number, vectors
 from ..dynamics.bodies import MassModel
 from ..dynamics.model import check_state, plant_record
 from ..tolerances import (

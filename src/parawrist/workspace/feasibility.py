@@ -32,10 +32,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._core import feasibility as core
 from .._core.layout import pack_limits
-from .._validate import as_vectors
+from .._validate import as_vectors, pow2_scale
 from ..design import Design, as_design
 from ..kinematics.inverse import leg_geometry
-from ..tolerances import RESCALE_MAGNITUDE
 
 __all__ = ["Feasibility", "feasible", "joint_angles", "segment_distance", "limits_vector"]
 
@@ -142,12 +141,11 @@ def segment_distance(p: ArrayLike, q: ArrayLike, r: ArrayLike, s: ArrayLike) -> 
     # The closed form squares coordinates: points of extreme magnitude are scaled by a power of
     # two first (exact) and the distance scaled back; the usual magnitudes take the path untouched.
     big = np.max(np.abs(np.stack([pf, qf, rf, sf])), axis=(0, 2), initial=0.0)
-    extreme = big > RESCALE_MAGNITUDE
-    if extreme.any():
-        scale = np.where(extreme, np.exp2(np.floor(np.log2(np.where(extreme, big, 1.0)))), 1.0)[:, None]
-        pf, qf, rf, sf = (np.ascontiguousarray(x / scale) for x in (pf, qf, rf, sf))
+    scale = pow2_scale(big)
+    if scale is not None:
+        pf, qf, rf, sf = (np.ascontiguousarray(x / scale[:, None]) for x in (pf, qf, rf, sf))
         core.segment_distance_batch(pf, qf, rf, sf, out.reshape(-1))
-        out.reshape(-1)[:] *= scale[:, 0]
+        out.reshape(-1)[:] *= scale
         return out
     core.segment_distance_batch(pf, qf, rf, sf, out.reshape(-1))
     return out
