@@ -12,6 +12,7 @@ from ..dynamics._checks import vectors
 from ..dynamics.bodies import MassModel
 from ..dynamics.model import plant_record
 from ..sim.integrate import control_substeps, start_state
+from ..sim.realism import Realism
 from ..sim.result import TimeResponse, from_trace
 from ..tolerances import MAX_ACCEL, MAX_RATE, MAX_SIM_STEPS
 from .controllers import Controller
@@ -21,7 +22,8 @@ __all__ = ["closed_loop"]
 
 def closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd_ref: npt.ArrayLike,
                 qdd_ref: npt.ArrayLike, *, q0: npt.ArrayLike | None = None, qd0: npt.ArrayLike | None = None,
-                control_dt: float = 1e-3, physics_dt: float = 1e-3, plant: MassModel | None = None) -> TimeResponse:
+                control_dt: float = 1e-3, physics_dt: float = 1e-3, plant: MassModel | None = None,
+                realism: Realism | None = None) -> TimeResponse:
     """Run ``controller`` on the full-dynamics plant along a reference, in one compiled call.
 
     Parameters
@@ -39,6 +41,9 @@ def closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd
     plant : MassModel, optional
         The plant's bodies (default :func:`mass_model`): pass a perturbed model for robustness
         studies; the controller keeps its own (``ComputedTorque.model``).
+    realism : Realism, optional
+        Sensing and actuation realism (:mod:`parawrist.sim.realism`); None or an ideal one: the
+        controller reads the true state and the plant applies the command.
 
     Returns
     -------
@@ -66,6 +71,10 @@ def closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd
     q0 = q_ref[0] if q0 is None else q0
     qd0 = np.zeros(3) if qd0 is None else qd0
     q0, qd0 = start_state(design, q0, qd0)
+    if realism is not None and not isinstance(realism, Realism):
+        raise TypeError(f"realism: expected a parawrist.sim.realism.Realism, got {type(realism).__name__}")
+    if realism is not None and not realism.ideal:
+        raise NotImplementedError("realism: the sensing and actuation options are not built yet")
     law = controller.pack(design)
     trace = _ks.new_trace(n)
     status, m = _kl.run_loop(law, plant_record(design, plant, name="plant"), q_ref, qd_ref, qdd_ref,

@@ -30,6 +30,7 @@ from ..dynamics.bodies import mass_model
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
 from ..sim.integrate import control_substeps
+from ..sim.realism import Realism
 from ..tolerances import (
     ACQUISITION_HOLD,
     CHATTER_FORCE,
@@ -124,7 +125,9 @@ class Scenario:
     starts at its first time and ends at its last ;
     fov_deg : deg, the camera's half field of view (acquisition and the in-view fractions) ;
     turn_angle_deg : deg, a heading change above this is a turn of the track (the turn metrics;
-    ``CONVENTIONS.md``: 20; 0 takes every heading change, which on Tab. 2 is its points 2-11).
+    ``CONVENTIONS.md``: 20; 0 takes every heading change, which on Tab. 2 is its points 2-11) ;
+    realism : sensing and actuation options joined by ``+`` (:class:`~parawrist.sim.realism.Realism`:
+    ``"encoders"``, ``"friction"``, ``"latency"``; ``""`` the ideal loop), the encoder noise seeded by ``seed``.
     """
 
     speed: float = 1.4
@@ -142,6 +145,12 @@ class Scenario:
     track: Track | None = None
     fov_deg: float = FOV_HALF_ANGLE_DEG
     turn_angle_deg: float = TURN_ANGLE_DEG
+    realism: str = ""
+
+    @property
+    def loop_realism(self) -> Realism:
+        """The closed loop's :class:`~parawrist.sim.realism.Realism` of ``realism`` (seeded by ``seed``)."""
+        return Realism.parse(self.realism, seed=self.seed)
 
     @property
     def target_track(self) -> Track:
@@ -176,6 +185,7 @@ class Scenario:
         if not isinstance(self.kalman, KalmanOptions):
             raise ValueError(f"kalman: expected KalmanOptions, got {type(self.kalman).__name__}")
         seed_value(self.seed)
+        Realism.parse(self.realism)
         if not 0 < _number("fov_deg", self.fov_deg) <= 90:
             raise ValueError(f"fov_deg: the half field of view must lie in (0, 90] deg, got {self.fov_deg!r}")
         if not 0 <= _number("turn_angle_deg", self.turn_angle_deg) < 180:
@@ -324,7 +334,8 @@ def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), 
     ref = build_reference(design, scenario) if reference is None else reference
     plant = mass_model(design).scaled(1.0 + scenario.mass_error)
     res = closed_loop(design, controller, ref.q, ref.qd, ref.qdd, q0=scenario.q0, qd0=np.zeros(3),
-                      control_dt=scenario.control_dt, physics_dt=scenario.physics_dt, plant=plant)
+                      control_dt=scenario.control_dt, physics_dt=scenario.physics_dt, plant=plant,
+                      realism=scenario.loop_realism)
     n = res.n_periods  # the states at the reference's instants (the final state has no reference sample)
     q, qd, legs = res.q[:n], res.qd[:n], res.legs[:n]
     status = "ok" if res.success else res.message

@@ -1,0 +1,96 @@
+"""Sensing and actuation realism of a closed loop (``docs/conventions.md``, "Sensing and actuation realism").
+
+A :class:`Realism` record says what a real device adds to the ideal loop (the controller reading the
+true state, the plant applying the command at once):
+
+* ``encoders``: leg lengths quantised to 1 um plus 0.3 um RMS white noise, sampled at the control
+  rate; the controller's orientation comes from them by forward-kinematics tracking and its rates
+  from a filter, so it never sees the true state;
+* ``latency``: those readings reach the controller one control period late;
+* ``friction``: the actuators' force follows the command through a first-order lag of 2 ms, and each
+  leg has 5 N Coulomb plus 10 N s/m viscous friction opposing its speed.
+
+Options combine with ``+`` (:meth:`Realism.parse`: ``"encoders+friction+latency"``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .._validate import flag, integer, real_number, seed_value
+
+__all__ = ["Realism", "REALISM_OPTIONS"]
+
+#: The realism options, in their canonical order.
+REALISM_OPTIONS = ("encoders", "friction", "latency")
+
+
+@dataclass(frozen=True)
+class Realism:
+    """What the loop adds to the ideal plant and the perfect state (SI units).
+
+    encoder_resolution : m, quantum of the leg encoders (0: no quantisation)
+    encoder_noise : m, RMS white noise of each reading
+    estimate : bool, the controller's state comes from the encoders (FK tracking and a rate filter)
+    latency_steps : int, control periods between a reading and its use
+    force_lag : s, time constant of the actuators' first-order force lag (0: none)
+    coulomb : N, Coulomb friction of each leg ; viscous : N s/m, viscous friction of each leg
+    seed : int, of the encoder noise
+    """
+
+    encoder_resolution: float = 0.0
+    encoder_noise: float = 0.0
+    estimate: bool = False
+    latency_steps: int = 0
+    force_lag: float = 0.0
+    coulomb: float = 0.0
+    viscous: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("encoder_resolution", "encoder_noise", "force_lag", "coulomb", "viscous"):
+            real_number(name, getattr(self, name), nonnegative=True)
+        flag("estimate", self.estimate)
+        integer("latency_steps", self.latency_steps, 0, 1000)
+        seed_value(self.seed)
+        if (self.encoder_resolution > 0 or self.encoder_noise > 0 or self.latency_steps > 0) and not self.estimate:
+            raise ValueError("estimate: encoder quantisation, noise or latency need estimate=True (the controller "
+                             "reads the encoders)")
+
+    @property
+    def ideal(self) -> bool:
+        """Nothing added: the controller reads the true state and the plant applies the command."""
+        return self == Realism(seed=self.seed)
+
+    @classmethod
+    def parse(cls, spec: str, *, seed: int = 0) -> Realism:
+        """The realism of options joined by ``+`` (``""`` or ``"ideal"``: none), e.g. ``"encoders+latency"``.
+
+        ``ValueError`` naming an unknown or repeated option.
+        """
+        if not isinstance(spec, str):
+            raise ValueError(f"realism: expected options joined by '+', got {spec!r}")
+        names = [] if spec in ("", "ideal") else spec.split("+")
+        bad = [n for n in names if n not in REALISM_OPTIONS]
+        if bad:
+            raise ValueError(f"realism: unknown option {bad[0]!r} in {spec!r}; choose from {', '.join(REALISM_OPTIONS)} "
+                             "joined by '+'")
+        if len(set(names)) != len(names):
+            raise ValueError(f"realism: an option is repeated in {spec!r}")
+        kw: dict = {"seed": seed}
+        if "encoders" in names or "latency" in names:
+            kw["estimate"] = True
+        if "encoders" in names:
+            kw.update(encoder_resolution=1e-6, encoder_noise=0.3e-6)
+        if "latency" in names:
+            kw["latency_steps"] = 1
+        if "friction" in names:
+            kw.update(force_lag=2e-3, coulomb=5.0, viscous=10.0)
+        return cls(**kw)
+
+    @staticmethod
+    def canonical(spec: str) -> str:
+        """``spec``'s options in the canonical order (``"latency+encoders"`` -> ``"encoders+latency"``)."""
+        Realism.parse(spec)
+        names = set() if spec in ("", "ideal") else set(spec.split("+"))
+        return "+".join(n for n in REALISM_OPTIONS if n in names)
