@@ -272,3 +272,19 @@ CHATTER_LIMIT = 0.01
 #: A target counts as acquired once the pointing error has stayed inside the field of view this
 #: long, s: half a second of steady tracking separates a lock from a pass through the view.
 ACQUISITION_HOLD = 0.5
+
+# --- sensing and actuation realism (parawrist.sim.realism, parawrist._core.realism) ------------
+#: Speed scale of the regularised Coulomb friction, m/s (``tanh(v / v_eps)``, a smooth sign): the
+#: slope 5 N / v_eps acts on the smallest reflected leg inertia of the sentry design (0.58 kg on the
+#: Tab. 2 path) as h 5 / (v_eps 0.58) = 0.86 at h = 1 ms, inside RK4's real-axis stability limit
+#: (2.78) and its accurate range (< 1); a sign() would chatter at the step rate.
+FRICTION_V_EPS = 0.01
+#: Bandwidth of the estimator's alpha-beta rate tracker, rad/s (double pole at exp(-w dt)): four
+#: times the controllers' 100-120 rad/s, so its phase lag at their crossover stays small, while the
+#: FK angle noise (~4e-6 rad from 1 um quantisation and 0.3 um noise) gives rates of ~1e-3 rad/s
+#: RMS instead of the ~6e-3 rad/s of a raw difference.
+ESTIMATOR_BANDWIDTH = 400.0
+#: An FK solution of the estimator farther than this from its prediction is rejected, rad (the
+#: filter coasts): 0.05 rad in one 1 ms period is 50 rad/s, ten times the fastest reference rate,
+#: while the other assembly mode near a singular pose lies at twice the distance to the fold.
+ESTIMATOR_MAX_JUMP = 0.05

@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from dataclasses import replace
+
 from .._core import loop as _kl
+from .._core import realism as _kr
 from .._core import sim as _ks
 from ..design import Design, as_design
 from ..dynamics._checks import vectors
@@ -14,7 +17,16 @@ from ..dynamics.model import plant_record
 from ..sim.integrate import control_substeps, start_state
 from ..sim.realism import Realism
 from ..sim.result import TimeResponse, from_trace
-from ..tolerances import MAX_ACCEL, MAX_RATE, MAX_SIM_STEPS
+from ..kinematics.forward.result import NewtonOptions
+from ..tolerances import (
+    ESTIMATOR_MAX_JUMP,
+    FRICTION_V_EPS,
+    MAX_ACCEL,
+    MAX_RATE,
+    MAX_SIM_STEPS,
+    TRACK_REACH,
+    TRACK_REACH_FLOOR,
+)
 from .controllers import Controller
 
 __all__ = ["closed_loop"]
@@ -43,13 +55,20 @@ def closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd
         studies; the controller keeps its own (``ComputedTorque.model``).
     realism : Realism, optional
         Sensing and actuation realism (:mod:`parawrist.sim.realism`); None or an ideal one: the
-        controller reads the true state and the plant applies the command.
+        controller reads the true state and the plant applies the command (the ideal loop).
+        Otherwise (:mod:`parawrist._core.realism`): with ``estimate`` the controller reads an
+        estimator (encoder readings, ``latency_steps`` periods late, to forward kinematics by Newton
+        from the filter's prediction, then an alpha-beta tracker for the rates, extrapolated over
+        the latency); with friction the plant applies the command through the force lag and adds
+        each leg's friction; ``compensate`` adds a friction feedforward.
 
     Returns
     -------
     TimeResponse
         ``n + 1`` states, ``n`` commands (``saturated``: the controller limited the command); a
-        divergence or a leg out of the stroke ends it early with ``success`` False.
+        divergence or a leg out of the stroke ends it early with ``success`` False.  With a
+        realism: ``tau`` the applied actuator force (after the lag), ``friction``, and with an
+        estimator ``q_est``, ``qd_est`` and the counts ``ambiguous_steps``, ``rejected_steps``.
     """
     design = as_design(design)
     if not isinstance(controller, Controller):
@@ -73,10 +92,39 @@ def closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd
     q0, qd0 = start_state(design, q0, qd0)
     if realism is not None and not isinstance(realism, Realism):
         raise TypeError(f"realism: expected a parawrist.sim.realism.Realism, got {type(realism).__name__}")
-    if realism is not None and not realism.ideal:
-        raise NotImplementedError("realism: the sensing and actuation options are not built yet")
     law = controller.pack(design)
     trace = _ks.new_trace(n)
-    status, m = _kl.run_loop(law, plant_record(design, plant, name="plant"), q_ref, qd_ref, qdd_ref,
-                             q0, qd0, float(control_dt), n_sub, trace)
-    return from_trace(trace, control_dt, status, m, f"{controller.name} closed loop", design.stroke)
+    pl = plant_record(design, plant, name="plant")
+    if realism is None or realism.ideal:
+        status, m = _kl.run_loop(law, pl, q_ref, qd_ref, qdd_ref, q0, qd0, float(control_dt), n_sub, trace)
+        return from_trace(trace, control_dt, status, m, f"{controller.name} closed loop", design.stroke)
+    return _real_loop(design, controller.name, law, pl, realism, q_ref, qd_ref, qdd_ref, q0, qd0, float(control_dt),
+                      n_sub, trace)
+
+
+def _real_loop(design: Design, name: str, law, pl, realism: Realism, q_ref, qd_ref, qdd_ref, q0, qd0,
+               control_dt: float, n_sub: int, trace) -> TimeResponse:
+    """The compiled loop of a real device (:func:`parawrist._core.realism.run_real_loop`) and its result."""
+    n = q_ref.shape[0]
+    alpha, beta = realism.tracker_gains(control_dt)
+    friction = realism.coulomb > 0 or realism.viscous > 0
+    act = _kr.Act(estimate=bool(realism.estimate), resolution=float(realism.encoder_resolution),
+                  latency=int(realism.latency_steps), alpha=alpha, beta=beta, reach_k=TRACK_REACH,
+                  reach_floor=TRACK_REACH_FLOOR, max_jump=ESTIMATOR_MAX_JUMP, lag=float(realism.force_lag),
+                  coulomb=float(realism.coulomb), viscous=float(realism.viscous), v_eps=FRICTION_V_EPS,
+                  ff=bool(realism.compensate and friction), ff_coulomb=float(realism.coulomb),
+                  ff_viscous=float(realism.viscous))
+    if realism.encoder_noise > 0:
+        noise = np.random.default_rng(realism.seed).standard_normal((n, 3)) * realism.encoder_noise
+    else:
+        noise = np.zeros((n, 3))
+    ext = _kr.new_real_trace(n)
+    status, m = _kr.run_real_loop(law, pl, plant_record(design, None, name="plant"), act, design.packed_geometry, NewtonOptions().packed, q_ref, qd_ref,
+                                  qdd_ref, q0, qd0, control_dt, n_sub, noise, trace, ext)
+    res = from_trace(trace, control_dt, status, m, f"{name} closed loop", design.stroke)
+    flags = ext.flags[:m]
+    est = realism.estimate
+    return replace(res, q_est=ext.q_est[:m] if est else None, qd_est=ext.qd_est[:m] if est else None,
+                   friction=ext.friction[:m] if friction else None,
+                   ambiguous_steps=int(np.count_nonzero(flags & _kr.AMBIGUOUS)),
+                   rejected_steps=int(np.count_nonzero(flags & _kr.REJECTED)))

@@ -15,9 +15,11 @@ Options combine with ``+`` (:meth:`Realism.parse`: ``"encoders+friction+latency"
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .._validate import flag, integer, real_number, seed_value
+from ..tolerances import ESTIMATOR_BANDWIDTH
 
 __all__ = ["Realism", "REALISM_OPTIONS"]
 
@@ -36,6 +38,10 @@ class Realism:
     force_lag : s, time constant of the actuators' first-order force lag (0: none)
     coulomb : N, Coulomb friction of each leg ; viscous : N s/m, viscous friction of each leg
     seed : int, of the encoder noise
+    rate_bandwidth : rad/s, of the estimator's alpha-beta rate tracker (double pole at
+    ``exp(-rate_bandwidth dt)``; default :data:`~parawrist.tolerances.ESTIMATOR_BANDWIDTH`)
+    compensate : bool, add a friction feedforward to the commands (the nominal ``coulomb`` with a
+    smooth sign of the reference leg speed, plus ``viscous`` times it), re-saturated
     """
 
     encoder_resolution: float = 0.0
@@ -46,11 +52,15 @@ class Realism:
     coulomb: float = 0.0
     viscous: float = 0.0
     seed: int = 0
+    rate_bandwidth: float = ESTIMATOR_BANDWIDTH
+    compensate: bool = False
 
     def __post_init__(self) -> None:
         for name in ("encoder_resolution", "encoder_noise", "force_lag", "coulomb", "viscous"):
             real_number(name, getattr(self, name), nonnegative=True)
+        real_number("rate_bandwidth", self.rate_bandwidth, positive=True)
         flag("estimate", self.estimate)
+        flag("compensate", self.compensate)
         integer("latency_steps", self.latency_steps, 0, 1000)
         seed_value(self.seed)
         if (self.encoder_resolution > 0 or self.encoder_noise > 0 or self.latency_steps > 0) and not self.estimate:
@@ -60,7 +70,18 @@ class Realism:
     @property
     def ideal(self) -> bool:
         """Nothing added: the controller reads the true state and the plant applies the command."""
-        return self == Realism(seed=self.seed)
+        return self == Realism(seed=self.seed, rate_bandwidth=self.rate_bandwidth, compensate=self.compensate)
+
+    def tracker_gains(self, dt: float) -> tuple[float, float]:
+        """``(alpha, beta)`` of the estimator's alpha-beta tracker at the control period ``dt`` (s).
+
+        The tracker ``x = g + alpha r``, ``v = v + beta r / dt`` (``g`` the constant-velocity
+        prediction, ``r`` the innovation) has the characteristic polynomial
+        ``z^2 - (2 - alpha - beta) z + (1 - alpha)``; a double pole at ``p = exp(-w dt)``
+        (critically damped, ``w = rate_bandwidth``) gives ``alpha = 1 - p^2``, ``beta = (1 - p)^2``.
+        """
+        p = math.exp(-self.rate_bandwidth * real_number("dt", dt, positive=True))
+        return 1.0 - p * p, (1.0 - p) ** 2
 
     @classmethod
     def parse(cls, spec: str, *, seed: int = 0) -> Realism:

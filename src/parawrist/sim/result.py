@@ -41,6 +41,16 @@ class TimeResponse:
     success : bool
     message : str
         ``"ok"`` or what failed, and when.
+    q_est, qd_est : (m, 3) rad, rad/s, or None
+        The state the controller saw in each period (a closed loop with an estimator,
+        :class:`parawrist.sim.realism.Realism`): the estimate from the encoders, extrapolated over
+        the latency; None when the controller read the true state.
+    friction : (m, 3) N, or None
+        Mean friction force of each leg over each period (positive extending; None without friction).
+    ambiguous_steps, rejected_steps : int
+        Estimator periods whose forward kinematics was ambiguous (another assembly mode within
+        reach: the branch was chosen by the prediction) and whose solution was rejected (not
+        converged or a jump; the estimate coasted); 0 without an estimator.
     """
 
     t: npt.NDArray[np.float64]
@@ -52,6 +62,11 @@ class TimeResponse:
     saturated: npt.NDArray[np.bool_]
     success: bool
     message: str
+    q_est: npt.NDArray[np.float64] | None = None
+    qd_est: npt.NDArray[np.float64] | None = None
+    friction: npt.NDArray[np.float64] | None = None
+    ambiguous_steps: int = 0
+    rejected_steps: int = 0
 
     @property
     def n_periods(self) -> int:
