@@ -288,3 +288,8 @@ ESTIMATOR_BANDWIDTH = 400.0
 #: filter coasts): 0.05 rad in one 1 ms period is 50 rad/s, ten times the fastest reference rate,
 #: while the other assembly mode near a singular pose lies at twice the distance to the fold.
 ESTIMATOR_MAX_JUMP = 0.05
+#: Singular value of the Euler-rate Jacobian J_q below which the estimator trusts a reading less
+#: than its model's prediction, m/rad (weight sigma^2 / (sigma^2 + mu^2)): the sentry path's
+#: J_q has sigma ~0.05-0.17 m/rad away from singular poses (weight > 0.96); near the fold at home
+#: (sigma ~1e-3) a 0.4 um leg error is a 4e-4 rad FK error, which the weight cuts 100-fold.
+ESTIMATOR_TRUST_SV = 0.01

@@ -60,7 +60,8 @@ from .layout import MAX_ITER, TOL, geometry
 from .loop import C_DDR, C_DR, C_JR, SATURATED, STATE_SIZE, controller_step, jq_and_legs, new_ctrl_work, saturate
 from .newton import NEWTON_WORK_ROWS, _angle_bound, _mirror_guess, mode_separation_bound, newton_so3
 from .sim import DIVERGED, LEFT_STROKE, OK, finite, record_state
-from .so3 import euler_rate_dot_times, euler_to_matrix, matrix_to_euler, solve3, solve_euler_rate
+from .legs import leg_jacobian
+from .so3 import euler_rate, euler_rate_dot_times, euler_to_matrix, matrix_to_euler, solve3, solve_euler_rate
 
 
 class Act(NamedTuple):
@@ -71,6 +72,7 @@ class Act(NamedTuple):
     alpha, beta : the alpha-beta tracker's gains (:func:`estimator_update`)
     reach_k, reach_floor : the FK ambiguity test (``TRACK_REACH``, ``TRACK_REACH_FLOOR``)
     max_jump : rad, an FK solution farther than this from the prediction is rejected
+    trust_sv : m/rad, the singular value of ``J_q`` below which a reading is trusted less
     lag : s, the actuators' force time constant (0: none) ; coulomb : N ; viscous : N s/m ;
     v_eps : m/s, the speed scale of the regularised Coulomb friction (:func:`leg_friction`)
     ff : bool, add the friction feedforward ; ff_coulomb : N ; ff_viscous : N s/m (its values)
@@ -84,6 +86,7 @@ class Act(NamedTuple):
     reach_k: float
     reach_floor: float
     max_jump: float
+    trust_sv: float
     lag: float
     coulomb: float
     viscous: float
@@ -224,23 +227,22 @@ def rk4_real(plant, act, q, qd, cmd, dt, n_sub, ws, rw):
 
 
 @njit
-def predict(model, act, x, v, force, at_rest, dt, ws, fr, xo, vo):
+def predict(model, act, x, v, cmd, f0, at_rest, dt, n_sub, ws, rwm, xo, vo):
     """The estimator's model over one control period: ``(x, v)`` (rad, rad/s) -> ``(xo, vo)``.
 
-    ``xo = x + v dt + a dt^2 / 2``, ``vo = v + a dt`` with the model's acceleration ``a`` at
-    ``(x, v)`` under the period's mean actuator force ``force`` (3,) N plus the nominal friction
-    (:func:`accelerations_real`; none without friction); ``at_rest``: before the start, ``a = 0``
-    (the device waits at rest).
+    The plant's own integrator (:func:`rk4_real`, ``n_sub`` RK4 steps of ``dt / n_sub``) on the
+    estimator's ``model`` under the period's command ``cmd`` (3,) N, the modelled actuator force
+    starting the period at ``f0`` (the nominal lag and friction; none without friction), so the
+    prediction carries no integration error of its own; ``at_rest``: before the start, the
+    device waits at rest (``xo = x``, ``vo = v``).  ``ws``, ``rwm`` scratch.
     """
-    a = ws.vec[K1V_]
-    if at_rest:
-        for j in range(3):
-            a[j] = 0.0
-    else:
-        accelerations_real(model, act, x, v, force, ws, fr, a)
     for j in range(3):
-        xo[j] = x[j] + v[j] * dt + 0.5 * a[j] * dt * dt
-        vo[j] = v[j] + a[j] * dt
+        xo[j] = x[j]
+        vo[j] = v[j]
+    if not at_rest:
+        for j in range(3):
+            rwm[F_ST, j] = f0[j]
+        rk4_real(model, act, xo, vo, cmd, dt / n_sub, n_sub, ws, rwm)
 
 
 @njit
@@ -256,12 +258,40 @@ def estimator_update(act, geom, opt, opt_fine, reading, rw, W, W2, R, R2, Rp, dt
     solved for, and the one nearer the prediction kept, so the estimate stays on the branch the
     motion predicts.  A solve that fails, or lands farther than ``max_jump`` from the prediction,
     is rejected: the filter coasts on its prediction.  Then the alpha-beta correction
-    ``xh = g + alpha r``, ``vh = vg + beta r / dt`` with the innovation ``r = q_meas - g``.
+    ``xh = g + alpha r_w``, ``vh = vg + beta r_w / dt`` with the innovation ``r = q_meas - g``
+    weighted by what the legs observe, ``r_w = (J_q^T J_q + mu^2 I)^-1 J_q^T J_q r``
+    (``mu = trust_sv``, m/rad): along a direction where the Euler-rate Jacobian's singular value
+    ``sigma`` is well above ``mu`` the reading is taken whole, along a near-null one (a singular
+    pose, where a leg-noise of ``e`` m moves the FK solution by ``e / sigma`` rad) only in the
+    proportion ``sigma^2 / (sigma^2 + mu^2)`` -- the steady-state Kalman gain of a measurement of
+    variance ``(e / sigma)^2`` against a prediction of variance ``(e / mu)^2`` -- and the model's
+    prediction carries the estimate across the fold on its own branch.
     ``Rp`` (3, 3) holds the previous solution's rotation; the other arrays are scratch.
     """
     a, b, p = geometry(geom)
     g, vg, qm, xh, vh, q2 = rw[G], rw[VG], rw[QM], rw[XH], rw[VH], rw[Q2]
+    E, Jq, A, B = W2[0:3], W2[3:6], W2[6:9], W2[9:12]
+    r, y, rwt, dg = W2[12], W2[13], W2[14], W2[15]
+    # the Euler-rate Jacobian at the prediction, and a lower bound on its smallest singular value
     euler_to_matrix(g[0], g[1], g[2], R)
+    leg_jacobian(R, a, b, p, W[4:7], dg)
+    euler_rate(g, E)
+    J = W[4:7]
+    fro = 0.0
+    for i in range(3):
+        for k in range(3):
+            Jq[i, k] = J[i, 0] * E[0, k] + J[i, 1] * E[1, k] + J[i, 2] * E[2, k]
+            fro += Jq[i, k] * Jq[i, k]
+    det = (Jq[0, 0] * (Jq[1, 1] * Jq[2, 2] - Jq[1, 2] * Jq[2, 1]) - Jq[0, 1] * (Jq[1, 0] * Jq[2, 2] - Jq[1, 2] * Jq[2, 0])
+           + Jq[0, 2] * (Jq[1, 0] * Jq[2, 1] - Jq[1, 1] * Jq[2, 0]))
+    near_fold = 2.0 * abs(det) / fro < act.trust_sv
+    mu2 = act.trust_sv * act.trust_sv
+    for i in range(3):
+        for k in range(3):
+            A[i, k] = Jq[0, i] * Jq[0, k] + Jq[1, i] * Jq[1, k] + Jq[2, i] * Jq[2, k]
+            B[i, k] = A[i, k]
+        B[i, i] += mu2
+    # forward kinematics of the reading from the prediction
     ok, it, res = newton_so3(R, reading, geom, opt, W)
     flags = 0
     if ok:
@@ -272,7 +302,7 @@ def estimator_update(act, geom, opt, opt_fine, reading, rw, W, W2, R, R2, Rp, dt
             flags |= AMBIGUOUS
             newton_so3(R, reading, geom, opt_fine, W)
             matrix_to_euler(R, g[0], g[2], qm)
-            t = _mirror_guess(R, W[4:7], reading, a, b, p, R2, W2)
+            t = _mirror_guess(R, W[4:7], reading, a, b, p, R2, W2[0:9])
             if t != 0.0:
                 ok2, it2, res2 = newton_so3(R2, reading, geom, opt_fine, W2)
                 if ok2:
@@ -288,22 +318,44 @@ def estimator_update(act, geom, opt, opt_fine, reading, rw, W, W2, R, R2, Rp, dt
                         for i in range(3):
                             for j in range(3):
                                 R[i, j] = R2[i, j]
+            # the second solves used W2: the prediction's Jacobian again
+            euler_to_matrix(g[0], g[1], g[2], R2)
+            leg_jacobian(R2, a, b, p, W2[6:9], dg)
+            euler_rate(g, E)
+            for i in range(3):
+                for k in range(3):
+                    Jq[i, k] = W2[6 + i, 0] * E[0, k] + W2[6 + i, 1] * E[1, k] + W2[6 + i, 2] * E[2, k]
+            for i in range(3):
+                for k in range(3):
+                    A[i, k] = Jq[0, i] * Jq[0, k] + Jq[1, i] * Jq[1, k] + Jq[2, i] * Jq[2, k]
+                    B[i, k] = A[i, k]
+                B[i, i] += mu2
         jump = max(abs(qm[0] - g[0]), abs(qm[1] - g[1]), abs(qm[2] - g[2]))
         if not jump <= act.max_jump:
             ok = False
     if not ok:
         flags |= REJECTED
-        for j in range(3):
-            xh[j] = g[j]
-            vh[j] = vg[j]
-        return flags
-    for i in range(3):
-        for j in range(3):
-            Rp[i, j] = R[i, j]
+    if ok:
+        for i in range(3):
+            for j in range(3):
+                Rp[i, j] = R[i, j]
+    if ok and not near_fold and not flags & AMBIGUOUS:
+        # the FK solution's innovation, weighted by what the legs observe
+        for i in range(3):
+            r[i] = qm[i] - g[i]
+        for i in range(3):
+            y[i] = A[i, 0] * r[0] + A[i, 1] * r[1] + A[i, 2] * r[2]
+    else:
+        # near the fold (or a doubtful solve): the damped Newton step of the legs from the prediction,
+        # J_q^T (reading - d(g)), which keeps the prediction's branch
+        for i in range(3):
+            r[i] = reading[i] - dg[i]
+        for i in range(3):
+            y[i] = Jq[0, i] * r[0] + Jq[1, i] * r[1] + Jq[2, i] * r[2]
+    solve3(B, y, rwt)
     for j in range(3):
-        r = qm[j] - g[j]
-        xh[j] = g[j] + act.alpha * r
-        vh[j] = vg[j] + act.beta * r / dt
+        xh[j] = g[j] + act.alpha * rwt[j]
+        vh[j] = vg[j] + act.beta * rwt[j] / dt
     return flags
 
 
@@ -320,8 +372,8 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
 
     The estimator at period ``k`` gets the reading of instant ``j = k - latency`` (before the start:
     the first reading, the device waiting at rest at ``q0``).  It predicts its state from instant
-    ``j - 1`` to ``j`` with its model under the mean actuator force of period ``j - 1``
-    (:func:`predict`; the lag of the commands modelled exactly, the friction nominal), corrects it
+    ``j - 1`` to ``j`` with its model under the command of period ``j - 1`` (:func:`predict`; the
+    force lag and the friction nominal, the plant's integrator), corrects it
     with the reading (:func:`estimator_update`), and predicts it on to instant ``k`` over the
     ``latency`` periods whose forces it knows: that is the state the controller gets.
     """
@@ -342,7 +394,9 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
     lat = act.latency
     nring = lat + 1
     ring = np.empty((nring, 3))  # readings, by instant
-    forces = np.zeros((nring, 3))  # the model's mean actuator force of each period
+    cmds = np.zeros((nring, 3))  # the commands of the last periods
+    fst = np.zeros((nring, 3))  # the model's actuator force at their start
+    rwm = np.zeros((RW_ROWS, 3))  # the model's scratch
     ex = np.empty((2, 3))  # the extrapolation's state
     opt_fine = opt.copy()  # the ambiguous steps' solves, as fk_track's
     opt_fine[TOL] = opt[TOL] * 1e-3
@@ -351,14 +405,13 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
     rp_max = 0.0
     for i in range(3):
         rp_max = max(rp_max, math.sqrt(b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2]))
-    xh, vh, g, vg, q_c, v_c, fr, fe = rw[XH], rw[VH], rw[G], rw[VG], rw[QC], rw[VC], rw[FR], rw[FE_ST]
+    xh, vh, g, vg, q_c, v_c, fe = rw[XH], rw[VH], rw[G], rw[VG], rw[QC], rw[VC], rw[FE_ST]
     for j in range(3):
         xh[j] = q0[j]
         vh[j] = 0.0
     euler_to_matrix(q0[0], q0[1], q0[2], Rp)
     friction = act.lag > 0.0 or act.coulomb > 0.0 or act.viscous > 0.0
     e_lag = math.exp(-dt / act.lag) if act.lag > 0.0 else 0.0
-    m_lag = act.lag / dt * (1.0 - e_lag) if act.lag > 0.0 else 0.0  # the mean of exp(-t / T) over a period
     h = dt / n_sub
     for k in range(n):
         if not record_state(plant, qc, vc, k, True, out):
@@ -372,14 +425,15 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
                     x = act.resolution * math.floor(x / act.resolution + 0.5)
                 slot[i] = x + noise[k, i]
             j = k - lat
-            predict(model, act, xh, vh, forces[(j - 1) % nring], j < 1, dt, wm, fr, g, vg)
+            predict(model, act, xh, vh, cmds[(j - 1) % nring], fst[(j - 1) % nring], j < 1, dt, n_sub, wm, rwm, g, vg)
             ext.flags[k] = estimator_update(act, geom, opt, opt_fine, ring[max(j, 0) % nring], rw, W, W2, R, R2,
                                             Rp, dt, rp_max)
             for i in range(3):
                 q_c[i] = xh[i]
                 v_c[i] = vh[i]
             for jj in range(j, k):
-                predict(model, act, q_c, v_c, forces[jj % nring], jj < 0, dt, wm, fr, ex[0], ex[1])
+                predict(model, act, q_c, v_c, cmds[jj % nring], fst[jj % nring], jj < 0, dt, n_sub, wm, rwm, ex[0],
+                        ex[1])
                 for i in range(3):
                     q_c[i] = ex[0, i]
                     v_c[i] = ex[1, i]
@@ -396,9 +450,9 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
             if saturate(tau, plant.fmax):
                 st[SATURATED] = 1.0
         out.saturated[k] = st[SATURATED] > 0.5
-        fk_ = forces[k % nring]
-        for i in range(3):  # the model's actuator: the lag of the command, exact over the period
-            fk_[i] = tau[i] + (fe[i] - tau[i]) * m_lag
+        for i in range(3):  # the model's actuator: the command and the lag's state at the period's start
+            cmds[k % nring, i] = tau[i]
+            fst[k % nring, i] = fe[i]
             fe[i] = tau[i] + (fe[i] - tau[i]) * e_lag
         if friction:
             rk4_real(plant, act, qc, vc, tau, h, n_sub, ws, rw)

@@ -110,7 +110,8 @@ def _real_loop(design: Design, name: str, law, pl, realism: Realism, q_ref, qd_r
     friction = realism.coulomb > 0 or realism.viscous > 0
     act = _kr.Act(estimate=bool(realism.estimate), resolution=float(realism.encoder_resolution),
                   latency=int(realism.latency_steps), alpha=alpha, beta=beta, reach_k=TRACK_REACH,
-                  reach_floor=TRACK_REACH_FLOOR, max_jump=ESTIMATOR_MAX_JUMP, lag=float(realism.force_lag),
+                  reach_floor=TRACK_REACH_FLOOR, max_jump=ESTIMATOR_MAX_JUMP,
+                  trust_sv=realism.trust_sv, lag=float(realism.force_lag),
                   coulomb=float(realism.coulomb), viscous=float(realism.viscous), v_eps=FRICTION_V_EPS,
                   ff=bool(realism.compensate and friction), ff_coulomb=float(realism.coulomb),
                   ff_viscous=float(realism.viscous))

@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass
 
 from .._validate import flag, integer, real_number, seed_value
-from ..tolerances import ESTIMATOR_BANDWIDTH
+from ..tolerances import ESTIMATOR_BANDWIDTH, ESTIMATOR_TRUST_SV
 
 __all__ = ["Realism", "REALISM_OPTIONS"]
 
@@ -40,6 +40,9 @@ class Realism:
     seed : int, of the encoder noise
     rate_bandwidth : rad/s, of the estimator's alpha-beta rate tracker (double pole at
     ``exp(-rate_bandwidth dt)``; default :data:`~parawrist.tolerances.ESTIMATOR_BANDWIDTH`)
+    trust_sv : m/rad, the estimator takes a reading in proportion ``sigma^2 / (sigma^2 + trust_sv^2)``
+    along a direction of Euler-rate Jacobian singular value ``sigma`` (near a singular pose it trusts
+    its model's prediction instead; default :data:`~parawrist.tolerances.ESTIMATOR_TRUST_SV`)
     compensate : bool, add a friction feedforward to the commands (the nominal ``coulomb`` with a
     smooth sign of the reference leg speed, plus ``viscous`` times it), re-saturated
     """
@@ -53,12 +56,14 @@ class Realism:
     viscous: float = 0.0
     seed: int = 0
     rate_bandwidth: float = ESTIMATOR_BANDWIDTH
+    trust_sv: float = ESTIMATOR_TRUST_SV
     compensate: bool = False
 
     def __post_init__(self) -> None:
         for name in ("encoder_resolution", "encoder_noise", "force_lag", "coulomb", "viscous"):
             real_number(name, getattr(self, name), nonnegative=True)
         real_number("rate_bandwidth", self.rate_bandwidth, positive=True)
+        real_number("trust_sv", self.trust_sv, nonnegative=True)
         flag("estimate", self.estimate)
         flag("compensate", self.compensate)
         integer("latency_steps", self.latency_steps, 0, 1000)
@@ -70,7 +75,8 @@ class Realism:
     @property
     def ideal(self) -> bool:
         """Nothing added: the controller reads the true state and the plant applies the command."""
-        return self == Realism(seed=self.seed, rate_bandwidth=self.rate_bandwidth, compensate=self.compensate)
+        return self == Realism(seed=self.seed, rate_bandwidth=self.rate_bandwidth, trust_sv=self.trust_sv,
+                               compensate=self.compensate)
 
     def tracker_gains(self, dt: float) -> tuple[float, float]:
         """``(alpha, beta)`` of the estimator's alpha-beta tracker at the control period ``dt`` (s).
