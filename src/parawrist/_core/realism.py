@@ -99,12 +99,14 @@ class Act(NamedTuple):
 class RealTrace(NamedTuple):
     """What a real run records beyond :class:`parawrist._core.sim.Trace`, per period (n rows):
     ``q_est``, ``qd_est`` (n, 3) rad, rad/s the state the controller saw; ``friction`` (n, 3) N the
-    mean friction force of each leg; ``flags`` (n,) int8: bit 0 the FK step was ambiguous, bit 1 its
-    solution was rejected (not converged, or a jump beyond ``max_jump``)."""
+    mean friction force of each leg; ``readings`` (n, 3) m the encoder reading the estimator got;
+    ``flags`` (n,) int8: bit 0 the FK step was ambiguous, bit 1 its solution was rejected (not
+    converged, or a jump beyond ``max_jump``)."""
 
     q_est: np.ndarray
     qd_est: np.ndarray
     friction: np.ndarray
+    readings: np.ndarray
     flags: np.ndarray
 
 
@@ -114,7 +116,7 @@ AMBIGUOUS, REJECTED = 1, 2
 
 def new_real_trace(n: int) -> RealTrace:
     """A zeroed :class:`RealTrace` for ``n`` control periods."""
-    return RealTrace(np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n, dtype=np.int8))
+    return RealTrace(np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n, dtype=np.int8))
 
 
 #: Rows of the realism scratch ``(RW_ROWS, 3)``: the actuator force state, the stage forces at
@@ -190,6 +192,9 @@ def rk4_real(plant, act, q, qd, cmd, dt, n_sub, ws, rw):
     for i in range(3):
         tau_mean[i] = 0.0
         fr_mean[i] = 0.0
+    if not act.lag > 0.0:  # no lag: the command itself, from the start
+        for i in range(3):
+            f0[i] = cmd[i]
     for _ in range(n_sub):
         for i in range(3):
             fh[i] = cmd[i] + (f0[i] - cmd[i]) * e_half
@@ -425,6 +430,8 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
                     x = act.resolution * math.floor(x / act.resolution + 0.5)
                 slot[i] = x + noise[k, i]
             j = k - lat
+            for i in range(3):
+                ext.readings[k, i] = ring[max(j, 0) % nring, i]
             predict(model, act, xh, vh, cmds[(j - 1) % nring], fst[(j - 1) % nring], j < 1, dt, n_sub, wm, rwm, g, vg)
             ext.flags[k] = estimator_update(act, geom, opt, opt_fine, ring[max(j, 0) % nring], rw, W, W2, R, R2,
                                             Rp, dt, rp_max)

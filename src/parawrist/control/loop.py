@@ -126,6 +126,7 @@ def _real_loop(design: Design, name: str, law, pl, realism: Realism, q_ref, qd_r
     flags = ext.flags[:m]
     est = realism.estimate
     return replace(res, q_est=ext.q_est[:m] if est else None, qd_est=ext.qd_est[:m] if est else None,
+                   readings=ext.readings[:m] if est else None,
                    friction=ext.friction[:m] if friction else None,
                    ambiguous_steps=int(np.count_nonzero(flags & _kr.AMBIGUOUS)),
                    rejected_steps=int(np.count_nonzero(flags & _kr.REJECTED)))

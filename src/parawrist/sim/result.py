@@ -45,6 +45,8 @@ class TimeResponse:
         The state the controller saw in each period (a closed loop with an estimator,
         :class:`parawrist.sim.realism.Realism`): the estimate from the encoders, extrapolated over
         the latency; None when the controller read the true state.
+    readings : (m, 3) m, or None
+        The encoder reading the estimator got in each period (after the latency); None without one.
     friction : (m, 3) N, or None
         Mean friction force of each leg over each period (positive extending; None without friction).
     ambiguous_steps, rejected_steps : int
@@ -64,6 +66,7 @@ class TimeResponse:
     message: str
     q_est: npt.NDArray[np.float64] | None = None
     qd_est: npt.NDArray[np.float64] | None = None
+    readings: npt.NDArray[np.float64] | None = None
     friction: npt.NDArray[np.float64] | None = None
     ambiguous_steps: int = 0
     rejected_steps: int = 0
