@@ -232,15 +232,37 @@ def rk4_real(plant, act, q, qd, cmd, dt, n_sub, ws, rw):
 
 
 @njit
-def predict(model, act, x, v, cmd, f0, at_rest, dt, n_sub, ws, rwm, xo, vo):
+def predict(model, act, x, v, cmd, f0, m_lag, at_rest, dt, ws, rwm, xo, vo):
     """The estimator's model over one control period: ``(x, v)`` (rad, rad/s) -> ``(xo, vo)``.
 
-    The plant's own integrator (:func:`rk4_real`, ``n_sub`` RK4 steps of ``dt / n_sub``) on the
-    estimator's ``model`` under the period's command ``cmd`` (3,) N, the modelled actuator force
-    starting the period at ``f0`` (the nominal lag and friction; none without friction), so the
-    prediction carries no integration error of its own; ``at_rest``: before the start, the
-    device waits at rest (``xo = x``, ``vo = v``).  ``ws``, ``rwm`` scratch.
+    ``xo = x + v dt + a dt^2 / 2``, ``vo = v + a dt``, with the model's acceleration ``a`` at
+    ``(x, v)`` (:func:`accelerations_real`: the nominal friction, none without friction) under the
+    period's mean actuator force: the command ``cmd`` (3,) N through the lag from ``f0``,
+    ``cmd + (f0 - cmd) m_lag`` (``m_lag`` the mean of ``exp(-t / T)`` over the period, 0 without
+    a lag).  One model evaluation per period: a Taylor step, whose error (~ jerk dt^3 / 6) the
+    correction absorbs.  ``at_rest``: before the start, the device waits at rest (``xo = x``,
+    ``vo = v``).  ``ws``, ``rwm`` scratch.
     """
+    a, f, fr = ws.vec[K1V_], rwm[F_HALF], rwm[FR]
+    if at_rest:
+        for j in range(3):
+            a[j] = 0.0
+    else:
+        for j in range(3):
+            f[j] = cmd[j] + (f0[j] - cmd[j]) * m_lag
+        accelerations_real(model, act, x, v, f, ws, fr, a)
+    for j in range(3):
+        xo[j] = x[j] + v[j] * dt + 0.5 * a[j] * dt * dt
+        vo[j] = v[j] + a[j] * dt
+
+
+@njit
+def predict_exact(model, act, x, v, cmd, f0, at_rest, dt, n_sub, ws, rwm, xo, vo):
+    """:func:`predict` by the plant's own integrator (:func:`rk4_real`, ``n_sub`` RK4 steps of
+    ``dt / n_sub``, the lag solved exactly): the filter's prediction, whose error would accumulate
+    along a direction the legs do not observe (near a singular pose) and carry the estimate onto the
+    other assembly mode; the Taylor step of :func:`predict` suffices over the latency, which does not
+    feed back into the filter."""
     for j in range(3):
         xo[j] = x[j]
         vo[j] = v[j]
@@ -377,10 +399,11 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
 
     The estimator at period ``k`` gets the reading of instant ``j = k - latency`` (before the start:
     the first reading, the device waiting at rest at ``q0``).  It predicts its state from instant
-    ``j - 1`` to ``j`` with its model under the command of period ``j - 1`` (:func:`predict`; the
-    force lag and the friction nominal, the plant's integrator), corrects it
+    ``j - 1`` to ``j`` with its model under the command of period ``j - 1`` (:func:`predict_exact`;
+    the force lag and the friction nominal), corrects it
     with the reading (:func:`estimator_update`), and predicts it on to instant ``k`` over the
-    ``latency`` periods whose forces it knows: that is the state the controller gets.
+    ``latency`` periods whose commands it knows (:func:`predict`): that is the state the
+    controller gets.
     """
     n = qr.shape[0]
     st = np.zeros(STATE_SIZE)
@@ -417,6 +440,7 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
     euler_to_matrix(q0[0], q0[1], q0[2], Rp)
     friction = act.lag > 0.0 or act.coulomb > 0.0 or act.viscous > 0.0
     e_lag = math.exp(-dt / act.lag) if act.lag > 0.0 else 0.0
+    m_lag = act.lag / dt * (1.0 - e_lag) if act.lag > 0.0 else 0.0  # the mean of exp(-t / T) over a period
     h = dt / n_sub
     for k in range(n):
         if not record_state(plant, qc, vc, k, True, out):
@@ -432,14 +456,15 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
             j = k - lat
             for i in range(3):
                 ext.readings[k, i] = ring[max(j, 0) % nring, i]
-            predict(model, act, xh, vh, cmds[(j - 1) % nring], fst[(j - 1) % nring], j < 1, dt, n_sub, wm, rwm, g, vg)
+            predict_exact(model, act, xh, vh, cmds[(j - 1) % nring], fst[(j - 1) % nring], j < 1, dt, n_sub, wm, rwm, g,
+                          vg)
             ext.flags[k] = estimator_update(act, geom, opt, opt_fine, ring[max(j, 0) % nring], rw, W, W2, R, R2,
                                             Rp, dt, rp_max)
             for i in range(3):
                 q_c[i] = xh[i]
                 v_c[i] = vh[i]
             for jj in range(j, k):
-                predict(model, act, q_c, v_c, cmds[jj % nring], fst[jj % nring], jj < 0, dt, n_sub, wm, rwm, ex[0],
+                predict(model, act, q_c, v_c, cmds[jj % nring], fst[jj % nring], m_lag, jj < 0, dt, wm, rwm, ex[0],
                         ex[1])
                 for i in range(3):
                     q_c[i] = ex[0, i]
