@@ -123,7 +123,7 @@ def test_friction_force_against_the_formula(v):
 
 
 def test_friction_in_the_plant_and_recorded():
-    r = _run(Realism.parse("friction"))
+    r = _run(Realism(force_lag=2e-3, coulomb=5.0, viscous=10.0, compensate=False))
     assert r.success and r.friction is not None and r.q_est is None
     Jq = jacobian_euler(DESIGN, r.q[:-1])
     dd = np.einsum("nij,nj->ni", Jq, r.qd[:-1])  # leg speeds at the period starts
@@ -147,8 +147,9 @@ def test_seeded_and_reproducible():
 
 def test_friction_compensation_reduces_the_tracking_error_of_a_pd():
     """The fuzzy PD has no integrator: Coulomb friction leaves an error the feedforward removes."""
-    plain = _run(Realism.parse("friction"), name="fuzzy_pd")
-    comp = _run(Realism(force_lag=2e-3, coulomb=5.0, viscous=10.0, compensate=True), name="fuzzy_pd")
+    comp = _run(Realism.parse("friction"), name="fuzzy_pd")  # compensated by default
+    assert Realism.parse("friction").compensate
+    plain = _run(Realism(force_lag=2e-3, coulomb=5.0, viscous=10.0, compensate=False), name="fuzzy_pd")
     e_plain = np.sqrt(np.mean((plain.q[500:-1] - Q_REF[500:]) ** 2))
     e_comp = np.sqrt(np.mean((comp.q[500:-1] - Q_REF[500:]) ** 2))
     assert e_comp < 0.5 * e_plain, (e_comp, e_plain)

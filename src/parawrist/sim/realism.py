@@ -57,7 +57,7 @@ class Realism:
     seed: int = 0
     rate_bandwidth: float = ESTIMATOR_BANDWIDTH
     trust_sv: float = ESTIMATOR_TRUST_SV
-    compensate: bool = False
+    compensate: bool = True
 
     def __post_init__(self) -> None:
         for name in ("encoder_resolution", "encoder_noise", "force_lag", "coulomb", "viscous"):
