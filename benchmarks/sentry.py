@@ -62,4 +62,39 @@ def run(quick: bool = False) -> list[dict]:
         n_runs = sum(len(v) for v in s.runs.values())
         rows.append(row(f"whole study ({len(s.runs)} variants x {len(CONTROLLERS)} controllers = {n_runs} runs)",
                         wall, "s", target="sentry run < 60 s"))
+    rows += realism_speed(quick)
+    return rows
+
+
+def realism_speed(quick: bool = False) -> list[dict]:
+    """Closed-loop speed per controller with ``encoders+friction+latency`` on, against the ideal loop.
+
+    One compiled ``closed_loop`` call on the walking scenario's reference (its first 10 s with
+    ``quick``), best of 3; the time per control step includes the physics (RK4 with friction and
+    the force lag), the encoders, the estimator (FK Newton, model prediction, alpha-beta filter)
+    and the controller.  Target: >= 100x real time at 1 kHz, i.e. <= 10 us per step.
+    """
+    from parawrist.control import closed_loop
+    from parawrist.sim.realism import Realism
+
+    from ._util import best_time
+
+    print("  -- closed loop with encoders+friction+latency vs ideal (per control step, physics included)")
+    rows = []
+    d = sentry_design()
+    sc = Scenario()
+    ref = build_reference(d, sc)
+    n = 10_000 if quick else ref.t.size
+    q, qd, qdd = ref.q[:n], ref.qd[:n], ref.qdd[:n]
+    real = Realism.parse("encoders+friction+latency")
+    for c in CONTROLLERS:
+        ctrl = tuned(c, d, DEFAULT_BANDWIDTH[c])
+        t_ideal = best_time(lambda ctrl=ctrl: closed_loop(d, ctrl, q, qd, qdd, q0=sc.q0), repeat=3, min_time=0.0) / n
+        t_real = best_time(lambda ctrl=ctrl: closed_loop(d, ctrl, q, qd, qdd, q0=sc.q0, realism=real), repeat=3,
+                           min_time=0.0) / n
+        rows.append(row(f"{c}: ideal loop", t_ideal * 1e6, "us/step"))
+        rows.append(row(f"{c}: encoders+friction+latency", t_real * 1e6, "us/step", ratio=t_real / t_ideal,
+                        vs="ideal (cost)", target="<= 10 us/step (100x real time)"))
+        rows.append(row(f"{c}: encoders+friction+latency real time", sc.control_dt / t_real, "x realtime",
+                        target=">= 100x"))
     return rows

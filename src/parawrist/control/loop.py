@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import numpy.typing as npt
-
-from dataclasses import replace
 
 from .._core import loop as _kl
 from .._core import realism as _kr
@@ -14,10 +14,10 @@ from ..design import Design, as_design
 from ..dynamics._checks import vectors
 from ..dynamics.bodies import MassModel
 from ..dynamics.model import plant_record
+from ..kinematics.forward.result import NewtonOptions
 from ..sim.integrate import control_substeps, start_state
 from ..sim.realism import Realism
 from ..sim.result import TimeResponse, from_trace
-from ..kinematics.forward.result import NewtonOptions
 from ..tolerances import (
     ESTIMATOR_MAX_JUMP,
     FRICTION_V_EPS,
