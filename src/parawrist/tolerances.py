@@ -279,14 +279,15 @@ ACQUISITION_HOLD = 0.5
 #: Tab. 2 path) as h 5 / (v_eps 0.58) = 0.86 at h = 1 ms, inside RK4's real-axis stability limit
 #: (2.78) and its accurate range (< 1); a sign() would chatter at the step rate.
 FRICTION_V_EPS = 0.01
-#: Bandwidth of the estimator's alpha-beta rate tracker, rad/s (double pole at exp(-w dt)): four
-#: times the controllers' 100-120 rad/s, so its phase lag at their crossover stays small, while the
-#: FK angle noise (~4e-6 rad from 1 um quantisation and 0.3 um noise) gives rates of ~1e-3 rad/s
-#: RMS instead of the ~6e-3 rad/s of a raw difference.
+#: Bandwidth of the estimator's alpha-beta correction, rad/s (double pole at exp(-w dt)): four
+#: times the controllers' 100-120 rad/s. Measured on the walking scenario with all realism options
+#: (docs/realism.md): 200-400 rad/s give the smallest pointing errors; 800 lets the encoder noise
+#: into the rates (chatter up to 0.85 %), 100 leans on the model too long (computed torque +30 %).
 ESTIMATOR_BANDWIDTH = 400.0
 #: An FK solution of the estimator farther than this from its prediction is rejected, rad (the
-#: filter coasts): 0.05 rad in one 1 ms period is 50 rad/s, ten times the fastest reference rate,
-#: while the other assembly mode near a singular pose lies at twice the distance to the fold.
+#: filter coasts): the model's prediction is good to ~1e-5 rad per period, the encoders' FK noise
+#: ~4e-6 rad away from singular poses, so 0.05 rad (50 rad/s of error in one 1 ms period, over ten
+#: times the fastest reference rate) is only ever another assembly mode or a failed solve.
 ESTIMATOR_MAX_JUMP = 0.05
 #: Singular value of the Euler-rate Jacobian J_q below which the estimator trusts a reading less
 #: than its model's prediction, m/rad (weight sigma^2 / (sigma^2 + mu^2)): the sentry path's

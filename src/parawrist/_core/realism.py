@@ -7,10 +7,12 @@ untouched, so the ideal runs are bit-identical):
 1. **sensing** (``Act.estimate``): the true leg lengths of the control instant, quantised to
    ``resolution`` and plus the white noise row of that period (drawn in Python, seeded), enter a
    ring buffer; the reading of ``latency`` periods before reaches the estimator;
-2. **estimation** (:func:`estimator_update`): forward kinematics of the reading by the compiled
-   Newton on SO(3), started from the filter's prediction, heeding the other assembly mode near
-   singular poses (as :func:`parawrist._core.newton.fk_track`), then an alpha-beta tracker on the
-   angles for the rates; the controller gets the filtered pose extrapolated over the latency;
+2. **estimation** (:func:`predict_exact`, :func:`estimator_update`, :func:`predict`): the
+   model's prediction of the reading's instant (the nominal plant under the known commands),
+   forward kinematics of the reading by the compiled Newton on SO(3) started from it, heeding
+   the other assembly mode near singular poses (as :func:`parawrist._core.newton.fk_track`),
+   then an alpha-beta correction of the angles and rates, weighted by what the legs observe;
+   the controller gets the estimate carried on over the latency (docs/realism.md);
 3. **control**: :func:`parawrist._core.loop.controller_step` on the estimate, plus (``Act.ff``) a
    friction feedforward on the reference leg speeds, re-saturated;
 4. **actuation** (:func:`rk4_real`): the applied force follows the held command through the
