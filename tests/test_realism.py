@@ -64,10 +64,13 @@ def test_estimator_error_within_the_encoder_bound():
 
 
 def test_estimator_without_noise_tracks_the_truth():
+    """Exact readings: the estimate is the truth to the FK tolerance (ESTIMATOR_FK_TOL, 1e-9 m, over
+    J_q's ~0.05 m/rad: 2e-8 rad) and the midpoint prediction's O(dt^3) error, which the filter damps."""
     r = _run(Realism(estimate=True))
     n = r.n_periods
-    assert np.max(np.abs(r.q_est - r.q[:n])) < 1e-9
-    assert np.max(np.abs(r.qd_est - r.qd[:n])) < 1e-6
+    assert np.max(np.abs(r.q_est - r.q[:n])) < 1e-7
+    assert np.max(np.abs(r.qd_est - r.qd[:n])) < 1e-4
+    assert np.sqrt(np.mean((r.q_est - r.q[:n]) ** 2)) < 2e-8
 
 
 def test_readings_are_quantised_true_legs_plus_the_seeded_noise():

@@ -294,3 +294,8 @@ ESTIMATOR_MAX_JUMP = 0.05
 #: J_q has sigma ~0.05-0.17 m/rad away from singular poses (weight > 0.96); near the fold at home
 #: (sigma ~1e-3) a 0.4 um leg error is a 4e-4 rad FK error, which the weight cuts 100-fold.
 ESTIMATOR_TRUST_SV = 0.01
+#: Leg-length tolerance of the estimator's FK solves, m: 1e-9 m is 0.25 % of the readings' own
+#: error (1 um quantisation and 0.3 um noise: 0.42 um RMS), so a tighter solve (LEG_TOL, 1e-12 m)
+#: buys nothing but Newton iterations; started from the model's prediction (~1e-6 rad off) one
+#: iteration usually reaches it.
+ESTIMATOR_FK_TOL = 1e-9

@@ -275,6 +275,32 @@ def predict_exact(model, act, x, v, cmd, f0, at_rest, dt, n_sub, ws, rwm, xo, vo
 
 
 @njit
+def predict_mid(model, act, x, v, cmd, f0, e_half, at_rest, dt, ws, rwm, xo, vo):
+    """:func:`predict` by the midpoint rule (two model evaluations): ``a0`` at ``(x, v)`` under the
+    actuator force ``f0``, then ``a_m`` at the midpoint ``(x + v dt / 2, v + a0 dt / 2)`` under the
+    lagged force at ``dt / 2``, ``cmd + (f0 - cmd) e_half``; ``xo = x + (v + a0 dt / 2) dt``,
+    ``vo = v + a_m dt``.  Second order: the filter's prediction, whose error would accumulate
+    along a direction the legs do not observe (near a singular pose) and carry the estimate onto
+    the other assembly mode, where the one-evaluation step of :func:`predict` lost the branch of
+    the sentry's first slew."""
+    a, f, fr, xm, vm = ws.vec[K1V_], rwm[F_HALF], rwm[FR], rwm[F_END], rwm[FR_MEAN]
+    if at_rest:
+        for j in range(3):
+            xo[j] = x[j]
+            vo[j] = v[j]
+        return
+    accelerations_real(model, act, x, v, f0, ws, fr, a)
+    for j in range(3):
+        xm[j] = x[j] + 0.5 * dt * v[j]
+        vm[j] = v[j] + 0.5 * dt * a[j]
+        f[j] = cmd[j] + (f0[j] - cmd[j]) * e_half
+    accelerations_real(model, act, xm, vm, f, ws, fr, a)
+    for j in range(3):
+        xo[j] = x[j] + dt * vm[j]
+        vo[j] = v[j] + dt * a[j]
+
+
+@njit
 def estimator_update(act, geom, opt, opt_fine, reading, rw, W, W2, R, R2, Rp, dt, rp_max):
     """The measurement update of the state estimator from the encoder ``reading`` (3,) m; returns its flags.
 
@@ -443,6 +469,7 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
     friction = act.lag > 0.0 or act.coulomb > 0.0 or act.viscous > 0.0
     e_lag = math.exp(-dt / act.lag) if act.lag > 0.0 else 0.0
     m_lag = act.lag / dt * (1.0 - e_lag) if act.lag > 0.0 else 0.0  # the mean of exp(-t / T) over a period
+    e_half = math.exp(-0.5 * dt / act.lag) if act.lag > 0.0 else 0.0
     h = dt / n_sub
     for k in range(n):
         if not record_state(plant, qc, vc, k, True, out):
@@ -458,8 +485,8 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
             j = k - lat
             for i in range(3):
                 ext.readings[k, i] = ring[max(j, 0) % nring, i]
-            predict_exact(model, act, xh, vh, cmds[(j - 1) % nring], fst[(j - 1) % nring], j < 1, dt, n_sub, wm, rwm, g,
-                          vg)
+            predict_mid(model, act, xh, vh, cmds[(j - 1) % nring], fst[(j - 1) % nring], e_half, j < 1, dt, wm, rwm, g,
+                        vg)
             ext.flags[k] = estimator_update(act, geom, opt, opt_fine, ring[max(j, 0) % nring], rw, W, W2, R, R2,
                                             Rp, dt, rp_max)
             for i in range(3):
@@ -486,7 +513,7 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
         out.saturated[k] = st[SATURATED] > 0.5
         for i in range(3):  # the model's actuator: the command and the lag's state at the period's start
             cmds[k % nring, i] = tau[i]
-            fst[k % nring, i] = fe[i]
+            fst[k % nring, i] = fe[i] if act.lag > 0.0 else tau[i]
             fe[i] = tau[i] + (fe[i] - tau[i]) * e_lag
         if friction:
             rk4_real(plant, act, qc, vc, tau, h, n_sub, ws, rw)

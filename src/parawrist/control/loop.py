@@ -19,6 +19,7 @@ from ..sim.integrate import control_substeps, start_state
 from ..sim.realism import Realism
 from ..sim.result import TimeResponse, from_trace
 from ..tolerances import (
+    ESTIMATOR_FK_TOL,
     ESTIMATOR_MAX_JUMP,
     FRICTION_V_EPS,
     MAX_ACCEL,
@@ -120,7 +121,7 @@ def _real_loop(design: Design, name: str, law, pl, realism: Realism, q_ref, qd_r
     else:
         noise = np.zeros((n, 3))
     ext = _kr.new_real_trace(n)
-    status, m = _kr.run_real_loop(law, pl, plant_record(design, None, name="plant"), act, design.packed_geometry, NewtonOptions().packed, q_ref, qd_ref,
+    status, m = _kr.run_real_loop(law, pl, plant_record(design, None, name="plant"), act, design.packed_geometry, NewtonOptions(tol=ESTIMATOR_FK_TOL).packed, q_ref, qd_ref,
                                   qdd_ref, q0, qd0, control_dt, n_sub, noise, trace, ext)
     res = from_trace(trace, control_dt, status, m, f"{name} closed loop", design.stroke)
     flags = ext.flags[:m]
