@@ -158,6 +158,13 @@ def test_friction_compensation_reduces_the_tracking_error_of_a_pd():
     assert e_comp < 0.5 * e_plain, (e_comp, e_plain)
 
 
+def test_friction_compensation_only_without_integral_action():
+    """PID's integrator cancels the Coulomb offset: the feedforward is not added (bit-identical runs)."""
+    on = _run(Realism.parse("friction"), name="pid")
+    off = _run(Realism(force_lag=2e-3, coulomb=5.0, viscous=10.0, compensate=False), name="pid")
+    np.testing.assert_array_equal(on.command, off.command)
+
+
 def test_tracker_gains_double_pole():
     a, b = Realism(rate_bandwidth=400.0).tracker_gains(1e-3)
     p = math.exp(-0.4)

@@ -7,7 +7,7 @@ untouched, so the ideal runs are bit-identical):
 1. **sensing** (``Act.estimate``): the true leg lengths of the control instant, quantised to
    ``resolution`` and plus the white noise row of that period (drawn in Python, seeded), enter a
    ring buffer; the reading of ``latency`` periods before reaches the estimator;
-2. **estimation** (:func:`predict_exact`, :func:`estimator_update`, :func:`predict`): the
+2. **estimation** (:func:`predict_mid`, :func:`estimator_update`, :func:`predict`): the
    model's prediction of the reading's instant (the nominal plant under the known commands),
    forward kinematics of the reading by the compiled Newton on SO(3) started from it, heeding
    the other assembly mode near singular poses (as :func:`parawrist._core.newton.fk_track`),
@@ -259,22 +259,6 @@ def predict(model, act, x, v, cmd, f0, m_lag, at_rest, dt, ws, rwm, xo, vo):
 
 
 @njit
-def predict_exact(model, act, x, v, cmd, f0, at_rest, dt, n_sub, ws, rwm, xo, vo):
-    """:func:`predict` by the plant's own integrator (:func:`rk4_real`, ``n_sub`` RK4 steps of
-    ``dt / n_sub``, the lag solved exactly): the filter's prediction, whose error would accumulate
-    along a direction the legs do not observe (near a singular pose) and carry the estimate onto the
-    other assembly mode; the Taylor step of :func:`predict` suffices over the latency, which does not
-    feed back into the filter."""
-    for j in range(3):
-        xo[j] = x[j]
-        vo[j] = v[j]
-    if not at_rest:
-        for j in range(3):
-            rwm[F_ST, j] = f0[j]
-        rk4_real(model, act, xo, vo, cmd, dt / n_sub, n_sub, ws, rwm)
-
-
-@njit
 def predict_mid(model, act, x, v, cmd, f0, e_half, at_rest, dt, ws, rwm, xo, vo):
     """:func:`predict` by the midpoint rule (two model evaluations): ``a0`` at ``(x, v)`` under the
     actuator force ``f0``, then ``a_m`` at the midpoint ``(x + v dt / 2, v + a0 dt / 2)`` under the
@@ -427,7 +411,7 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
 
     The estimator at period ``k`` gets the reading of instant ``j = k - latency`` (before the start:
     the first reading, the device waiting at rest at ``q0``).  It predicts its state from instant
-    ``j - 1`` to ``j`` with its model under the command of period ``j - 1`` (:func:`predict_exact`;
+    ``j - 1`` to ``j`` with its model under the command of period ``j - 1`` (:func:`predict_mid`;
     the force lag and the friction nominal), corrects it
     with the reading (:func:`estimator_update`), and predicts it on to instant ``k`` over the
     ``latency`` periods whose commands it knows (:func:`predict`): that is the state the
