@@ -414,8 +414,10 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
     ``j - 1`` to ``j`` with its model under the command of period ``j - 1`` (:func:`predict_mid`;
     the force lag and the friction nominal), corrects it
     with the reading (:func:`estimator_update`), and predicts it on to instant ``k`` over the
-    ``latency`` periods whose commands it knows (:func:`predict`): that is the state the
-    controller gets.
+    ``latency`` periods whose commands it knows: that is the state the controller gets.  The
+    first of those steps (:func:`predict_mid`) is also the filter's prediction for the next
+    period (same state, same command), so it is computed once; the others take the Taylor step
+    of :func:`predict`, which does not feed back into the filter.
     """
     n = qr.shape[0]
     st = np.zeros(STATE_SIZE)
@@ -449,6 +451,8 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
     for j in range(3):
         xh[j] = q0[j]
         vh[j] = 0.0
+        g[j] = q0[j]  # the first prediction (at rest; with latency the next ones come from the extrapolation)
+        vg[j] = 0.0
     euler_to_matrix(q0[0], q0[1], q0[2], Rp)
     friction = act.lag > 0.0 or act.coulomb > 0.0 or act.viscous > 0.0
     e_lag = math.exp(-dt / act.lag) if act.lag > 0.0 else 0.0
@@ -469,19 +473,28 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
             j = k - lat
             for i in range(3):
                 ext.readings[k, i] = ring[max(j, 0) % nring, i]
-            predict_mid(model, act, xh, vh, cmds[(j - 1) % nring], fst[(j - 1) % nring], e_half, j < 1, dt, wm, rwm, g,
-                        vg)
+            if lat == 0:  # the prediction of instant k needs the command of period k - 1: now
+                predict_mid(model, act, xh, vh, cmds[(j - 1) % nring], fst[(j - 1) % nring], e_half, j < 1, dt, wm,
+                            rwm, g, vg)
+            # (with latency, g and vg were predicted last period: the first step of its extrapolation)
             ext.flags[k] = estimator_update(act, geom, opt, opt_fine, ring[max(j, 0) % nring], rw, W, W2, R, R2,
                                             Rp, dt, rp_max)
             for i in range(3):
                 q_c[i] = xh[i]
                 v_c[i] = vh[i]
             for jj in range(j, k):
-                predict(model, act, q_c, v_c, cmds[jj % nring], fst[jj % nring], m_lag, jj < 0, dt, wm, rwm, ex[0],
-                        ex[1])
-                for i in range(3):
-                    q_c[i] = ex[0, i]
-                    v_c[i] = ex[1, i]
+                if jj == j:  # the filter's next prediction (instant j + 1 under the command of period j)
+                    predict_mid(model, act, xh, vh, cmds[jj % nring], fst[jj % nring], e_half, jj < 0, dt, wm, rwm,
+                                g, vg)
+                    for i in range(3):
+                        q_c[i] = g[i]
+                        v_c[i] = vg[i]
+                else:
+                    predict(model, act, q_c, v_c, cmds[jj % nring], fst[jj % nring], m_lag, jj < 0, dt, wm, rwm,
+                            ex[0], ex[1])
+                    for i in range(3):
+                        q_c[i] = ex[0, i]
+                        v_c[i] = ex[1, i]
         else:
             for j in range(3):
                 q_c[j] = qc[j]
