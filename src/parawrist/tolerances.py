@@ -279,12 +279,14 @@ ACQUISITION_HOLD = 0.5
 #: Tab. 2 path) as h 5 / (v_eps 0.58) = 0.86 at h = 1 ms, inside RK4's real-axis stability limit
 #: (2.78) and its accurate range (< 1); a sign() would chatter at the step rate.
 FRICTION_V_EPS = 0.01
-#: Bandwidth of the estimator's alpha-beta correction, rad/s (double pole at exp(-w dt)): twice the
-#: controllers' 100-120 rad/s; the model's prediction carries the motion, the correction only its
-#: errors. Measured on the walking scenario with all realism options (docs/realism.md): 200 rad/s
-#: gives the smallest pointing errors; 800 lets the encoder noise into the rates (chatter up to
-#: 0.8 %), 100 leans on the model too long (computed torque +18 %).
-ESTIMATOR_BANDWIDTH = 200.0
+#: Bandwidth of the estimator's alpha-beta correction, rad/s (double pole at exp(-w dt)): three
+#: times the controllers' 100-120 rad/s; the model's prediction carries the motion, the correction
+#: its errors. Measured with all realism options (docs/realism.md): 200-400 rad/s give the
+#: smallest pointing errors, but at 200 a plant 20 % lighter than the estimator's model lets the
+#: prediction drift onto the other assembly mode across the sentry's singular start (computed
+#: torque never acquires); 300 holds on pid, fuzzy_smc and computed torque at 1.4 and 5 m/s with
+#: mass errors of 0 and +-20 %; 800 lets the encoder noise into the rates (chatter up to 0.8 %).
+ESTIMATOR_BANDWIDTH = 300.0
 #: An FK solution of the estimator farther than this from its prediction is rejected, rad (the
 #: filter coasts): the model's prediction is good to ~1e-5 rad per period, the encoders' FK noise
 #: ~4e-6 rad away from singular poses, so 0.05 rad (50 rad/s of error in one 1 ms period, over ten
