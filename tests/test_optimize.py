@@ -255,18 +255,21 @@ def test_cli_ga_writes_result(tmp_path):
         assert k in out
     assert set(out["best"]) >= {"h", "rb", "rp", "delta"}
     assert out["fitness"] > max(out["paper_fitness"], out["initial_fitness"])
-    assert sorted(os.listdir(out_dir)) == ["result.json", "timings.json"]  # no temporary file left behind
+    assert sorted(os.listdir(out_dir)) == ["design.json", "result.json", "timings.json"]  # no temporary file left
+    best = pw.Design.from_json(os.path.join(out_dir, "design.json"))  # the best design, as a design file
+    assert (best.h, best.rb, best.rp, best.name) == (out["best"]["h"], out["best"]["rb"], out["best"]["rp"], "ga-best")
     saved = json.loads((out_dir / "result.json").read_text())
     assert saved["fitness"] == out["fitness"] and saved["best"] == out["best"]
-    assert out["files"] == [str(out_dir / "timings.json"), str(out_dir / "result.json")]
-    assert saved["files"] == ["timings.json", "result.json"] and "elapsed_s" not in saved  # the same bytes each run
+    assert out["files"] == [str(out_dir / n) for n in ("design.json", "timings.json", "result.json")]
+    assert saved["files"] == ["design.json", "timings.json", "result.json"] and "elapsed_s" not in saved  # the same bytes each run
 
 
 def test_cli_nsga2_writes_pareto(tmp_path):
     out = run(_args(["--method", "nsga2", "--seed", "1", "--pop-size", "6", "--generations", "2",
                      "--grid-step-deg", "12", "--out", str(tmp_path), "--no-progress"]))
     names = sorted(os.listdir(tmp_path))
-    assert names == ["pareto.csv", "pareto.png", "result.json", "timings.json"]
+    assert names == ["design.json", "pareto.csv", "pareto.png", "result.json", "timings.json"]
+    assert pw.Design.from_json(tmp_path / "design.json").name == "nsga2-best"
     rows = (tmp_path / "pareto.csv").read_text().splitlines()
     assert rows[0].startswith("h_m,rb_m,rp_m,delta_deg,coverage_sr") and len(rows) == len(out["pareto"]) + 1
     assert "delta" in out["best"] and math.isfinite(out["fitness"])

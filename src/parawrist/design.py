@@ -15,7 +15,9 @@ stroke ``[0.170, 0.330]`` m, joint-angle limits 90 deg, a 0.5 kg payload).
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import os
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -23,7 +25,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._core.layout import pack_geometry
+from ._io import atomic_open
 from ._validate import bounded, readonly, real_number
+from .errors import DesignFileError
 from .tolerances import DESIGN_LENGTH, MAX_DENSITY, MAX_FORCE, MAX_GRAVITY, MAX_PAYLOAD_MASS, MAX_SPEED
 
 #: Angular positions of the three joints on base and platform, rad.
@@ -38,6 +42,9 @@ _PRESETS: dict[str, dict[str, float]] = {
     # §4.1 / Fig. 2: the forward-kinematics example (legs 0.29, 0.26, 0.22 m).
     "paper-fk-example": {"h": 0.25, "rb": 0.20, "rp": 0.15},
 }
+
+#: The preset whose ``h``, ``rb``, ``rp`` a design file without them takes (the commands' default design).
+DEFAULT_GEOMETRY = "paper-optimized"
 
 #: Leg lengths of the Fig. 2 forward-kinematics example, m.
 FIG2_LEGS = (0.29, 0.26, 0.22)
@@ -249,6 +256,65 @@ class Design:
         """Gravity in the base frame as a ``(3,)`` array, m/s^2."""
         return readonly(np.array(self.gravity))
 
+    # ------------------------------------------------------------------ design files
+    def to_json(self, path: str | os.PathLike | None = None) -> str:
+        """The design file of this design (``docs/conventions.md``, "Design files"): a JSON object of
+        every field (SI units, radians, as in the dataclass) and ``"name"``.
+
+        Floats are written exactly (shortest round-trip repr), so ``Design.from_json(d.to_json()) == d``.
+        With ``path`` the text is also written there, atomically (a failure leaves no partial file).
+        Returns the text.
+        """
+        text = json.dumps(self.summary(), indent=2) + "\n"
+        if path is not None:
+            with atomic_open(path, "w", encoding="utf-8") as fh:
+                fh.write(text)
+        return text
+
+    @classmethod
+    def from_json(cls, path_or_text: str | os.PathLike) -> Design:
+        """A design from a design file: a path, or the JSON text itself (a string starting with ``{`` or ``[``).
+
+        The file is an object whose keys are :class:`Design` field names and an optional ``"name"``
+        (default: the file's stem, or ``"custom"`` for text); missing fields take the defaults, and
+        ``h``, ``rb``, ``rp`` (which have none) those of ``paper-optimized`` (:data:`DEFAULT_GEOMETRY`).
+        ``stroke``, ``beta`` (2 numbers) and ``payload_com``, ``gravity`` (3) are JSON arrays, the
+        others numbers.  Raises :class:`~parawrist.errors.DesignFileError` (a ``ValueError``) naming
+        the file and, for a bad value, the field: unreadable or not JSON, not an object, an unknown
+        key, a wrong kind of value (a string, a bool, null), or a design that fails validation.
+        """
+        text, label = _design_source(path_or_text)
+        try:
+            obj = json.loads(text, parse_constant=_refuse_constant)
+        except ValueError as exc:
+            raise DesignFileError(f"{label}: not valid JSON ({exc})") from None
+        if not isinstance(obj, dict):
+            raise DesignFileError(f"{label}: expected a JSON object of Design fields, got {type(obj).__name__}")
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(obj) - known)
+        if unknown:
+            raise DesignFileError(f"{label}: unknown key(s) {', '.join(map(repr, unknown))}; the keys are Design "
+                                  f"field names: {', '.join(sorted(known))}")
+        for k, v in obj.items():
+            if k == "name":
+                if not isinstance(v, str):
+                    raise DesignFileError(f"{label}: name: expected a string, got {v!r}")
+            elif k in ("stroke", "beta", "payload_com", "gravity"):
+                if not (isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                    for x in v)):
+                    raise DesignFileError(f"{label}: {k}: expected an array of numbers, got {v!r}")
+            elif isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise DesignFileError(f"{label}: {k}: expected a number, got {v!r}")
+        for k, v in _PRESETS[DEFAULT_GEOMETRY].items():  # the fields without a dataclass default
+            obj.setdefault(k, v)
+        if "name" not in obj:
+            obj["name"] = (os.path.splitext(os.path.basename(os.fspath(path_or_text)))[0]
+                           if label.startswith("design file") else "custom")
+        try:
+            return cls(**obj)
+        except ValueError as exc:
+            raise DesignFileError(f"{label}: {exc}") from None
+
     def summary(self) -> dict:
         """The design's fields as a JSON-friendly dict (SI units, radians)."""
         out = {}
@@ -256,6 +322,26 @@ class Design:
             v = getattr(self, f.name)
             out[f.name] = list(v) if isinstance(v, tuple) else v
         return out
+
+
+def _refuse_constant(name: str) -> float:
+    """JSON's ``NaN``/``Infinity`` extensions are not numbers a design can hold."""
+    raise ValueError(f"{name} is not a finite number")
+
+
+def _design_source(source: object) -> tuple[str, str]:
+    """``(text, label)`` of a design file's path or JSON text (``label`` names it in messages)."""
+    if isinstance(source, (str, os.PathLike)) and not (isinstance(source, str) and source.lstrip()[:1] in ("{", "[")):
+        path = os.fspath(source)
+        try:
+            with open(path, encoding="utf-8") as fh:
+                return fh.read(), f"design file {path!r}"
+        except (OSError, UnicodeDecodeError) as exc:
+            raise DesignFileError(f"design file {path!r}: cannot read it ({exc.__class__.__name__}: "
+                                  f"{getattr(exc, 'strerror', None) or exc})") from None
+    if isinstance(source, str):
+        return source, "design JSON"
+    raise TypeError(f"path_or_text: expected a path or JSON text, got {type(source).__name__}")
 
 
 def as_design(design: object, name: str = "design") -> Design:

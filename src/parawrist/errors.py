@@ -24,3 +24,8 @@ class UnreachableError(ParawristError, ValueError):
 class SingularPoseError(ParawristError, ValueError):
     """A pose at (or numerically at) a singularity where a requested quantity is undefined."""
 
+
+
+class DesignFileError(ParawristError, ValueError):
+    """A design file (``docs/conventions.md``, "Design files") that cannot be read: not JSON, not an
+    object, an unknown key, a field of the wrong kind, or values that make no valid design."""

@@ -19,6 +19,7 @@ import sys
 from typing import Any, NoReturn, TypeVar
 
 from ..design import Design
+from ..errors import DesignFileError
 
 PROG = "parawrist"
 #: Exit status of a bad argument.
@@ -90,14 +91,27 @@ def add_json(p: argparse.ArgumentParser) -> None:
                    help="print one JSON object on stdout")
 
 
-def add_design(p: argparse.ArgumentParser, *, help: str | None = None, choices: bool = True) -> None:
-    """``--design NAME`` (a preset, default :data:`DEFAULT_DESIGN`).
-
-    ``choices=False`` leaves the check to the command (a ``ValueError`` naming ``--design``).
-    """
+def add_design(p: argparse.ArgumentParser, *, help: str | None = None, default: str | None = DEFAULT_DESIGN) -> None:
+    """``--design NAME|FILE.json``: a preset (default :data:`DEFAULT_DESIGN`) or a design file; the
+    command reads it with :func:`load_design` (a ``ValueError`` naming ``--design``)."""
     names = Design.preset_names()
-    p.add_argument("--design", default=DEFAULT_DESIGN, choices=names if choices else None, metavar="NAME",
-                   help=help or f"design preset, one of {', '.join(names)} (default {DEFAULT_DESIGN})")
+    p.add_argument("--design", default=default, metavar="NAME|FILE.json",
+                   help=help or f"design: a preset, one of {', '.join(names)} (default {default}), or the path of a "
+                                "design file (JSON of Design fields, docs/conventions.md)")
+
+
+def load_design(value: str, option: str = "--design") -> Design:
+    """The design of a ``--design`` value: a preset name, else the path of a design file
+    (:meth:`Design.from_json`); ``ValueError`` naming ``option`` for neither, or a bad file."""
+    if value in Design.preset_names():
+        return Design.preset(value)
+    if os.path.exists(value) or value.lower().endswith(".json"):
+        try:
+            return Design.from_json(value)
+        except DesignFileError as exc:
+            raise ValueError(f"{option}: {exc}") from None
+    raise ValueError(f"{option}: {value!r} is neither a design preset ({', '.join(Design.preset_names())}) nor a "
+                     "design file")
 
 
 def add_out(p: argparse.ArgumentParser, help: str) -> None:

@@ -26,7 +26,7 @@ from ..kinematics import (
 )
 from ..tolerances import SINGULAR_INVERSE_CONDITION
 from ..workspace import reachable
-from ._common import DEFAULT_DESIGN, add_design, add_json, finite
+from ._common import DEFAULT_DESIGN, add_design, add_json, finite, load_design
 
 __all__ = ["add_parsers", "cmd_ik", "cmd_fk", "cmd_jacobian", "cmd_aim", "cmd_demo"]
 
@@ -70,9 +70,10 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--target-height", type=finite, default=1.5, help="height of the aim point, m (default 1.5)")
     p.add_argument("--roll-deg", type=finite, default=None,
                    help=f"free roll about the barrel, deg (default {math.degrees(DEFAULT_AIM_ROLL):.4f} = 0.01 rad)")
-    p.add_argument("--design", default=None, choices=Design.preset_names(), metavar="NAME",
-                   help="also say whether this design can point at the target (any roll, 2 mm stroke margin), "
-                        "with a feasible orientation and its legs, or the nearest feasible aim and its error")
+    add_design(p, default=None,
+               help="also say whether this design (a preset or a design file) can point at the target (any roll, "
+                    "2 mm stroke margin), with a feasible orientation and its legs, or the nearest feasible aim "
+                    "and its error")
     add_json(p)
     p.set_defaults(func=cmd_aim)
 
@@ -104,7 +105,7 @@ def _matrix_lines(name: str, M: npt.ArrayLike, unit: str) -> list[str]:
 
 def cmd_ik(args: argparse.Namespace) -> tuple[dict, list[str]]:
     """``parawrist ik``: ``(json_object, human_lines)``."""
-    design = Design.preset(args.design)
+    design = load_design(args.design)
     q = np.radians(args.angles_deg)
     legs = ik(design, q)
     out = {"design": design.name, "angles_deg": list(args.angles_deg), "legs": legs}
@@ -113,7 +114,7 @@ def cmd_ik(args: argparse.Namespace) -> tuple[dict, list[str]]:
 
 def cmd_fk(args: argparse.Namespace) -> tuple[dict, list[str]]:
     """``parawrist fk``: ``(json_object, human_lines)``."""
-    design = Design.preset(args.design)
+    design = load_design(args.design)
     legs = np.asarray(args.legs, dtype=np.float64)
     if args.all:
         modes = fk_all(design, legs)
@@ -144,7 +145,7 @@ def cmd_fk(args: argparse.Namespace) -> tuple[dict, list[str]]:
 
 def cmd_jacobian(args: argparse.Namespace) -> tuple[dict, list[str]]:
     """``parawrist jacobian``: ``(json_object, human_lines)``."""
-    design = Design.preset(args.design)
+    design = load_design(args.design)
     q = np.radians(args.angles_deg)
     J = jacobian(design, q)
     Je = jacobian_euler(design, q)
@@ -187,7 +188,7 @@ def cmd_aim(args: argparse.Namespace) -> tuple[dict, list[str]]:
     }
     lines = [f"roll {r:.4f} deg, pitch {p:.4f} deg, yaw {y:.4f} deg"]
     if args.design is not None:
-        d = Design.preset(args.design)
+        d = load_design(args.design)
         res = reachable(d, los, roll=roll, nearest=True)
         qf = np.degrees(res.q)
         out.update(design=d.name, reachable=bool(res.ok), reach_angles_deg=list(qf),
@@ -232,7 +233,7 @@ def cmd_demo(args: argparse.Namespace) -> tuple[dict, list[str]]:
     lines.append(f"  largest difference {tab2_diff:.4f} deg (the paper prints two decimals)")
 
     # 3. Local FK round trip: ik then fk from home.
-    design = Design.preset(args.design)
+    design = load_design(args.design)
     q0 = np.radians(DEMO_ROUNDTRIP_DEG)
     legs0 = ik(design, q0)
     res = fk(design, legs0, np.zeros(3))

@@ -6,8 +6,9 @@
 Writes into DIR, replacing it whole (:class:`parawrist._io.OutputDir`: staged next to it and
 swapped in atomically; a failure leaves DIR as it was): ``result.json`` (best design, fitness,
 history, ...; file names relative to DIR; the same bytes for the same command), ``timings.json``
-(``elapsed_s``, and ``evaluation`` with the address of a local cluster) and, for ``nsga2``,
-``pareto.csv`` and the figure ``pareto.png``.  :func:`run` returns the JSON object (keys
+(``elapsed_s``, and ``evaluation`` with the address of a local cluster), ``design.json`` (the best
+design as a design file of ``docs/conventions.md``, named ``ga-best`` or ``nsga2-best``: every
+command's ``--design`` takes it) and, for ``nsga2``, ``pareto.csv`` and the figure ``pareto.png``.  :func:`run` returns the JSON object (keys
 ``best``, ``fitness``, ``paper_fitness``, ``initial_fitness``, ``elapsed_s``, ``evaluation``,
 ``files`` -- absolute paths, ``result.json`` last --, ...).  Lengths are
 metres; degrees only where a name says ``_deg``.  Bad options raise :class:`ValueError`
@@ -27,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .._io import OutputDir, atomic_write_text, plain, write_json
+from ..design import Design
 from ._common import add_json, add_out, add_progress, finite, options, show_progress
 
 __all__ = ["add_parser", "run", "command", "OptimizeOptions", "METHODS"]
@@ -185,6 +187,7 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
 
             res = paper_ga(evaluator=ev, progress=progress, **kw)
             out = res.summary()
+            best: Design | None = res.design
         else:
             from ..optimize.multiobjective import delta_finding, nsga2, objectives_array
 
@@ -193,8 +196,6 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
                 raise ValueError(
                     f"nsga2: no feasible design in {front.generations} generations of {front.pop_size}; widen the "
                     "bounds or run more generations")
-            from ..design import Design
-
             presets = [Design.preset(n) for n in ("paper-optimized", "paper-initial")]
             pf, inf = eq3_fitness(presets)
             out = front.summary()
@@ -208,6 +209,9 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
                 "home_inverse_condition": row["home_inverse_condition"],
                 "chosen_by": "highest Eq. 3 fitness in the Pareto set",
             }
+            from ..optimize.fitness import designs_from_array
+
+            best = designs_from_array(front.x[i:i + 1])[0]
             out["fitness"] = float(front.eq3_fitness[i])
             out["paper_fitness"] = float(pf)
             out["initial_fitness"] = float(inf)
@@ -223,6 +227,10 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
                 from ..report.pareto import plot_pareto  # plotting only at the edge
 
                 files.append(plot_pareto(front, os.path.join(out_dir, "pareto.png"), reference=out["reference"]))
+    if best is not None:  # the best design as a design file (docs/conventions.md), for every --design
+        path = os.path.join(out_dir, "design.json")
+        best.replace(name=f"{method}-best").to_json(path)
+        files.insert(0, path)
     out["evaluation"] = evaluation
     names = [od.relative(p) for p in files] + ["timings.json", "result.json"]
     saved = {k: v for k, v in out.items() if k != "elapsed_s"}

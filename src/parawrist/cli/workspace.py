@@ -28,7 +28,7 @@ from ..design import Design
 from ..workspace.maps import EulerGrid, workspace_map
 from ..workspace.metrics import workspace_metrics
 from ..workspace.study import metric_changes, paper_designs
-from ._common import DEFAULT_DESIGN, add_design, add_json, add_out, finite, integer, options
+from ._common import DEFAULT_DESIGN, add_design, add_json, add_out, finite, integer, load_design, options
 
 __all__ = ["add_parser", "run", "command", "WorkspaceOptions", "DEFAULT_STEP_DEG", "MAX_STEP_DEG"]
 
@@ -59,7 +59,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "workspace", help="workspace map, metrics and figures of a design (paper §5, Fig. 4)",
         description="Sample the workspace (feasible orientations connected to home) on an Euler grid, "
                     "compute its metrics and write metrics.json and figures into --out.")
-    add_design(p, choices=False)
+    add_design(p)
     p.add_argument("--step-deg", type=finite, default=DEFAULT_STEP_DEG, metavar="S",
                    help=f"grid step on roll, pitch and yaw, deg, in (0, {MAX_STEP_DEG:g}] "
                         f"(default {DEFAULT_STEP_DEG:g})")
@@ -74,10 +74,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 # ---------------------------------------------------------------------------- validation and output
-def _check(o: WorkspaceOptions) -> tuple[str, float, int | None]:
-    name = o.design
-    if name not in Design.preset_names():
-        raise ValueError(f"--design: unknown design {name!r}; choose one of {', '.join(Design.preset_names())}")
+def _check(o: WorkspaceOptions) -> tuple[Design, float, int | None]:
+    design = load_design(o.design)
     try:
         step_deg = float(o.step_deg)
     except (TypeError, ValueError):
@@ -93,7 +91,7 @@ def _check(o: WorkspaceOptions) -> tuple[str, float, int | None]:
         EulerGrid.make(math.radians(step_deg))  # refuses grids too large to hold
     except ValueError as exc:
         raise ValueError(f"--step-deg: {str(exc).split(': ', 1)[-1]}") from None
-    return name, step_deg, workers
+    return design, step_deg, workers
 
 
 class _Progress:
@@ -172,19 +170,19 @@ def run(args: Any) -> dict:
         An output could not be written (a full disk, ...), naming the file; ``DIR`` is left as it was.
     """
     o = args if isinstance(args, WorkspaceOptions) else options(WorkspaceOptions, args)
-    name, step_deg, workers = _check(o)
+    design, step_deg, workers = _check(o)
     out = OutputDir(o.out)  # checks --out and makes the staging directory
     with out:
-        result = _compute(o, name, step_deg, workers, out)
+        result = _compute(o, design, step_deg, workers, out)
     return result
 
 
-def _compute(o: WorkspaceOptions, name: str, step_deg: float, workers: int | None, out: OutputDir) -> dict:
+def _compute(o: WorkspaceOptions, design: Design, step_deg: float, workers: int | None, out: OutputDir) -> dict:
     """The map, metrics and figures, written into ``out.stage``; the printed JSON object."""
     from ..report import workspace_figs as figs  # plotting only at the edge
 
     step = math.radians(step_deg)
-    design = Design.preset(name)
+    name = design.name
     nodes = int(np.prod(EulerGrid.make(step).shape))
     long_map = nodes > _PROGRESS_NODES
     progress = _Progress(f"workspace {name} ({step_deg:g} deg, {nodes:,} poses)") if long_map else None
