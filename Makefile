@@ -32,12 +32,12 @@ $(BIN)/python:
 
 # The package alone (editable): what `demo` and `bench` need.
 $(VENV)/.stamp-install: pyproject.toml | $(BIN)/python
-	$(PIP) install -e .
+	$(PIP) install -q -e .
 	@touch $@
 
 # The package with the test extra.
 $(VENV)/.stamp-test: pyproject.toml | $(BIN)/python
-	$(PIP) install -e '.[test]'
+	$(PIP) install -q -e '.[test]'
 	@touch $@
 
 # The main job: every controller on every sentry scenario variant (paper §9), under a minute.

@@ -26,7 +26,7 @@ in ``files``.
 
 Modules: :mod:`._common` (parser, shared options ``--json`` / ``--design`` / ``--out`` /
 ``--progress``, typed options, the error path), :mod:`.kinematics` (``ik``, ``fk``,
-``jacobian``, ``aim``, ``demo``), :mod:`.workspace`, :mod:`.optimize`, :mod:`.sentry`.  Every
+``jacobian``, ``aim``, ``demo``), :mod:`.tools` (``feasible``, ``fk-track``, ``mjcf``), :mod:`.workspace`, :mod:`.optimize`, :mod:`.sentry`.  Every
 command function returns ``(json_object, human_lines)``.
 """
 
@@ -46,7 +46,7 @@ import numpy as np
 from .. import __version__
 from .._io import check_interrupt, is_output_failure, note_interrupt, plain
 from ..errors import ParawristError
-from . import kinematics, optimize, sentry, workspace
+from . import kinematics, optimize, sentry, tools, workspace
 from ._common import (
     EXIT_BROKEN_PIPE,
     EXIT_INTERRUPTED,
@@ -69,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--json", action="store_true", default=False, help="print one JSON object on stdout")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
     kinematics.add_parsers(sub)
+    tools.add_parsers(sub)
     workspace.add_parser(sub)
     optimize.add_parser(sub)
     sentry.add_parser(sub)

@@ -25,7 +25,7 @@ from ..kinematics import (
     jacobian_euler,
 )
 from ..tolerances import SINGULAR_INVERSE_CONDITION
-from ..workspace import reachable
+from ..workspace import feasible, reachable
 from ._common import DEFAULT_DESIGN, add_design, add_json, finite, load_design
 
 __all__ = ["add_parsers", "cmd_ik", "cmd_fk", "cmd_jacobian", "cmd_aim", "cmd_demo"]
@@ -108,8 +108,16 @@ def cmd_ik(args: argparse.Namespace) -> tuple[dict, list[str]]:
     design = load_design(args.design)
     q = np.radians(args.angles_deg)
     legs = ik(design, q)
-    out = {"design": design.name, "angles_deg": list(args.angles_deg), "legs": legs}
-    return out, [f"legs (m): {_fmt(legs)}"]
+    f = feasible(design, q)
+    lo, hi = design.stroke
+    failing = [k for k in ("stroke", "joint_angle", "collision") if not bool(getattr(f, k))]
+    out = {"design": design.name, "angles_deg": list(args.angles_deg), "legs": legs, "feasible": bool(f.ok),
+           "within_stroke": bool(f.stroke), "failing": failing}
+    lines = [f"legs (m): {_fmt(legs)}"]
+    if not f.ok:
+        lines.append(f"warning: not a feasible pose of {design.name} ({', '.join(k.replace('_', ' ') for k in failing)}"
+                     f" fail{'s' if len(failing) == 1 else ''}; stroke [{lo:g}, {hi:g}] m); see parawrist feasible")
+    return out, lines
 
 
 def cmd_fk(args: argparse.Namespace) -> tuple[dict, list[str]]:
