@@ -16,7 +16,10 @@ import math
 import os
 import re
 import sys
-from typing import Any, NoReturn, TypeVar
+import threading
+import time
+from collections.abc import Callable
+from typing import Any, NoReturn, TextIO, TypeVar
 
 from ..design import Design
 from ..errors import DesignFileError
@@ -122,6 +125,97 @@ def add_out(p: argparse.ArgumentParser, help: str) -> None:
 def add_progress(p: argparse.ArgumentParser, help: str) -> None:
     """``--progress`` / ``--no-progress`` (default None: when stderr is a terminal, :func:`show_progress`)."""
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help=help)
+
+
+class ProgressBar:
+    """Progress of long work on stderr, the same in every command.
+
+    On a terminal: one line rewritten in place, ``label [#######.......]  47%  12/27 unit  info  8 s``,
+    redrawn every ``tick`` s by a background thread even when no step has finished yet (the first
+    run compiles the kernels for ~20 s: the clock runs meanwhile), ended by a newline at
+    :meth:`close` (or when ``done == total``).  Elsewhere (a log file, CI): one plain line at the
+    start and at every 25 %.  Call it as ``bar(done, total, *info)``; ``info`` is formatted by
+    ``describe(*info)`` (default: the values joined by spaces).  Use as a context manager.
+    """
+
+    def __init__(self, label: str, *, unit: str = "", stream: TextIO | None = None, tick: float = 0.5,
+                 describe: Callable[..., str] | None = None):
+        self.label, self.unit = label, unit
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.describe = describe
+        self.tick = tick
+        self.t0 = time.monotonic()
+        self.state: tuple[int, int, str] | None = None
+        self.last_quarter = -1
+        self.lock = threading.Lock()
+        self.closed = threading.Event()
+        self.thread: threading.Thread | None = None
+        if self.tty:
+            self.thread = threading.Thread(target=self._heartbeat, daemon=True)
+            self.thread.start()
+        else:
+            self._write(f"{self.label}: started\n")
+
+    def _heartbeat(self) -> None:
+        while not self.closed.wait(self.tick):
+            with self.lock:
+                if not self.closed.is_set():
+                    self._draw()
+
+    def _write(self, text: str) -> None:
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except (OSError, ValueError):  # stderr gone: progress is not worth failing for
+            self.closed.set()
+
+    def _line(self) -> str:
+        el = time.monotonic() - self.t0
+        if self.state is None:
+            return f"{self.label}: starting (the first run compiles the kernels) {el:4.0f} s"
+        done, total, info = self.state
+        frac = done / total if total > 0 else 1.0
+        n = int(round(24 * min(max(frac, 0.0), 1.0)))
+        unit = f" {self.unit}" if self.unit else ""
+        return (f"{self.label} [{'#' * n}{'.' * (24 - n)}] {100 * frac:4.0f}%  {done}/{total}{unit}"
+                + (f"  {info}" if info else "") + f"  {el:4.0f} s")
+
+    def _draw(self) -> None:
+        self._write("\r\033[K" + self._line())
+
+    def __call__(self, done: int, total: int, *info: Any) -> None:
+        text = self.describe(*info) if self.describe is not None else " ".join(
+            f"{x:.6g}" if isinstance(x, float) else str(x) for x in info)
+        with self.lock:
+            self.state = (int(done), int(total), text)
+            if self.tty:
+                self._draw()
+            else:
+                q = int(4 * done / total) if total > 0 else 4
+                if q > self.last_quarter:
+                    self.last_quarter = q
+                    self._write(self._line() + "\n")
+        if total > 0 and done >= total:
+            self.close()
+
+    def close(self) -> None:
+        """End the line (idempotent)."""
+        with self.lock:
+            if self.closed.is_set():
+                return
+            self.closed.set()
+            if self.tty:
+                self._draw()
+                self._write("\n")
+            elif self.state is None or self.last_quarter < 4:
+                self._write(f"{self.label}: done in {time.monotonic() - self.t0:.1f} s\n")
+
+    def __enter__(self) -> ProgressBar:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
 
 
 def show_progress(flag: bool | None) -> bool:

@@ -29,7 +29,7 @@ import numpy as np
 
 from .._io import OutputDir, atomic_write_text, plain, write_json
 from ..design import Design
-from ._common import add_json, add_out, add_progress, finite, options, show_progress
+from ._common import ProgressBar, add_json, add_out, add_progress, finite, options, show_progress
 
 __all__ = ["add_parser", "run", "command", "OptimizeOptions", "METHODS"]
 
@@ -133,8 +133,6 @@ def run(args: Any) -> dict:
     ValueError
         Unknown method, pop size < 2, generations < 1, bad bounds, an unreachable scheduler, ...
     """
-    from ..optimize.distributed import StderrProgress
-
     o = args if isinstance(args, OptimizeOptions) else options(OptimizeOptions, args)
     method = o.method
     if method not in METHODS:
@@ -153,7 +151,11 @@ def run(args: Any) -> dict:
         if method != "nsga2":
             raise ValueError("--grid-step-deg: only nsga2 uses a workspace grid")
         kw["grid_step"] = math.radians(o.grid_step_deg)
-    progress = StderrProgress(f"optimize {method}, generation") if show_progress(o.progress) else None
+    progress = None
+    if show_progress(o.progress):
+        describe = ((lambda best: f"best Eq. 3 fitness {best:.4f}") if method == "ga"
+                    else (lambda n: f"{n} designs on the front"))
+        progress = ProgressBar(f"optimize {method}", unit="generations", describe=describe)
 
     # Validate the cheap options (with the flags' names) before starting a cluster.
     _check_int("--seed", kw["seed"], 0, 2**32)
@@ -167,8 +169,12 @@ def run(args: Any) -> dict:
     if workers is not None and scheduler is not None:
         raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
 
-    with OutputDir(out_dir) as od:
-        out = _optimize(o, method, kw, progress, workers, scheduler, od)
+    try:
+        with OutputDir(out_dir) as od:
+            out = _optimize(o, method, kw, progress, workers, scheduler, od)
+    finally:
+        if progress is not None:
+            progress.close()
     return out
 
 
@@ -244,6 +250,13 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
     return out
 
 
+def _sentences(text: str) -> list[str]:
+    """``text`` split into sentences (at ". " followed by a capital), without their final full stop."""
+    import re
+
+    return [p.rstrip(".") for p in re.split(r"(?<=\.)\s+(?=[A-Z])", text) if p.strip()]
+
+
 def command(args: Any) -> tuple[dict, list[str]]:
     """:func:`run`, plus human-readable lines: ``(json_object, human_lines)``."""
     out = run(args)
@@ -258,6 +271,9 @@ def command(args: Any) -> tuple[dict, list[str]]:
     if out["method"] == "nsga2":
         lines.append(f"  Pareto set: {len(out['pareto'])} designs; coverage {b['coverage_sr']:.3f} sr, "
                      f"dexterity {b['dexterity']:.3f} for the best by Eq. 3")
-        lines.append("  " + out["delta_finding"]["text"])
+        lines.append("  the twist delta (measured on paper-optimized; the whole finding is delta_finding.text in the "
+                     "JSON and result.json):")
+        short = [x for x in _sentences(out["delta_finding"]["text"])[1:] if len(x) <= 200]  # the gist, not the lists
+        lines += [f"    - {x.strip()}." for x in short[:3]]
     lines.append("  wrote " + ", ".join(out["files"]))
     return out, lines

@@ -16,10 +16,9 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, TextIO
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +27,18 @@ from ..design import Design
 from ..workspace.maps import EulerGrid, workspace_map
 from ..workspace.metrics import workspace_metrics
 from ..workspace.study import metric_changes, paper_designs
-from ._common import DEFAULT_DESIGN, add_design, add_json, add_out, finite, integer, load_design, options
+from ._common import (
+    DEFAULT_DESIGN,
+    ProgressBar,
+    add_design,
+    add_json,
+    add_progress,
+    finite,
+    integer,
+    load_design,
+    options,
+    show_progress,
+)
 
 __all__ = ["add_parser", "run", "command", "WorkspaceOptions", "DEFAULT_STEP_DEG", "MAX_STEP_DEG"]
 
@@ -51,6 +61,7 @@ class WorkspaceOptions:
     workers: Any = None
     compare: bool = False
     svg: bool = False
+    progress: bool | None = None
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -63,11 +74,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--step-deg", type=finite, default=DEFAULT_STEP_DEG, metavar="S",
                    help=f"grid step on roll, pitch and yaw, deg, in (0, {MAX_STEP_DEG:g}] "
                         f"(default {DEFAULT_STEP_DEG:g})")
-    add_out(p, "directory for metrics.json and the figures")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="directory for metrics.json and the figures (default: print the metrics, write nothing)")
     p.add_argument("--workers", type=integer, default=None, metavar="K", help="threads (default: every core)")
     p.add_argument("--compare", action="store_true",
                    help="also compare paper-initial with paper-optimized at the same step (§5, Fig. 4)")
     p.add_argument("--svg", action="store_true", help="also write every figure as SVG")
+    add_progress(p, "progress bar on stderr (default: on a terminal, for maps of more than "
+                    f"{_PROGRESS_NODES:,} poses)")
     add_json(p)
     p.set_defaults(func=command)
     return p
@@ -92,25 +106,6 @@ def _check(o: WorkspaceOptions) -> tuple[Design, float, int | None]:
     except ValueError as exc:
         raise ValueError(f"--step-deg: {str(exc).split(': ', 1)[-1]}") from None
     return design, step_deg, workers
-
-
-class _Progress:
-    """Progress of a long map on stderr: a rewritten line on a terminal, a few lines otherwise."""
-
-    def __init__(self, label: str, stream: TextIO | None = None):
-        self.label = label
-        self.stream = sys.stderr if stream is None else stream
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.last = -1
-
-    def __call__(self, done: int, total: int) -> None:
-        pct = int(100 * done / max(total, 1))
-        if self.tty:
-            end = "\n" if done >= total else ""
-            print(f"\r{self.label}: {pct:3d}% ({done}/{total} slices)", end=end, file=self.stream, flush=True)
-        elif pct // 25 > self.last // 25 or done >= total:
-            self.last = pct
-            print(f"{self.label}: {pct}% ({done}/{total} slices)", file=self.stream, flush=True)
 
 
 def _deg(v: float | None) -> float | None:
@@ -171,30 +166,44 @@ def run(args: Any) -> dict:
     """
     o = args if isinstance(args, WorkspaceOptions) else options(WorkspaceOptions, args)
     design, step_deg, workers = _check(o)
+    if o.out is None:
+        return _compute(o, design, step_deg, workers, None)
     out = OutputDir(o.out)  # checks --out and makes the staging directory
     with out:
         result = _compute(o, design, step_deg, workers, out)
     return result
 
 
-def _compute(o: WorkspaceOptions, design: Design, step_deg: float, workers: int | None, out: OutputDir) -> dict:
-    """The map, metrics and figures, written into ``out.stage``; the printed JSON object."""
+def _map_and_metrics(o: WorkspaceOptions, design: Design, name: str, step: float, step_deg: float,
+                     workers: int | None) -> tuple[Any, Any]:
+    """One design's map and metrics, with a progress bar when asked (:func:`show_progress`)."""
+    nodes = int(np.prod(EulerGrid.make(step).shape))
+    bar = show_progress(o.progress) and (o.progress is True or nodes > _PROGRESS_NODES)
+    if not bar:
+        wmap = workspace_map(design, step, workers=workers)
+        return wmap, workspace_metrics(wmap, workers=workers)
+    with ProgressBar(f"workspace {name} ({step_deg:g} deg, {nodes:,} poses)", unit="slices") as pb:
+        wmap = workspace_map(design, step, workers=workers, progress=pb)
+    with ProgressBar(f"workspace {name}: metrics (dexterity, singularity distance)") as pb:
+        metrics = workspace_metrics(wmap, workers=workers)
+    return wmap, metrics
+
+
+def _compute(o: WorkspaceOptions, design: Design, step_deg: float, workers: int | None,
+             out: OutputDir | None) -> dict:
+    """The map, metrics and figures, written into ``out.stage`` (none without ``out``); the printed JSON
+    object."""
     from ..report import workspace_figs as figs  # plotting only at the edge
 
     step = math.radians(step_deg)
     name = design.name
-    nodes = int(np.prod(EulerGrid.make(step).shape))
-    long_map = nodes > _PROGRESS_NODES
-    progress = _Progress(f"workspace {name} ({step_deg:g} deg, {nodes:,} poses)") if long_map else None
-    wmap = workspace_map(design, step, workers=workers, progress=progress)
-    if long_map:
-        print(f"workspace {name}: metrics (dexterity, singularity distance) ...", file=sys.stderr, flush=True)
-    metrics = workspace_metrics(wmap, workers=workers)
-
-    stage = out.stage
+    wmap, metrics = _map_and_metrics(o, design, name, step, step_deg, workers)
     staged: list[str] = []
-    staged += figs.workspace_3d_figure(wmap, os.path.join(stage, "workspace_3d.png"), metrics=metrics, svg=o.svg)
-    staged += figs.pointing_figure(wmap, os.path.join(stage, "pointing.png"), svg=o.svg)
+    if out is not None:
+        stage = out.stage
+        staged += figs.workspace_3d_figure(wmap, os.path.join(stage, "workspace_3d.png"), metrics=metrics,
+                                           svg=o.svg)
+        staged += figs.pointing_figure(wmap, os.path.join(stage, "pointing.png"), svg=o.svg)
 
     result: dict = {"design": name, "step_deg": step_deg, **_summary(metrics)}
     if o.compare:
@@ -204,21 +213,22 @@ def _compute(o: WorkspaceOptions, design: Design, step_deg: float, workers: int 
             if n == name:
                 maps[n], mets[n] = wmap, metrics
                 continue
-            pr = _Progress(f"workspace {n} ({step_deg:g} deg, {nodes:,} poses)") if long_map else None
-            maps[n] = workspace_map(d, step, workers=workers, progress=pr)
-            mets[n] = workspace_metrics(maps[n], workers=workers)
+            maps[n], mets[n] = _map_and_metrics(o, d, n, step, step_deg, workers)
         base = next(iter(designs))
         result["comparison"] = {
             "baseline": base,
             "designs": {n: _summary(m) for n, m in mets.items()},
             "changes": {n: metric_changes(mets[base], mets[n]) for n in designs if n != base},
         }
-        staged += figs.comparison_figure(maps, os.path.join(stage, "comparison.png"), metrics=mets, svg=o.svg)
-
+        if out is not None:
+            staged += figs.comparison_figure(maps, os.path.join(out.stage, "comparison.png"), metrics=mets,
+                                             svg=o.svg)
+    if out is None:
+        return {**plain(result), "files": []}
     names = [out.relative(p) for p in staged] + ["metrics.json"]
     result["files"] = names
     result = plain(result)
-    write_json(os.path.join(stage, "metrics.json"), result)
+    write_json(os.path.join(out.stage, "metrics.json"), result)
     return {**result, "files": [os.path.join(out.path, n) for n in names]}
 
 
