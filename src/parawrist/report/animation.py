@@ -1,0 +1,229 @@
+"""An animation of one sentry run: the wrist and the intruder, in real time (an animated GIF).
+
+Two panels per frame, both in the ground map frame (X forward, Y left, Z up; ``docs/conventions.md``):
+
+* left, the wrist hanging under its mount, in 3-D: the base triangle ``A_i``, the mast to the
+  rotation centre P, the three legs to the platform joints ``B_i``, the platform, the barrel (the
+  platform ``u`` axis, blue) and the line of sight to the target (red, dashed);
+* right, the ground map: the track, the intruder (red) with its recent trail, the point where the
+  barrel meets the aim-height plane (blue cross), the mount (black triangle) and the camera's field
+  of view around the barrel's aim point (blue circle, approximate: a cone of the half field of view
+  cut by that plane).
+
+The frames cover the run's first seconds (the first slew, ``slew_s``) and a window around the track's
+first turn (``turn_s``), sampled every ``1 / fps`` s of simulated time and played at ``fps`` frames a
+second, i.e. in real time.  Written with matplotlib's animation machinery and its Pillow writer
+(Pillow ships with matplotlib), atomically.  Drawing only: nothing here computes the run.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+
+import numpy as np
+
+from ..design import Design
+from ..rotations import rotation
+from ..sentry.scenario import ScenarioRun
+
+__all__ = ["animate_run", "animation_frames"]
+
+#: Half width of the close-up panel around the intruder, m.
+_ZOOM = 1.5
+
+
+def animation_frames(run: ScenarioRun, *, fps: float = 20.0, slew_s: float = 3.0, turn_s: float = 3.0,
+                     turn_angle_deg: float = 20.0) -> tuple[np.ndarray, list[str]]:
+    """Sample indices of the animation and a label per frame.
+
+    ``slew_s`` s from the start, then ``turn_s`` s centred on the first turn of the run's track (the
+    first heading change of more than ``turn_angle_deg``) when it lies after that; one frame every
+    ``1 / fps`` s of run time.  Returns ``(idx (m,) int, labels)``.
+    """
+    if not (fps > 0 and slew_s > 0 and turn_s >= 0):
+        raise ValueError("fps, slew_s: must be positive; turn_s: >= 0")
+    t = run.t
+    if t.size < 2:
+        raise ValueError("run: needs at least two samples to animate")
+    dt = float(t[1] - t[0])
+    step = max(1, int(round(1.0 / (fps * dt))))
+    n = t.size
+    first = np.arange(0, min(n, int(round(slew_s / dt)) + 1), step)
+    labels = ["first slew"] * first.size
+    idx = [first]
+    turns = run.track.turns(turn_angle_deg) if run.track is not None else np.zeros(0)
+    later = [tt for tt in turns if tt - 0.5 * turn_s > t[0] + slew_s]
+    if later and turn_s > 0:
+        k0 = int(np.searchsorted(t, later[0] - 0.5 * turn_s))
+        k1 = min(n, int(np.searchsorted(t, later[0] + 0.5 * turn_s)) + 1)
+        seg = np.arange(k0, k1, step)
+        idx.append(seg)
+        labels += [f"turn at {later[0] - t[0]:.1f} s"] * seg.size
+    return np.concatenate(idx), labels
+
+
+def _ground(v: np.ndarray, z0: float) -> np.ndarray:
+    """Base-frame points (..., 3) m to the ground map frame: ``(x, -y, z0 - z)``."""
+    return np.stack([v[..., 0], -v[..., 1], z0 - v[..., 2]], axis=-1)
+
+
+def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mount_height: float = 3.0,
+                target_height: float | np.ndarray = 1.5, fov_deg: float = 1.1, fps: float = 20.0,
+                slew_s: float = 3.0, turn_s: float = 3.0, dpi: int = 72,
+                progress: Callable[[int, int], None] | None = None) -> str:
+    """Write the animated GIF of one run (module docstring) to ``path``; return the path.
+
+    Parameters
+    ----------
+    design : Design
+        The wrist of the run (its geometry is drawn).
+    run : ScenarioRun
+        The run (its ``t``, ``q``, ``reference.target_xy``, ``pointing_error``, ``track``).
+    mount_height : m, P above the ground ; target_height : m, the aim height (a number, or (n,)
+        per sample as a track's ``z``) ; fov_deg : deg, the camera's half field of view.
+    fps : frames per second of the GIF, and of run time (real time) ; slew_s, turn_s : s, the two
+        windows (:func:`animation_frames`) ; dpi : of the frames (the figure is 9.6 x 4.2 in).
+    progress : callable(done, total), optional, after each frame.
+    """
+    from matplotlib import animation
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    idx, labels = animation_frames(run, fps=fps, slew_s=slew_s, turn_s=turn_s)
+    t = run.t
+    q = run.q
+    R = rotation(q[idx])  # (m, 3, 3)
+    a, b, p = design.a, design.b, design.p
+    z0 = mount_height + design.h  # the base centre O, above the ground
+    heights = np.broadcast_to(np.asarray(target_height, dtype=np.float64), t.shape)
+    xy = run.reference.target_xy
+
+    A = _ground(a, z0)  # (3, 3)
+    P = _ground(p, z0)  # (3,)
+    Bs = _ground(p[None, None, :] + np.einsum("mij,kj->mki", R, b), z0)  # (m, 3, 3)
+    U = _ground(R[:, :, 0], 0.0)  # the barrel's direction in the ground frame: (ux, -uy, -uz)
+    los = np.stack([xy[idx, 0], xy[idx, 1], heights[idx] - mount_height], axis=-1)
+    los /= np.linalg.norm(los, axis=-1, keepdims=True)
+    # where the barrel meets the aim-height plane (None above the horizon)
+    drop = mount_height - heights[idx]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(U[:, 2] < -1e-9, drop / -U[:, 2], np.nan)
+    hit = U[:, :2] * s[:, None]
+
+    fig = Figure(figsize=(12.0, 4.2), dpi=dpi)
+    FigureCanvasAgg(fig)
+    ax3 = fig.add_subplot(1, 3, 1, projection="3d")
+    ax2 = fig.add_subplot(1, 3, 2)
+    axz = fig.add_subplot(1, 3, 3)
+    fig.subplots_adjust(left=0.0, right=0.98, bottom=0.13, top=0.86, wspace=0.25)
+
+    # ---- the wrist panel (static parts and limits)
+    ext = 1.3 * max(design.rb, design.rp)
+    scale = 0.9 * ext
+    ax3.set_xlim(-ext, ext)
+    ax3.set_ylim(-ext, ext)
+    ax3.set_zlim(mount_height - ext, mount_height + design.h + 0.2 * ext)
+    ax3.set_box_aspect((1, 1, (2 * ext * 0.6 + design.h) / (2 * ext)))
+    ax3.set_xlabel("X (m)", labelpad=-8)
+    ax3.set_ylabel("Y (m)", labelpad=-8)
+    ax3.set_zlabel("Z (m)", labelpad=-8)
+    ax3.tick_params(labelsize=6, pad=-2)
+    ax3.view_init(elev=18, azim=-125)
+    tri = np.vstack([A, A[:1]])
+    ax3.plot(tri[:, 0], tri[:, 1], tri[:, 2], color="0.2", lw=2)
+    ax3.plot([0, 0], [0, 0], [z0, mount_height], color="0.4", lw=3)  # the mast, O to P
+    ax3.plot([-ext, ext], [0, 0], [z0 + 0.05 * ext] * 2, color="0.75", lw=6, solid_capstyle="butt")  # the eave
+    legs = [ax3.plot([], [], [], color="tab:orange", lw=2.5)[0] for _ in range(3)]
+    plat = ax3.plot([], [], [], color="tab:green", lw=2)[0]
+    barrel = ax3.plot([], [], [], color="tab:blue", lw=2.5)[0]
+    sight = ax3.plot([], [], [], color="tab:red", lw=1.2, ls="--")[0]
+    ax3.set_title("the wrist (ground frame, Z up)", fontsize=9)
+
+    # ---- the ground map
+    track = run.track
+    if track is not None:
+        tt = np.linspace(track.start, track.end, 2000)
+        pxy = track.position(tt)
+    else:
+        pxy = xy
+    ax2.plot(pxy[:, 0], pxy[:, 1], color="0.75", lw=1, zorder=1)
+    ax2.plot([0], [0], marker="^", color="k", ms=9, zorder=4)
+    ax2.annotate("mount", (0, 0), textcoords="offset points", xytext=(6, -10), fontsize=7)
+    allx = np.concatenate([pxy[:, 0], [0.0]])
+    ally = np.concatenate([pxy[:, 1], [0.0]])
+    pad = 0.08 * max(np.ptp(allx), np.ptp(ally), 1.0)
+    ax2.set_xlim(allx.min() - pad, allx.max() + pad)
+    ax2.set_ylim(ally.min() - pad, ally.max() + pad)
+    ax2.set_aspect("equal", adjustable="box")
+    ax2.set_xlabel("X (m), forward")
+    ax2.set_ylabel("Y (m), left")
+    ax2.tick_params(labelsize=7)
+    ax2.grid(alpha=0.3)
+    trail = ax2.plot([], [], color="tab:red", lw=2, alpha=0.5, zorder=2)[0]
+    target = ax2.plot([], [], "o", color="tab:red", ms=7, zorder=5, label="intruder")[0]
+    aim = ax2.plot([], [], "x", color="tab:blue", ms=9, mew=2, zorder=6, label="barrel's aim point")[0]
+    fov = ax2.plot([], [], color="tab:blue", lw=1, zorder=3)[0]
+    ax2.set_title("ground map", fontsize=9)
+    # ---- the close-up around the intruder: where the barrel points, and the field of view
+    axz.set_aspect("equal")
+    axz.set_xlabel("X - X_intruder (m)")
+    axz.set_ylabel("Y - Y_intruder (m)")
+    axz.set_xlim(-_ZOOM, _ZOOM)
+    axz.set_ylim(-_ZOOM, _ZOOM)
+    axz.tick_params(labelsize=7)
+    axz.grid(alpha=0.3)
+    axz.plot([0], [0], "o", color="tab:red", ms=9, zorder=5, label="intruder")
+    zaim = axz.plot([], [], "x", color="tab:blue", ms=10, mew=2, zorder=6, label="barrel's aim point")[0]
+    zfov = axz.plot([], [], color="tab:blue", lw=1.2, zorder=3, label=f"field of view (±{fov_deg:g}°)")[0]
+    zpath = axz.plot([], [], color="0.7", lw=1, zorder=1)[0]
+    axz.legend(loc="upper right", fontsize=7, framealpha=0.85)
+    axz.set_title(f"close-up, ±{_ZOOM:g} m around the intruder", fontsize=9)
+    title = fig.suptitle("", fontsize=10)
+    circle = np.linspace(0, 2 * math.pi, 48)
+    trail_n = max(1, int(round(2.0 / float(t[1] - t[0]))))
+
+    def draw(j: int) -> list:
+        k = int(idx[j])
+        for i in range(3):
+            legs[i].set_data_3d([A[i, 0], Bs[j, i, 0]], [A[i, 1], Bs[j, i, 1]], [A[i, 2], Bs[j, i, 2]])
+        pt = np.vstack([Bs[j], Bs[j, :1]])
+        plat.set_data_3d(pt[:, 0], pt[:, 1], pt[:, 2])
+        e = P + scale * U[j]
+        barrel.set_data_3d([P[0], e[0]], [P[1], e[1]], [P[2], e[2]])
+        ls = P + 1.25 * scale * los[j]
+        sight.set_data_3d([P[0], ls[0]], [P[1], ls[1]], [P[2], ls[2]])
+        k0 = max(0, k - trail_n)
+        trail.set_data(xy[k0:k + 1, 0], xy[k0:k + 1, 1])
+        target.set_data([xy[k, 0]], [xy[k, 1]])
+        zpath.set_data(pxy[:, 0] - xy[k, 0], pxy[:, 1] - xy[k, 1])
+        if np.isfinite(s[j]):
+            aim.set_data([hit[j, 0]], [hit[j, 1]])
+            r = s[j] * math.tan(math.radians(fov_deg))
+            cx, cy = hit[j, 0] + r * np.cos(circle), hit[j, 1] + r * np.sin(circle)
+            fov.set_data(cx, cy)
+            dx, dy = hit[j, 0] - xy[k, 0], hit[j, 1] - xy[k, 1]
+            zaim.set_data([np.clip(dx, -_ZOOM, _ZOOM)], [np.clip(dy, -_ZOOM, _ZOOM)])
+            zfov.set_data(cx - xy[k, 0], cy - xy[k, 1])
+        else:
+            for line in (aim, fov, zaim, zfov):
+                line.set_data([], [])
+        err = float(run.pointing_error[k])
+        title.set_text(f"{run.controller}: t = {t[k] - t[0]:5.2f} s ({labels[j]}), pointing error "
+                       f"{1e3 * err:.2f} mrad ({math.degrees(err):.3f} deg)")
+        if progress is not None:
+            progress(j + 1, idx.size)
+        return [*legs, plat, barrel, sight, trail, target, aim, fov, zaim, zfov, zpath, title]
+
+    anim = animation.FuncAnimation(fig, draw, frames=idx.size, blit=False)
+    path = os.fspath(path)
+    # PillowWriter writes by name: render to a temporary name beside the target, then rename it in
+    tmp = os.path.join(os.path.dirname(os.path.abspath(path)), f".tmp-anim-{os.getpid()}-{os.path.basename(path)}")
+    try:
+        anim.save(tmp, writer=animation.PillowWriter(fps=fps), dpi=dpi)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path

@@ -1,0 +1,50 @@
+"""The sentry animation: an animated GIF of the first slew and a turn, in real time."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from parawrist.report.animation import animate_run, animation_frames
+from parawrist.sentry.scenario import Scenario, run_scenario, sentry_design
+from parawrist.sentry.track import Track
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    # a walk of about 9 s with one sharp turn at 4 s
+    track = Track.from_waypoints([[12.0, 6.0], [12.0, 0.4], [6.0, -3.0]], speed=1.4, name="L")
+    return run_scenario("pid", Scenario(track=track))
+
+
+def test_frames_cover_the_slew_and_the_first_turn(short_run):
+    idx, labels = animation_frames(short_run, fps=10.0, slew_s=2.0, turn_s=2.0)
+    t = short_run.t - short_run.t[0]
+    turn = short_run.track.turns()[0] - short_run.t[0]
+    first = idx[[lab == "first slew" for lab in labels]]
+    later = idx[[lab != "first slew" for lab in labels]]
+    assert t[first[0]] == 0.0 and t[first[-1]] == pytest.approx(2.0, abs=1e-9)
+    assert np.allclose(np.diff(t[first]), 0.1)  # one frame every 1 / fps s of run time
+    assert later.size and t[later[0]] <= turn <= t[later[-1]]
+    assert np.allclose(np.diff(t[later]), 0.1)
+    with pytest.raises(ValueError, match="fps"):
+        animation_frames(short_run, fps=0.0)
+
+
+def test_gif_plays_in_real_time(short_run, tmp_path):
+    path = tmp_path / "run.gif"
+    seen = []
+    out = animate_run(sentry_design(), short_run, path, fps=10.0, slew_s=1.0, turn_s=1.0, dpi=40,
+                      progress=lambda d, n: seen.append((d, n)))
+    assert out == str(path)
+    im = Image.open(path)
+    idx, _ = animation_frames(short_run, fps=10.0, slew_s=1.0, turn_s=1.0)
+    assert im.n_frames == idx.size == seen[-1][1]
+    assert im.info["duration"] == 100  # ms per frame = 1 / fps: real time
+    frames = []
+    for k in (0, im.n_frames - 1):
+        im.seek(k)
+        frames.append(np.asarray(im.convert("RGB"), dtype=float))
+    assert np.abs(frames[0] - frames[1]).mean() > 0.5  # the picture moves
+    assert [p.name for p in tmp_path.iterdir()] == ["run.gif"]  # no temporary file left
