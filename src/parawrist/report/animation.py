@@ -221,7 +221,7 @@ def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mo
     # PillowWriter writes by name: render to a temporary name beside the target, then rename it in
     tmp = os.path.join(os.path.dirname(os.path.abspath(path)), f".tmp-anim-{os.getpid()}-{os.path.basename(path)}")
     try:
-        anim.save(tmp, writer=animation.PillowWriter(fps=fps), dpi=dpi)
+        anim.save(tmp, writer=animation.PillowWriter(fps=round(fps)), dpi=dpi)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
