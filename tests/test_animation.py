@@ -1,4 +1,4 @@
-"""The sentry animation: an animated GIF of the first slew and a turn, in real time."""
+"""The sentry animation (an animated GIF of the first slew and a turn, in real time) and the effort figures."""
 
 from __future__ import annotations
 
@@ -48,3 +48,14 @@ def test_gif_plays_in_real_time(short_run, tmp_path):
         frames.append(np.asarray(im.convert("RGB"), dtype=float))
     assert np.abs(frames[0] - frames[1]).mean() > 0.5  # the picture moves
     assert [p.name for p in tmp_path.iterdir()] == ["run.gif"]  # no temporary file left
+
+
+def test_effort_figures(short_run, tmp_path):
+    from parawrist.report.effort import EFFORT_FIGURES, effort_figures
+
+    paths = effort_figures(sentry_design(), {"pid": short_run, "pid again": short_run}, tmp_path)
+    assert [p.rsplit("/", 1)[-1] for p in paths] == list(EFFORT_FIGURES)
+    for p in paths:
+        im = Image.open(p)
+        assert im.size[0] > 800 and im.size[1] > 300  # two rows of panels, readable
+    assert effort_figures(sentry_design(), {}, tmp_path / "none") == []
