@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
+from typing import Any
 
 import matplotlib as mpl
 import numpy as np
@@ -137,11 +138,12 @@ def _panel_pointing_rect(fig, spec, wmap: WorkspaceMap, *, vmax=None):
     ax = fig.add_subplot(spec)
     g = wmap.grid
     val = _roll_freedom_deg(wmap)
-    pc = ax.pcolormesh(np.degrees(_edges(g.yaw, g.step)), np.degrees(_edges(g.pitch, g.step)), val,
+    # elevation = -pitch, as in the sphere of pointing_figure (u_z = -sin(pitch)): one sign everywhere
+    pc = ax.pcolormesh(np.degrees(_edges(g.yaw, g.step)), -np.degrees(_edges(g.pitch, g.step)), val,
                        cmap=ROLL_CMAP, vmin=0.0, vmax=vmax, shading="flat", rasterized=True)
     ax.plot([0], [0], marker="*", ms=10, color="cyan", mec="k", mew=0.5, ls="none", label="home")
-    ax.set_xlabel("yaw (deg)")
-    ax.set_ylabel("pitch (deg)")
+    ax.set_xlabel("azimuth = yaw (deg)")
+    ax.set_ylabel("elevation = -pitch (deg)")
     ax.set_xlim(-180, 180)
     ax.set_ylim(-90, 90)
     ax.set_xticks(np.arange(-180, 181, 60))
@@ -153,13 +155,37 @@ def _panel_pointing_rect(fig, spec, wmap: WorkspaceMap, *, vmax=None):
 
 
 # ---------------------------------------------------------------------------- figures
+def _panel_projection(ax: Any, wmap: WorkspaceMap, pair: tuple[int, int]) -> Any:
+    """The reachable set projected on two Euler angles: the colour is the share of the third angle's
+    grid that is reachable there (0 = none, white)."""
+    g = wmap.grid
+    axes = (g.roll, g.pitch, g.yaw)
+    names = ("roll", "pitch", "yaw")
+    other = ({0, 1, 2} - set(pair)).pop()
+    share = wmap.reachable.mean(axis=other)  # the remaining two axes, in increasing order
+    if pair[0] > pair[1]:
+        share = share.T
+    share = np.where(share > 0, share, np.nan)
+    i, j = pair
+    pc = ax.pcolormesh(np.degrees(_edges(axes[i], g.step)), np.degrees(_edges(axes[j], g.step)), share.T,
+                       cmap=DEX_CMAP, vmin=0.0, shading="flat", rasterized=True)
+    ax.plot([0], [0], marker="*", ms=11, color="red", mec="k", mew=0.5, ls="none", label="home (0, 0, 0)")
+    ax.set_xlabel(f"{names[i]} (deg)")
+    ax.set_ylabel(f"{names[j]} (deg)")
+    ax.grid(True, lw=0.3, alpha=0.5)
+    ax.tick_params(labelsize=7)
+    ax.set_title(f"{names[i]} x {names[j]}: share of {names[other]} reachable", fontsize=8.5)
+    return pc
+
+
 def workspace_3d_figure(wmap: WorkspaceMap, path: str | os.PathLike, *, metrics: Mapping | None = None,
                         max_points: int = 25000, seed: int = 0, svg: bool = False) -> list[str]:
-    """Fig. 4-like 3-D view of the reachable Euler angles.
+    """Fig. 4's workspace in Euler angles, readable: its three projections and a 3-D view of its boundary.
 
-    The boundary nodes of the workspace (reachable nodes with a face neighbour
-    outside it), a seeded random subsample of at most ``max_points``, coloured by
-    the dexterity (inverse condition number of the Jacobian).
+    Three panels project the home-connected reachable set on (roll, pitch), (yaw, pitch) and (roll, yaw);
+    each cell's colour is the share of the third angle that is reachable there, so the extent and the
+    thickness of the set read directly.  A fourth panel shows the boundary nodes in 3-D (a seeded
+    subsample of at most ``max_points``) coloured by the dexterity (inverse condition number of J).
 
     Parameters
     ----------
@@ -179,12 +205,22 @@ def workspace_3d_figure(wmap: WorkspaceMap, path: str | os.PathLike, *, metrics:
     list of str
         The written paths.
     """
-    fig = Figure(figsize=(7.0, 6.0))
-    ax, sc = _panel_3d(fig, 111, wmap, max_points=max_points, seed=seed)
-    ax.set_title(_title(wmap, metrics) + f"\nworkspace boundary, {math.degrees(wmap.grid.step):.3g} deg grid",
-                 fontsize=9)
-    cb = fig.colorbar(sc, ax=ax, shrink=0.6, pad=0.1)
-    cb.set_label("dexterity  sigma_min / sigma_max of J (1)")
+    fig = Figure(figsize=(13.0, 4.4))
+    gs = fig.add_gridspec(1, 5, width_ratios=[1.0, 1.0, 1.0, 0.05, 1.15], wspace=0.35, left=0.05, right=0.97,
+                          top=0.78, bottom=0.14)
+    pc = None
+    for k, pair in enumerate(((0, 1), (2, 1), (0, 2))):
+        ax = fig.add_subplot(gs[0, k])
+        pc = _panel_projection(ax, wmap, pair)
+        if k == 0:
+            ax.legend(loc="lower left", fontsize=7)
+    assert pc is not None
+    cb = fig.colorbar(pc, cax=fig.add_subplot(gs[0, 3]))
+    cb.set_label("share of the third angle reachable (1)", fontsize=8)
+    ax3, sc = _panel_3d(fig, gs[0, 4], wmap, max_points=max_points, seed=seed)
+    ax3.set_title("boundary in 3-D, coloured by dexterity", fontsize=8.5)
+    fig.suptitle(_title(wmap, metrics).replace("\n", "; ") + f"; {math.degrees(wmap.grid.step):.3g} deg grid",
+                 fontsize=10)
     return save_figure(fig, path, svg=svg)
 
 
@@ -277,7 +313,7 @@ def comparison_figure(maps: Mapping[str, WorkspaceMap], path: str | os.PathLike,
         ax, sc = _panel_3d(fig, gs[0, j], m, max_points=max_points, seed=seed, limits=limits, norm=(0.0, 1.0))
         ax.set_title(_title(m, mt), fontsize=8.5)
         ax2, pc = _panel_pointing_rect(fig, gs[1, j], m, vmax=roll_max)
-        ax2.set_title(f"{name}: barrel directions (pitch, yaw)", fontsize=8.5)
+        ax2.set_title(f"{name}: barrel directions (yaw, elevation = -pitch)", fontsize=8.5)
     assert sc is not None and pc is not None  # maps is not empty
     cax1 = fig.add_subplot(gs[0, n])
     cb = fig.colorbar(sc, cax=cax1)
