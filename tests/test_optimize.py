@@ -255,13 +255,14 @@ def test_cli_ga_writes_result(tmp_path):
         assert k in out
     assert set(out["best"]) >= {"h", "rb", "rp", "delta"}
     assert out["fitness"] > max(out["paper_fitness"], out["initial_fitness"])
-    assert sorted(os.listdir(out_dir)) == ["design.json", "result.json", "timings.json"]  # no temporary file left
+    assert sorted(os.listdir(out_dir)) == ["convergence.png", "design.json", "result.json", "timings.json"]  # no temp
     best = pw.Design.from_json(os.path.join(out_dir, "design.json"))  # the best design, as a design file
     assert (best.h, best.rb, best.rp, best.name) == (out["best"]["h"], out["best"]["rb"], out["best"]["rp"], "ga-best")
     saved = json.loads((out_dir / "result.json").read_text())
     assert saved["fitness"] == out["fitness"] and saved["best"] == out["best"]
-    assert out["files"] == [str(out_dir / n) for n in ("design.json", "timings.json", "result.json")]
-    assert saved["files"] == ["design.json", "timings.json", "result.json"] and "elapsed_s" not in saved  # the same bytes each run
+    names = ("design.json", "convergence.png", "timings.json", "result.json")
+    assert out["files"] == [str(out_dir / n) for n in names]
+    assert saved["files"] == list(names) and "elapsed_s" not in saved  # the same bytes each run
 
 
 def test_cli_nsga2_writes_pareto(tmp_path):

@@ -8,7 +8,9 @@ swapped in atomically; a failure leaves DIR as it was): ``result.json`` (best de
 history, ...; file names relative to DIR; the same bytes for the same command), ``timings.json``
 (``elapsed_s``, and ``evaluation`` with the address of a local cluster), ``design.json`` (the best
 design as a design file of ``docs/conventions.md``, named ``ga-best`` or ``nsga2-best``: every
-command's ``--design`` takes it) and, for ``nsga2``, ``pareto.csv`` and the figure ``pareto.png``.  :func:`run` returns the JSON object (keys
+command's ``--design`` takes it), for ``ga`` the figure ``convergence.png`` (best fitness per
+generation against the paper's designs) and, for ``nsga2``, ``pareto.csv`` and the figure ``pareto.png``
+(the reported best ringed).  :func:`run` returns the JSON object (keys
 ``best``, ``fitness``, ``paper_fitness``, ``initial_fitness``, ``elapsed_s``, ``evaluation``,
 ``files`` -- absolute paths, ``result.json`` last --, ...).  Lengths are
 metres; degrees only where a name says ``_deg``.  Bad options raise :class:`ValueError`
@@ -86,7 +88,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     add_out(p, "directory for result.json (and pareto.csv)")
     add_progress(p, "progress line on stderr per generation (default: when stderr is a terminal)")
     p.add_argument("--figure", action=argparse.BooleanOptionalAction, default=True,
-                   help="nsga2: also write pareto.png (default yes)")
+                   help="also write the figure: convergence.png (ga) or pareto.png (nsga2) (default yes)")
     add_json(p)
     p.set_defaults(func=command)
     return p
@@ -194,6 +196,13 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
             res = paper_ga(evaluator=ev, progress=progress, **kw)
             out = res.summary()
             best: Design | None = res.design
+            if o.figure:
+                from ..report.pareto import plot_convergence  # plotting only at the edge
+
+                files.append(plot_convergence(
+                    res.history, os.path.join(out_dir, "convergence.png"),
+                    reference={"paper-optimized": res.paper_fitness, "paper-initial": res.initial_fitness},
+                    title=f"GA on Eq. 3: seed {res.seed}, {res.generations} generations of {res.pop_size}"))
         else:
             from ..optimize.multiobjective import delta_finding, nsga2, objectives_array
 
