@@ -272,3 +272,26 @@ CHATTER_LIMIT = 0.01
 #: A target counts as acquired once the pointing error has stayed inside the field of view this
 #: long, s: half a second of steady tracking separates a lock from a pass through the view.
 ACQUISITION_HOLD = 0.5
+
+# ---------------------------------------------------------------------------- robustness study (issue 10, part 6)
+#: A battery track is a sprint (the 0.5 deg RMS target of 5-7 m/s) when its fastest segment is faster
+#: than this, m/s; else walking pace (the 0.1 deg target).  3 m/s lies between a brisk walk (2 m/s)
+#: and the running variant's 5 m/s.
+ROBUSTNESS_SPRINT_SPEED = 3.0
+#: The seeded random walks: speeds (m/s), durations (s) and the time between heading changes (s) are
+#: drawn uniformly from these ranges; the heading changes by a normal angle of this RMS (deg).  The
+#: walks keep to the ground region in front of and beside the mount where the wrist reaches (ground
+#: distance ``RANDOM_WALK_RHO`` m, bearing within ``RANDOM_WALK_BEARING_DEG`` of the X axis): they test
+#: the controllers, not the reach (the beside/behind tracks do that).
+RANDOM_WALK_SPEED = (1.0, 1.8)
+RANDOM_WALK_DURATION = (20.0, 30.0)
+RANDOM_WALK_LEG_TIME = (2.0, 5.0)
+RANDOM_WALK_TURN_DEG = 45.0
+RANDOM_WALK_RHO = (6.0, 35.0)
+RANDOM_WALK_BEARING_DEG = 70.0
+#: Random walks of the battery by default (a few), and the most a study takes (a user's study of
+#: thousands goes to a cluster, but each walk is a track object in memory).
+ROBUSTNESS_RANDOM_WALKS = 3
+ROBUSTNESS_MAX_RANDOM_WALKS = 100_000
+#: ``--quick`` (a smoke run): every track cut to its first this many seconds, one random walk.
+ROBUSTNESS_QUICK_DURATION = 6.0

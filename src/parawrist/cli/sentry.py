@@ -55,7 +55,7 @@ from ..control.controllers import CONTROLLERS
 from ..report import csv as report_csv
 from ..report import html as report_html
 from ..report.text import findings_text, verdict_word
-from ..sentry.study import TAB2_ONLY_VARIANTS, VARIANTS, run_study, scenario_variants, tuned_controllers
+from ..sentry.study import TAB2_ONLY_VARIANTS, VARIANTS, run_study, scenario_variants, tuned_controllers, variant_parts
 from ..sentry.track import Track, read_track_csv
 from ._common import add_json, add_out, add_progress, finite, options, show_progress
 
@@ -98,7 +98,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--fov-deg", type=finite, default=None, metavar="F",
                    help="the camera's half field of view, deg (default 1.1, a 30x zoom)")
     p.add_argument("--variants", nargs="+", default=None, metavar="NAME",
-                   help=f"scenario variants to run, of {', '.join(VARIANTS)} (default: all)")
+                   help=f"scenario variants to run, of {', '.join(VARIANTS)}, or realism options encoders, friction, "
+                        "latency joined by '+' (on walking, or joined to one variant: running+encoders) (default: "
+                        "the variants above)")
     p.add_argument("--controllers", nargs="+", default=None, metavar="NAME",
                    help=f"controllers to run, of {', '.join(CONTROLLERS)} (default: all)")
     p.add_argument("--all-trajectories", action="store_true", default=False,
@@ -140,19 +142,26 @@ def _scenarios(o: SentryOptions) -> tuple[dict, Track | None]:
         except ValueError as e:
             raise ValueError(f"--track: {e}") from None
     known = [v for v in VARIANTS if track is None or v not in TAB2_ONLY_VARIANTS]
+    if o.variants is None:
+        variants = known
+    else:
+        variants = [o.variants] if isinstance(o.variants, str) else list(o.variants)
+        if not variants:
+            raise ValueError("--variants: name at least one variant")
+        variants = list(dict.fromkeys(variants))  # keep the order, drop repeats
     if track is not None and o.variants is not None:
-        names = [o.variants] if isinstance(o.variants, str) else list(o.variants)
-        tied = [v for v in names if v in TAB2_ONLY_VARIANTS]
+        tied = [v for v in variants if v in VARIANTS and variant_parts(v)[0] in TAB2_ONLY_VARIANTS]
         if tied:
             raise ValueError(f"--variants: {', '.join(map(repr, tied))} sets the intruder's speed on Tab. 2 and "
                              f"does not apply to --track (the track's times set the speed); choose from "
                              f"{', '.join(known)}")
-    variants = _names(o.variants, tuple(known) if o.variants is None else tuple(VARIANTS), "--variants", "variant")
     opts = {k: getattr(o, k) for k in _SCENARIO_OPTIONS}
     try:
         return scenario_variants(variants, track=track, **opts), track
     except ValueError as e:
         msg = str(e)
+        if msg.startswith("variants:"):
+            raise ValueError(f"--{msg}") from None
         for field, option in _SCENARIO_OPTIONS.items():
             if msg.startswith(f"{field}:"):
                 raise ValueError(f"{option}{msg[len(field):]}") from None

@@ -12,6 +12,7 @@ from typing import Any
 
 from ..control.controllers import CONTROLLERS, tuned
 from ..design import Design
+from ..sim.realism import REALISM_OPTIONS, Realism
 from .scenario import (
     DEFAULT_BANDWIDTH,
     Scenario,
@@ -22,7 +23,8 @@ from .scenario import (
 )
 from .track import Track
 
-__all__ = ["VARIANTS", "TAB2_ONLY_VARIANTS", "SentryStudy", "run_study", "scenario_variants", "tuned_controllers"]
+__all__ = ["VARIANTS", "TAB2_ONLY_VARIANTS", "DEFAULT_BASE_VARIANT", "SentryStudy", "run_study", "scenario_variants",
+           "variant_parts", "tuned_controllers"]
 
 #: The scenario variants of the sentry study (name -> Scenario).
 VARIANTS = {
@@ -39,32 +41,79 @@ VARIANTS = {
 TAB2_ONLY_VARIANTS = ("running",)
 
 
-def scenario_variants(names: Sequence[str] | None = None, *, track: Track | None = None,
-                      **options: Any) -> dict[str, Scenario]:
-    """The named variants of :data:`VARIANTS` (default: all; on a ``track``, all but
-    :data:`TAB2_ONLY_VARIANTS`), on ``track`` (None: Tab. 2) with the Scenario ``options`` (e.g.
-    ``mount_height``, ``target_height``, ``fov_deg``; ``None`` values are left at the variant's).
+#: The base variant of a variant name made of realism options only (``"encoders+latency"``).
+DEFAULT_BASE_VARIANT = "walking"
+
+
+def variant_parts(name: str) -> tuple[str, str]:
+    """Split a variant name into ``(base variant of VARIANTS, realism options)``.
+
+    A name is tokens joined by ``+``: at most one base variant of :data:`VARIANTS` (default
+    :data:`DEFAULT_BASE_VARIANT`) and any of the realism options ``encoders``, ``friction``,
+    ``latency`` (``CONVENTIONS.md``, "Sensing and actuation realism"), each once, in any order:
+    ``"walking"`` -> ``("walking", "")``, ``"encoders+friction+latency"`` -> ``("walking",
+    "encoders+friction+latency")``, ``"latency+running"`` -> ``("running", "latency")``.  The
+    realism comes back in canonical order (:meth:`Realism.canonical`).
 
     Raises
     ------
     ValueError
-        ``variants:`` an unknown name, or a Tab. 2-only variant with a track; or a bad option
-        (naming the Scenario field).
+        ``variants:`` naming the bad token (unknown, repeated, a second base variant, empty).
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"variants: expected a variant name, got {name!r}")
+    base: str | None = None
+    opts: list[str] = []
+    for tok in name.split("+"):
+        if tok in VARIANTS:
+            if base is not None:
+                raise ValueError(f"variants: {name!r} names two base variants ({base!r} and {tok!r}); join at most "
+                                 "one base variant with realism options")
+            base = tok
+        elif tok in REALISM_OPTIONS:
+            if tok in opts:
+                raise ValueError(f"variants: {name!r} repeats the option {tok!r}")
+            opts.append(tok)
+        else:
+            raise ValueError(f"variants: unknown {tok!r} in {name!r}; choose a variant of {', '.join(VARIANTS)} "
+                             f"and/or realism options {', '.join(REALISM_OPTIONS)}, joined by '+'")
+    return (DEFAULT_BASE_VARIANT if base is None else base), Realism.canonical("+".join(opts))
+
+
+def scenario_variants(names: Sequence[str] | None = None, *, track: Track | None = None,
+                      **options: Any) -> dict[str, Scenario]:
+    """The named variants (default: all of :data:`VARIANTS`; on a ``track``, all but
+    :data:`TAB2_ONLY_VARIANTS`), on ``track`` (None: Tab. 2) with the Scenario ``options`` (e.g.
+    ``mount_height``, ``target_height``, ``fov_deg``; ``None`` values are left at the variant's).
+
+    A name is a variant of :data:`VARIANTS`, realism options joined by ``+`` (on the walking
+    scenario: ``"encoders+friction+latency"``) or one base variant with options
+    (``"running+encoders"``): :func:`variant_parts`.  The returned mapping keeps the given names.
+
+    Raises
+    ------
+    ValueError
+        ``variants:`` an unknown name or token, or a Tab. 2-only variant with a track; or a bad
+        option (naming the Scenario field).
     """
     if names is None:
         names = [v for v in VARIANTS if track is None or v not in TAB2_ONLY_VARIANTS]
-    bad = [v for v in names if v not in VARIANTS]
-    if bad:
-        raise ValueError(f"variants: unknown {', '.join(map(repr, bad))}; choose from {', '.join(VARIANTS)}")
+    if isinstance(names, str):
+        names = [names]
+    parts = {v: variant_parts(v) for v in names}
     if track is not None:
-        tied = [v for v in names if v in TAB2_ONLY_VARIANTS]
+        tied = [v for v, (b, _) in parts.items() if b in TAB2_ONLY_VARIANTS]
         if tied:
             raise ValueError(f"variants: {', '.join(map(repr, tied))} sets the intruder's speed on Tab. 2 and does "
                              "not apply to a track (its own times set the speed)")
     opts = {k: v for k, v in options.items() if v is not None}
     if track is not None:
         opts["track"] = track
-    return {v: replace(VARIANTS[v], **opts) if opts else VARIANTS[v] for v in names}
+    out = {}
+    for v, (base, realism) in parts.items():
+        kw = dict(opts, realism=realism) if realism else opts
+        out[v] = replace(VARIANTS[base], **kw) if kw else VARIANTS[base]
+    return out
 
 
 @dataclass(frozen=True)
