@@ -41,7 +41,7 @@ def run(rms_mrad, acq, *, turns=None, force=True, speed=True, peak_force=50.0, p
 
 # ---------------------------------------------------------------------------- targets
 def test_target_table_is_complete():
-    assert list(TARGETS) == ["walking_rms", "running_rms", "acquisition", "limits"]
+    assert list(TARGETS) == ["walking_rms", "running_rms", "acquisition", "limits", "no_aborts", "chatter"]
     for key, t in TARGETS.items():
         assert t.key == key and t.description and t.source
         assert (t.threshold is None) == (t.comparison == "never")

@@ -5,6 +5,8 @@ Above the domain packages (it reads a :class:`~parawrist.sentry.study.SentryStud
 
 * :mod:`.targets` -- :data:`TARGETS` (one table: threshold, unit, comparison, source),
   :func:`best_controller`, :func:`judge` / :func:`targets` (pass / fail from the metrics);
+* :mod:`.robustness` -- :data:`ROBUSTNESS_TARGETS` and :func:`judge_robustness` (the robustness
+  study), :func:`realism_costs` (what each realism variant costs against its base);
 * :mod:`.findings` -- :func:`findings`: frozen dataclasses of the measured numbers behind each
   finding, the paper's claims judged tie-aware (:data:`TIE_ACQUISITION`, :data:`TIE_RMS`).
 """
@@ -27,12 +29,14 @@ from .findings import (
     PaperClaim,
     findings,
 )
+from .robustness import ROBUSTNESS_TARGETS, RealismCost, judge_robustness, realism_costs
 from .targets import ACQUIRE_WITHIN, TARGETS, Target, TargetResult, best_controller, judge, targets
 
 __all__ = [
     "Assessment", "assess", "TARGETS", "Target", "TargetResult", "ACQUIRE_WITHIN", "best_controller", "judge",
     "targets", "findings", "Finding", "PaperClaim", "ClaimVerdict", "BestController", "LegServoAcquisition",
-    "NoisyFixes", "ModelError", "FreeRoll", "TIE_ACQUISITION", "TIE_RMS",
+    "NoisyFixes", "ModelError", "FreeRoll", "TIE_ACQUISITION", "TIE_RMS", "ROBUSTNESS_TARGETS", "judge_robustness",
+    "RealismCost", "realism_costs",
 ]
 
 

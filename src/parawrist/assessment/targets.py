@@ -11,6 +11,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from ..tolerances import CHATTER_LIMIT
+
 __all__ = ["Target", "TargetResult", "TARGETS", "ACQUIRE_WITHIN", "best_controller", "judge", "targets"]
 
 #: The best controller of a variant is chosen among those acquiring within this time, s (the
@@ -23,7 +25,8 @@ class Target:
     """One target: ``metric`` of the best controller of ``variant`` compared with ``threshold``.
 
     ``comparison`` is ``"<="`` or ``"<"`` (measured against threshold), or ``"never"`` for the
-    actuator limits (no run of any controller in any variant exceeds them; no threshold).
+    actuator limits (no run of any controller in any variant exceeds them; no threshold).  The
+    ``"every"`` targets (``variant`` None, e.g. chatter) hold the worst value over every run.
     """
 
     key: str
@@ -57,6 +60,11 @@ TARGETS: dict[str, Target] = {t.key: t for t in (
     Target("limits", "every controller in every variant: actuator force (100 N) and speed (0.5 m/s) limits never "
            "exceeded", None, "", "never", None, None,
            "the design's actuator limits (Design.max_force, Design.max_speed), checked by scenario_metrics"),
+    Target("no_aborts", "every controller in every variant: runs that aborted (status not ok)", 0, "runs", "<=",
+           None, "status", "issue 10: a run never aborts on a good track"),
+    Target("chatter", "every controller in every variant: chatter fraction after acquisition (a leg's command "
+           "reversing its change by more than 5 N)", CHATTER_LIMIT, "", "<", None, "chatter_fraction",
+           "issue 10 / CONVENTIONS.md: a controller chatters above 1 % of the control steps"),
 )}
 
 
@@ -122,9 +130,22 @@ def judge(study: Any) -> dict[str, TargetResult]:
     judged = [vn for vn in study.variants if vn in study.runs]
     exceeding = [f"{vn}/{c}" for vn, runs in study.runs.items() for c, x in runs.items()
                  if not (_metrics(x).get("force_limit_respected", False)
-                         and _metrics(x).get("speed_limit_respected", False))]
+                         and _metrics(x).get("speed_limit_respected", False)
+                         and _metrics(x).get("stroke_respected", True) is not False)]
     out["limits"] = TargetResult(TARGETS["limits"], judged, best["walking"], {"runs_exceeding": exceeding},
                                  not exceeding if study.runs else None, all_runs_exceeding=exceeding)
+    aborted = [f"{vn}/{c}" for vn, runs in study.runs.items() for c, x in runs.items()
+               if _metrics(x).get("status", "ok") != "ok"]
+    out["no_aborts"] = TargetResult(TARGETS["no_aborts"], judged, aborted[0] if aborted else None, len(aborted),
+                                    TARGETS["no_aborts"].passes(len(aborted)) if study.runs else None,
+                                    all_runs_exceeding=aborted)
+    chat = {f"{vn}/{c}": _metrics(x).get("chatter_fraction") for vn, runs in study.runs.items()
+            for c, x in runs.items()}
+    chat = {k: v for k, v in chat.items() if v is not None}
+    worst = max(chat, key=lambda k: chat[k]) if chat else None
+    over = [k for k, v in chat.items() if not TARGETS["chatter"].passes(v)]
+    out["chatter"] = TargetResult(TARGETS["chatter"], judged, worst, chat[worst] if worst else None,
+                                  (not over) if chat else None, all_runs_exceeding=over)
     return out
 
 

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 from typing import Any, TextIO
 
 from .._io import OutputDir, check_interrupt, plain, write_json
-from ..assessment import assess
+from ..assessment import assess, judge_robustness, realism_costs
 from ..control.controllers import CONTROLLERS
 from ..report import csv as report_csv
 from ..report import html as report_html
@@ -59,7 +59,7 @@ from ..sentry.study import TAB2_ONLY_VARIANTS, VARIANTS, run_study, scenario_var
 from ..sentry.track import Track, read_track_csv
 from ._common import add_json, add_out, add_progress, finite, options, show_progress
 
-__all__ = ["add_parser", "run", "command", "SentryOptions", "PRIMARY_VARIANT"]
+__all__ = ["add_parser", "run", "command", "SentryOptions", "PRIMARY_VARIANT", "STUDIES", "run_robustness_study"]
 
 #: The variant whose metrics are the command's ``controllers`` and whose CSVs carry no variant name.
 PRIMARY_VARIANT = "walking"
@@ -79,6 +79,16 @@ class SentryOptions:
     mount_height: float | None = None
     target_height: float | None = None
     fov_deg: float | None = None
+    study: str | None = None
+    workers: Any = None
+    scheduler: str | None = None
+    connect_timeout: float = 10.0
+    seed: Any = 0
+    quick: bool = False
+
+
+#: The studies of ``--study``.
+STUDIES = ("robustness",)
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -107,6 +117,19 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="also write trajectory_<variant>_<controller>.csv for every variant (about 13 MB each)")
     p.add_argument("--no-figures", dest="figures", action="store_false", default=True,
                    help="skip the figures (metrics.json, the CSVs and report.html are still written)")
+    p.add_argument("--study", default=None, metavar="NAME",
+                   help="run a study instead: robustness (a battery of tracks beyond Tab. 2, every controller, with "
+                        "and without encoders+friction+latency; writes robustness.json and report.html)")
+    p.add_argument("--workers", type=int, default=None, metavar="K",
+                   help="--study: run on a local Dask cluster of K worker processes (default: serial)")
+    p.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="--study: run on a running Dask cluster, e.g. tcp://HOST:8786")
+    p.add_argument("--connect-timeout", type=finite, default=10.0, metavar="S",
+                   help="with --scheduler: seconds to try to reach it (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="--study: seed of the random walks and the encoder noise "
+                                                       "(default 0)")
+    p.add_argument("--quick", action="store_true", default=False,
+                   help="--study: a smoke run (every track cut to 6 s, one random walk)")
     add_progress(p, "one line on stderr per run (default: when stderr is a terminal)")
     add_json(p)
     p.set_defaults(func=command)
@@ -217,6 +240,9 @@ def run(args: Any) -> dict:
     """
     t_start = time.perf_counter()
     o = args if isinstance(args, SentryOptions) else options(SentryOptions, args)
+    if o.study is not None:
+        return run_robustness_study(o)
+    _no_study_options(o)
     scenarios, track = _scenarios(o)
     variants = list(scenarios)
     controllers = _names(o.controllers, CONTROLLERS, "--controllers", "controller")
@@ -234,6 +260,7 @@ def run(args: Any) -> dict:
         primary = PRIMARY_VARIANT if PRIMARY_VARIANT in study.runs else variants[0]
         judged = assess(study)
         fnd = findings_text(judged.findings)
+        costs = realism_costs(study)
 
         t_write = time.perf_counter()
         stage = out.stage
@@ -252,7 +279,7 @@ def run(args: Any) -> dict:
         names = [out.relative(p) for p in staged] + ["report.html", "timings.json", "metrics.json"]
         report_html.write_html_report(
             study, os.path.join(stage, "report.html"), targets=judged.targets, findings=fnd,
-            tunings=tuned_controllers(controllers), figures=figs, variant=primary,
+            tunings=tuned_controllers(controllers), figures=figs, variant=primary, realism_costs=costs,
             files=[n for n in names if n.endswith(".csv")],
             note=f"parawrist sentry: variants {', '.join(variants)}; controllers {', '.join(controllers)}"
                  + ("." if track is None else f"; track {o.track} ({track.t.size} rows, {track.start:g}-"
@@ -264,6 +291,7 @@ def run(args: Any) -> dict:
             "variants": {v: {c: study.runs[v][c].metrics for c in controllers} for v in variants},
             "targets": judged.targets_dict(),
             "findings": fnd,
+            "realism_costs": [c.to_dict() for c in costs],
             "csv_columns": dict(report_csv.TRAJECTORY_UNITS),
             "files": names,
         })
@@ -285,6 +313,8 @@ def run(args: Any) -> dict:
 def command(args: Any) -> tuple[dict, list[str]]:
     """:func:`run` in the ``parawrist`` command convention: ``(json_object, human_lines)``."""
     r = run(args)
+    if "robustness" in r:
+        return _robustness_lines(r)
     pv = r["primary_variant"]
     lines = [f"sentry study, {len(r['variants'])} variant(s) x {len(r['controllers'])} controller(s); "
              f"{pv} intruder:"]
@@ -301,6 +331,140 @@ def command(args: Any) -> tuple[dict, list[str]]:
                      + ("" if m.get("status") == "ok" else f" [{m.get('status')}]"))
     for key, t in r["targets"].items():
         lines.append(f"  target {key}: {verdict_word(t['passed'])} ({t['controller'] or 'n/a'})")
+    for cost in r.get("realism_costs", []):
+        lines.append(f"  cost of {cost['variant']} against {cost['base']}: best RMS "
+                     f"{f(cost['best_base_rms_deg'], '.3g')} -> {f(cost['best_rms_deg'], '.3g')} deg "
+                     f"({f(cost['best_delta_rms_deg'], '+.3g')} deg)")
     lines.append(f"  wrote {len(r['files'])} files into {os.path.dirname(r['files'][-1])} "
                  f"(metrics.json, report.html, ...) in {r['wall_s']['total']:.1f} s")
+    return r, lines
+
+
+# ---------------------------------------------------------------------------- the robustness study
+#: Options that only ``--study`` takes, with their defaults (given without ``--study``: an error).
+_STUDY_ONLY = {"workers": None, "scheduler": None, "seed": 0, "quick": False}
+#: Options that ``--study robustness`` does not take (the battery sets the tracks and variants).
+_NOT_WITH_STUDY = {"track": "--track", "variants": "--variants", "all_trajectories": "--all-trajectories",
+                   "mount_height": "--mount-height", "target_height": "--target-height", "fov_deg": "--fov-deg"}
+
+
+def _no_study_options(o: SentryOptions) -> None:
+    for k, default in _STUDY_ONLY.items():
+        if getattr(o, k) != default:
+            raise ValueError(f"--{k}: only with --study (e.g. --study robustness)")
+
+
+def _check_int(flag: str, v: Any, lo: int, hi: int | None = None) -> None:
+    if isinstance(v, bool) or not isinstance(v, int) or v < lo or (hi is not None and v >= hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi})"
+        raise ValueError(f"{flag}: must be an integer {rng}, got {v!r}")
+
+
+def run_robustness_study(o: SentryOptions) -> dict:
+    """``parawrist sentry --study robustness``: run the battery (:func:`parawrist.sentry.robustness.run_robustness`),
+    judge it (:func:`parawrist.assessment.judge_robustness`) and write into ``o.out``:
+
+    * ``robustness.json`` -- ``battery`` {track: Track.summary() and ``pace``}, ``realisms``,
+      ``controllers``, ``seed``, ``quick``, ``runs`` {track: {realism: {controller: {status, metrics}}}},
+      ``summary``, ``table`` (one row per run), ``targets``, ``evaluation`` {mode, workers}, ``files``
+      (relative, ``robustness.json`` last): the same bytes for the same command, serial or distributed;
+    * ``timings.json`` -- ``wall_s`` (``runs`` per track/realism/controller, ``study``, ``total``) and
+      the cluster's address;
+    * ``robustness_tracks.png`` (unless ``--no-figures``) and ``report.html`` (self-contained).
+
+    Returns the JSON object: ``robustness`` (summary, table, targets), ``evaluation``, ``wall_s`` and
+    ``files`` (absolute).  Bad options raise ValueError naming the option (before any cluster starts).
+    """
+    from ..optimize.distributed import StderrProgress  # the cli sits above optimize and sentry
+    from ..sentry.robustness import robustness_summary, run_robustness, track_pace
+
+    t_start = time.perf_counter()
+    if o.study not in STUDIES:
+        raise ValueError(f"--study: unknown study {o.study!r}; choose from {', '.join(STUDIES)}")
+    for k, flag in _NOT_WITH_STUDY.items():
+        if getattr(o, k) not in (None, False):
+            raise ValueError(f"{flag}: not with --study {o.study} (the battery sets the tracks and variants)")
+    controllers = _names(o.controllers, CONTROLLERS, "--controllers", "controller")
+    _check_int("--seed", o.seed, 0, 2**32)
+    if o.workers is not None:
+        _check_int("--workers", o.workers, 1, 257)
+    if o.workers is not None and o.scheduler is not None:
+        raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
+    if o.scheduler is not None and (not isinstance(o.scheduler, str) or "://" not in o.scheduler):
+        raise ValueError(f"--scheduler: expected an address like tcp://HOST:PORT, got {o.scheduler!r}")
+    if not (isinstance(o.connect_timeout, (int, float)) and o.connect_timeout > 0):
+        raise ValueError(f"--connect-timeout: must be a positive number of seconds, got {o.connect_timeout!r}")
+    show = show_progress(o.progress)
+    with OutputDir(o.out) as out:
+        printer = StderrProgress(f"sentry --study {o.study}, task") if show else None
+
+        def progress(done: int, total: int, label: str) -> None:
+            check_interrupt()
+            if printer is not None:
+                printer(done, total, label)
+
+        try:
+            study = run_robustness(controllers=tuple(controllers), seed=o.seed, quick=bool(o.quick),
+                                   workers=o.workers, scheduler=o.scheduler, connect_timeout=o.connect_timeout,
+                                   progress=progress)
+        except ValueError as e:
+            msg = str(e)
+            for k in ("scheduler", "workers"):
+                if msg.startswith(f"{k}:"):
+                    raise ValueError(f"--{msg}") from None
+            raise
+        t_study = time.perf_counter() - t_start
+        summary = robustness_summary(study)
+        judged = judge_robustness(summary)
+        targets = {k: r.to_dict() for k, r in judged.items()}
+        stage = out.stage
+        figs: list[str] = []
+        if o.figures:
+            from ..report import figures  # matplotlib only when drawing
+
+            figs = figures.battery_figure(study, os.path.join(stage, "robustness_tracks.png"))
+        names = [out.relative(p) for p in figs] + ["report.html", "timings.json", "robustness.json"]
+        report_html.write_robustness_report(
+            study, os.path.join(stage, "report.html"), summary=summary, targets=judged, figures=figs,
+            note=f"parawrist sentry --study {o.study}: {len(study.tracks)} tracks x {len(study.realisms)} realism "
+                 f"option sets x {len(controllers)} controllers, seed {o.seed}" + (" (quick)." if o.quick else "."))
+        table = study.table()
+        saved = plain({
+            "battery": {n: {**tr.summary(), "pace": track_pace(tr)} for n, tr in study.tracks.items()},
+            "realisms": list(study.realisms),
+            "controllers": list(study.controllers),
+            "seed": study.seed,
+            "quick": study.quick,
+            "runs": {tn: {r: {c: {"status": study.status[tn][r][c], "metrics": study.metrics[tn][r][c]}
+                              for c in study.controllers} for r in study.realisms} for tn in study.tracks},
+            "summary": summary,
+            "table": table,
+            "targets": targets,
+            "evaluation": {"mode": study.evaluation.get("mode")},
+            "files": names,
+        })
+        wall = plain({"runs": study.wall, "study": t_study, "total": time.perf_counter() - t_start})
+        write_json(os.path.join(stage, "timings.json"), {"wall_s": wall, "evaluation": study.evaluation})
+        write_json(os.path.join(stage, "robustness.json"), saved)
+    return {"robustness": {"summary": saved["summary"], "table": saved["table"], "targets": saved["targets"]},
+            "evaluation": plain(study.evaluation), "wall_s": wall,
+            "files": [os.path.join(out.path, n) for n in names]}
+
+
+def _robustness_lines(r: dict) -> tuple[dict, list[str]]:
+    rb = r["robustness"]
+    s = rb["summary"]
+    lines = [f"robustness study: {s['runs']} runs ({r['evaluation'].get('mode')}, "
+             f"{r['evaluation'].get('workers')} worker(s)); aborted {len(s['aborted'])}, limit violations "
+             f"{len(s['limit_violations'])}, not run {len(s['not_run'])}"]
+    for tn, by_r in s["best"].items():
+        parts = []
+        for realism, b in by_r.items():
+            v = b["rms_pointing_error_deg"]
+            parts.append(f"{realism} {'n/a' if v is None else format(v, '.3g')} deg ({b['controller'] or 'none'})")
+        lines.append(f"  {tn:16s} best RMS: " + "; ".join(parts))
+    for key, t in rb["targets"].items():
+        lines.append(f"  target {key}: {verdict_word(t['passed'])} (measured {t['measured']})")
+    lines.append(f"  wrote {len(r['files'])} files into {os.path.dirname(r['files'][-1])} in "
+                 f"{r['wall_s']['total']:.1f} s")
     return r, lines

@@ -17,7 +17,13 @@ Figures (the file names :func:`study_figures` uses):
 * ``fig11_fuzzy_smc.png`` -- Fig. 11: fuzzy sliding mode, Euler-angle errors;
 * ``pointing_error.png`` -- the pointing error of every controller (log scale, mrad) with
   the 1.1 deg field of view, the 0.1 deg target and the waypoint times;
-* ``variants.png`` -- RMS pointing error after acquisition per controller per variant.
+* ``variants.png`` -- RMS pointing error after acquisition per controller per variant;
+* ``chatter.png`` -- each controller's chatter: the rolling fraction of control steps at which a
+  leg's commanded force reverses its change by more than 5 N (``CONVENTIONS.md``), with the 1 % line,
+  and the largest commanded-force change per step.
+
+The robustness study (:func:`battery_figure`): ``robustness_tracks.png``, the battery's tracks on the
+ground map with the mount.
 """
 
 from __future__ import annotations
@@ -35,13 +41,13 @@ from ..design import Design
 from ..kinematics.inverse import ik
 from ..rotations import rotation
 from ..sentry.scenario import FOV_HALF_ANGLE, Scenario, ScenarioRun, sentry_design
-from ..tolerances import ACQUISITION_HOLD
+from ..tolerances import ACQUISITION_HOLD, CHATTER_FORCE, CHATTER_LIMIT
 from .text import fmt
 from .workspace_figs import save_figure
 
 __all__ = [
     "COLORS", "euler_error_figure", "ground_map_figure", "pointing_comparison_figure", "variant_comparison_figure",
-    "study_figures",
+    "chatter_steps", "rolling_chatter", "chatter_figure", "battery_figure", "study_figures",
 ]
 
 #: Colours of the controllers in every figure.
@@ -285,6 +291,119 @@ def variant_comparison_figure(study: Any, path: str | os.PathLike, *, title: str
     return save_figure(fig, path)
 
 
+def chatter_steps(command: npt.ArrayLike, threshold: float = CHATTER_FORCE) -> npt.NDArray[np.bool_]:
+    """(n,) bool: the control steps at which some leg's command reverses its change by more than ``threshold``
+    N, ``(tau_k - tau_k-1)(tau_k-1 - tau_k-2) < 0`` and ``|tau_k - tau_k-1| > threshold`` (the steps that
+    :func:`parawrist.sentry.scenario.chatter_fraction` counts; steps 0 and 1 are False).
+
+    ``command`` (n, 3) N, one row per control period.
+    """
+    tau = np.asarray(command, dtype=np.float64)
+    out = np.zeros(tau.shape[0], dtype=bool)
+    if tau.ndim == 2 and tau.shape[0] >= 3:
+        d = np.diff(tau, axis=0)
+        out[2:] = np.any((d[1:] * d[:-1] < 0.0) & (np.abs(d[1:]) > threshold), axis=1)
+    return out
+
+
+def rolling_chatter(command: npt.ArrayLike, window: int) -> npt.NDArray[np.float64]:
+    """(n,) the fraction of chattering steps (:func:`chatter_steps`) over the last ``window`` steps
+    (fewer at the start)."""
+    c = np.concatenate([[0.0], np.cumsum(chatter_steps(command))])
+    k = np.arange(1, c.size)
+    lo = np.maximum(k - int(window), 0)
+    return (c[k] - c[lo]) / (k - lo)
+
+
+def chatter_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, *, window: float = 1.0,
+                   title: str | None = None) -> list[str]:
+    """Each controller's chatter against time: top, the fraction of chattering control steps over a rolling
+    ``window`` (s; :func:`rolling_chatter`, %, with the 1 % line of ``CONVENTIONS.md`` and the start of
+    tracking); bottom, the largest change of a leg's commanded force from one step to the next (N, log).
+
+    Parameters
+    ----------
+    runs : mapping controller -> ScenarioRun (one variant)
+    path : path-like (PNG)
+    window : float, s
+    """
+    fig = _figure((11.0, 6.4))
+    ax0, ax1 = fig.subplots(2, 1, sharex=True)
+    for name, run in runs.items():
+        if run.t.size < 3:
+            continue
+        assert run.metrics is not None
+        dt = float(run.t[1] - run.t[0])
+        n = min(run.t.size, run.command.shape[0])
+        cmd = run.command[:n]
+        roll = rolling_chatter(cmd, max(1, int(round(window / dt))))
+        cf = run.metrics.get("chatter_fraction")
+        color = COLORS.get(name)
+        ax0.plot(run.t[:n], 100.0 * roll, lw=0.8, color=color,
+                 label=f"{name} (after acquisition {fmt(None if cf is None else 100.0 * cf, '.3g')} %)")
+        start = _hold_start(run)
+        if start is not None:
+            ax0.axvline(start, color=color, lw=0.5, ls=":")
+        step = np.zeros(n)
+        step[1:] = np.abs(np.diff(cmd, axis=0)).max(axis=1)
+        ax1.plot(run.t[:n], np.maximum(step, 1e-3), lw=0.5, color=color, label=name)
+    ax0.axhline(100.0 * CHATTER_LIMIT, color="k", lw=1.0, ls="--", label=f"{100.0 * CHATTER_LIMIT:g} % (chatters above)")
+    ax0.set_ylabel(f"chattering steps, last {window:g} s (%)")
+    ax0.set_yscale("symlog", linthresh=0.1)
+    ax0.grid(True, lw=0.3, alpha=0.6)
+    ax0.legend(fontsize=7, loc="upper right", ncol=2)
+    ax1.axhline(CHATTER_FORCE, color="k", lw=0.8, ls=":", label=f"{CHATTER_FORCE:g} N (a reversal counts above)")
+    ax1.set_yscale("log")
+    ax1.set_ylabel("largest leg-force command change per step (N)")
+    ax1.set_xlabel("t (s)")
+    ax1.grid(True, lw=0.3, alpha=0.6)
+    ax1.legend(fontsize=7, loc="upper right", ncol=3)
+    ax0.set_title(title or "Chatter: a leg's commanded force reversing its change by more than "
+                  f"{CHATTER_FORCE:g} N (dotted: start of tracking)", fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def battery_figure(study: Any, path: str | os.PathLike, *, title: str | None = None) -> list[str]:
+    """The robustness battery on the ground map (X forward up, Y left to the left): every track, its start
+    (circle) and end (square), the mount at the origin, and the tracks' names; a track is dashed where the
+    best run of the ideal loop aborted.
+
+    Parameters
+    ----------
+    study : RobustnessStudy (:mod:`parawrist.sentry.robustness`)
+    path : path-like (PNG)
+    """
+    fig = _figure((8.6, 8.0))
+    ax = fig.add_subplot(111)
+    cmap = _colormap(len(study.tracks))
+    for k, (name, tr) in enumerate(study.tracks.items()):
+        pts = tr.position(np.linspace(tr.start, tr.end, 400))
+        ok = any(study.status[name][r][c] == "ok" for r in study.realisms for c in study.controllers)
+        ax.plot(pts[:, 1], pts[:, 0], color=cmap[k], lw=1.6, ls="-" if ok else "--",
+                label=f"{name} ({tr.duration:.0f} s, {tr.length:.0f} m{'' if ok else ', every run aborted'})")
+        ax.plot(pts[0, 1], pts[0, 0], "o", color=cmap[k], ms=5)
+        ax.plot(pts[-1, 1], pts[-1, 0], "s", color=cmap[k], ms=5)
+    ax.plot([0.0], [0.0], marker="^", ms=11, color="tab:purple", mec="k", ls="none", label="mount", zorder=5)
+    xl = ax.get_xlim()
+    ax.set_xlim(max(xl), min(xl))  # Y positive to the left
+    ax.set_aspect("equal")
+    ax.set_xlabel("Y, left (m)")
+    ax.set_ylabel("X, forward (m)")
+    ax.grid(True, lw=0.3, alpha=0.6)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(title or "The robustness battery on the ground map (circle: start, square: end)", fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def _colormap(n: int) -> list[Any]:
+    from matplotlib import colormaps
+
+    cm = colormaps["tab10" if n <= 10 else "tab20"]
+    return [cm(k % cm.N) for k in range(n)]
+
+
 def study_figures(study: Any, out_dir: str | os.PathLike, *, variant: str = "walking") -> list[str]:
     """Every figure of the study into ``out_dir`` (see the module docstring); returns the written paths.
 
@@ -313,4 +432,7 @@ def study_figures(study: Any, out_dir: str | os.PathLike, *, variant: str = "wal
                                         title=f"Pointing error, {variant} intruder"
                                               + (" (numbers: Tab. 2 points)" if sc.track is None else ""))
     files += variant_comparison_figure(study, os.path.join(out_dir, "variants.png"))
+    files += chatter_figure(runs, os.path.join(out_dir, "chatter.png"), title=f"Chatter, {variant} intruder: a leg's "
+                            f"commanded force reversing its change by more than {CHATTER_FORCE:g} N "
+                            "(dotted: start of tracking)")
     return files

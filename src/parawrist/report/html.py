@@ -15,14 +15,17 @@ from collections.abc import Mapping, Sequence
 from dataclasses import fields
 from typing import Any
 
+import numpy as np
+
 from .._io import atomic_write_text
-from ..assessment import ACQUIRE_WITHIN, TargetResult
+from ..assessment import ACQUIRE_WITHIN, RealismCost, TargetResult
 from ..design import Design
 from ..sentry.scenario import FOV_HALF_ANGLE, ScenarioRun, sentry_design
+from ..tolerances import CHATTER_LIMIT
 from .csv import TRAJECTORY_UNITS
 from .text import fmt, verdict_word
 
-__all__ = ["write_html_report"]
+__all__ = ["write_html_report", "write_robustness_report"]
 
 _MRAD_PER_DEG = 1e3 * math.pi / 180.0
 
@@ -68,7 +71,12 @@ def _metrics_rows(runs: Mapping[str, ScenarioRun]) -> tuple[list[str], list[list
     header = ["controller", "acquisition (s)", "RMS after acq. (mrad)", "RMS after acq. (deg)",
               "max after acq. (mrad)", "max after acq. (deg)", "RMS at turns (mrad)", "max at turns (deg)",
               "in FOV, whole run", "in FOV, after acq.", "peak force (N)", "peak command (N)",
-              "peak leg speed (m/s)", "limits respected", "worst cond. J after acq.", "status"]
+              "peak leg speed (m/s)", "limits respected", "chatter after acq. (%)", "chatter, whole run (%)"]
+    # the reachability metrics, when the runs have them
+    extra = [k for k in ("out_of_reach_s", "stroke_respected")
+             if any(r.metrics is not None and k in r.metrics for r in runs.values())]
+    header += [{"out_of_reach_s": "out of reach (s)", "stroke_respected": "stroke respected"}[k] for k in extra]
+    header += ["worst cond. J after acq.", "status"]
     rows: list[list] = []
     cls: list[list] = []
     for c, run in runs.items():
@@ -80,14 +88,24 @@ def _metrics_rows(runs: Mapping[str, ScenarioRun]) -> tuple[list[str], list[list
         lim_txt = "n/a" if lim_ok is None else ("yes" if lim_ok else
                                                "NO (" + ", ".join(n for n, ok in zip(("force", "speed"), lim)
                                                                   if not ok) + ")")
-        rows.append([c, fmt(m.get("acquisition_time_s"), ".3f", "never"), fmt(m.get("rms_pointing_error_mrad")),
-                     fmt(m.get("rms_pointing_error_deg")), fmt(None if mx is None else mx * _MRAD_PER_DEG),
-                     fmt(mx), fmt(m.get("rms_error_at_turns_mrad")), fmt(m.get("max_error_at_turns_deg")),
-                     fmt(m.get("fov_fraction"), ".4f"), fmt(m.get("fov_fraction_after_acquisition"), ".4f"),
-                     fmt(m.get("peak_leg_force_N"), ".4g"), fmt(m.get("peak_command_N"), ".4g"),
-                     fmt(m.get("peak_leg_speed_m_s"), ".3f"), lim_txt,
-                     fmt(m.get("worst_condition_number_after_acquisition"), ".3g"), run.status])
-        cls.append([None] * 13 + [None if lim_ok is None else ("pass" if lim_ok else "fail"), None, None])
+        cf, cfr = m.get("chatter_fraction"), m.get("chatter_fraction_run")
+        row = [c, fmt(m.get("acquisition_time_s"), ".3f", "never"), fmt(m.get("rms_pointing_error_mrad")),
+               fmt(m.get("rms_pointing_error_deg")), fmt(None if mx is None else mx * _MRAD_PER_DEG),
+               fmt(mx), fmt(m.get("rms_error_at_turns_mrad")), fmt(m.get("max_error_at_turns_deg")),
+               fmt(m.get("fov_fraction"), ".4f"), fmt(m.get("fov_fraction_after_acquisition"), ".4f"),
+               fmt(m.get("peak_leg_force_N"), ".4g"), fmt(m.get("peak_command_N"), ".4g"),
+               fmt(m.get("peak_leg_speed_m_s"), ".3f"), lim_txt,
+               fmt(None if cf is None else 100.0 * cf, ".3g"), fmt(None if cfr is None else 100.0 * cfr, ".3g")]
+        k = [None] * 13 + [None if lim_ok is None else ("pass" if lim_ok else "fail"),
+                           None if cf is None else ("pass" if cf < CHATTER_LIMIT else "fail"), None]
+        for key in extra:
+            v = m.get(key)
+            row.append(fmt(v, ".3f") if key == "out_of_reach_s" else fmt(v))
+            k.append(None if key == "out_of_reach_s" or v is None else ("pass" if v else "fail"))
+        row += [fmt(m.get("worst_condition_number_after_acquisition"), ".3g"), run.status]
+        k += [None, None if run.status == "ok" else "fail"]
+        rows.append(row)
+        cls.append(k)
     return header, rows, cls
 
 
@@ -234,11 +252,22 @@ def _targets_html(tg: Mapping[str, TargetResult]) -> str:
             others = r.all_runs_exceeding or []
             if others:
                 mtxt += f" (runs of any controller and variant exceeding a limit: {', '.join(others)})"
+        elif t.key == "chatter":
+            thr = f"{t.comparison} {100.0 * (t.threshold or 0.0):g} %"
+            v = r.measured
+            mtxt = "n/a" if v is None else f"{100.0 * v:.3g} %"
+            if r.all_runs_exceeding:
+                mtxt += f" (above: {', '.join(r.all_runs_exceeding)})"
         else:
             thr = f"{t.comparison} {t.threshold:g} {t.unit}"
             v = r.measured
             mtxt = "n/a" if v is None else (f"{v:.3g} {t.unit}" + (f" = {v * _MRAD_PER_DEG:.3g} mrad"
                                                                    if t.unit == "deg" else ""))
+            if t.unit == "runs" and r.all_runs_exceeding:
+                mtxt += f" ({', '.join(r.all_runs_exceeding[:12])}" + (", ..." if len(r.all_runs_exceeding) > 12
+                                                                      else "") + ")"
+            elif t.unit == "deg" and r.all_runs_exceeding:
+                mtxt += f" (over: {', '.join(r.all_runs_exceeding)})"
         p = r.passed
         rows.append([t.description, thr, r.controller or "n/a", mtxt, verdict_word(p)])
         cls.append([None, None, None, None, "na" if p is None else ("pass" if p else "fail")])
@@ -248,7 +277,8 @@ def _targets_html(tg: Mapping[str, TargetResult]) -> str:
 def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[str, TargetResult],
                       findings: Sequence[str] = (), tunings: Mapping[str, tuple[float, Any]] | None = None,
                       figures: Sequence[str] = (), design: Design | None = None, variant: str = "walking",
-                      files: Sequence[str] = (), note: str = "") -> str:
+                      files: Sequence[str] = (), note: str = "",
+                      realism_costs: Sequence[RealismCost] = ()) -> str:
     """Write the self-contained HTML report of a study (inline CSS, figures as base64 data URIs).
 
     Parameters
@@ -264,6 +294,8 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     variant : the variant of the main metrics table (default walking, else the first run)
     files : names of the other files written with the report, listed at the end
     note : a line added under the title (e.g. how the report was produced)
+    realism_costs : what each realism variant costs against its base
+        (:func:`parawrist.assessment.realism_costs`); a table when there are any
     """
     design = sentry_design() if design is None else design
     if variant not in study.runs:
@@ -301,6 +333,10 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
         out.append(_table(["controller", "RMS after acq. (mrad)", "RMS after acq. (deg)", "acquisition (s)",
                            "in FOV, whole run", "peak leg speed (m/s)", "status"], r))
 
+    if realism_costs:
+        out.append("<h2>Cost of each realism option</h2>")
+        out.append(_costs_html(realism_costs))
+
     out.append("<h2>Findings</h2>")
     out.append("<ul>" + "".join(f"<li>{_e(f)}</li>" for f in findings) + "</ul>" if findings else
                "<p>No findings (the variants they need were not run).</p>")
@@ -328,7 +364,137 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     return atomic_write_text(path, "\n".join(out) + "\n")
 
 
+def _costs_html(costs: Sequence[RealismCost]) -> str:
+    """The realism variants against their base variants: the best controller's RMS and each controller's change."""
+    controllers = list(dict.fromkeys(c for k in costs for c in k.per_controller))
+    rows, cls = [], []
+    for k in costs:
+        row = [k.variant, k.base, f"{fmt(k.best_base_deg)} ({k.best_base or 'n/a'})",
+               f"{fmt(k.best_variant_deg)} ({k.best_variant or 'n/a'})", fmt(k.best_delta_deg, "+.3g")]
+        row += [fmt(k.per_controller[c][2], "+.3g") if c in k.per_controller else "n/a" for c in controllers]
+        rows.append(row)
+        cls.append([None] * len(row))
+    return "\n".join([
+        "<p>Each realism variant (<code>CONVENTIONS.md</code>, \"Sensing and actuation realism\": encoders, "
+        "friction, latency) against the variant it is built on: the RMS pointing error after acquisition (deg) of "
+        "the best controller of each, and every controller's change (deg; positive = the option costs "
+        "accuracy).</p>",
+        _table(["variant", "base", "best RMS, base (deg)", "best RMS, variant (deg)", "change of the best (deg)",
+                *[f"{c} change (deg)" for c in controllers]], rows, left=2, cls=cls)])
+
+
+def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Mapping[str, Any],
+                            targets: Mapping[str, TargetResult], figures: Sequence[str] = (), note: str = "") -> str:
+    """Write the self-contained HTML report of a robustness study (inline CSS, figures as data URIs).
+
+    Parameters
+    ----------
+    study : RobustnessStudy (:func:`parawrist.sentry.robustness.run_robustness`)
+    path : path-like
+    summary : :func:`parawrist.sentry.robustness.robustness_summary` of ``study``
+    targets : :func:`parawrist.assessment.judge_robustness` of ``summary``
+    figures : PNG paths to embed, captioned by their file names
+    note : a line under the title
+    """
+    from ..sentry.robustness import track_pace
+
+    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+           "<title>parawrist sentry robustness study</title>", f"<style>{_CSS}</style></head><body>",
+           "<h1>Sentry robustness study: a battery of tracks beyond Tab. 2</h1>"]
+    if note:
+        out.append(f"<p class='small'>{_e(note)}</p>")
+    out.append("<p>Every controller aims at a target on each track of the battery, on the sentry design and mount of "
+               "the walking scenario (P 3 m above the ground, aim 1.5 m above it), with the ideal loop and with the "
+               "realism options (" + ", ".join(f"<code>{_e(r)}</code>" for r in study.realisms) + "). "
+               "RMS pointing error: after acquisition (the error inside the 1.1 deg field of view for 0.5 s). "
+               "Chatter: the fraction of control steps after acquisition at which a leg's commanded force reverses "
+               f"its change by more than 5 N (a controller chatters above {100 * CHATTER_LIMIT:g} %).</p>")
+    out.append("<h2>Targets</h2>")
+    out.append(_targets_html(targets))
+    out.append("<h2>Tracks</h2>")
+    trows = []
+    for n, tr in study.tracks.items():
+        rho = np.hypot(*tr.position(np.linspace(tr.start, tr.end, 2001)).T)
+        reach = summary["out_of_reach_s"].get(n, {})
+        trows.append([n, track_pace(tr), tr.t.size, f"{tr.duration:.1f}", f"{tr.length:.1f}", f"{tr.speed:.2f}",
+                      f"{rho.min():.1f}", f"{rho.max():.1f}",
+                      "; ".join(f"{r} {fmt(v, '.2f')}" for r, v in reach.items())])
+    out.append(_table(["track", "pace", "rows", "duration (s)", "length (m)", "mean speed (m/s)",
+                       "closest ground distance (m)", "farthest (m)", "out of reach (s), per realism"], trows))
+    out.append("<h2>Best controller per track</h2>")
+    brows, bcls = [], []
+    thr = {"walking": targets["walking_rms"].target.threshold, "sprint": targets["sprint_rms"].target.threshold}
+    for n, by_r in summary["best"].items():
+        for r, b in by_r.items():
+            v = b["rms_pointing_error_deg"]
+            t = thr.get(b["pace"])
+            ok = v is not None and t is not None and v <= t
+            brows.append([n, r, b["pace"], b["controller"] or "none ran to the end", fmt(v),
+                          fmt(None if v is None else v * _MRAD_PER_DEG), f"<= {t:g}" if t is not None else "n/a"])
+            bcls.append([None] * 6 + ["pass" if ok else "fail"])
+    out.append(_table(["track", "realism", "pace", "best controller", "RMS after acq. (deg)", "(mrad)",
+                       "target (deg)"], brows, left=4, cls=bcls))
+    out.append("<h2>Every run</h2>")
+    out.append("<p class='small'>Red: a run that aborted, a limit crossed, chatter above 1 %, or an RMS over its "
+               "track's target. Grey: not run.</p>")
+    for r in study.realisms:
+        out.append(f"<h3>{_e(r)}</h3>")
+        header = ["track"] + [f"{c}" for c in study.controllers]
+        rows, cls = [], []
+        for n, tr in study.tracks.items():
+            t = thr.get(track_pace(tr))
+            row, k = [n], [None]
+            for c in study.controllers:
+                m = study.metrics[n][r][c]
+                st = study.status[n][r][c]
+                if m is None:
+                    row.append("not run")
+                    k.append("na")
+                    continue
+                v = m.get("rms_pointing_error_deg")
+                cf = m.get("chatter_fraction")
+                lim = all(m.get(x) is not False for x in ("stroke_respected", "force_limit_respected",
+                                                          "speed_limit_respected"))
+                oor = m.get("out_of_reach_s")
+                txt = (f"{fmt(v)} deg, chatter {fmt(None if cf is None else 100 * cf, '.2g')} %"
+                       + ("" if oor is None else f", out of reach {oor:.1f} s")
+                       + ("" if lim else ", LIMIT") + ("" if st == "ok" else f", {st.split(':')[0]}: ABORTED"))
+                bad = (st != "ok" or not lim or (cf is not None and cf >= CHATTER_LIMIT)
+                       or (v is not None and t is not None and v > t))
+                row.append(txt)
+                k.append("fail" if bad else None)
+            rows.append(row)
+            cls.append(k)
+        out.append(_table(header, rows, cls=cls))
+    ab = summary["aborted"]
+    if ab:
+        out.append("<h2>Aborted runs</h2><ul class='small'>" +
+                   "".join(f"<li><code>{_e(k)}</code>: {_e(v)}</li>" for k, v in ab.items()) + "</ul>")
+    out.append("<h2>Chatter per controller</h2>")
+    out.append(_table(["controller", "largest chatter after acq. (%)", "largest over whole runs (%)"],
+                      [[c, fmt(None if v is None else 100 * v, ".3g"),
+                        fmt(None if summary["max_chatter_fraction_run"].get(c) is None
+                            else 100 * summary["max_chatter_fraction_run"][c], ".3g")]
+                       for c, v in summary["max_chatter_fraction"].items()],
+                      cls=[[None, None if v is None else ("pass" if v < CHATTER_LIMIT else "fail"), None]
+                           for v in summary["max_chatter_fraction"].values()]))
+    if figures:
+        out.append("<h2>Figures</h2>")
+        for fpath in figures:
+            with open(fpath, "rb") as fh:
+                data = base64.b64encode(fh.read()).decode("ascii")
+            name = os.path.basename(fpath)
+            out.append(f'<figure><img alt="{_e(name)}" src="data:image/png;base64,{data}">'
+                       f"<figcaption>{_e(_CAPTIONS.get(name, name))}</figcaption></figure>")
+    out.append("</body></html>")
+    return atomic_write_text(path, "\n".join(out) + "\n")
+
+
 _CAPTIONS = {
+    "chatter.png": "Chatter of every controller: the fraction of control steps (rolling 1 s window) at which a leg's "
+                   "commanded force reverses its change by more than 5 N, with the 1 % line (top), and the largest "
+                   "change of a leg's command from one step to the next (bottom).",
+    "robustness_tracks.png": "The battery's tracks on the ground map (X forward, Y left) with the mount at the origin.",
     "fig6_pid.png": "In the manner of Fig. 6: PID, Euler-angle errors (top) and leg-length errors (bottom); "
                     "left the slew onto the target, right the tracking phase.",
     "fig8_ground_map.png": "In the manner of Fig. 8: the intruder's path on the ground map with the 12 points of "

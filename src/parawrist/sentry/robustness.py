@@ -460,8 +460,8 @@ def robustness_summary(study: RobustnessStudy) -> dict[str, Any]:
     with ``stroke_respected``, ``force_limit_respected`` or ``speed_limit_respected`` False: the
     labels and which), ``max_chatter_fraction`` {controller: the largest ``chatter_fraction`` over its
     runs} and ``max_chatter_fraction_run`` (the same over whole runs), ``best`` {track: {realism:
-    {controller, rms_pointing_error_deg, pace}}} (the run of least RMS pointing error among those that
-    ran to the end; controller None when none did), ``out_of_reach_s`` {track: {realism: the largest
+    {controller, rms_pointing_error_deg, pace, runs_made}}} (the run of least RMS pointing error among
+    those that ran to the end; controller None when none did; ``runs_made`` the runs that could be made), ``out_of_reach_s`` {track: {realism: the largest
     over the controllers, None when the metric is absent}}.
     """
     aborted, not_run, violations = {}, [], {}
@@ -476,6 +476,7 @@ def robustness_summary(study: RobustnessStudy) -> dict[str, Any]:
         for r in study.realisms:
             cand: dict[str, float] = {}
             oor: float | None = None
+            made = 0
             for c in study.controllers:
                 n += 1
                 label = f"{tn}/{r}/{c}"
@@ -484,6 +485,7 @@ def robustness_summary(study: RobustnessStudy) -> dict[str, Any]:
                 if m is None:
                     not_run.append(label)
                     continue
+                made += 1
                 if st != "ok":
                     aborted[label] = st
                 bad = [k for k in ("stroke_respected", "force_limit_respected", "speed_limit_respected")
@@ -501,7 +503,7 @@ def robustness_summary(study: RobustnessStudy) -> dict[str, Any]:
                     oor = v if oor is None else max(oor, v)
             c_best = min(cand, key=lambda k: cand[k]) if cand else None
             best[tn][r] = {"controller": c_best, "rms_pointing_error_deg": cand.get(c_best) if c_best else None,
-                           "pace": pace}
+                           "pace": pace, "runs_made": made}
             reach[tn][r] = oor
     return {"runs": n, "aborted": aborted, "not_run": not_run, "limit_violations": violations,
             "max_chatter_fraction": chatter, "max_chatter_fraction_run": chatter_run, "best": best,
