@@ -32,7 +32,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 METRICS_KEYS = {"scenario", "primary_variant", "controllers", "variants", "targets", "findings", "wall_s",
                 "csv_columns", "files"}
 FIGURES = ("fig6_pid.png", "fig8_ground_map.png", "fig9_fuzzy_pd.png", "fig11_fuzzy_smc.png",
-           "pointing_error.png", "variants.png")
+           "pointing_error.png", "variants.png", "chatter.png")
 
 
 def sentry(argv):
@@ -191,6 +191,7 @@ def test_report_is_self_contained(walking):
     assert "Targets" in page and ("PASS" in page or "FAIL" in page)
     assert "How the controllers were tuned" in page
     assert res["findings"] and all(html.escape(f, quote=True) in page for f in res["findings"])
+    assert "chatter after acq. (%)" in page and "chatter.png" in page  # the chatter column and figure
 
 
 # ---------------------------------------------------------------------------- errors

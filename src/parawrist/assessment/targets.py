@@ -139,9 +139,8 @@ def judge(study: Any) -> dict[str, TargetResult]:
     out["no_aborts"] = TargetResult(TARGETS["no_aborts"], judged, aborted[0] if aborted else None, len(aborted),
                                     TARGETS["no_aborts"].passes(len(aborted)) if study.runs else None,
                                     all_runs_exceeding=aborted)
-    chat = {f"{vn}/{c}": _metrics(x).get("chatter_fraction") for vn, runs in study.runs.items()
-            for c, x in runs.items()}
-    chat = {k: v for k, v in chat.items() if v is not None}
+    chat: dict[str, float] = {f"{vn}/{c}": _metrics(x)["chatter_fraction"] for vn, runs in study.runs.items()
+                              for c, x in runs.items() if _metrics(x).get("chatter_fraction") is not None}
     worst = max(chat, key=lambda k: chat[k]) if chat else None
     over = [k for k, v in chat.items() if not TARGETS["chatter"].passes(v)]
     out["chatter"] = TargetResult(TARGETS["chatter"], judged, worst, chat[worst] if worst else None,

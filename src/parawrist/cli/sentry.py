@@ -255,7 +255,10 @@ def run(args: Any) -> dict:
             if printer is not None:
                 printer(done, total, label)
 
-        study = run_study(scenarios, tuple(controllers), progress=progress)
+        try:
+            study = run_study(scenarios, tuple(controllers), progress=progress)
+        except NotImplementedError as e:  # a realism option the closed loop does not implement yet
+            raise ValueError(f"--variants: {e}") from None
         t_study = time.perf_counter() - t_start
         primary = PRIMARY_VARIANT if PRIMARY_VARIANT in study.runs else variants[0]
         judged = assess(study)

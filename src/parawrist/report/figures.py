@@ -337,10 +337,11 @@ def chatter_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, *, 
         n = min(run.t.size, run.command.shape[0])
         cmd = run.command[:n]
         roll = rolling_chatter(cmd, max(1, int(round(window / dt))))
-        cf = run.metrics.get("chatter_fraction")
+        cf, cfr = run.metrics.get("chatter_fraction"), run.metrics.get("chatter_fraction_run")
         color = COLORS.get(name)
         ax0.plot(run.t[:n], 100.0 * roll, lw=0.8, color=color,
-                 label=f"{name} (after acquisition {fmt(None if cf is None else 100.0 * cf, '.3g')} %)")
+                 label=f"{name} (after acquisition {fmt(None if cf is None else 100.0 * cf, '.3g')} %, "
+                       f"whole run {fmt(None if cfr is None else 100.0 * cfr, '.3g')} %)")
         start = _hold_start(run)
         if start is not None:
             ax0.axvline(start, color=color, lw=0.5, ls=":")
@@ -350,6 +351,7 @@ def chatter_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, *, 
     ax0.axhline(100.0 * CHATTER_LIMIT, color="k", lw=1.0, ls="--", label=f"{100.0 * CHATTER_LIMIT:g} % (chatters above)")
     ax0.set_ylabel(f"chattering steps, last {window:g} s (%)")
     ax0.set_yscale("symlog", linthresh=0.1)
+    ax0.set_ylim(0.0, 150.0)
     ax0.grid(True, lw=0.3, alpha=0.6)
     ax0.legend(fontsize=7, loc="upper right", ncol=2)
     ax1.axhline(CHATTER_FORCE, color="k", lw=0.8, ls=":", label=f"{CHATTER_FORCE:g} N (a reversal counts above)")

@@ -429,9 +429,10 @@ def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Map
             v = b["rms_pointing_error_deg"]
             t = thr.get(b["pace"])
             ok = v is not None and t is not None and v <= t
-            brows.append([n, r, b["pace"], b["controller"] or "none ran to the end", fmt(v),
+            made = b.get("runs_made", 1) > 0
+            brows.append([n, r, b["pace"], b["controller"] or ("none ran to the end" if made else "not run"), fmt(v),
                           fmt(None if v is None else v * _MRAD_PER_DEG), f"<= {t:g}" if t is not None else "n/a"])
-            bcls.append([None] * 6 + ["pass" if ok else "fail"])
+            bcls.append([None] * 6 + [("pass" if ok else "fail") if made else "na"])
     out.append(_table(["track", "realism", "pace", "best controller", "RMS after acq. (deg)", "(mrad)",
                        "target (deg)"], brows, left=4, cls=bcls))
     out.append("<h2>Every run</h2>")
@@ -443,7 +444,8 @@ def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Map
         rows, cls = [], []
         for n, tr in study.tracks.items():
             t = thr.get(track_pace(tr))
-            row, k = [n], [None]
+            row: list[str] = [n]
+            k: list[str | None] = [None]
             for c in study.controllers:
                 m = study.metrics[n][r][c]
                 st = study.status[n][r][c]
@@ -458,7 +460,7 @@ def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Map
                 oor = m.get("out_of_reach_s")
                 txt = (f"{fmt(v)} deg, chatter {fmt(None if cf is None else 100 * cf, '.2g')} %"
                        + ("" if oor is None else f", out of reach {oor:.1f} s")
-                       + ("" if lim else ", LIMIT") + ("" if st == "ok" else f", {st.split(':')[0]}: ABORTED"))
+                       + ("" if lim else ", LIMIT") + ("" if st == "ok" else ", ABORTED (below)"))
                 bad = (st != "ok" or not lim or (cf is not None and cf >= CHATTER_LIMIT)
                        or (v is not None and t is not None and v > t))
                 row.append(txt)

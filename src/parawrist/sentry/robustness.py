@@ -320,7 +320,8 @@ class TaskRunner:
         futures = self._client.map(fn, list(tasks), pure=False)
         if progress is not None:
             index = {f.key: k for k, f in enumerate(futures)}
-            for done, f in enumerate(distributed.as_completed(futures), start=1):
+            # the client is not the default one (set_as_default=False): as_completed needs its loop
+            for done, f in enumerate(distributed.as_completed(futures, loop=self._client.loop), start=1):
                 progress(done, n, labels[index[f.key]])
         return list(self._client.gather(futures))
 
@@ -495,7 +496,7 @@ def robustness_summary(study: RobustnessStudy) -> dict[str, Any]:
                 for key, acc in (("chatter_fraction", chatter), ("chatter_fraction_run", chatter_run)):
                     v = m.get(key)
                     if v is not None:
-                        acc[c] = v if acc[c] is None else max(acc[c], v)  # type: ignore[type-var]
+                        acc[c] = v if acc[c] is None else max(acc[c], v)
                 if st == "ok" and m.get("rms_pointing_error_deg") is not None:
                     cand[c] = m["rms_pointing_error_deg"]
                 v = m.get("out_of_reach_s")
