@@ -20,6 +20,8 @@ SECTIONS = {
     "optimize": "benchmarks.optimize",
     "fuzzy": "benchmarks.fuzzy",
     "sentry": "benchmarks.sentry",
+    # "module:function" runs that function of the module instead of its run()
+    "sentry_robustness": "benchmarks.sentry:robustness",
 }
 
 
@@ -33,8 +35,9 @@ def main(argv=None) -> int:
     rows = {}
     for name in names:
         print(f"== {name}", flush=True)
-        mod = importlib.import_module(SECTIONS[name])
-        rows[name] = mod.run(quick=args.quick)
+        modname, _, func = SECTIONS[name].partition(":")
+        mod = importlib.import_module(modname)
+        rows[name] = getattr(mod, func or "run")(quick=args.quick)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2)

@@ -63,3 +63,40 @@ def run(quick: bool = False) -> list[dict]:
         rows.append(row(f"whole study ({len(s.runs)} variants x {len(CONTROLLERS)} controllers = {n_runs} runs)",
                         wall, "s", target="sentry run < 60 s"))
     return rows
+
+
+def robustness(quick: bool = False) -> list[dict]:
+    """The robustness study's wall time (``sentry --study robustness``): serial and on a 2-worker Dask
+    LocalCluster (start-up reported apart), the ratio serial / 2 workers, and whether the two agree.
+
+    ``quick``: the smoke battery (every track cut to 6 s, one random walk); else the full battery
+    (6 tracks + 3 random walks) x (ideal, encoders+friction+latency) x every controller.
+    """
+    from parawrist.sentry.robustness import TaskRunner, run_robustness
+
+    rows = []
+    run_robustness(quick=True, controllers=("pid",), realisms=("ideal",))  # compile / warm the cache
+    t0 = time.perf_counter()
+    serial = run_robustness(quick=quick)
+    t_serial = time.perf_counter() - t0
+    n_runs = sum(len(c) for t in serial.status.values() for c in t.values())
+    label = "quick battery" if quick else "full battery"
+    rows.append(row(f"robustness study, {label} ({n_runs} runs), serial", t_serial, "s"))
+    t0 = time.perf_counter()
+    with TaskRunner(workers=2) as runner:
+        t_up = time.perf_counter() - t0
+        # every worker imports parawrist and loads the compiled kernels on its first task: warm both
+        run_robustness(quick=True, controllers=CONTROLLERS, realisms=("ideal",), runner=runner)
+        t_warm = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        dist = run_robustness(quick=quick, runner=runner)
+        t_dist = time.perf_counter() - t0
+    rows.append(row("Dask LocalCluster start-up (2 workers)", t_up, "s"))
+    rows.append(row("  and warm-up (kernels loaded in each worker)", t_warm, "s"))
+    rows.append(row(f"robustness study, {label}, Dask 2 workers (warm)", t_dist, "s",
+                    ratio=t_serial / t_dist, vs="serial", target="> 1x"))
+    rows.append(row("  incl. start-up and warm-up", t_dist + t_warm, "s", ratio=t_serial / (t_dist + t_warm),
+                    vs="serial"))
+    same = dist.metrics == serial.metrics and dist.status == serial.status
+    rows.append(row(f"  2-worker results identical to serial: {same}", float(same), "bool"))
+    return rows

@@ -4,6 +4,16 @@
 [--variants NAME ...] [--controllers NAME ...] [--all-trajectories] [--no-figures]
 [--progress | --no-progress] [--json]``
 
+``parawrist sentry --study robustness [--workers K | --scheduler ADDR] [--seed N] [--quick]
+[--controllers NAME ...] [--no-figures] --out DIR [--json]`` runs the robustness battery instead
+(:func:`run_robustness_study`).
+
+``--variants`` takes the names of :data:`parawrist.sentry.study.VARIANTS` and realism options
+(``encoders``, ``friction``, ``latency``, ``CONVENTIONS.md``) joined by ``+``, on the walking
+scenario or joined to one variant (``running+encoders``); ``metrics.json`` then has
+``realism_costs``: what each such variant costs in RMS pointing error against its base
+(:func:`parawrist.assessment.realism_costs`).
+
 ``--track FILE.csv`` aims at the target of a track file (:func:`parawrist.sentry.track.read_track_csv`:
 header ``t,x,y`` and optionally ``z``) instead of the Tab. 2 intruder; every variant runs on it but
 those tied to Tab. 2 (:data:`parawrist.sentry.study.TAB2_ONLY_VARIANTS`: ``running``), and

@@ -391,7 +391,8 @@ def _realism_label(r: Any) -> str:
 def run_robustness(tracks: Mapping[str, Track] | None = None, controllers: Sequence[str] = CONTROLLERS, *,
                    realisms: Sequence[str] = REALISMS, seed: int = 0, n_random: int = ROBUSTNESS_RANDOM_WALKS,
                    quick: bool = False, workers: int | None = None, scheduler: str | None = None,
-                   connect_timeout: float = 10.0, progress: Callable[..., None] | None = None) -> RobustnessStudy:
+                   connect_timeout: float = 10.0, progress: Callable[..., None] | None = None,
+                   runner: TaskRunner | None = None) -> RobustnessStudy:
     """Run every controller on every track with every realism option set.
 
     Parameters
@@ -405,6 +406,9 @@ def run_robustness(tracks: Mapping[str, Track] | None = None, controllers: Seque
     quick : bool, the default battery's smoke size
     workers, scheduler, connect_timeout : where the tasks run (:class:`TaskRunner`; default serial)
     progress : callable ``(done, total, label)`` after each task (one track x one realism), optional
+    runner : TaskRunner, optional
+        An open runner to use (and leave open: e.g. a warmed-up cluster); then ``workers`` and
+        ``scheduler`` must be None.
 
     Returns
     -------
@@ -440,16 +444,27 @@ def run_robustness(tracks: Mapping[str, Track] | None = None, controllers: Seque
     tasks = [RobustnessTask(n, np.asarray(tr.t), np.asarray(tr.xy), None if tr.z is None else np.asarray(tr.z), r,
                             controllers, seed)
              for n, tr in tracks.items() for r in labels]
-    with TaskRunner(workers, scheduler, connect_timeout=connect_timeout) as runner:
+    # longest tracks first: the cluster's last tasks are short ones (load balance); results are keyed by name
+    tasks.sort(key=lambda t: -(t.t[-1] - t.t[0]))
+    task_labels = [f"{t.track}/{t.realism}" for t in tasks]
+    if runner is not None:
+        if not isinstance(runner, TaskRunner):
+            raise ValueError(f"runner: expected a TaskRunner, got {type(runner).__name__}")
+        if workers is not None or scheduler is not None:
+            raise ValueError("runner: give a runner or workers / scheduler, not both")
         evaluation = {"mode": runner.mode, "workers": runner.n_workers}
-        results = runner.map(run_task, tasks, labels=[f"{t.track}/{t.realism}" for t in tasks], progress=progress)
+        results = runner.map(run_task, tasks, labels=task_labels, progress=progress)
+    else:
+        with TaskRunner(workers, scheduler, connect_timeout=connect_timeout) as own:
+            evaluation = {"mode": own.mode, "workers": own.n_workers}
+            results = own.map(run_task, tasks, labels=task_labels, progress=progress)
+    got = {(task.track, task.realism): res for task, res in zip(tasks, results)}
     metrics: dict = {n: {} for n in tracks}
     status: dict = {n: {} for n in tracks}
     wall: dict = {n: {} for n in tracks}
-    for task, (m, s, w) in zip(tasks, results):
-        metrics[task.track][task.realism] = m
-        status[task.track][task.realism] = s
-        wall[task.track][task.realism] = w
+    for n in tracks:  # in battery and realism order
+        for r in labels:
+            metrics[n][r], status[n][r], wall[n][r] = got[(n, r)]
     return RobustnessStudy(tracks, labels, controllers, metrics, status, wall, seed, bool(quick), evaluation)
 
 
