@@ -75,7 +75,7 @@ def robustness(quick: bool = False) -> list[dict]:
     from parawrist.sentry.robustness import TaskRunner, run_robustness
 
     rows = []
-    run_robustness(quick=True, controllers=("pid",), realisms=("ideal",))  # compile / warm the cache
+    run_robustness(quick=True, controllers=CONTROLLERS, realisms=("ideal",))  # compile / warm the cache
     t0 = time.perf_counter()
     serial = run_robustness(quick=quick)
     t_serial = time.perf_counter() - t0
