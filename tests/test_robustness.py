@@ -350,6 +350,7 @@ def test_cli_study_writes_its_files_and_keys(tmp_path):
     (["--study", "robustness", "--workers", "0"], "--workers"),
     (["--study", "robustness", "--workers", "2", "--scheduler", "tcp://localhost:1"], "--workers, --scheduler"),
     (["--study", "robustness", "--scheduler", "localhost"], "--scheduler"),
+    (["--study", "robustness", "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "0.5"], "--scheduler"),
     (["--study", "robustness", "--seed", "-1"], "--seed"),
     (["--study", "robustness", "--variants", "walking"], "--variants"),
     (["--study", "robustness", "--controllers", "lqr"], "--controllers"),
