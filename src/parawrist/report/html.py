@@ -43,6 +43,7 @@ figure { margin: 1.2em 0; } figure img { max-width: 100%; border: 1px solid #ddd
 figcaption { font-size: 0.88em; color: #444; }
 code { background: #f4f4f4; padding: 0 0.2em; }
 .small { font-size: 0.85em; color: #555; }
+.wide { overflow-x: auto; max-width: 100%; }
 """
 
 
@@ -309,7 +310,7 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
 
     out.append(f"<h2>Metrics, {_e(variant)} intruder</h2>")
     header, rows, cls = _metrics_rows(study.runs[variant])
-    out.append(_table(header, rows, cls=cls))
+    out.append(f"<div class='wide'>{_table(header, rows, cls=cls)}</div>")
     out.append("<p class='small'>Acquisition: the first instant the pointing error enters the camera's field of "
                "view and stays there for 0.5 s. Tracking metrics (after acquisition) start at the end of that hold. "
                "Turns: within 1 s of the instants where the track's heading changes by more than the turn angle "
@@ -467,7 +468,7 @@ def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Map
                 k.append("fail" if bad else None)
             rows.append(row)
             cls.append(k)
-        out.append(_table(header, rows, cls=cls))
+        out.append(f"<div class='wide'>{_table(header, rows, cls=cls)}</div>")
     ab = summary["aborted"]
     if ab:
         out.append("<h2>Aborted runs</h2><ul class='small'>" +
