@@ -243,7 +243,8 @@ def test_summary_against_the_runs(small):
     assert s["runs"] == 4 and s["not_run"] == []
     for tn in tr:
         vals = {c: study.metrics[tn][IDEAL][c]["rms_pointing_error_deg"] for c in study.controllers
-                if study.status[tn][IDEAL][c] == "ok"}  # (computed torque may overshoot into a stroke end today)
+                if study.status[tn][IDEAL][c] == "ok"  # (computed torque may overshoot into a stroke end today)
+                and study.metrics[tn][IDEAL][c]["rms_pointing_error_deg"] is not None}
         assert vals
         c = min(vals, key=vals.get)
         assert s["best"][tn][IDEAL] == {"controller": c, "rms_pointing_error_deg": vals[c], "pace": track_pace(tr[tn]),
