@@ -17,6 +17,7 @@ SECTIONS = {
     "workspace": "benchmarks.workspace",
     "reach": "benchmarks.reach",
     "dynamics": "benchmarks.dynamics",
+    "single": "benchmarks.single",
     "optimize": "benchmarks.optimize",
     "fuzzy": "benchmarks.fuzzy",
     "sentry": "benchmarks.sentry",

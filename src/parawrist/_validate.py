@@ -208,3 +208,27 @@ def pow2_scale(big: NDArray[np.float64]) -> NDArray[np.float64] | None:
     if not extreme.any():
         return None
     return np.where(extreme, np.exp2(np.floor(np.log2(np.where(extreme, big, 1.0)))), 1.0)
+
+
+# --- single-state fast paths (issue 12) --------------------------------------------------------
+_F64 = np.dtype(np.float64)
+_SHAPE3 = (3,)
+
+
+def vec3_or_none(x: Any) -> NDArray[np.float64] | None:
+    """``x`` as a float64 ``(3,)`` array, cheaply, or None: the gate of the single-state fast paths.
+
+    A float64 ndarray of shape (3,) is returned as it is; a list or tuple of exactly three Python
+    floats becomes a new array.  Anything else (other dtypes, shapes or containers, ints, NumPy
+    scalars, subclasses) gives None, and the caller takes its checked path (:func:`as_vectors`),
+    which converts or refuses it.  The values are not checked here: the compiled kernel that
+    receives the array checks them and sends anything the checked path must judge back to it.
+    """
+    t = type(x)
+    if t is np.ndarray:
+        return x if x.dtype is _F64 and x.shape == _SHAPE3 else None
+    if (t is tuple or t is list) and len(x) == 3:
+        a, b, c = x
+        if type(a) is float and type(b) is float and type(c) is float:
+            return np.array(x)
+    return None

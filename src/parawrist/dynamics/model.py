@@ -44,7 +44,8 @@ import numpy as np
 import numpy.typing as npt
 
 from .._core import dynamics as _kd
-from .._validate import flag
+from .._core import single as _single
+from .._validate import flag, vec3_or_none
 from ..design import Design, as_design
 from ..errors import SingularPoseError, UnreachableError
 from ..kinematics.inverse import ik, leg_geometry
@@ -76,6 +77,32 @@ def plant_record(design: Design, bodies: MassModel | _kd.Bodies | None = None, *
     rec = bodies if isinstance(bodies, _kd.Bodies) else _bodies(design, bodies, name).record()
     return _kd.Plant(geo, rec, float(design.max_force), float(design.max_speed), bool(limits),
                      float(design.stroke[0]), float(design.stroke[1]))
+
+
+#: The single-state dynamics pack (``_core.single``) of each design, or design and bodies.
+_DYN_PACKS = _single.PackCache()
+
+
+def _build_dynamics_pack(design: Design, bodies: MassModel | None) -> npt.NDArray[np.float64]:
+    plant = plant_record(design, bodies)
+    return _single.pack_dynamics(design.packed_geometry, plant.bodies, plant.fmax, plant.vmax, plant.dmin,
+                                 plant.dmax)
+
+
+def _dynamics_pack(design: Any, bodies: Any) -> npt.NDArray[np.float64] | None:
+    """The dynamics pack of the fast paths, or None when the arguments are for the checked path
+    (not exactly a Design and None or a MassModel, or bodies that cannot be built: the checked
+    path raises its own error, in its own order)."""
+    if type(design) is not Design:
+        return None
+    try:
+        if bodies is None:
+            return _DYN_PACKS.get((design,), lambda: _build_dynamics_pack(design, None))
+        if type(bodies) is MassModel:
+            return _DYN_PACKS.get((design, bodies), lambda: _build_dynamics_pack(design, bodies))
+    except (ValueError, TypeError):
+        pass
+    return None
 
 
 #: The magnitude bound and unit of each named state array (``check_state``'s ``more`` and ``qd``).
@@ -217,7 +244,17 @@ def mass_matrix(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = 
     -------
     M : ndarray, shape (..., 3, 3), kg m^2
         Symmetric positive definite away from pitch = +-90 deg.
+
+    One state (``q`` of shape (3,)) takes one compiled call (``_core.single.mass_matrix_one``),
+    which agrees with the batched NumPy path to rounding (``tests/test_single_state.py``).
     """
+    x = vec3_or_none(q)
+    if x is not None:
+        pk = _dynamics_pack(design, bodies)
+        if pk is not None:
+            out = np.empty((3, 3))
+            if _single.mass_matrix_one(x, pk, out) == _single.OK:
+                return out
     design = as_design(design)
     q = check_state(design, q, stroke=False)
     return _mass_matrix_q(design, _bodies(design, bodies), q)
@@ -424,8 +461,18 @@ def inverse_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: n
     -------
     tau : ndarray, shape (..., 3), N, positive extending.
 
-    See :func:`inverse_dynamics_wrenches` for the terms and the errors raised.
+    See :func:`inverse_dynamics_wrenches` for the terms and the errors raised.  One state (each of
+    ``q``, ``qd``, ``qdd`` of shape (3,)) takes one compiled call
+    (``_core.single.inverse_dynamics_one``: ``J^T tau = M_w w_dot + h_w``), which agrees with the
+    batched NumPy path to rounding amplified by the Jacobian's condition (``tests/test_single_state.py``).
     """
+    x, v, a = vec3_or_none(q), vec3_or_none(qd), vec3_or_none(qdd)
+    if x is not None and v is not None and a is not None:
+        pk = _dynamics_pack(design, bodies)
+        if pk is not None:
+            out = np.empty(3)
+            if _single.inverse_dynamics_one(x, v, a, pk, True, out) == _single.OK:
+                return out
     return inverse_dynamics_wrenches(design, q, qd, qdd, bodies=bodies).tau
 
 
@@ -453,7 +500,18 @@ def forward_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, tau: n
     Raises
     ------
     ValueError, SingularPoseError (gimbal lock), UnreachableError (outside the stroke)
+
+    One state (each of ``q``, ``qd``, ``tau`` of shape (3,)) takes one compiled call
+    (``_core.single.forward_dynamics_one``), bit-identical to the batched path.
     """
+    if limits is False or limits is True:
+        x, v, t = vec3_or_none(q), vec3_or_none(qd), vec3_or_none(tau)
+        if x is not None and v is not None and t is not None:
+            pk = _dynamics_pack(design, bodies)
+            if pk is not None:
+                out = np.empty(3)
+                if _single.forward_dynamics_one(x, v, t, pk, limits, out) == _single.OK:
+                    return out
     design = as_design(design)
     q, qd, tau = check_state(design, q, qd, tau=tau)
     bm = _bodies(design, bodies)

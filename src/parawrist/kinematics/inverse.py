@@ -8,7 +8,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._core import newton
-from .._validate import as_vectors
+from .._core import single as _single
+from .._validate import as_vectors, vec3_or_none
 from ..design import Design, as_design
 from ..rotations import rotation_unchecked
 
@@ -82,7 +83,13 @@ def ik(design: Design, q: ArrayLike) -> NDArray[np.float64]:
         Leg lengths (joint centre to joint centre).  They are not checked against
         the stroke: use :func:`parawrist.feasible` for that.
     """
-    as_design(design)
+    if type(design) is not Design:  # the exact-type test first: the hot path pays ~30 ns
+        as_design(design)
+    x = vec3_or_none(q)
+    if x is not None:  # one pose: one compiled call, bit-identical to the batch (docs/architecture.md)
+        out = np.empty(3)
+        if _single.ik_one(x, design.packed_geometry, out) == _single.OK:
+            return out
     q = as_vectors(q, "q")
     flat = np.ascontiguousarray(q.reshape(-1, 3))
     out = np.empty_like(flat)

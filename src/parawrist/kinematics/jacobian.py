@@ -12,7 +12,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._core import measures
-from .._validate import as_matrices, as_vectors, pow2_scale
+from .._core import single as _single
+from .._validate import as_matrices, as_vectors, pow2_scale, vec3_or_none
 from ..design import Design, as_design
 from ..rotations import euler_rate_matrix_unchecked
 from .inverse import leg_geometry
@@ -41,6 +42,12 @@ def jacobian(design: Design, q: ArrayLike) -> NDArray[np.float64]:
         Row i is ``(b_i x s_i)^T``; ``w`` is the platform angular velocity in the
         base frame (rad/s) and ``d_dot`` the leg speeds (m/s).
     """
+    if type(design) is Design:
+        x = vec3_or_none(q)
+        if x is not None:  # one pose: one compiled call, bit-identical to the batch (docs/architecture.md)
+            out = np.empty((3, 3))
+            if _single.jacobian_one(x, design.packed_geometry, out) == _single.OK:
+                return out
     g = leg_geometry(design, q)
     return np.cross(g.b, g.s)
 

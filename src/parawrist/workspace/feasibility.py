@@ -26,13 +26,15 @@ piston never collide with each other.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._core import feasibility as core
+from .._core import single as _single
 from .._core.layout import pack_limits
-from .._validate import as_vectors, pow2_scale
+from .._validate import as_vectors, pow2_scale, vec3_or_none
 from ..design import Design, as_design
 from ..kinematics.inverse import leg_geometry
 
@@ -52,6 +54,9 @@ class Feasibility:
     clearance : ndarray (...,), m
         Smallest surface gap between two tubes or a tube and the mast
         (negative: they interpenetrate).
+
+    For one pose (``q`` of shape (3,)) every field is a 0-d array, whichever path made it; the
+    single-state path builds each one on first access (:meth:`_single`).
     """
 
     ok: np.ndarray
@@ -60,9 +65,43 @@ class Feasibility:
     collision: np.ndarray
     clearance: np.ndarray
 
+    @classmethod
+    def _single(cls, raw: NDArray[np.float64]) -> Feasibility:
+        """The result of one pose from the kernel's ``raw`` (4,) = stroke, joint angle, no collision
+        (1.0 / 0.0) and the clearance; the 0-d fields are made when first read (``__getattr__``)."""
+        self = object.__new__(cls)
+        self.__dict__["_raw"] = raw
+        return self
+
+    def __getattr__(self, name: str) -> Any:
+        # Only reached for an attribute not yet in the instance: a field of a lazy single result.
+        raw = self.__dict__.get("_raw")
+        k = _LAZY_FIELDS.get(name)
+        if raw is None or k is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        if k == 4:
+            v = np.array(raw[0] == 1.0 and raw[1] == 1.0 and raw[2] == 1.0)
+        elif k == 3:
+            v = np.array(float(raw[3]))
+        else:
+            v = np.array(raw[k] == 1.0)
+        self.__dict__[name] = v
+        return v
+
     def summary(self) -> dict[str, float]:
         """Fractions of poses meeting each condition (floats in [0, 1])."""
         return {k: float(np.mean(getattr(self, k))) for k in ("ok", "stroke", "joint_angle", "collision")}
+
+
+#: Field name -> index in the raw single-pose result (4: ``ok``, from the three conditions).
+_LAZY_FIELDS = {"stroke": 0, "joint_angle": 1, "collision": 2, "clearance": 3, "ok": 4}
+
+#: The single-state kinematics pack of each design (``_core.single``), built on first use.
+_KIN_PACKS = _single.PackCache()
+
+
+def _kinematics_pack(design: Design) -> NDArray[np.float64]:
+    return _single.pack_kinematics(design.packed_geometry, limits_vector(design))
 
 
 def limits_vector(design: Design) -> NDArray[np.float64]:
@@ -85,7 +124,13 @@ def feasible(design: Design, q: ArrayLike) -> Feasibility:
     Feasibility
         Boolean arrays of shape (...) and the clearance (m).
     """
-    as_design(design)
+    if type(design) is not Design:
+        as_design(design)
+    x = vec3_or_none(q)
+    if x is not None:  # one pose: one compiled call, bit-identical to the batch (docs/architecture.md)
+        raw = np.empty(4)
+        if _single.feasible_one(x, _KIN_PACKS.get((design,), lambda: _kinematics_pack(design)), raw) == _single.OK:
+            return Feasibility._single(raw)
     q = as_vectors(q, "q")
     flat = np.ascontiguousarray(q.reshape(-1, 3))
     n = flat.shape[0]

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..._core import newton
-from ..._validate import as_legs, as_vectors
+from ..._validate import as_legs, as_vectors, vec3_or_none
 from ...design import Design, as_design
 from ...errors import NoAssemblyError
 from ...rotations import rotation_angle, rotation_unchecked
@@ -93,15 +93,15 @@ def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
     # One pose: one compiled call.  The kernel checks the numbers (and the guess bound
     # MAX_GUESS) only to decide whether it may answer; any failure falls through to the
     # checked path below, which raises the errors.  Float64 arrays skip the conversion.
-    pose: tuple[np.ndarray, np.ndarray] | None
-    if (type(legs) is np.ndarray and type(guess) is np.ndarray and legs.shape == _S3 and guess.shape == _S3
-            and legs.dtype is _F64 and guess.dtype is _F64):
-        pose = legs, guess
-    else:
+    x = vec3_or_none(legs)
+    g = _HOME if guess is None else vec3_or_none(guess)
+    if x is None or g is None:
         pose = _single_pose(legs, guess)
-    if pose is not None:
+        if pose is not None:
+            x, g = pose
+    if x is not None and g is not None:
         q = np.empty(3)
-        status, it, res = newton.fk_one_checked(pose[0], pose[1], design.packed_geometry, options.packed, q)
+        status, it, res = newton.fk_one_checked(x, g, design.packed_geometry, options.packed, q)
         if status == 0:
             return FKResult._single(q, it, res)
     legs = as_legs(legs)

@@ -31,7 +31,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..._core import newton
-from ..._validate import as_legs, instance_of
+from ..._core import single as _single
+from ..._validate import as_legs, instance_of, vec3_or_none
 from ...design import Design, as_design
 from ...errors import NoAssemblyError
 from ...rotations import euler_from_matrix_unchecked, rotation_angle
@@ -262,7 +263,19 @@ def fk_all(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> np.nda
     ------
     NoAssemblyError
         If the wrist cannot be assembled with these legs.
+
+    One compiled call (``_core.single.fk_all_one``: the same elimination, roots and Newton
+    polish as :func:`fk_all_batch`); the modes agree with the batch's to a few ulp.  Input the
+    kernel does not answer (bad legs, no assembly, a degenerate polynomial) takes the batch path.
     """
+    if type(design) is Design and type(options) is NewtonOptions:
+        x = vec3_or_none(legs)
+        if x is not None:
+            q = np.empty((8, 3))
+            res = np.empty(8)
+            n = _single.fk_all_one(x, design.packed_geometry, design.rp, options.packed, q, res)
+            if n > 0:
+                return q[:n].copy()
     as_design(design)
     instance_of("options", options, NewtonOptions)
     legs = as_legs(legs)

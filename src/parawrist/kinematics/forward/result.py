@@ -109,14 +109,19 @@ class FKResult:
         """A converged single solve, built without the per-field checks (hot path of ``fk``).
 
         The fields have the types the batched path gives one pose: ``q`` a read-only (3,) array,
-        the status fields NumPy scalars.
+        the status fields NumPy scalars.  Written into the instance dict one by one (replacing
+        the dict, or making the fields lazily, costs more once a field is read).
         """
         q.setflags(write=False)
         self = object.__new__(cls)
-        it = _INT64[iterations] if iterations < _N_INT64 else np.int64(iterations)
-        object.__setattr__(self, "__dict__", {"q": q, "converged": np.True_, "iterations": it,
-                                              "residual": np.float64(residual), "fallback": np.False_,
-                                              "reason": "converged", "ambiguous": np.False_})
+        d = self.__dict__
+        d["q"] = q
+        d["converged"] = np.True_
+        d["iterations"] = _INT64[iterations] if iterations < _N_INT64 else np.int64(iterations)
+        d["residual"] = np.float64(residual)
+        d["fallback"] = np.False_
+        d["reason"] = "converged"
+        d["ambiguous"] = np.False_
         return self
 
 
