@@ -16,6 +16,7 @@ Modules, lowest first (each imports only the ones above it):
                        actuator envelope, the one RK4 step
 - :mod:`.sim`          the sampled ``Trace`` record, status codes, the open-loop horizon
 - :mod:`.loop`         records ``Law``, ``CtrlWork``; every controller's step and the closed loop
+- :mod:`.single`       the single-state kernels of the public functions' fast paths, their packs
 
 Thresholds come from :mod:`parawrist.tolerances` (the only import from outside the core).
 
