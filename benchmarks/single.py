@@ -23,6 +23,7 @@ import numpy as np
 from scipy.optimize import fsolve
 
 import parawrist as pw
+from parawrist._core.newton import fk_one_checked
 
 from ._util import best_time
 
@@ -98,6 +99,10 @@ def run(quick: bool = False) -> list[dict]:
     t_fk = _t(lambda: pw.fk(d, legs, guess), quick)
     rows.append(row("fk(d, legs, guess)", t_fk * 1e6, "us/call", target=">= 50x fsolve", ratio=t_fsolve / t_fk,
                     vs="fsolve / ours"))
+    g, o, qk = d.packed_geometry, pw.NewtonOptions().packed, np.empty(3)
+    t_kernel = _t(lambda: fk_one_checked(legs, guess, g, o, qk), quick)
+    rows.append(row("  the compiled solve alone (no Python around it)", t_kernel * 1e6, "us/call",
+                    ratio=t_fsolve / t_kernel, vs="fsolve / kernel"))
     rows.append(row("  fk, then .q and .converged", _t(lambda: pw.fk(d, legs, guess).converged, quick) * 1e6,
                     "us/call", ratio=t_fsolve_ik / t_fk, vs="fsolve on pw.ik / fk"))
     na = 500 if quick else 5_000

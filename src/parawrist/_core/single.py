@@ -384,6 +384,64 @@ def _euler_zyx(R, out):
         out[2] = math.atan2(R[1, 0], R[0, 0])
 
 
+@njit_inline
+def _cofactors(X, C):
+    """Cofactor matrix of a 3x3 ``X`` into ``C`` (``X^-T = C / det X``); returns ``det X``."""
+    C[0, 0] = X[1, 1] * X[2, 2] - X[1, 2] * X[2, 1]
+    C[0, 1] = X[1, 2] * X[2, 0] - X[1, 0] * X[2, 2]
+    C[0, 2] = X[1, 0] * X[2, 1] - X[1, 1] * X[2, 0]
+    C[1, 0] = X[0, 2] * X[2, 1] - X[0, 1] * X[2, 2]
+    C[1, 1] = X[0, 0] * X[2, 2] - X[0, 2] * X[2, 0]
+    C[1, 2] = X[0, 1] * X[2, 0] - X[0, 0] * X[2, 1]
+    C[2, 0] = X[0, 1] * X[1, 2] - X[0, 2] * X[1, 1]
+    C[2, 1] = X[0, 2] * X[1, 0] - X[0, 0] * X[1, 2]
+    C[2, 2] = X[0, 0] * X[1, 1] - X[0, 1] * X[1, 0]
+    return X[0, 0] * C[0, 0] + X[0, 1] * C[0, 1] + X[0, 2] * C[0, 2]
+
+
+@njit
+def _inverse3(X, out):
+    """``out = X^-1`` of a regular 3x3 matrix (adjugate)."""
+    C = np.empty((3, 3))
+    det = _cofactors(X, C)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = C[j, i] / det
+
+
+#: Iterations of the polar decomposition: from the candidates' near-orthogonal matrices it
+#: converges (quadratically) in 3-6; more only for a matrix far from any rotation.
+_POLAR_ITER = 60
+
+
+@njit
+def _nearest_rotation(M, out):
+    """The rotation nearest to ``M`` (its polar factor ``U V^T``, as ``platform_rotation``'s SVD
+    gives it) by Newton's iteration ``X <- (X + X^-T) / 2``, into ``out``.  False when ``det M <= 0``
+    or the iteration does not settle (the checked path's SVD handles those)."""
+    X = np.empty((3, 3))
+    C = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            X[i, j] = M[i, j]
+    for _ in range(_POLAR_ITER):
+        det = _cofactors(X, C)
+        if not det > 0.0:
+            return False
+        change = 0.0
+        for i in range(3):
+            for j in range(3):
+                y = 0.5 * (X[i, j] + C[i, j] / det)
+                change = max(change, abs(y - X[i, j]))
+                X[i, j] = y
+        if change <= 4e-16:
+            for i in range(3):
+                for j in range(3):
+                    out[i, j] = X[i, j]
+            return True
+    return False
+
+
 @njit
 def fk_all_one(legs, geom, rp, opt, q_out, res_out):
     """Every real assembly mode of one leg set (``kinematics.forward.polynomial.fk_all_batch`` for one row).
@@ -392,7 +450,7 @@ def fk_all_one(legs, geom, rp, opt, q_out, res_out):
     options.  Writes the modes' angles (rad, sorted by yaw, pitch, roll) into the first rows of
     ``q_out`` (8, 3) and their leg residuals (m) into ``res_out`` (8,); returns their number (0: no
     assembly), or FALLBACK for input the checked path must judge (legs not finite, not positive or
-    above MAX_LEG; a degenerate leading coefficient).
+    above MAX_LEG; a degenerate leading coefficient; a candidate too far from a rotation).
     """
     for i in range(3):
         if not (legs[i] > 0.0 and legs[i] <= MAX_LEG):
@@ -462,7 +520,8 @@ def fk_all_one(legs, geom, rp, opt, q_out, res_out):
         for c in range(3):
             V[c, j] = b[order[j], c] / rp
     V[0, 2], V[1, 2], V[2, 2] = 0.0, 0.0, 1.0
-    Vinv = np.linalg.inv(V)
+    Vinv = np.empty((3, 3))
+    _inverse3(V, Vinv)
     Rc = np.empty((3, 3))
     sin120 = math.sin(2.0 * np.pi / 3.0)
     for j in range(8):
@@ -495,11 +554,8 @@ def fk_all_one(legs, geom, rp, opt, q_out, res_out):
             x0, x1, x2 = e1[r], e2[r], (n0, n1, n2)[r]
             for c in range(3):
                 Rc[r, c] = x0 * Vinv[0, c] + x1 * Vinv[1, c] + x2 * Vinv[2, c]
-        U, S, Vt = np.linalg.svd(Rc)
-        dt = np.linalg.det(U @ Vt)
-        for r in range(3):
-            U[r, 2] *= dt
-        Rs[j] = U @ Vt
+        if not _nearest_rotation(Rc, Rs[j]):
+            return FALLBACK
         conv, it, rj = newton_so3(Rs[j], legs, geom, opt, W)
         ok[j] = conv
         res[j] = rj
