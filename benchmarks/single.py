@@ -1,7 +1,7 @@
 """One state per call: the public functions as a user's own loop calls them (issue 12).
 
-Every row is the best of three runs of a few thousand calls with float64 (3,) arrays (the
-shape a loop over a trajectory passes), against a peer timed in the same run:
+Every row is the best of five runs of a few thousand calls with float64 (3,) arrays (the
+shape a loop over a trajectory passes), timed in turn with its peer in the same run:
 
 - ``forward_dynamics``: MuJoCo's ``mj_forward`` on the exported model (``pw.to_mjcf``), the
   per-call cost of one state of physics in a compiled engine (target: ours <= mj_forward);
@@ -19,13 +19,13 @@ compiled kernels alone (what is left when Python is removed).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from scipy.optimize import fsolve
 
 import parawrist as pw
 from parawrist._core.newton import fk_one_checked
-
-from ._util import best_time
 
 
 def row(name: str, value: float, unit: str, *, target: str = "", ratio: float | None = None, vs: str = "") -> dict:
@@ -34,10 +34,6 @@ def row(name: str, value: float, unit: str, *, target: str = "", ratio: float | 
     ttxt = f"  [target {target}]" if target else ""
     print(f"  {name:<44s} {value:10.4g} {unit:<8s}{rtxt}{ttxt}", flush=True)
     return {"name": name, "value": value, "unit": unit, "ratio": ratio, "vs": vs, "target": target}
-
-
-def _t(fn, quick: bool) -> float:
-    return best_time(fn, repeat=3, min_time=0.02 if quick else 0.1)
 
 
 def _eq2_residual(design: pw.Design, legs: np.ndarray):
@@ -54,6 +50,34 @@ def _eq2_residual(design: pw.Design, legs: np.ndarray):
     return f
 
 
+def _interleaved(cases: dict, quick: bool, rounds: int = 5) -> dict:
+    """Best time per call of each case, s: the cases are timed in turn, ``rounds`` times, so that
+    peers and ours meet the same machine load (the machine is shared); each timing loops a case
+    for about ``min_time``."""
+    min_time = 0.01 if quick else 0.05
+    counts = {}
+    for name, fn in cases.items():
+        fn()  # warm-up (compilation, caches)
+        n = 1
+        while True:
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn()
+            if time.perf_counter() - t0 >= min_time or n >= 1 << 20:
+                break
+            n *= 2
+        counts[name] = n
+    best = dict.fromkeys(cases, float("inf"))
+    for _ in range(rounds):
+        for name, fn in cases.items():
+            n = counts[name]
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn()
+            best[name] = min(best[name], (time.perf_counter() - t0) / n)
+    return best
+
+
 def run(quick: bool = False) -> list[dict]:
     rows = []
     d = pw.Design.preset("paper-optimized", gravity=(0.0, 0.0, 9.81))
@@ -64,9 +88,30 @@ def run(quick: bool = False) -> list[dict]:
     tau = np.array([5.0, -3.0, 2.0])
     legs = pw.ik(d, q)
     guess = q + np.radians(1.0) * rng.standard_normal(3)
-
-    # ---- the peers
-    t_mj = None
+    eq2 = _eq2_residual(d, legs)
+    res_ik = lambda x: pw.ik(d, x) - legs  # noqa: E731
+    na = 500 if quick else 5_000
+    la = pw.ik(d, rng.uniform(-0.4, 0.4, (na, 3)))
+    g, o, qk = d.packed_geometry, pw.NewtonOptions().packed, np.empty(3)
+    ql, qdl, taul = q.tolist(), qd.tolist(), tau.tolist()
+    cases = {
+        "fsolve": lambda: fsolve(eq2, guess, xtol=1e-12),
+        "fsolve_ik": lambda: fsolve(res_ik, guess, xtol=1e-12),
+        "fd": lambda: pw.forward_dynamics(d, q, qd, tau),
+        "fk": lambda: pw.fk(d, legs, guess),
+        "fk_kernel": lambda: fk_one_checked(legs, guess, g, o, qk),
+        "fk_used": lambda: pw.fk(d, legs, guess).converged,
+        "fk_all": lambda: pw.fk_all(d, legs),
+        "fk_all_batch": lambda: pw.fk_all_batch(d, la),
+        "id": lambda: pw.inverse_dynamics(d, q, qd, qdd),
+        "mm": lambda: pw.mass_matrix(d, q),
+        "jac": lambda: pw.jacobian(d, q),
+        "ik": lambda: pw.ik(d, q),
+        "feas": lambda: pw.feasible(d, q),
+        "feas_used": lambda: pw.feasible(d, q).ok,
+        "fd_list": lambda: pw.forward_dynamics(d, ql, qdl, taul),
+        "jac_list": lambda: pw.jacobian(d, ql),
+    }
     try:
         import mujoco
 
@@ -76,49 +121,38 @@ def run(quick: bool = False) -> list[dict]:
         data = mujoco.MjData(m)
         data.qpos[:], data.qvel[:] = mujoco_state(d, q, qd)
         data.ctrl[:] = tau
-        t_mj = _t(lambda: mujoco.mj_forward(m, data), quick)
-        rows.append(row("peer: MuJoCo mj_forward (exported model)", t_mj * 1e6, "us/call"))
+        cases["mj"] = lambda: mujoco.mj_forward(m, data)
     except ImportError:
         print("  (mujoco not installed: install the 'mujoco' extra for the comparison)")
-    eq2 = _eq2_residual(d, legs)
-    t_fsolve = _t(lambda: fsolve(eq2, guess, xtol=1e-12), quick)
-    rows.append(row("peer: scipy fsolve, NumPy Eq. 2 (1 deg guess)", t_fsolve * 1e6, "us/call"))
-    res_ik = lambda x: pw.ik(d, x) - legs  # noqa: E731
-    t_fsolve_ik = _t(lambda: fsolve(res_ik, guess, xtol=1e-12), quick)
-    rows.append(row("  fsolve on pw.ik (moves with pw.ik)", t_fsolve_ik * 1e6, "us/call"))
+    t = _interleaved(cases, quick)
+    t_mj = t.get("mj")
+    if t_mj is not None:
+        rows.append(row("peer: MuJoCo mj_forward (exported model)", t_mj * 1e6, "us/call"))
+    rows.append(row("peer: scipy fsolve, NumPy Eq. 2 (1 deg guess)", t["fsolve"] * 1e6, "us/call"))
+    rows.append(row("  fsolve on pw.ik (moves with pw.ik)", t["fsolve_ik"] * 1e6, "us/call"))
 
-    def vs_mj(name, t, target):
+    def vs_mj(name, key, target):
         if t_mj is None:
-            rows.append(row(name, t * 1e6, "us/call", target=target))
+            rows.append(row(name, t[key] * 1e6, "us/call", target=target))
         else:
-            rows.append(row(name, t * 1e6, "us/call", target=target, ratio=t_mj / t, vs="mj_forward / ours"))
+            rows.append(row(name, t[key] * 1e6, "us/call", target=target, ratio=t_mj / t[key], vs="mj_forward / ours"))
 
-    # ---- one state per call, float64 (3,) arrays
-    vs_mj("forward_dynamics(d, q, qd, tau)", _t(lambda: pw.forward_dynamics(d, q, qd, tau), quick),
-          "<= mj_forward")
-    t_fk = _t(lambda: pw.fk(d, legs, guess), quick)
-    rows.append(row("fk(d, legs, guess)", t_fk * 1e6, "us/call", target=">= 50x fsolve", ratio=t_fsolve / t_fk,
+    vs_mj("forward_dynamics(d, q, qd, tau)", "fd", "<= mj_forward")
+    rows.append(row("fk(d, legs, guess)", t["fk"] * 1e6, "us/call", target=">= 50x fsolve", ratio=t["fsolve"] / t["fk"],
                     vs="fsolve / ours"))
-    g, o, qk = d.packed_geometry, pw.NewtonOptions().packed, np.empty(3)
-    t_kernel = _t(lambda: fk_one_checked(legs, guess, g, o, qk), quick)
-    rows.append(row("  the compiled solve alone (no Python around it)", t_kernel * 1e6, "us/call",
-                    ratio=t_fsolve / t_kernel, vs="fsolve / kernel"))
-    rows.append(row("  fk, then .q and .converged", _t(lambda: pw.fk(d, legs, guess).converged, quick) * 1e6,
-                    "us/call", ratio=t_fsolve_ik / t_fk, vs="fsolve on pw.ik / fk"))
-    na = 500 if quick else 5_000
-    la = pw.ik(d, rng.uniform(-0.4, 0.4, (na, 3)))
-    t_all_batch = _t(lambda: pw.fk_all_batch(d, la), quick) / na
-    t_all = _t(lambda: pw.fk_all(d, legs), quick)
-    rows.append(row("fk_all(d, legs)", t_all * 1e6, "us/call", target="<= 100 us", ratio=t_all_batch / t_all,
+    rows.append(row("  the compiled solve alone (no Python around it)", t["fk_kernel"] * 1e6, "us/call",
+                    ratio=t["fsolve"] / t["fk_kernel"], vs="fsolve / kernel"))
+    rows.append(row("  fk, then .converged", t["fk_used"] * 1e6, "us/call", ratio=t["fsolve_ik"] / t["fk_used"],
+                    vs="fsolve on pw.ik / this"))
+    per_set = t["fk_all_batch"] / na
+    rows.append(row("fk_all(d, legs)", t["fk_all"] * 1e6, "us/call", target="<= 100 us", ratio=per_set / t["fk_all"],
                     vs="batched per set / ours"))
-    vs_mj("inverse_dynamics(d, q, qd, qdd)", _t(lambda: pw.inverse_dynamics(d, q, qd, qdd), quick), "<= 10 us")
-    vs_mj("mass_matrix(d, q)", _t(lambda: pw.mass_matrix(d, q), quick), "<= 10 us")
-    vs_mj("jacobian(d, q)", _t(lambda: pw.jacobian(d, q), quick), "<= 10 us")
-    vs_mj("ik(d, q)", _t(lambda: pw.ik(d, q), quick), "<= 10 us")
-    vs_mj("feasible(d, q)", _t(lambda: pw.feasible(d, q), quick), "<= 10 us")
-
-    # ---- the same with Python lists of floats (converted on the way in)
-    ql, qdl, taul = q.tolist(), qd.tolist(), tau.tolist()
-    vs_mj("  forward_dynamics, list inputs", _t(lambda: pw.forward_dynamics(d, ql, qdl, taul), quick), "")
-    vs_mj("  jacobian, list input", _t(lambda: pw.jacobian(d, ql), quick), "")
+    vs_mj("inverse_dynamics(d, q, qd, qdd)", "id", "<= 10 us")
+    vs_mj("mass_matrix(d, q)", "mm", "<= 10 us")
+    vs_mj("jacobian(d, q)", "jac", "<= 10 us")
+    vs_mj("ik(d, q)", "ik", "<= 10 us")
+    vs_mj("feasible(d, q)", "feas", "<= 10 us")
+    vs_mj("  feasible(d, q).ok", "feas_used", "")
+    vs_mj("  forward_dynamics, list inputs", "fd_list", "")
+    vs_mj("  jacobian, list input", "jac_list", "")
     return rows

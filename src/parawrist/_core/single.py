@@ -123,26 +123,28 @@ def pack_dynamics(geom: NDArray[np.float64], bodies: Bodies, fmax: float, vmax: 
 class PackCache:
     """Packs built once per object (a design, or a design and its bodies), looked up by identity.
 
-    ``get(key_objects, build)`` returns the pack cached for exactly these objects (the same
-    objects, not equal ones: a lookup costs a dict access and a weak-reference test, about
-    0.1 us, where hashing a design's 21 fields would cost more than the kernels), building it
-    with ``build()`` on a miss.  A failing ``build`` caches nothing, so its error is raised
-    again on the next call.  Entries die with their objects; at most ``size`` are kept.
+    ``get(obj, other, build)`` returns the pack cached for exactly ``obj`` and ``other`` (``other``
+    may be None), building it with ``build(obj, other)`` on a miss.  Identity, not equality: a
+    lookup is a dict access and a weak-reference test (~0.1 us), where hashing a design's 21
+    fields would cost more than the kernels.  A failing ``build`` caches nothing, so its error is
+    raised again on the next call.  Entries die with their objects; at most ``size`` are kept.
     """
+
+    __slots__ = ("_d", "_size")
 
     def __init__(self, size: int = 256) -> None:
         self._size = size
-        self._d: dict[tuple[int, ...], tuple[tuple[weakref.ref[Any], ...], Any]] = {}
+        self._d: dict[Any, tuple[weakref.ref[Any], weakref.ref[Any] | None, Any]] = {}
 
-    def get(self, objs: tuple[Any, ...], build: Callable[[], Any]) -> Any:
-        key = tuple(map(id, objs))
-        hit = self._d.get(key)
-        if hit is not None and all(r() is o for r, o in zip(hit[0], objs)):
-            return hit[1]
-        value = build()
+    def get(self, obj: Any, other: Any, build: Callable[[Any, Any], Any]) -> Any:
+        hit = self._d.get(id(obj) if other is None else (id(obj), id(other)))
+        if hit is not None and hit[0]() is obj and (other is None or hit[1]() is other):  # type: ignore[misc]
+            return hit[2]
+        value = build(obj, other)
         if len(self._d) >= self._size:
             self._d.clear()
-        self._d[key] = (tuple(weakref.ref(o) for o in objs), value)
+        key = id(obj) if other is None else (id(obj), id(other))
+        self._d[key] = (weakref.ref(obj), None if other is None else weakref.ref(other), value)
         return value
 
 

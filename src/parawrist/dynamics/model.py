@@ -93,16 +93,12 @@ def _dynamics_pack(design: Any, bodies: Any) -> npt.NDArray[np.float64] | None:
     """The dynamics pack of the fast paths, or None when the arguments are for the checked path
     (not exactly a Design and None or a MassModel, or bodies that cannot be built: the checked
     path raises its own error, in its own order)."""
-    if type(design) is not Design:
+    if type(design) is not Design or not (bodies is None or type(bodies) is MassModel):
         return None
     try:
-        if bodies is None:
-            return _DYN_PACKS.get((design,), lambda: _build_dynamics_pack(design, None))
-        if type(bodies) is MassModel:
-            return _DYN_PACKS.get((design, bodies), lambda: _build_dynamics_pack(design, bodies))
+        return _DYN_PACKS.get(design, bodies, _build_dynamics_pack)  # type: ignore[no-any-return]
     except (ValueError, TypeError):
-        pass
-    return None
+        return None
 
 
 #: The magnitude bound and unit of each named state array (``check_state``'s ``more`` and ``qd``).

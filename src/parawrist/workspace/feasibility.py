@@ -100,7 +100,7 @@ _LAZY_FIELDS = {"stroke": 0, "joint_angle": 1, "collision": 2, "clearance": 3, "
 _KIN_PACKS = _single.PackCache()
 
 
-def _kinematics_pack(design: Design) -> NDArray[np.float64]:
+def _kinematics_pack(design: Design, _: None) -> NDArray[np.float64]:
     return _single.pack_kinematics(design.packed_geometry, limits_vector(design))
 
 
@@ -129,7 +129,7 @@ def feasible(design: Design, q: ArrayLike) -> Feasibility:
     x = vec3_or_none(q)
     if x is not None:  # one pose: one compiled call, bit-identical to the batch (docs/architecture.md)
         raw = np.empty(4)
-        if _single.feasible_one(x, _KIN_PACKS.get((design,), lambda: _kinematics_pack(design)), raw) == _single.OK:
+        if _single.feasible_one(x, _KIN_PACKS.get(design, None, _kinematics_pack), raw) == _single.OK:
             return Feasibility._single(raw)
     q = as_vectors(q, "q")
     flat = np.ascontiguousarray(q.reshape(-1, 3))
