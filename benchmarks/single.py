@@ -1,6 +1,6 @@
 """One state per call: the public functions as a user's own loop calls them (issue 12).
 
-Every row is the best of five runs of a few thousand calls with float64 (3,) arrays (the
+Every row is the best of fifteen runs of a few hundred to thousand calls with float64 (3,) arrays (the
 shape a loop over a trajectory passes), timed in turn with its peer in the same run:
 
 - ``forward_dynamics``: MuJoCo's ``mj_forward`` on the exported model (``pw.to_mjcf``), the
@@ -50,11 +50,11 @@ def _eq2_residual(design: pw.Design, legs: np.ndarray):
     return f
 
 
-def _interleaved(cases: dict, quick: bool, rounds: int = 5) -> dict:
+def _interleaved(cases: dict, quick: bool, rounds: int = 15) -> dict:
     """Best time per call of each case, s: the cases are timed in turn, ``rounds`` times, so that
     peers and ours meet the same machine load (the machine is shared); each timing loops a case
     for about ``min_time``."""
-    min_time = 0.01 if quick else 0.05
+    min_time = 0.005 if quick else 0.02
     counts = {}
     for name, fn in cases.items():
         fn()  # warm-up (compilation, caches)
