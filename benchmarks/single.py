@@ -13,8 +13,8 @@ shape a loop over a trajectory passes), timed in turn with its peer in the same 
   each; the ratio printed is ``mj_forward / ours`` (>= 0.57 when mj_forward takes 5.7 us),
   a reference that moves with the machine's load as ours does.
 
-A second block times the same calls with Python lists (the fallback conversion) and the
-compiled kernels alone (what is left when Python is removed).
+Indented rows: the compiled FK solve alone (what is left without Python), a call followed by
+reading a status field, and Python lists of floats (converted on the way in).
 """
 
 from __future__ import annotations

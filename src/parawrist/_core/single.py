@@ -14,8 +14,10 @@ Each kernel computes with the same primitives, in the same order, as the batched
 :func:`parawrist._core.dynamics.accelerations`, ...), so their answers are bit-identical to the
 batched path's.  The exceptions, whose batched path is plain NumPy (different summation order,
 LAPACK solves), agree to rounding: :func:`inverse_dynamics_one` and :func:`mass_matrix_one`
-(``tests/test_single_state.py`` bounds the difference) and :func:`fk_all_one` (the modes are
-polished by the same Newton kernel, so they agree to a few ulp).
+(``tests/test_single_state.py`` bounds the difference); :func:`fk_all_one` sums the DFT directly
+where the batch uses pocketfft, and both polish with the same Newton kernel, which stops at the
+leg tolerance: most modes agree to 1e-13 rad, all to ~1e-11 rad (a 1-ulp change of the
+polynomial's coefficients moves the batch's own modes as much).
 
 Packs (read-only 1-D float64 arrays, one per design and bodies, built once by the builders below
 and cached by the public functions):
