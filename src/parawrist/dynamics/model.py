@@ -96,7 +96,7 @@ def _dynamics_pack(design: Any, bodies: Any) -> npt.NDArray[np.float64] | None:
     if type(design) is not Design or not (bodies is None or type(bodies) is MassModel):
         return None
     try:
-        return _DYN_PACKS.get(design, bodies, _build_dynamics_pack)  # type: ignore[no-any-return]
+        return _DYN_PACKS.get(design, bodies, _build_dynamics_pack)
     except (ValueError, TypeError):
         return None
 

@@ -93,6 +93,8 @@ def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
     # One pose: one compiled call.  The kernel checks the numbers (and the guess bound
     # MAX_GUESS) only to decide whether it may answer; any failure falls through to the
     # checked path below, which raises the errors.  Float64 arrays skip the conversion.
+    x: np.ndarray | None
+    g: np.ndarray | None
     if (type(legs) is np.ndarray and type(guess) is np.ndarray and legs.dtype is _F64 and guess.dtype is _F64
             and legs.shape == _S3 and guess.shape == _S3):  # the common case, tested inline (~0.2 us less)
         x, g = legs, guess
