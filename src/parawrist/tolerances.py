@@ -272,3 +272,21 @@ CHATTER_LIMIT = 0.01
 #: A target counts as acquired once the pointing error has stayed inside the field of view this
 #: long, s: half a second of steady tracking separates a lock from a pass through the view.
 ACQUISITION_HOLD = 0.5
+
+
+# --- reachability-aware aim reference (issue 10, part 2) ---------------------------------------
+#: Samples between the azimuth refinements of the warm nearest-feasible search
+#: (:func:`parawrist.workspace.reach_track`): 10 ms at 1 kHz, in which a walking target moves the
+#: boundary point by ~1 mrad, so the azimuth carried over from the previous point errs to second
+#: order (~1e-7 rad of distance) between refinements.
+REACH_REFINE_EVERY = 10
+#: Samples between the cold checks of the warm search (0.2 s at 1 kHz): a cold search costs
+#: 0.4-2 ms, so this adds at most ~10 us a sample, and a farther part of the boundary becoming the
+#: nearest (a target crossing behind the mount) is caught within 0.2 s.
+REACH_GLOBAL_EVERY = 200
+#: Settling window after the target leaves the reach, and after the nearest boundary point jumps,
+#: excluded from ``out_of_reach_error_gap_deg``, s: at the exit the aim's rate along the line of
+#: sight must drop to the boundary's at once (a kink of the reference the rate- and acceleration-
+#: limited shaping and then the controller take ~0.1-0.3 s to absorb); the same 0.5 s as the
+#: acquisition hold.
+REACH_SETTLE = 0.5

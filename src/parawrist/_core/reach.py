@@ -26,6 +26,7 @@ import numpy as np
 from .feasibility import new_pose_work, pose_check
 from .jit import njit, njit_inline
 from .layout import D_MAX, D_MIN, geometry
+from .loop import jq_and_legs
 from .so3 import euler_to_matrix
 
 #: Overlap (m) of the tubes at the best sampled roll below which a collision-limited arc
@@ -75,6 +76,16 @@ def reach_dir(u0, u1, u2, r0, nroll, geom, lims, W, F, C, E, out):
     (3, 3), ``C`` (3, 3), ``E`` (12,) scratch.
     """
     pitch, yaw = _frame(u0, u1, u2, F)
+    return reach_angles(pitch, yaw, r0, nroll, geom, lims, W, F, C, E, out)
+
+
+@njit
+def reach_angles(pitch, yaw, r0, nroll, geom, lims, W, F, C, E, out):
+    """:func:`reach_dir` for the barrel direction of ``(pitch, yaw)`` given as angles.
+
+    ``F`` must hold ``R_los = Rz(yaw) Ry(pitch)`` (:func:`_frame` fills it); :func:`reach_pitch_yaw`
+    fills it itself.
+    """
     a, b, p = geometry(geom)
     dmin, dmax = lims[D_MIN], lims[D_MAX]
     lo2, hi2 = dmin * dmin, dmax * dmax
@@ -319,3 +330,336 @@ def reach_batch(u, r0, nroll, drho, nearest, geom, lims, ok, q, err):
         else:
             err[k] = math.pi
         q[k, 0], q[k, 1], q[k, 2] = out[0], out[1], out[2]
+
+
+# --- tracking along a sequence of lines of sight (the sentry's aim) -----------------------------
+#: Bisection steps of the roll edge between an infeasible preferred roll and a feasible one found
+#: by the scan (a 1 deg bracket to ~1e-6 deg; the step a reference takes per period is ~1e-3 rad).
+ROLL_EDGE_STEPS = 20
+#: Width to which the warm boundary search bisects the distance along one azimuth, rad (that of
+#: the cold search, 1 deg / 2^12).
+TRACK_TOL = 4.3e-6
+#: Smallest half-width of the warm bracket around the previous boundary distance, rad.
+TRACK_MIN_BRACKET = 2e-5
+#: Azimuth offset of the three-point (parabolic) refinement of the warm search, rad: the boundary
+#: distance changes by ~rho h^2 / 2 there, above the bisection width once rho > ~0.004 rad; below
+#: that the azimuth hardly matters (the error is second order in it).
+TRACK_AZIMUTH_STEP = 0.05
+#: The cold search replaces the warm one when it is better by more than this, rad (a farther part
+#: of the boundary became the nearest: the aim jumps there).
+TRACK_SWITCH_TOL = 1e-4
+#: A replaced boundary point this far (rad, barrel angle) from the warm one is a jump of the aim.
+TRACK_JUMP_ANGLE = 0.01
+#: Bisection steps of the shaped reference's repair along the segment to the (feasible) target.
+REPAIR_STEPS = 30
+
+
+@njit
+def reach_pitch_yaw(pitch, yaw, r0, nroll, geom, lims, W, F, C, E, out):
+    """:func:`reach_angles` with ``F`` filled here (the barrel direction of ``(pitch, yaw)``)."""
+    euler_to_matrix(0.0, pitch, yaw, F)
+    return reach_angles(pitch, yaw, r0, nroll, geom, lims, W, F, C, E, out)
+
+
+@njit_inline
+def pose_ok(roll, pitch, yaw, geom, lims, W):
+    """The safe set at one pose: :func:`pose_check` with every condition holding."""
+    s_ok, a_ok, gap = pose_check(roll, pitch, yaw, geom, lims, W)
+    return s_ok and a_ok and gap > 0.0
+
+
+@njit
+def safe_roll(pitch, yaw, r_pref, nroll, geom, lims, W, F, C, E, out):
+    """A feasible roll for the barrel direction ``(pitch, yaw)``, as near ``r_pref`` as found.
+
+    ``r_pref`` itself when feasible; else the scan's feasible roll nearest it, moved by bisection
+    to the edge of its arc that faces ``r_pref`` (so the roll follows an arc's edge continuously as
+    the arc moves).  Returns False (``out`` = ``(r_pref, pitch, yaw)``) when no roll is feasible.
+    """
+    if pose_ok(r_pref, pitch, yaw, geom, lims, W):
+        out[0], out[1], out[2] = r_pref, pitch, yaw
+        return True
+    if not reach_pitch_yaw(pitch, yaw, r_pref, nroll, geom, lims, W, F, C, E, out):
+        return False
+    bad, good = r_pref, out[0]
+    for _ in range(ROLL_EDGE_STEPS):
+        mid = 0.5 * (bad + good)
+        if pose_ok(mid, pitch, yaw, geom, lims, W):
+            good = mid
+        else:
+            bad = mid
+    out[0] = good
+    return True
+
+
+@njit_inline
+def _basis(u, e1, e2):
+    """An orthonormal basis ``(e1, e2)`` of the plane normal to the unit vector ``u``."""
+    if abs(u[0]) <= abs(u[1]) and abs(u[0]) <= abs(u[2]):
+        e1[0], e1[1], e1[2] = 0.0, -u[2], u[1]
+    elif abs(u[1]) <= abs(u[2]):
+        e1[0], e1[1], e1[2] = u[2], 0.0, -u[0]
+    else:
+        e1[0], e1[1], e1[2] = -u[1], u[0], 0.0
+    n = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+    e1[0] /= n
+    e1[1] /= n
+    e1[2] /= n
+    e2[0] = u[1] * e1[2] - u[2] * e1[1]
+    e2[1] = u[2] * e1[0] - u[0] * e1[2]
+    e2[2] = u[0] * e1[1] - u[1] * e1[0]
+
+
+@njit_inline
+def barrel_angle(u, q0, q1, q2, F):
+    """Angle (rad) between the unit vector ``u`` and the barrel of ``(q0, q1, q2)``; ``F`` scratch."""
+    euler_to_matrix(q0, q1, q2, F)
+    cx = u[1] * F[2, 0] - u[2] * F[1, 0]
+    cy = u[2] * F[0, 0] - u[0] * F[2, 0]
+    cz = u[0] * F[1, 0] - u[1] * F[0, 0]
+    dot = u[0] * F[0, 0] + u[1] * F[1, 0] + u[2] * F[2, 0]
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot)
+
+
+@njit
+def _bracketed(u, e1, e2, alpha, rho, delta, r0, nroll, geom, lims, W, F, C, E, d, qo):
+    """The boundary distance along azimuth ``alpha``, searched in ``rho +- delta`` (widened as needed).
+
+    Returns ``(rho_b, found)``; ``qo`` gets the feasible orientation at ``rho_b``.
+    """
+    hi = min(rho + delta, math.pi)
+    lo = max(rho - delta, 0.0)
+    step = delta
+    _ray(u, e1, e2, hi, alpha, d)
+    while not reach_dir(d[0], d[1], d[2], r0, nroll, geom, lims, W, F, C, E, qo):
+        if hi >= math.pi:
+            return math.pi, False
+        lo = hi
+        step *= 2.0
+        hi = min(hi + step, math.pi)
+        _ray(u, e1, e2, hi, alpha, d)
+    q0, q1, q2 = qo[0], qo[1], qo[2]
+    step = delta
+    while lo > 0.0:
+        _ray(u, e1, e2, lo, alpha, d)
+        if not reach_dir(d[0], d[1], d[2], r0, nroll, geom, lims, W, F, C, E, qo):
+            break
+        hi = lo
+        q0, q1, q2 = qo[0], qo[1], qo[2]
+        step *= 2.0
+        lo = max(lo - step, 0.0)
+    while hi - lo > TRACK_TOL:
+        mid = 0.5 * (lo + hi)
+        _ray(u, e1, e2, mid, alpha, d)
+        if reach_dir(d[0], d[1], d[2], r0, nroll, geom, lims, W, F, C, E, qo):
+            hi = mid
+            q0, q1, q2 = qo[0], qo[1], qo[2]
+        else:
+            lo = mid
+    qo[0], qo[1], qo[2] = q0, q1, q2
+    return hi, True
+
+
+@njit
+def nearest_warm(u, qprev, delta, refine, nroll, geom, lims, W, F, C, E, out):
+    """The nearest feasible orientation for ``u``, continued from the previous one ``qprev`` (3,).
+
+    Along the azimuth (about ``u``) of the previous boundary point, the boundary distance is
+    bracketed in ``rho_prev +- delta`` and bisected; with ``refine``, a three-point parabolic step
+    over the azimuth (offsets ``+-TRACK_AZIMUTH_STEP``) refines it.  Returns the pointing error of
+    ``out`` (rad), or ``pi`` if the bracket found nothing (the caller then searches cold).
+    """
+    e1 = np.empty(3)
+    e2 = np.empty(3)
+    d = np.empty(3)
+    qo = np.empty(3)
+    _basis(u, e1, e2)
+    euler_to_matrix(qprev[0], qprev[1], qprev[2], F)
+    bu = F[0, 0] * u[0] + F[1, 0] * u[1] + F[2, 0] * u[2]
+    v1 = (F[0, 0] - bu * u[0]) * e1[0] + (F[1, 0] - bu * u[1]) * e1[1] + (F[2, 0] - bu * u[2]) * e1[2]
+    v2 = (F[0, 0] - bu * u[0]) * e2[0] + (F[1, 0] - bu * u[1]) * e2[1] + (F[2, 0] - bu * u[2]) * e2[2]
+    alpha = math.atan2(v2, v1)
+    rho = math.atan2(math.hypot(v1, v2), bu)
+    r0 = qprev[0]
+    f0, ok0 = _bracketed(u, e1, e2, alpha, rho, delta, r0, nroll, geom, lims, W, F, C, E, d, qo)
+    if not ok0:
+        return math.pi
+    out[0], out[1], out[2] = qo[0], qo[1], qo[2]
+    best = f0
+    if refine:
+        h = TRACK_AZIMUTH_STEP
+        fm, okm = _bracketed(u, e1, e2, alpha - h, f0, delta, r0, nroll, geom, lims, W, F, C, E, d, qo)
+        if okm and fm < best:
+            best = fm
+            out[0], out[1], out[2] = qo[0], qo[1], qo[2]
+        fp, okp = _bracketed(u, e1, e2, alpha + h, f0, delta, r0, nroll, geom, lims, W, F, C, E, d, qo)
+        if okp and fp < best:
+            best = fp
+            out[0], out[1], out[2] = qo[0], qo[1], qo[2]
+        curv = fm + fp - 2.0 * f0
+        if okm and okp and curv > 2.0 * TRACK_TOL:
+            x = 0.5 * h * (fm - fp) / curv
+            x = min(max(x, -2.0 * h), 2.0 * h)
+            fx, okx = _bracketed(u, e1, e2, alpha + x, best, delta, r0, nroll, geom, lims, W, F, C, E, d, qo)
+            if okx and fx < best:
+                best = fx
+                out[0], out[1], out[2] = qo[0], qo[1], qo[2]
+    return barrel_angle(u, out[0], out[1], out[2], F)
+
+
+@njit
+def aim_track(u, pitch, yaw, r_pref, nroll, drho, refine_every, global_every, geom, lims, ok, q, err, jump):
+    """The safe aim along a sequence of lines of sight (one per control sample).
+
+    Per sample ``k``: if the barrel direction ``(pitch[k], yaw[k])`` (that of the unit vector
+    ``u[k]``) is reachable, ``q[k]`` points exactly along it with the feasible roll nearest
+    ``r_pref[k]`` (:func:`safe_roll`), ``ok[k]`` True, ``err[k]`` 0.  Otherwise ``q[k]`` is the
+    nearest feasible orientation and ``err[k]`` its pointing error: found cold
+    (:func:`nearest_dir`) at the first sample out of reach, then continued warm from the previous
+    sample (:func:`nearest_warm`), refined every ``refine_every`` samples and compared with a cold
+    search every ``global_every`` samples (``jump[k]`` True where the cold one replaced it by a
+    distant point: the aim jumps).  ``u`` (N, 3); ``pitch``, ``yaw``, ``r_pref`` (N,) rad.
+    """
+    W = new_pose_work()
+    F = np.empty((3, 3))
+    C = np.empty((3, 3))
+    E = np.empty(12)
+    out = np.empty(3)
+    qw = np.empty(3)
+    qprev = np.empty(3)
+    warm = False
+    k_ref = 0
+    k_glob = 0
+    last = 0.0
+    dlast = 0.0
+    for k in range(u.shape[0]):
+        jump[k] = False
+        if safe_roll(pitch[k], yaw[k], r_pref[k], nroll, geom, lims, W, F, C, E, out):
+            ok[k] = True
+            err[k] = 0.0
+            q[k, 0], q[k, 1], q[k, 2] = out[0], out[1], out[2]
+            warm = False
+            continue
+        ok[k] = False
+        r0 = q[k - 1, 0] if k > 0 else r_pref[k]
+        e = math.pi
+        if warm:
+            qprev[0], qprev[1], qprev[2] = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
+            delta = max(4.0 * dlast, TRACK_MIN_BRACKET)
+            is_glob = k - k_glob >= global_every
+            refine = is_glob or k - k_ref >= refine_every
+            e = nearest_warm(u[k], qprev, delta, refine, nroll, geom, lims, W, F, C, E, qw)
+            if refine:
+                k_ref = k
+            if is_glob or e >= math.pi:
+                k_glob = k
+                ec = nearest_dir(u[k], r0, nroll, drho, geom, lims, W, F, C, E, out)
+                if ec < e - TRACK_SWITCH_TOL:
+                    euler_to_matrix(out[0], out[1], out[2], F)
+                    b0, b1, b2 = F[0, 0], F[1, 0], F[2, 0]
+                    if e < math.pi:
+                        euler_to_matrix(qw[0], qw[1], qw[2], F)
+                        cb = b0 * F[0, 0] + b1 * F[1, 0] + b2 * F[2, 0]
+                        jump[k] = math.acos(min(1.0, max(-1.0, cb))) > TRACK_JUMP_ANGLE
+                    else:
+                        jump[k] = True
+                    e = ec
+                    qw[0], qw[1], qw[2] = out[0], out[1], out[2]
+        else:
+            e = nearest_dir(u[k], r0, nroll, drho, geom, lims, W, F, C, E, qw)
+            k_ref = k
+            k_glob = k
+            last = e
+        if e >= math.pi:  # nothing feasible found near: hold the previous aim (or the preference)
+            if k > 0:
+                qw[0], qw[1], qw[2] = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
+            else:
+                qw[0], qw[1], qw[2] = r_pref[k], pitch[k], yaw[k]
+            e = barrel_angle(u[k], qw[0], qw[1], qw[2], F)
+            warm = False
+        else:
+            warm = True
+        dlast = abs(e - last)
+        last = e
+        err[k] = e
+        q[k, 0], q[k, 1], q[k, 2] = qw[0], qw[1], qw[2]
+
+
+@njit
+def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, safe, geom, lims, nroll,
+               q, qd, qdd, repaired):
+    """The rate- and acceleration-limited tracker of ``sentry.reference.shape_reference``, kept safe.
+
+    The step of the second-order tracker (see there) toward ``q_target`` (N, 3) with the target
+    rates ``tgt_rate`` (N, 3); ``leg_max`` > 0 scales the rate so no leg of the reference moves
+    faster (m/s).  With ``safe``, a step whose pose leaves the safe set (``lims``) is repaired: the
+    pose keeps its barrel direction with the nearest feasible roll (:func:`safe_roll`) or moves along
+    the segment to its (feasible) target to the first feasible point, whichever is nearer; the rate
+    becomes the step taken (capped at ``rmax``).  ``repaired`` (N,) flags those samples.
+    """
+    n = q_target.shape[0]
+    W = new_pose_work()
+    F = np.empty((3, 3))
+    C = np.empty((3, 3))
+    E = np.empty(12)
+    out = np.empty(3)
+    Jq = np.empty((3, 3))
+    dl = np.empty(3)
+    dd = np.empty(3)
+    vdes = np.empty(3)
+    v = np.zeros(3)
+    for m in range(3):
+        q[0, m] = q0[m]
+        qd[0, m] = 0.0
+        qdd[0, m] = 0.0
+    repaired[0] = False
+    for k in range(1, n):
+        for m in range(3):
+            err = q_target[k, m] - q[k - 1, m]
+            ae = abs(err)
+            sg = 1.0 if err > 0.0 else (-1.0 if err < 0.0 else 0.0)
+            vt = tgt_rate[k, m]
+            x = vt + sg * min(gain * ae, math.sqrt(2.0 * amax[m] * ae))
+            vdes[m] = min(max(x, -rmax[m]), rmax[m])
+        if leg_max > 0.0:
+            jq_and_legs(geo, q[k - 1], vdes, cw, Jq, dl, dd)
+            top = max(abs(dd[0]), abs(dd[1]), abs(dd[2]))
+            if top > leg_max:
+                s = leg_max / top
+                for m in range(3):
+                    vdes[m] = vdes[m] * s
+        for m in range(3):
+            a = min(max((vdes[m] - v[m]) / dt, -amax[m]), amax[m])
+            v[m] = v[m] + a * dt
+            q[k, m] = q[k - 1, m] + v[m] * dt
+            qd[k, m] = v[m]
+            qdd[k, m] = a
+        repaired[k] = False
+        if not safe or pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
+            continue
+        repaired[k] = True
+        c0, c1, c2 = q[k, 0], q[k, 1], q[k, 2]
+        t0, t1, t2 = q_target[k, 0], q_target[k, 1], q_target[k, 2]
+        # along the segment to the target (feasible by construction): the first feasible point
+        lo, hi = 0.0, 1.0
+        for _ in range(REPAIR_STEPS):
+            mid = 0.5 * (lo + hi)
+            if pose_ok(c0 + mid * (t0 - c0), c1 + mid * (t1 - c1), c2 + mid * (t2 - c2), geom, lims, W):
+                hi = mid
+            else:
+                lo = mid
+        s0, s1, s2 = c0 + hi * (t0 - c0), c1 + hi * (t1 - c1), c2 + hi * (t2 - c2)
+        if not pose_ok(s0, s1, s2, geom, lims, W):  # rounding at hi = 1: the target itself
+            s0, s1, s2 = t0, t1, t2
+        dseg = (s0 - c0) ** 2 + (s1 - c1) ** 2 + (s2 - c2) ** 2
+        # or the same barrel direction at the nearest feasible roll
+        if safe_roll(c1, c2, c0, nroll, geom, lims, W, F, C, E, out):
+            if (out[0] - c0) ** 2 < dseg:
+                s0 = out[0]
+                s1, s2 = c1, c2
+        q[k, 0], q[k, 1], q[k, 2] = s0, s1, s2
+        for m in range(3):
+            vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
+            qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
+            qd[k, m] = vm
+            v[m] = vm

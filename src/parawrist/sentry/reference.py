@@ -16,6 +16,14 @@ is computed before the closed-loop simulation:
 * **Rate limits**: the reference is passed through a rate- and
   acceleration-limited filter (:func:`shape_reference`) so that the first slew
   (34 deg at t = 0) asks for leg speeds and forces the actuators can give.
+* **The safe set** (``CONVENTIONS.md``, "Reachability and the safe set"): every sample of the
+  reference, shaped ones included, is feasible with a 2 mm stroke margin.  The roll schedule picks
+  among feasible rolls; per sample the target orientation takes the scheduled roll when it is
+  feasible, else the nearest feasible roll (the free roll extends the reach); a line of sight out
+  of reach is replaced by the nearest feasible orientation, followed along the reach boundary
+  (:func:`parawrist.workspace.reach_track`) and left as soon as the target is reachable again.  The
+  shaping checks each step and repairs one that would leave the safe set.  The reference records,
+  per sample, whether the *true* target is reachable and its nearest-feasible error.
 """
 
 from __future__ import annotations
@@ -25,14 +33,16 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .._core.loop import jq_and_legs, new_ctrl_work
-from ..aiming import aim_angles
+from .._core import reach as core_reach
+from .._core.loop import new_ctrl_work
+from ..aiming import aim_angles, line_of_sight
 from ..design import Design
 from ..dynamics.model import plant_record
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
-from ..tolerances import KALMAN_ACCEL_PSD
+from ..tolerances import KALMAN_ACCEL_PSD, REACH_MARGIN, REACH_ROLL_STEP
 from ..workspace.feasibility import feasible
+from ..workspace.reach import margin_limits, reach_track
 from .track import Track
 
 __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape_reference", "aim_reference",
@@ -133,12 +143,14 @@ def kalman_track(fix_t: npt.ArrayLike, fix_xy: npt.ArrayLike, t: npt.ArrayLike, 
 
 def roll_schedule(design: Design, pitch: npt.ArrayLike, yaw: npt.ArrayLike, *, roll_max: float = 0.6,
                   n_roll: int = 61, rate_weight: float = 30.0,
-                  decimate: int = 50, stroke_margin: float = 0.02, smooth_samples: float = 4.0) -> np.ndarray:
+                  decimate: int = 50, stroke_margin: float = 0.02, smooth_samples: float = 4.0,
+                  margin: float = REACH_MARGIN) -> np.ndarray:
     """A roll angle along an aim sequence that keeps the Jacobian far from singular (beyond the paper).
 
     Minimises ``sum_k c_k + rate_weight * (roll_k - roll_{k-1})^2`` over a grid of ``n_roll``
     rolls in ``[-roll_max, roll_max]`` by dynamic programming, on every ``decimate``-th
-    sample (then interpolated), among feasible orientations, with the pose cost
+    sample (then interpolated), among the orientations of the safe set (feasible with the stroke
+    shrunk by ``margin`` m at both ends; a sample with none costs the same at every roll), with the pose cost
     ``c = -log(inverse_condition) - log(min(1, m / stroke_margin))``: ``m`` (m) is the
     smallest distance of a leg from its stroke limits, so poses that leave the legs less
     than ``stroke_margin`` of travel are avoided (a controller's overshoot must not end the stroke).
@@ -161,10 +173,13 @@ def roll_schedule(design: Design, pitch: npt.ArrayLike, yaw: npt.ArrayLike, *, r
     rolls = np.linspace(-roll_max, roll_max, n_roll)
     Q = np.stack(np.broadcast_arrays(rolls[None, :], pitch[idx, None], yaw[idx, None]), axis=-1)
     ic = inverse_condition(design, Q)
-    ok = feasible(design, Q).ok
+    m = float(margin)
+    if not (np.isfinite(m) and 0.0 <= m < 0.5 * (design.stroke[1] - design.stroke[0])):
+        raise ValueError(f"margin: must lie in [0, half the stroke) m, got {margin!r}")
+    ok = feasible(design.replace(stroke=(design.stroke[0] + m, design.stroke[1] - m)), Q).ok
     d = ik(design, Q)
-    margin = np.minimum(d - design.stroke[0], design.stroke[1] - d).min(axis=-1)
-    cost = -np.log(np.maximum(ic, 1e-12)) - np.log(np.clip(margin / stroke_margin, 1e-6, 1.0))
+    room = np.minimum(d - design.stroke[0], design.stroke[1] - d).min(axis=-1)
+    cost = -np.log(np.maximum(ic, 1e-12)) - np.log(np.clip(room / stroke_margin, 1e-6, 1.0))
     cost = np.where(ok, cost, 1e6)
     trans = rate_weight * (rolls[:, None] - rolls[None, :]) ** 2  # from i to j
     acc = cost[0].copy()
@@ -190,7 +205,8 @@ def roll_schedule(design: Design, pitch: npt.ArrayLike, yaw: npt.ArrayLike, *, r
 
 def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLike, accel_max: npt.ArrayLike,
                     q0: npt.ArrayLike | None = None, gain: float = 50.0,
-                    design: Design | None = None, leg_speed_max: float | None = None
+                    design: Design | None = None, leg_speed_max: float | None = None,
+                    safe: bool = False, margin: float = REACH_MARGIN
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Follow a target angle sequence with bounded rate and acceleration (a second-order tracker).
 
@@ -199,42 +215,47 @@ def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLi
     in time, close in a first-order convergence at ``gain`` 1/s, with no chatter.  Rates are
     capped at ``rate_max`` (rad/s, (3,)) and accelerations at ``accel_max`` (rad/s^2, (3,)); with
     ``design`` and ``leg_speed_max`` (m/s) the rate is also scaled down so that no leg
-    of the reference moves faster than that.  Returns ``(q, qd, qdd)`` (n, 3).
+    of the reference moves faster than that.  With ``safe`` (needs ``design``; every target must then
+    be in the safe set, e.g. from :func:`aim_reference`), a step that would leave the safe set
+    (feasible with the stroke shrunk by ``margin`` m) is repaired: the nearer of the same barrel
+    direction at the nearest feasible roll and the first feasible point on the segment to that
+    sample's target; its rate is the step taken.  A compiled loop (:func:`parawrist._core.reach.shape_safe`).
+
+    Parameters
+    ----------
+    q_target : (n, 3) rad
+    dt : float, s
+
+    Returns
+    -------
+    q, qd, qdd : (n, 3) rad, rad/s, rad/s^2
     """
-    q_target = np.asarray(q_target, dtype=np.float64)
+    q_target = np.ascontiguousarray(q_target, dtype=np.float64)
+    if q_target.ndim != 2 or q_target.shape[1] != 3 or q_target.shape[0] < 1 or not np.all(np.isfinite(q_target)):
+        raise ValueError(f"q_target: expected (n, 3) finite angles with n >= 1, got shape {q_target.shape}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt: must be positive, got {dt!r} s")
     n = q_target.shape[0]
-    rmax = np.broadcast_to(np.asarray(rate_max, dtype=np.float64), (3,))
-    amax = np.broadcast_to(np.asarray(accel_max, dtype=np.float64), (3,))
+    rmax = np.ascontiguousarray(np.broadcast_to(np.asarray(rate_max, dtype=np.float64), (3,)))
+    amax = np.ascontiguousarray(np.broadcast_to(np.asarray(accel_max, dtype=np.float64), (3,)))
     if np.any(rmax <= 0) or np.any(amax <= 0):
         raise ValueError("rate_max, accel_max: must be positive")
-    tgt_rate = np.gradient(q_target, dt, axis=0)
-    q = np.empty_like(q_target)
-    qd = np.zeros_like(q_target)
-    qdd = np.zeros_like(q_target)
-    q[0] = q_target[0] if q0 is None else np.asarray(q0, dtype=np.float64)
-    v = np.zeros(3)
+    if safe and design is None:
+        raise ValueError("safe: needs the design (design=...)")
+    tgt_rate = np.gradient(q_target, dt, axis=0) if n > 1 else np.zeros_like(q_target)
+    start = np.ascontiguousarray(q_target[0] if q0 is None else np.asarray(q0, dtype=np.float64))
     guard = design is not None and leg_speed_max is not None
-    if guard:
-        assert design is not None  # guard implies a design
-        geo = plant_record(design).geo
-        cw = new_ctrl_work()
-        Jq, dl, dd = np.empty((3, 3)), np.empty(3), np.empty(3)
-    for k in range(1, n):
-        err = q_target[k] - q[k - 1]
-        vt = tgt_rate[k]
-        # the speed from which we can still brake to the target's rate within the remaining distance
-        vdes = vt + np.sign(err) * np.minimum(gain * np.abs(err), np.sqrt(2.0 * amax * np.abs(err)))
-        vdes = np.clip(vdes, -rmax, rmax)
-        if guard:
-            jq_and_legs(geo, q[k - 1], vdes, cw, Jq, dl, dd)
-            top = np.abs(dd).max()
-            if top > leg_speed_max:
-                vdes = vdes * (leg_speed_max / top)
-        a = np.clip((vdes - v) / dt, -amax, amax)
-        v = v + a * dt
-        q[k] = q[k - 1] + v * dt
-        qd[k] = v
-        qdd[k] = a
+    geom_design = design if design is not None else Design.preset("paper-optimized")  # (only typed when unused)
+    geo = plant_record(geom_design).geo
+    _, lims = margin_limits(geom_design, margin)
+    nroll = max(3, int(np.ceil(2.0 * np.pi / REACH_ROLL_STEP - 1e-9)))
+    q = np.empty_like(q_target)
+    qd = np.empty_like(q_target)
+    qdd = np.empty_like(q_target)
+    repaired = np.zeros(n, dtype=np.bool_)
+    core_reach.shape_safe(q_target, np.ascontiguousarray(tgt_rate), start, float(dt), rmax, amax, float(gain), geo,
+                          new_ctrl_work(), float(leg_speed_max) if guard else 0.0, bool(safe),
+                          geom_design.packed_geometry, lims, nroll, q, qd, qdd, repaired)
     return q, qd, qdd
 
 
@@ -246,6 +267,14 @@ class AimReference:
     aim_xy : (n, 2) m (the position the aim uses: true, or filtered and predicted)
     target_z : (n,) m, the aim point's height above the ground from the track's ``z``, or None
     (the scenario's ``target_height``)
+    reachable : (n,) bool, the *true* target's line of sight is reachable at that instant (some
+    feasible orientation, any roll, 2 mm stroke margin); default all True
+    reach_error : (n,) rad, the nearest-feasible pointing error of the true line of sight (0 where
+    reachable): the least pointing error any safe aim can have; default 0
+    aim_q : (n, 3) rad, the safe target the shaping follows (feasible at every sample: along the aimed
+    line of sight where it is reachable, the nearest feasible orientation elsewhere); default ``q``
+    aim_jump : (n,) bool, the nearest feasible aim jumped to another part of the reach boundary at that
+    sample (a slew the reference and the controllers must make); default all False
     """
 
     t: np.ndarray
@@ -255,11 +284,46 @@ class AimReference:
     target_xy: np.ndarray
     aim_xy: np.ndarray
     target_z: np.ndarray | None = None
+    reachable: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    reach_error: np.ndarray = None  # type: ignore[assignment]
+    aim_q: np.ndarray = None  # type: ignore[assignment]
+    aim_jump: np.ndarray = None  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        n = np.shape(self.t)[0]
+        if self.reachable is None:
+            object.__setattr__(self, "reachable", np.ones(n, dtype=bool))
+        if self.reach_error is None:
+            object.__setattr__(self, "reach_error", np.zeros(n))
+        if self.aim_q is None:
+            object.__setattr__(self, "aim_q", self.q)
+        if self.aim_jump is None:
+            object.__setattr__(self, "aim_jump", np.zeros(n, dtype=bool))
+        for name, shape in (("reachable", (n,)), ("reach_error", (n,)), ("aim_q", (n, 3)), ("aim_jump", (n,))):
+            if np.shape(getattr(self, name)) != shape:
+                raise ValueError(f"{name}: expected shape {shape} (one per sample), got {np.shape(getattr(self, name))}")
 
     def head(self, n: int) -> AimReference:
         """The first ``n`` samples."""
         return AimReference(self.t[:n], self.q[:n], self.qd[:n], self.qdd[:n], self.target_xy[:n], self.aim_xy[:n],
-                            None if self.target_z is None else self.target_z[:n])
+                            None if self.target_z is None else self.target_z[:n], self.reachable[:n],
+                            self.reach_error[:n], self.aim_q[:n], self.aim_jump[:n])
+
+
+def _continuous_yaw(q: np.ndarray, jump: np.ndarray) -> None:
+    """Unwrap the yaw of ``q`` (n, 3) in place, but not across the samples flagged in ``jump`` (n,).
+
+    Safe targets come with yaw in (-pi, pi]; a continuous path through yaw = pi keeps going (a design
+    whose reach spans it), while a jump of the nearest boundary point keeps its own value (unwrapping
+    would send the slew the other way round, through the unreachable back).
+    """
+    if q.shape[0] < 2:
+        return
+    d = np.diff(q[:, 2])
+    wrap = (np.abs(d) > np.pi) & ~jump[1:]
+    if np.any(wrap):
+        corr = np.where(wrap, -2.0 * np.pi * np.round(d / (2.0 * np.pi)), 0.0)
+        q[1:, 2] += np.cumsum(corr)
 
 
 def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float = "schedule",
@@ -267,7 +331,7 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
                   kalman: dict | None = None, mount_height: float = 3.0, target_height: float = 1.5,
                   rate_max: npt.ArrayLike = (3.0, 3.0, 3.0), accel_max: npt.ArrayLike = (60.0, 60.0, 60.0),
                   q0: npt.ArrayLike = (0.01, 0.0, 0.0),
-                  leg_speed_fraction: float = 0.5) -> AimReference:
+                  leg_speed_fraction: float = 0.5, safe: bool = True, margin: float = REACH_MARGIN) -> AimReference:
     """Build the sentry's aim reference at the control rate.
 
     Parameters
@@ -280,7 +344,8 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
         Control period.
     roll : ``"schedule"`` | float
         The free roll about the barrel: a conditioning-aware schedule (:func:`roll_schedule`)
-        or a constant (the paper's 0.01 rad).
+        or a constant (the paper's 0.01 rad); either is the *preferred* roll, replaced per sample
+        by the nearest feasible one where it is not feasible (with ``safe``).
     fixes : (times, positions) or None
         Noisy target fixes; None uses the true position (perfect tracking sensor).
     kalman : dict, optional
@@ -292,28 +357,56 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
         ``design.max_speed`` (margin for the feedback's own corrections).
     q0 : (3,) rad
         The initial orientation (the reference starts there and slews).
+    safe : bool
+        Keep every sample in the safe set (feasible with ``margin`` m of stroke at both ends): feasible
+        rolls, the nearest feasible orientation out of reach, shaping repaired where a step would
+        leave it (module docstring).  False: the aim angles as they are (the reference may leave the
+        reach), shaped without checks; ``reachable`` and ``reach_error`` are recorded either way.
+    margin : float, m
+        The safe set's stroke margin (the conventions' 2 mm).
+
+    Returns
+    -------
+    AimReference
+        Its ``reachable`` and ``reach_error`` are those of the true target (with noisy fixes the aim
+        follows the filtered one).
     """
     n = int(np.floor(path.duration / dt)) + 1
     t = path.start + np.arange(n) * dt
     true_xy = path.position(t)
     z = None if path.z is None else path.aim_height(t)
+    height = target_height if z is None else z
     # The aim angles' rates come from the shaping filter (differences of the aimed angles), so
     # with noisy fixes the filter's velocity estimate enters through the predicted positions.
     if fixes is None:
         xy = true_xy
     else:
         xy = kalman_track(fixes[0], fixes[1], t, **(kalman or {})).position
-    q_aim = aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height,
-                       target_height=target_height if z is None else z, roll=0.0)
-    q_aim[:, 2] = np.unwrap(q_aim[:, 2])
+    q_aim = aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=height, roll=0.0)
     if isinstance(roll, str):
         if roll != "schedule":
             raise ValueError(f"roll: expected 'schedule' or a number, got {roll!r}")
-        q_aim[:, 0] = roll_schedule(design, q_aim[:, 1], q_aim[:, 2])
+        q_aim[:, 0] = roll_schedule(design, q_aim[:, 1], q_aim[:, 2], margin=margin)
     else:
         if not np.isfinite(roll):
             raise ValueError("roll: must be finite")
         q_aim[:, 0] = float(roll)
-    q, qd, qdd = shape_reference(q_aim, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
-                                 leg_speed_max=leg_speed_fraction * design.max_speed)
-    return AimReference(t, q, qd, qdd, true_xy, xy, z)
+    los = line_of_sight(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=height)
+    aim = reach_track(design, los, margin=margin, roll=q_aim[:, 0], angles=q_aim[:, 1:])
+    if fixes is None:
+        truth = aim
+    else:  # the true target's reachability (the preferred rolls: the aim's, so most samples cost one check)
+        q_true = aim_angles(true_xy[:, 0], true_xy[:, 1], mount_height=mount_height, target_height=height, roll=0.0)
+        truth = reach_track(design, line_of_sight(true_xy[:, 0], true_xy[:, 1], mount_height=mount_height,
+                                                  target_height=height),
+                            margin=margin, roll=aim.q[:, 0], angles=q_true[:, 1:])
+    if safe:
+        q_target = np.array(aim.q)
+        _continuous_yaw(q_target, aim.jump)
+    else:
+        q_target = q_aim
+        q_target[:, 2] = np.unwrap(q_target[:, 2])
+    q, qd, qdd = shape_reference(q_target, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
+                                 leg_speed_max=leg_speed_fraction * design.max_speed, safe=safe, margin=margin)
+    return AimReference(t, q, qd, qdd, true_xy, xy, z, np.array(truth.ok), np.array(truth.error), q_target,
+                        np.array(aim.jump))

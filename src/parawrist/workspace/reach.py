@@ -41,11 +41,14 @@ from numpy.typing import ArrayLike
 
 from .._core import reach as core
 from .._core.layout import pack_limits
-from .._validate import as_vectors, bounded, flag, freeze, real_array
+from .._validate import as_vectors, bounded, flag, freeze, integer, real_array
 from ..design import Design, as_design
 from ..tolerances import (
+    REACH_GLOBAL_EVERY,
+    REACH_REFINE_EVERY,
     MAX_ANGLE,
     MAX_ANGLE_STEP,
+    MAX_SIM_STEPS,
     REACH_MARGIN,
     REACH_MIN_SEARCH_STEP,
     REACH_MIN_STEP,
@@ -54,7 +57,8 @@ from ..tolerances import (
 )
 from .maps import run_chunks, thread_count
 
-__all__ = ["Reach", "reachable", "nearest_feasible", "unit_lines_of_sight"]
+__all__ = ["Reach", "ReachTrack", "reachable", "nearest_feasible", "reach_track", "unit_lines_of_sight",
+           "margin_limits"]
 
 
 @dataclass(frozen=True)
@@ -97,7 +101,8 @@ def unit_lines_of_sight(los: ArrayLike, name: str = "los") -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1)[..., None]
 
 
-def _margin_limits(design: Design, margin: Any) -> tuple[float, np.ndarray]:
+def margin_limits(design: Design, margin: Any) -> tuple[float, np.ndarray]:
+    """The validated ``margin`` (m) and the compiled feasibility limits of the safe set (stroke shrunk by it)."""
     lo, hi = design.stroke
     half = 0.5 * (hi - lo)
     m = bounded("margin", margin, 0.0, half, unit="m")
@@ -138,7 +143,7 @@ def reachable(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN, r
     """
     as_design(design)
     u = unit_lines_of_sight(los)
-    m, lims = _margin_limits(design, margin)
+    m, lims = margin_limits(design, margin)
     rstep = bounded("roll_step", roll_step, REACH_MIN_STEP, MAX_ANGLE_STEP, unit="rad")
     sstep = bounded("search_step", search_step, REACH_MIN_SEARCH_STEP, MAX_ANGLE_STEP, unit="rad")
     near = flag("nearest", nearest)
@@ -181,3 +186,112 @@ def nearest_feasible(design: Design, los: ArrayLike, *, margin: float = REACH_MA
     """
     return reachable(design, los, margin=margin, roll=roll, nearest=True, roll_step=roll_step,
                      search_step=search_step, workers=workers)
+
+
+@dataclass(frozen=True)
+class ReachTrack:
+    """The safe aim along a sequence of lines of sight (:func:`reach_track`; read-only arrays).
+
+    Attributes
+    ----------
+    ok : ndarray (n,) bool
+        The line of sight is reachable (some feasible orientation, any roll, points along it).
+    q : ndarray (n, 3), rad
+        A feasible orientation: along the line of sight where ``ok`` (the feasible roll nearest the
+        preferred one, moved to the edge of its arc), the nearest feasible one elsewhere.
+    error : ndarray (n,), rad
+        Pointing error of ``q`` (0 where ``ok``; the nearest-feasible distance elsewhere, ``pi`` only
+        where nothing feasible was found).
+    jump : ndarray (n,) bool
+        The nearest feasible orientation jumped to another part of the reach boundary at this
+        sample (found by the periodic cold search; e.g. a target passing directly behind the mount).
+    margin : float, m
+    """
+
+    ok: np.ndarray
+    q: np.ndarray
+    error: np.ndarray
+    jump: np.ndarray
+    margin: float
+
+
+def barrel_angles(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(pitch, yaw)`` (rad) of the barrel pointing along unit vectors ``u`` (..., 3) (yaw 0 on the vertical)."""
+    h = np.hypot(u[..., 0], u[..., 1])
+    return np.arctan2(-u[..., 2], h), np.where(h > 0.0, np.arctan2(u[..., 1], u[..., 0]), 0.0)
+
+
+def reach_track(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN, roll: ArrayLike = 0.0,
+                refine_every: int = REACH_REFINE_EVERY, global_every: int = REACH_GLOBAL_EVERY,
+                roll_step: float = REACH_ROLL_STEP, search_step: float = REACH_SEARCH_STEP,
+                angles: ArrayLike | None = None) -> ReachTrack:
+    """Reachability and the nearest feasible orientation along a sequence of lines of sight (warm-started).
+
+    For a time series (a target's lines of sight sampled at a control rate) :func:`nearest_feasible`
+    per sample costs ~0.4-2 ms; here each sample continues from the previous one: a reachable line of
+    sight costs one feasibility check when the preferred roll is feasible; out of reach, the nearest
+    feasible orientation is found cold at the first sample, then followed along the boundary by a
+    bracketed bisection along the azimuth of the previous boundary point (~10 checks a sample),
+    refined over the azimuth every ``refine_every`` samples and compared with a cold search every
+    ``global_every`` samples (it switches when another part of the boundary became nearer by more
+    than 1e-4 rad; ``jump`` flags the switch).  Accuracy as :func:`nearest_feasible` (to the
+    bisection's 4e-6 rad along the azimuth found).
+
+    Parameters
+    ----------
+    design : Design
+    los : array_like (n, 3)
+        Lines of sight in the base frame, in time order (nonzero vectors).
+    margin : float, m
+        Stroke margin at both ends (``[0, half the stroke)``).
+    roll : float or array_like (n,), rad
+        Preferred roll per sample (``|roll| <= 1e3``): a reachable line of sight takes it when it is
+        feasible, else the nearest feasible roll (the edge of the arc facing it).
+    refine_every, global_every : int
+        Samples between the azimuth refinements and between the cold checks (>= 1).
+    roll_step, search_step : float, rad
+        As in :func:`reachable`.
+    angles : array_like (n, 2) or None, rad
+        ``[pitch, yaw]`` of the barrel along each line of sight, if already known (taken as given, so
+        an aim computed elsewhere is kept bit for bit); default: from ``los``.
+
+    Returns
+    -------
+    ReachTrack
+    """
+    as_design(design)
+    u = unit_lines_of_sight(los)
+    if u.ndim != 2:
+        raise ValueError(f"los: expected (n, 3) lines of sight in time order, got shape {u.shape}")
+    n = u.shape[0]
+    m, lims = margin_limits(design, margin)
+    rstep = bounded("roll_step", roll_step, REACH_MIN_STEP, MAX_ANGLE_STEP, unit="rad")
+    sstep = bounded("search_step", search_step, REACH_MIN_SEARCH_STEP, MAX_ANGLE_STEP, unit="rad")
+    ref_every = integer("refine_every", refine_every, 1, MAX_SIM_STEPS)
+    glob_every = integer("global_every", global_every, 1, MAX_SIM_STEPS)
+    r = real_array("roll", roll)
+    if not np.all(np.isfinite(r)) or np.any(np.abs(r) > MAX_ANGLE):
+        raise ValueError(f"roll: must be finite angles with |roll| <= {MAX_ANGLE:g} rad")
+    try:
+        r = np.ascontiguousarray(np.broadcast_to(r, (n,)), dtype=np.float64)
+    except ValueError:
+        raise ValueError(f"roll: shape {r.shape} does not broadcast to ({n},) samples") from None
+    if angles is None:
+        pitch, yaw = barrel_angles(u)
+    else:
+        a = real_array("angles", angles)
+        if a.shape != (n, 2) or not np.all(np.isfinite(a)) or np.any(np.abs(a) > MAX_ANGLE):
+            raise ValueError(f"angles: expected ({n}, 2) finite [pitch, yaw] in rad, got shape {a.shape}")
+        pitch, yaw = a[:, 0], a[:, 1]
+    pitch = np.ascontiguousarray(pitch, dtype=np.float64)
+    yaw = np.ascontiguousarray(yaw, dtype=np.float64)
+    nroll = max(3, int(math.ceil(2.0 * math.pi / rstep - 1e-9)))
+    ok = np.zeros(n, dtype=np.bool_)
+    q = np.zeros((n, 3))
+    err = np.zeros(n)
+    jump = np.zeros(n, dtype=np.bool_)
+    if n:
+        core.aim_track(np.ascontiguousarray(u), pitch, yaw, r, nroll, sstep, ref_every, glob_every,
+                       design.packed_geometry, lims, ok, q, err, jump)
+    freeze(ok, q, err, jump)
+    return ReachTrack(ok=ok, q=q, error=err, jump=jump, margin=m)
