@@ -336,15 +336,32 @@ def reach_batch(u, r0, nroll, drho, nearest, geom, lims, ok, q, err):
 #: Bisection steps of the roll edge between an infeasible preferred roll and a feasible one found
 #: by the scan (a 1 deg bracket to ~1e-6 deg; the step a reference takes per period is ~1e-3 rad).
 ROLL_EDGE_STEPS = 20
-#: Width to which the warm boundary search bisects the distance along one azimuth, rad (that of
-#: the cold search, 1 deg / 2^12).
-TRACK_TOL = 4.3e-6
+#: Width to which the warm boundary search bisects the distance along one azimuth, rad (1e-5 deg;
+#: the noise of the azimuth refinement, and so the jitter of the boundary point along the boundary,
+#: scales with it: at the cold search's 4e-6 rad the point jumped by ~1e-4 rad at each refinement).
+TRACK_TOL = 2e-7
+#: A roll found at the edge of its feasible arc is moved this far into the arc when that is still
+#: feasible, rad (0.5 deg): the shaped reference, lagging the target by up to ~1e-3 rad, then stays
+#: inside the arc instead of being repaired at every step.
+ROLL_INSET = 0.008726646259971648
+#: Leg-length inset (m) of the shaped reference's projection onto a stroke limit of the safe set.
+PROJECT_INSET = 1e-7
+#: Passes of that projection (one violated leg at a time; two converge to ~1e-12 m on these scales).
+PROJECT_PASSES = 3
 #: Smallest half-width of the warm bracket around the previous boundary distance, rad.
 TRACK_MIN_BRACKET = 2e-5
-#: Azimuth offset of the three-point (parabolic) refinement of the warm search, rad: the boundary
-#: distance changes by ~rho h^2 / 2 there, above the bisection width once rho > ~0.004 rad; below
-#: that the azimuth hardly matters (the error is second order in it).
+#: Largest half-width of the warm bracket, rad (0.06 deg; the bracket still widens when it must).
+TRACK_MAX_BRACKET = 1e-3
+#: The refinement's side points are searched at most this far (rad, 0.06 deg) beyond the best distance
+#: plus ``h^2`` (their distance exceeds the minimum by ~rho h^2 / 2 <= h^2 / 2).
+TRACK_WIDEN_SLACK = 1e-3
+#: Half-width of the azimuth window of the warm search's golden-section refinement, rad: the nearest
+#: point moves by far less than ``rho h`` between refinements; a kink of the boundary (a corner of
+#: the reach, where the nearest point may sit or leave) is handled, unlike by a parabola.
 TRACK_AZIMUTH_STEP = 0.05
+#: Golden-section steps of that refinement: the window shrinks to 0.008 of itself (8e-4 rad of azimuth;
+#: the distance errs to second order in it, ~rho 3e-7 rad).
+TRACK_GOLDEN_STEPS = 10
 #: The cold search replaces the warm one when it is better by more than this, rad (a farther part
 #: of the boundary became the nearest: the aim jumps there).
 TRACK_SWITCH_TOL = 1e-4
@@ -374,7 +391,7 @@ def safe_roll(pitch, yaw, r_pref, nroll, geom, lims, W, F, C, E, out):
 
     ``r_pref`` itself when feasible; else the scan's feasible roll nearest it, moved by bisection
     to the edge of its arc that faces ``r_pref`` (so the roll follows an arc's edge continuously as
-    the arc moves).  Returns False (``out`` = ``(r_pref, pitch, yaw)``) when no roll is feasible.
+    the arc moves), and ``ROLL_INSET`` into the arc when that is feasible.  Returns False (``out`` = ``(r_pref, pitch, yaw)``) when no roll is feasible.
     """
     if pose_ok(r_pref, pitch, yaw, geom, lims, W):
         out[0], out[1], out[2] = r_pref, pitch, yaw
@@ -388,7 +405,8 @@ def safe_roll(pitch, yaw, r_pref, nroll, geom, lims, W, F, C, E, out):
             good = mid
         else:
             bad = mid
-    out[0] = good
+    inset = good + (ROLL_INSET if good > r_pref else -ROLL_INSET)
+    out[0] = inset if pose_ok(inset, pitch, yaw, geom, lims, W) else good
     return True
 
 
@@ -422,21 +440,24 @@ def barrel_angle(u, q0, q1, q2, F):
 
 
 @njit
-def _bracketed(u, e1, e2, alpha, rho, delta, r0, nroll, geom, lims, W, F, C, E, d, qo):
-    """The boundary distance along azimuth ``alpha``, searched in ``rho +- delta`` (widened as needed).
+def _bracketed(u, e1, e2, alpha, rho, delta, top, r0, nroll, geom, lims, W, F, C, E, d, qo, hi0=-1.0):
+    """The boundary distance along azimuth ``alpha``, searched in ``rho +- delta`` (widened as needed,
+    outwards up to ``top``: a ray that misses the reach before it is not followed to a far part of it).
+    ``hi0 >= 0`` starts the outer end there instead (a distance known to be reachable).
 
     Returns ``(rho_b, found)``; ``qo`` gets the feasible orientation at ``rho_b``.
     """
-    hi = min(rho + delta, math.pi)
-    lo = max(rho - delta, 0.0)
+    top = min(top, math.pi)
+    hi = min(rho + delta, top) if hi0 < 0.0 else hi0
+    lo = max(min(rho - delta, hi - delta), 0.0)
     step = delta
     _ray(u, e1, e2, hi, alpha, d)
     while not reach_dir(d[0], d[1], d[2], r0, nroll, geom, lims, W, F, C, E, qo):
-        if hi >= math.pi:
+        if hi >= top:
             return math.pi, False
         lo = hi
         step *= 2.0
-        hi = min(hi + step, math.pi)
+        hi = min(hi + step, top)
         _ray(u, e1, e2, hi, alpha, d)
     q0, q1, q2 = qo[0], qo[1], qo[2]
     step = delta
@@ -461,50 +482,107 @@ def _bracketed(u, e1, e2, alpha, rho, delta, r0, nroll, geom, lims, W, F, C, E, 
 
 
 @njit
-def nearest_warm(u, qprev, delta, refine, nroll, geom, lims, W, F, C, E, out):
-    """The nearest feasible orientation for ``u``, continued from the previous one ``qprev`` (3,).
+def nearest_warm(u, qprev, w, delta, refine, nroll, geom, lims, W, F, C, E, out):
+    """The nearest feasible orientation for ``u``, continued from the previous sample's ``qprev`` (3,).
 
-    Along the azimuth (about ``u``) of the previous boundary point, the boundary distance is
-    bracketed in ``rho_prev +- delta`` and bisected; with ``refine``, a three-point parabolic step
-    over the azimuth (offsets ``+-TRACK_AZIMUTH_STEP``) refines it.  Returns the pointing error of
-    ``out`` (rad), or ``pi`` if the bracket found nothing (the caller then searches cold).
+    Two predictions of the azimuth (about ``u``) of the new boundary point: that of the previous
+    point itself (right where the nearest point sits at a corner of the reach) and the previous
+    direction ``w`` (3,) from the line of sight to its point, transported to the plane normal to ``u``
+    (right on a smooth part of the boundary, whose normal barely turns: the point moves with the line
+    of sight).  Along each the boundary distance is bracketed (``+- delta``) and bisected, the better
+    is kept; with ``refine`` a golden-section search over the azimuth (``+-TRACK_AZIMUTH_STEP``)
+    refines it.  The roll is kept as near ``qprev[0]`` as feasible
+    (:func:`safe_roll`).  Returns the pointing error of ``out`` (rad), or ``pi`` if nothing was found
+    (the caller then searches cold).
     """
     e1 = np.empty(3)
     e2 = np.empty(3)
     d = np.empty(3)
     qo = np.empty(3)
     _basis(u, e1, e2)
+    r0 = qprev[0]
+    # the previous point's own azimuth: the point itself is reachable there
     euler_to_matrix(qprev[0], qprev[1], qprev[2], F)
     bu = F[0, 0] * u[0] + F[1, 0] * u[1] + F[2, 0] * u[2]
     v1 = (F[0, 0] - bu * u[0]) * e1[0] + (F[1, 0] - bu * u[1]) * e1[1] + (F[2, 0] - bu * u[2]) * e1[2]
     v2 = (F[0, 0] - bu * u[0]) * e2[0] + (F[1, 0] - bu * u[1]) * e2[1] + (F[2, 0] - bu * u[2]) * e2[2]
     alpha = math.atan2(v2, v1)
-    rho = math.atan2(math.hypot(v1, v2), bu)
-    r0 = qprev[0]
-    f0, ok0 = _bracketed(u, e1, e2, alpha, rho, delta, r0, nroll, geom, lims, W, F, C, E, d, qo)
+    rho_c = math.atan2(math.hypot(v1, v2), bu)
+    best, ok0 = _bracketed(u, e1, e2, alpha, rho_c, delta, rho_c + delta, r0, nroll, geom, lims, W, F, C, E, d, qo,
+                           rho_c)
     if not ok0:
         return math.pi
     out[0], out[1], out[2] = qo[0], qo[1], qo[2]
-    best = f0
-    if refine:
+    # the transported direction, accepted only where it does better
+    wu = w[0] * u[0] + w[1] * u[1] + w[2] * u[2]
+    v1 = (w[0] - wu * u[0]) * e1[0] + (w[1] - wu * u[1]) * e1[1] + (w[2] - wu * u[2]) * e1[2]
+    v2 = (w[0] - wu * u[0]) * e2[0] + (w[1] - wu * u[1]) * e2[1] + (w[2] - wu * u[2]) * e2[2]
+    if v1 * v1 + v2 * v2 > 0.25:
+        alpha_t = math.atan2(v2, v1)
+        ft, okt = _bracketed(u, e1, e2, alpha_t, best, delta, best, r0, nroll, geom, lims, W, F, C, E, d, qo)
+        if okt and ft < best:
+            best = ft
+            alpha = alpha_t
+            out[0], out[1], out[2] = qo[0], qo[1], qo[2]
+    if refine:  # golden section over the azimuth in +-h (a kink of the boundary, e.g. at a corner, is fine)
         h = TRACK_AZIMUTH_STEP
-        fm, okm = _bracketed(u, e1, e2, alpha - h, f0, delta, r0, nroll, geom, lims, W, F, C, E, d, qo)
-        if okm and fm < best:
-            best = fm
+        side = best + h * h + TRACK_WIDEN_SLACK
+        g = 0.5 * (math.sqrt(5.0) - 1.0)
+        x0, x3 = alpha - h, alpha + h
+        x1 = x3 - g * (x3 - x0)
+        x2 = x0 + g * (x3 - x0)
+        f0 = best
+        f1, ok1 = _bracketed(u, e1, e2, x1, f0, delta, side, r0, nroll, geom, lims, W, F, C, E, d, qo)
+        if not ok1:
+            f1 = side
+        elif f1 < best:
+            best = f1
             out[0], out[1], out[2] = qo[0], qo[1], qo[2]
-        fp, okp = _bracketed(u, e1, e2, alpha + h, f0, delta, r0, nroll, geom, lims, W, F, C, E, d, qo)
-        if okp and fp < best:
-            best = fp
+        f2, ok2 = _bracketed(u, e1, e2, x2, f0, delta, side, r0, nroll, geom, lims, W, F, C, E, d, qo)
+        if not ok2:
+            f2 = side
+        elif f2 < best:
+            best = f2
             out[0], out[1], out[2] = qo[0], qo[1], qo[2]
-        curv = fm + fp - 2.0 * f0
-        if okm and okp and curv > 2.0 * TRACK_TOL:
-            x = 0.5 * h * (fm - fp) / curv
-            x = min(max(x, -2.0 * h), 2.0 * h)
-            fx, okx = _bracketed(u, e1, e2, alpha + x, best, delta, r0, nroll, geom, lims, W, F, C, E, d, qo)
-            if okx and fx < best:
-                best = fx
-                out[0], out[1], out[2] = qo[0], qo[1], qo[2]
+        for _ in range(TRACK_GOLDEN_STEPS):
+            if f1 < f2:
+                x3, x2, f2 = x2, x1, f1
+                x1 = x3 - g * (x3 - x0)
+                f1, ok1 = _bracketed(u, e1, e2, x1, min(f1, f2), delta, side, r0, nroll, geom, lims, W, F, C, E, d, qo)
+                if not ok1:
+                    f1 = side
+                elif f1 < best:
+                    best = f1
+                    out[0], out[1], out[2] = qo[0], qo[1], qo[2]
+            else:
+                x0, x1, f1 = x1, x2, f2
+                x2 = x0 + g * (x3 - x0)
+                f2, ok2 = _bracketed(u, e1, e2, x2, min(f1, f2), delta, side, r0, nroll, geom, lims, W, F, C, E, d, qo)
+                if not ok2:
+                    f2 = side
+                elif f2 < best:
+                    best = f2
+                    out[0], out[1], out[2] = qo[0], qo[1], qo[2]
+    if safe_roll(out[1], out[2], r0, nroll, geom, lims, W, F, C, E, qo):
+        out[0] = qo[0]
     return barrel_angle(u, out[0], out[1], out[2], F)
+
+
+@njit_inline
+def _toward(u, q0, q1, q2, F, w):
+    """``w`` = the unit direction, normal to ``u``, towards the barrel of ``(q0, q1, q2)``; False if none."""
+    euler_to_matrix(q0, q1, q2, F)
+    bu = F[0, 0] * u[0] + F[1, 0] * u[1] + F[2, 0] * u[2]
+    w[0] = F[0, 0] - bu * u[0]
+    w[1] = F[1, 0] - bu * u[1]
+    w[2] = F[2, 0] - bu * u[2]
+    n = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    if n <= 1e-300:
+        return False
+    w[0] /= n
+    w[1] /= n
+    w[2] /= n
+    return True
 
 
 @njit
@@ -527,6 +605,7 @@ def aim_track(u, pitch, yaw, r_pref, nroll, drho, refine_every, global_every, ge
     out = np.empty(3)
     qw = np.empty(3)
     qprev = np.empty(3)
+    wdir = np.empty(3)
     warm = False
     k_ref = 0
     k_glob = 0
@@ -545,16 +624,18 @@ def aim_track(u, pitch, yaw, r_pref, nroll, drho, refine_every, global_every, ge
         e = math.pi
         if warm:
             qprev[0], qprev[1], qprev[2] = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
-            delta = max(4.0 * dlast, TRACK_MIN_BRACKET)
+            delta = min(max(4.0 * dlast, TRACK_MIN_BRACKET), TRACK_MAX_BRACKET)
             is_glob = k - k_glob >= global_every
             refine = is_glob or k - k_ref >= refine_every
-            e = nearest_warm(u[k], qprev, delta, refine, nroll, geom, lims, W, F, C, E, qw)
+            e = nearest_warm(u[k], qprev, wdir, delta, refine, nroll, geom, lims, W, F, C, E, qw)
             if refine:
                 k_ref = k
             if is_glob or e >= math.pi:
                 k_glob = k
                 ec = nearest_dir(u[k], r0, nroll, drho, geom, lims, W, F, C, E, out)
                 if ec < e - TRACK_SWITCH_TOL:
+                    if safe_roll(out[1], out[2], r0, nroll, geom, lims, W, F, C, E, qprev):
+                        out[0] = qprev[0]
                     euler_to_matrix(out[0], out[1], out[2], F)
                     b0, b1, b2 = F[0, 0], F[1, 0], F[2, 0]
                     if e < math.pi:
@@ -567,9 +648,13 @@ def aim_track(u, pitch, yaw, r_pref, nroll, drho, refine_every, global_every, ge
                     qw[0], qw[1], qw[2] = out[0], out[1], out[2]
         else:
             e = nearest_dir(u[k], r0, nroll, drho, geom, lims, W, F, C, E, qw)
+            if e < math.pi and safe_roll(qw[1], qw[2], r0, nroll, geom, lims, W, F, C, E, out):
+                qw[0] = out[0]
             k_ref = k
             k_glob = k
             last = e
+        if e < math.pi and not _toward(u[k], qw[0], qw[1], qw[2], F, wdir):
+            e = math.pi
         if e >= math.pi:  # nothing feasible found near: hold the previous aim (or the preference)
             if k > 0:
                 qw[0], qw[1], qw[2] = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
@@ -586,16 +671,47 @@ def aim_track(u, pitch, yaw, r_pref, nroll, drho, refine_every, global_every, ge
 
 
 @njit
+def _project_stroke(qk, geo, cw, Jq, dl, dd, lims):
+    """Move ``qk`` (3,) in place onto the safe set's stroke limits (``PROJECT_INSET`` inside) where a leg
+    is beyond one: the least-norm Euler-angle step per violated leg (``d_i + grad d_i . dq = limit``),
+    ``PROJECT_PASSES`` passes.  Returns True if every leg ends within the limits."""
+    zero = np.zeros(3)
+    lo, hi = lims[D_MIN] + PROJECT_INSET, lims[D_MAX] - PROJECT_INSET
+    for _ in range(PROJECT_PASSES):
+        jq_and_legs(geo, qk, zero, cw, Jq, dl, dd)
+        done = True
+        for i in range(3):
+            g = 0.0
+            if dl[i] > hi:
+                g = dl[i] - hi
+            elif dl[i] < lo:
+                g = dl[i] - lo
+            if g != 0.0:
+                done = False
+                nn = Jq[i, 0] ** 2 + Jq[i, 1] ** 2 + Jq[i, 2] ** 2
+                if nn <= 1e-300:
+                    return False
+                for m in range(3):
+                    qk[m] -= g * Jq[i, m] / nn
+        if done:
+            return True
+    jq_and_legs(geo, qk, zero, cw, Jq, dl, dd)
+    return bool(lo - PROJECT_INSET <= dl[0] <= hi + PROJECT_INSET and lo - PROJECT_INSET <= dl[1] <= hi + PROJECT_INSET
+                and lo - PROJECT_INSET <= dl[2] <= hi + PROJECT_INSET)
+
+
+@njit
 def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, safe, geom, lims, nroll,
                q, qd, qdd, repaired):
     """The rate- and acceleration-limited tracker of ``sentry.reference.shape_reference``, kept safe.
 
     The step of the second-order tracker (see there) toward ``q_target`` (N, 3) with the target
     rates ``tgt_rate`` (N, 3); ``leg_max`` > 0 scales the rate so no leg of the reference moves
-    faster (m/s).  With ``safe``, a step whose pose leaves the safe set (``lims``) is repaired: the
-    pose keeps its barrel direction with the nearest feasible roll (:func:`safe_roll`) or moves along
-    the segment to its (feasible) target to the first feasible point, whichever is nearer; the rate
-    becomes the step taken (capped at ``rmax``).  ``repaired`` (N,) flags those samples.
+    faster (m/s).  With ``safe``, a step whose pose leaves the safe set (``lims``) is repaired: a leg
+    beyond a stroke limit is projected back onto it (:func:`_project_stroke`, the pose slides along
+    the boundary); if that does not give a safe pose, the pose keeps its barrel direction with the
+    nearest feasible roll (:func:`safe_roll`) or moves along the segment to its (feasible) target to
+    the first feasible point, whichever is nearer.  The rate becomes the step taken (capped at ``rmax``).  ``repaired`` (N,) flags those samples.
     """
     n = q_target.shape[0]
     W = new_pose_work()
@@ -638,6 +754,15 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
         if not safe or pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
             continue
         repaired[k] = True
+        if _project_stroke(q[k], geo, cw, Jq, dl, dd, lims) and pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
+            for m in range(3):
+                vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
+                qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
+                qd[k, m] = vm
+                v[m] = vm
+            continue
+        for m in range(3):
+            q[k, m] = q[k - 1, m] + v[m] * dt
         c0, c1, c2 = q[k, 0], q[k, 1], q[k, 2]
         t0, t1, t2 = q_target[k, 0], q_target[k, 1], q_target[k, 2]
         # along the segment to the target (feasible by construction): the first feasible point
