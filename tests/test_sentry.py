@@ -77,12 +77,14 @@ def test_metrics_of_a_hand_made_trajectory(design):
 
 
 METRIC_KEYS = [
-    "acquisition_time_s", "rms_pointing_error_deg", "rms_pointing_error_mrad", "max_pointing_error_deg",
+    "acquisition_time_s", "reacquisition_time_s", "rms_pointing_error_deg", "rms_pointing_error_mrad",
+    "max_pointing_error_deg",
     "rms_error_at_turns_mrad", "max_error_at_turns_deg", "fov_fraction", "fov_fraction_after_acquisition",
+    "out_of_reach_s", "out_of_reach_error_gap_deg",
     "peak_leg_force_N", "peak_command_N", "peak_leg_speed_m_s", "saturated_fraction", "chatter_fraction",
     "chatter_fraction_run",
     "force_limit_respected",
-    "speed_limit_respected", "worst_condition_number", "worst_condition_number_after_acquisition",
+    "speed_limit_respected", "stroke_respected", "worst_condition_number", "worst_condition_number_after_acquisition",
     "rms_euler_error_deg", "rms_leg_error_mm", "duration_s", "status",
 ]
 

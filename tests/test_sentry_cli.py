@@ -26,7 +26,7 @@ from parawrist.sentry.path import tab2_path
 from parawrist.sentry.scenario import Scenario, run_scenario, sentry_design
 
 HEADER = ("t,roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,tau_1,tau_2,tau_3,leg_1,leg_2,leg_3,"
-          "ref_roll,ref_pitch,ref_yaw,target_x,target_y,pointing_error")
+          "ref_roll,ref_pitch,ref_yaw,target_x,target_y,pointing_error,target_reachable")
 COL = {name: j for j, name in enumerate(HEADER.split(","))}
 PNG = b"\x89PNG\r\n\x1a\n"
 METRICS_KEYS = {"scenario", "primary_variant", "controllers", "variants", "targets", "findings", "wall_s",
@@ -110,7 +110,7 @@ def pid_csv(walking):
 def test_csv_header_and_time_axis(pid_csv):
     header, a = pid_csv
     assert header == HEADER
-    assert a.shape[1] == 19
+    assert a.shape[1] == 20
     t = a[:, COL["t"]]
     dt = 1e-3  # control period (Scenario.control_dt), s
     np.testing.assert_allclose(np.diff(t), dt, rtol=0, atol=1e-9)

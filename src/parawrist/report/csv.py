@@ -22,6 +22,7 @@ TRAJECTORY_UNITS = {
     "ref_roll": "rad", "ref_pitch": "rad", "ref_yaw": "rad",
     "target_x": "m", "target_y": "m",
     "pointing_error": "rad",
+    "target_reachable": "1/0",
 }
 TRAJECTORY_COLUMNS = tuple(TRAJECTORY_UNITS)
 #: Number format of the CSVs (9 significant digits: below 1e-9 relative, under the integrator's error).
@@ -29,14 +30,17 @@ CSV_FORMAT = "%.9g"
 
 
 def trajectory_table(run: ScenarioRun) -> npt.NDArray[np.float64]:
-    """The run as an ``(n, 19)`` array in the order of :data:`TRAJECTORY_COLUMNS` (SI units).
+    """The run as an ``(n, 20)`` array in the order of :data:`TRAJECTORY_COLUMNS` (SI units).
 
     ``tau_i`` is the commanded leg force ``run.command`` (N), held from this row's instant to the
     next; ``leg_i`` the leg lengths (m); ``ref_*`` the aim reference (rad); ``target_x``,
-    ``target_y`` the true ground position of the intruder (m, X forward, Y left).
+    ``target_y`` the true ground position of the intruder (m, X forward, Y left);
+    ``target_reachable`` 1 where the true target is within the wrist's reach at that instant (some
+    feasible orientation, any roll, points at it; ``AimReference.reachable``), else 0.
     """
     ref = run.reference
-    return np.column_stack([run.t, run.q, run.qd, run.command, run.legs, ref.q, ref.target_xy, run.pointing_error])
+    return np.column_stack([run.t, run.q, run.qd, run.command, run.legs, ref.q, ref.target_xy, run.pointing_error,
+                            ref.reachable[:run.t.size].astype(np.float64)])
 
 
 def write_trajectory_csv(run: ScenarioRun, path: str | os.PathLike) -> str:

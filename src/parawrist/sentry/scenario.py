@@ -39,11 +39,13 @@ from ..tolerances import (
     KALMAN_MAX_LEAD,
     LIMIT_TOL,
     MAX_SIM_STEPS,
+    REACH_SETTLE,
     SCENARIO_MAX_CONTROL_DT,
     SCENARIO_MAX_FIX_RATE,
     SCENARIO_MAX_HEIGHT,
     SCENARIO_MAX_NOISE,
     SCENARIO_MAX_SPEED,
+    STROKE_TOL,
 )
 from ..workspace.metrics import jacobian_measures
 from .path import TAB2_PATH_LENGTH, tab2_path
@@ -227,6 +229,7 @@ class ScenarioMetrics(dict):
     """
 
     acquisition_time_s: float | None
+    reacquisition_time_s: float | None
     rms_pointing_error_deg: float | None
     rms_pointing_error_mrad: float | None
     max_pointing_error_deg: float | None
@@ -234,6 +237,8 @@ class ScenarioMetrics(dict):
     max_error_at_turns_deg: float | None
     fov_fraction: float
     fov_fraction_after_acquisition: float
+    out_of_reach_s: float
+    out_of_reach_error_gap_deg: float | None
     peak_leg_force_N: float
     peak_command_N: float
     peak_leg_speed_m_s: float
@@ -242,6 +247,7 @@ class ScenarioMetrics(dict):
     chatter_fraction_run: float
     force_limit_respected: bool
     speed_limit_respected: bool
+    stroke_respected: bool
     worst_condition_number: float | None
     worst_condition_number_after_acquisition: float | None
     rms_euler_error_deg: tuple[float, float, float]
@@ -279,7 +285,9 @@ class ScenarioRun:
     to the next ; ``tau`` (n, 3) N, the mean applied force over that period ; ``legs`` (n, 3) m ;
     ``leg_speed`` (n, 3) m/s ; ``saturated`` (n,) ; ``reference`` : AimReference ;
     ``pointing_error`` (n,) rad ; ``metrics`` : ScenarioMetrics ; ``status`` : ``"ok"`` or why it failed ;
-    ``track`` : the target's Track (its turns date the turn metrics), or None.
+    ``track`` : the target's Track (its turns date the turn metrics), or None ;
+    ``final_legs`` (3,) m : the leg lengths of the state where the run ended (after the last command;
+    the state a failed run stopped at), or None.
     """
 
     controller: str
@@ -296,6 +304,7 @@ class ScenarioRun:
     metrics: ScenarioMetrics | None
     status: str
     track: Track | None = None
+    final_legs: npt.NDArray[np.float64] | None = None
 
 
 def build_reference(design: Design, scenario: Scenario) -> AimReference:
@@ -348,7 +357,8 @@ def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), 
     leg_speed = np.einsum("nij,nj->ni", jacobian_euler(design, q), qd) if n else np.zeros((0, 3))
     run = ScenarioRun(controller=controller.name, t=ref.t, q=q, qd=qd, command=res.command, tau=res.tau, legs=legs,
                       leg_speed=leg_speed, saturated=res.saturated, reference=ref, pointing_error=perr, metrics=None,
-                      status=status, track=scenario.target_track)
+                      status=status, track=scenario.target_track, final_legs=np.array(res.legs[-1]) if res.legs.size
+                      else None)
     turns = run.track.turns(scenario.turn_angle_deg) if run.track is not None else None
     return replace(run, metrics=scenario_metrics(design, run, fov=scenario.fov, turns=turns, status=status))
 
@@ -381,19 +391,34 @@ def chatter_fraction(command: npt.ArrayLike, start: int = 0, *, threshold: float
 
 def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_ANGLE, hold: float = ACQUISITION_HOLD,
                      turn_window: float = 1.0, turns: npt.ArrayLike | None = None,
-                     status: str = "ok") -> ScenarioMetrics:
+                     status: str = "ok", settle: float = REACH_SETTLE) -> ScenarioMetrics:
     """Metrics of one run (SI; angles also in degrees or mrad where the key says so).
 
     * acquisition time: from the run's start, the first instant at which the pointing error
       enters the camera's field of view (``fov`` rad, default 1.1 deg, the half-angle of a 30x
       zoom) and stays inside it for ``hold`` s;
-    * tracking (after acquisition): RMS and maximum pointing error from the end of that
-      hold window on; the fraction of time inside the field of view, over the whole
-      run and after acquisition; RMS and maximum within ``turn_window`` s of each
-      of the track's turns: ``turns`` (s), default ``run.track.turns()`` (the heading changes of
-      more than 20 deg), none without a track;
+    * tracking (after acquisition, over the time the target is reachable, ``run.reference.reachable``):
+      RMS and maximum pointing error from the end of that hold window on; the fraction of time inside
+      the field of view, over the whole run (every sample) and after acquisition (reachable samples);
+      RMS and maximum within ``turn_window`` s of each of the track's turns: ``turns`` (s), default
+      ``run.track.turns()`` (the heading changes of more than 20 deg), none without a track;
+    * reachability (``CONVENTIONS.md``, "Reachability and the safe set"): ``out_of_reach_s``, the time
+      the true target is out of the wrist's reach (samples not reachable times the control period);
+      ``reacquisition_time_s``, the worst, over the target's returns into reach, of the time from the
+      return to the start of the first window of ``hold`` s with the pointing error inside the field of
+      view (as the acquisition time; a return the run ends before re-acquiring counts with the time to
+      the run's end); None if the target never leaves the reach or never returns;
+      ``out_of_reach_error_gap_deg``, the largest ``|pointing error - reach_error|`` (deg; the
+      reference's ``reach_error`` is the least error any safe aim can have) over the samples out of
+      reach after the acquisition, excluding the first ``settle`` s (0.5) after each exit from the
+      reach and after each jump of the nearest boundary point (``run.reference.aim_jump``): there the
+      aim must stop following the target and turn along the boundary (a kink of the reference, or a
+      slew across the reach) which the shaping and the controller absorb in ~0.1-0.3 s; None without
+      such samples;
     * effort: peak applied leg force (N) and leg speed (m/s), whether the actuator
-      limits were respected, the fraction of saturated commands;
+      limits were respected, the fraction of saturated commands; ``stroke_respected``: every leg
+      within its stroke (to ``STROKE_TOL``) at every sample and at the state the run ended in
+      (``run.final_legs``);
     * chatter (:func:`chatter_fraction`): the fraction of control steps after acquisition at which
       a leg's command reverses its change by more than 5 N (``chatter_fraction``, the conventions'
       measure; from the start when the target is never acquired), and the same over the whole run
@@ -410,7 +435,30 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
     inside = e < fov
     acq = _acquisition_index(e, fov, need)
     start = acq + need if acq is not None else e.size
-    ea = e[start:]
+    ref = run.reference
+    reach = np.asarray(ref.reachable[:e.size], dtype=bool)
+    ea = e[start:][reach[start:]]
+    # reachability: the returns into reach and the re-acquisitions after them
+    flips = np.diff(reach.astype(np.int8))
+    exits, returns = np.flatnonzero(flips < 0) + 1, np.flatnonzero(flips > 0) + 1
+    reacq = None
+    if exits.size and returns.size:
+        ok = inside.astype(np.int64)
+        win = np.convolve(ok, np.ones(need, dtype=np.int64), mode="valid") == need  # win[j]: e[j:j+need] in view
+        good = np.flatnonzero(win)
+        worst = 0.0
+        for r in returns:
+            j = np.searchsorted(good, r)
+            worst = max(worst, float(t[good[j]] - t[r]) if j < good.size else float(t[-1] - t[r]))
+        reacq = worst
+    out = ~reach
+    out[:start] = False
+    n_settle = int(round(settle / dt))
+    for k in np.concatenate([exits, np.flatnonzero(ref.aim_jump[:e.size])]):
+        out[k:k + n_settle] = False
+    gap = np.abs(e[out] - ref.reach_error[:e.size][out])
+    legs = run.legs if run.final_legs is None else np.vstack([run.legs.reshape(-1, 3), run.final_legs])
+    lo, hi = design.stroke
     ic = jacobian_measures(design, run.q)[1] if run.q.size else np.zeros(0)
     q_err = run.reference.q - run.q
     leg_err = ik(design, run.reference.q) - run.legs
@@ -422,6 +470,7 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
     for tk in tw:
         near |= np.abs(t - tk) <= turn_window
     near[:start] = False
+    near &= reach
     et = e[near]
 
     def fl(x):
@@ -429,6 +478,7 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
 
     return ScenarioMetrics(
         acquisition_time_s=fl(t[acq] - t[0]) if acq is not None else None,
+        reacquisition_time_s=reacq,
         rms_pointing_error_deg=fl(np.degrees(np.sqrt(np.mean(ea**2)))) if ea.size else None,
         rms_pointing_error_mrad=fl(1e3 * np.sqrt(np.mean(ea**2))) if ea.size else None,
         max_pointing_error_deg=fl(np.degrees(ea.max())) if ea.size else None,
@@ -436,6 +486,8 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
         max_error_at_turns_deg=fl(np.degrees(et.max())) if et.size else None,
         fov_fraction=float(inside.mean()) if e.size else 0.0,
         fov_fraction_after_acquisition=float(np.mean(ea < fov)) if ea.size else 0.0,
+        out_of_reach_s=float(np.count_nonzero(~reach) * dt) if t.size > 1 else 0.0,
+        out_of_reach_error_gap_deg=fl(np.degrees(gap.max())) if gap.size else None,
         peak_leg_force_N=float(np.abs(run.tau).max()) if run.tau.size else 0.0,
         peak_command_N=float(np.abs(run.command).max()) if run.command.size else 0.0,
         peak_leg_speed_m_s=float(np.abs(run.leg_speed).max()) if run.leg_speed.size else 0.0,
@@ -445,6 +497,7 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
         force_limit_respected=bool(np.abs(run.tau).max() <= design.max_force + LIMIT_TOL) if run.tau.size else True,
         speed_limit_respected=bool(np.abs(run.leg_speed).max() <= design.max_speed + LIMIT_TOL)
         if run.leg_speed.size else True,
+        stroke_respected=bool(np.all((legs >= lo - STROKE_TOL) & (legs <= hi + STROKE_TOL))),
         worst_condition_number=fl(1.0 / max(ic.min(), 1e-300)) if ic.size else None,
         worst_condition_number_after_acquisition=fl(1.0 / max(ic[start:].min(), 1e-300)) if ic[start:].size
         else None,
