@@ -290,3 +290,7 @@ REACH_GLOBAL_EVERY = 200
 #: limited shaping and then the controller take ~0.1-0.3 s to absorb); the same 0.5 s as the
 #: acquisition hold.
 REACH_SETTLE = 0.5
+#: After a jump of the nearest boundary point the shaped reference has arrived at the new point when
+#: every Euler angle is within this of the safe target ``aim_q``, rad (0.06 deg; it lags a moving
+#: target by one control period, ~1e-4 rad at walking speeds).
+REACH_ARRIVED = 1e-3

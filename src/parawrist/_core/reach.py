@@ -369,6 +369,13 @@ TRACK_SWITCH_TOL = 1e-4
 TRACK_JUMP_ANGLE = 0.01
 #: Bisection steps of the shaped reference's repair along the segment to the (feasible) target.
 REPAIR_STEPS = 30
+#: A repaired step may move the pose at most this many rate-limited steps (``rmax dt``) from where the
+#: tracker put it; a farther repair (the segment to the target crosses the unreachable set) holds the
+#: previous, feasible pose instead (the reference must never jump).
+REPAIR_MAX_STEPS = 4.0
+#: Spacing (rad, 0.25 deg, the largest Euler step) at which the straight path to a farther nearest
+#: point is checked before the aim switches to it: the shaping slews along that path.
+PATH_STEP = 0.004363323129985824
 
 
 @njit
@@ -568,6 +575,40 @@ def nearest_warm(u, qprev, w, delta, refine, nroll, geom, lims, W, F, C, E, out)
     return barrel_angle(u, out[0], out[1], out[2], F)
 
 
+@njit
+def _segment_ok(qa, qb, geom, lims, W):
+    """Every pose of the straight Euler-angle path from ``qa`` to ``qb`` is in the safe set, checked
+    every ``PATH_STEP`` at most."""
+    d0, d1, dy = qb[0] - qa[0], qb[1] - qa[1], qb[2] - qa[2]
+    span = max(abs(d0), abs(d1), abs(dy))
+    n = int(math.ceil(span / PATH_STEP))
+    for j in range(1, n + 1):
+        s = j / n
+        if not pose_ok(qa[0] + s * d0, qa[1] + s * d1, qa[2] + s * dy, geom, lims, W):
+            return False
+    return True
+
+
+@njit
+def _path_to(qa, qb, geom, lims, W):
+    """Can the aim move from ``qa`` to ``qb`` (3,) along a feasible straight Euler path?  ``qb`` is
+    rewritten to the representation of that path: its roll nearest ``qa``'s, its yaw the short or
+    the long way round (through the front: the way into a reach that does not span yaw = pi),
+    whichever path is feasible (:func:`_segment_ok`)."""
+    dm = qb[0] - qa[0]
+    qb[0] = qa[0] + dm - 2.0 * math.pi * math.floor(dm / (2.0 * math.pi) + 0.5)
+    dm = qb[2] - qa[2]
+    short = dm - 2.0 * math.pi * math.floor(dm / (2.0 * math.pi) + 0.5)
+    qb[2] = qa[2] + short
+    if _segment_ok(qa, qb, geom, lims, W):
+        return True
+    qb[2] = qa[2] + (short - 2.0 * math.pi if short > 0.0 else short + 2.0 * math.pi)
+    if _segment_ok(qa, qb, geom, lims, W):
+        return True
+    qb[2] = qa[2] + short
+    return False
+
+
 @njit_inline
 def _toward(u, q0, q1, q2, F, w):
     """``w`` = the unit direction, normal to ``u``, towards the barrel of ``(q0, q1, q2)``; False if none."""
@@ -595,8 +636,12 @@ def aim_track(u, pitch, yaw, r_pref, nroll, drho, refine_every, global_every, ge
     nearest feasible orientation and ``err[k]`` its pointing error: found cold
     (:func:`nearest_dir`) at the first sample out of reach, then continued warm from the previous
     sample (:func:`nearest_warm`), refined every ``refine_every`` samples and compared with a cold
-    search every ``global_every`` samples (``jump[k]`` True where the cold one replaced it by a
-    distant point: the aim jumps).  ``u`` (N, 3); ``pitch``, ``yaw``, ``r_pref`` (N,) rad.
+    search every ``global_every`` samples: where that one is better by ``TRACK_SWITCH_TOL`` and the
+    straight path to it from the current aim is feasible (:func:`_segment_ok`), the aim switches to it
+    (``jump[k]`` True if it is farther than ``TRACK_JUMP_ANGLE``: the aim jumps; its roll is then taken
+    the short way round from the current aim, its yaw the short or the long way, whichever path is
+    feasible).  A nearer point that cannot be reached along
+    such a path is not taken: the aim stays on its part of the boundary (a local minimum of the error).  ``u`` (N, 3); ``pitch``, ``yaw``, ``r_pref`` (N,) rad.
     """
     W = new_pose_work()
     F = np.empty((3, 3))
@@ -636,20 +681,34 @@ def aim_track(u, pitch, yaw, r_pref, nroll, drho, refine_every, global_every, ge
                 if ec < e - TRACK_SWITCH_TOL:
                     if safe_roll(out[1], out[2], r0, nroll, geom, lims, W, F, C, E, qprev):
                         out[0] = qprev[0]
-                    euler_to_matrix(out[0], out[1], out[2], F)
-                    b0, b1, b2 = F[0, 0], F[1, 0], F[2, 0]
+                    qprev[0], qprev[1], qprev[2] = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
+                    accept = _path_to(qprev, out, geom, lims, W)
+                else:
+                    accept = False
+                if accept:
+                    jump[k] = True
                     if e < math.pi:
+                        euler_to_matrix(out[0], out[1], out[2], F)
+                        b0, b1, b2 = F[0, 0], F[1, 0], F[2, 0]
                         euler_to_matrix(qw[0], qw[1], qw[2], F)
                         cb = b0 * F[0, 0] + b1 * F[1, 0] + b2 * F[2, 0]
                         jump[k] = math.acos(min(1.0, max(-1.0, cb))) > TRACK_JUMP_ANGLE
-                    else:
-                        jump[k] = True
                     e = ec
                     qw[0], qw[1], qw[2] = out[0], out[1], out[2]
-        else:
+        else:  # the first sample out of reach (an exit: normally next to the last aim)
             e = nearest_dir(u[k], r0, nroll, drho, geom, lims, W, F, C, E, qw)
             if e < math.pi and safe_roll(qw[1], qw[2], r0, nroll, geom, lims, W, F, C, E, out):
                 qw[0] = out[0]
+            if e < math.pi and k > 0:
+                qprev[0], qprev[1], qprev[2] = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
+                if _path_to(qprev, qw, geom, lims, W):
+                    euler_to_matrix(qw[0], qw[1], qw[2], F)
+                    b0, b1, b2 = F[0, 0], F[1, 0], F[2, 0]
+                    euler_to_matrix(qprev[0], qprev[1], qprev[2], F)
+                    cb = b0 * F[0, 0] + b1 * F[1, 0] + b2 * F[2, 0]
+                    jump[k] = math.acos(min(1.0, max(-1.0, cb))) > TRACK_JUMP_ANGLE
+                else:
+                    e = math.pi
             k_ref = k
             k_glob = k
             last = e
@@ -661,7 +720,7 @@ def aim_track(u, pitch, yaw, r_pref, nroll, drho, refine_every, global_every, ge
             else:
                 qw[0], qw[1], qw[2] = r_pref[k], pitch[k], yaw[k]
             e = barrel_angle(u[k], qw[0], qw[1], qw[2], F)
-            warm = False
+            warm = k > 0 and _toward(u[k], qw[0], qw[1], qw[2], F, wdir)  # continue from the held aim
         else:
             warm = True
         dlast = abs(e - last)
@@ -711,7 +770,8 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
     beyond a stroke limit is projected back onto it (:func:`_project_stroke`, the pose slides along
     the boundary); if that does not give a safe pose, the pose keeps its barrel direction with the
     nearest feasible roll (:func:`safe_roll`) or moves along the segment to its (feasible) target to
-    the first feasible point, whichever is nearer.  The rate becomes the step taken (capped at ``rmax``).  ``repaired`` (N,) flags those samples.
+    the first feasible point, whichever is nearer, unless that moves it more than ``REPAIR_MAX_STEPS``
+    rate-limited steps: then the previous pose is held.  The rate becomes the step taken (capped at ``rmax``).  ``repaired`` (N,) flags those samples.
     """
     n = q_target.shape[0]
     W = new_pose_work()
@@ -782,6 +842,9 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
             if (out[0] - c0) ** 2 < dseg:
                 s0 = out[0]
                 s1, s2 = c1, c2
+        far = ((s0 - c0) / rmax[0]) ** 2 + ((s1 - c1) / rmax[1]) ** 2 + ((s2 - c2) / rmax[2]) ** 2
+        if far > (REPAIR_MAX_STEPS * dt) ** 2:  # hold the previous pose
+            s0, s1, s2 = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
         q[k, 0], q[k, 1], q[k, 2] = s0, s1, s2
         for m in range(3):
             vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])

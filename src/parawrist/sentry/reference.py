@@ -244,7 +244,7 @@ def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLi
         raise ValueError("safe: needs the design (design=...)")
     tgt_rate = np.gradient(q_target, dt, axis=0) if n > 1 else np.zeros_like(q_target)
     start = np.ascontiguousarray(q_target[0] if q0 is None else np.asarray(q0, dtype=np.float64))
-    guard = design is not None and leg_speed_max is not None
+    leg_max = float(leg_speed_max) if design is not None and leg_speed_max is not None else 0.0
     geom_design = design if design is not None else Design.preset("paper-optimized")  # (only typed when unused)
     geo = plant_record(geom_design).geo
     _, lims = margin_limits(geom_design, margin)
@@ -254,7 +254,7 @@ def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLi
     qdd = np.empty_like(q_target)
     repaired = np.zeros(n, dtype=np.bool_)
     core_reach.shape_safe(q_target, np.ascontiguousarray(tgt_rate), start, float(dt), rmax, amax, float(gain), geo,
-                          new_ctrl_work(), float(leg_speed_max) if guard else 0.0, bool(safe),
+                          new_ctrl_work(), leg_max, bool(safe),
                           geom_design.packed_geometry, lims, nroll, q, qd, qdd, repaired)
     return q, qd, qdd
 
@@ -311,11 +311,13 @@ class AimReference:
 
 
 def _continuous_yaw(q: np.ndarray, jump: np.ndarray) -> None:
-    """Unwrap the yaw of ``q`` (n, 3) in place, but not across the samples flagged in ``jump`` (n,).
+    """Unwrap the yaw of ``q`` (n, 3) in place (only where a step exceeds pi: elsewhere bit for bit), but
+    not into the samples flagged in ``jump`` (n,).
 
     Safe targets come with yaw in (-pi, pi]; a continuous path through yaw = pi keeps going (a design
-    whose reach spans it), while a jump of the nearest boundary point keeps its own value (unwrapping
-    would send the slew the other way round, through the unreachable back).
+    whose reach spans it).  At a jump of the nearest boundary point the yaw is already the one of the
+    feasible path the slew takes (``_core.reach.aim_track``: possibly the long way round, through the
+    front), which unwrapping would turn into the short way through the unreachable back.
     """
     if q.shape[0] < 2:
         return

@@ -39,6 +39,7 @@ from ..tolerances import (
     KALMAN_MAX_LEAD,
     LIMIT_TOL,
     MAX_SIM_STEPS,
+    REACH_ARRIVED,
     REACH_SETTLE,
     SCENARIO_MAX_CONTROL_DT,
     SCENARIO_MAX_FIX_RATE,
@@ -409,12 +410,13 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
       view (as the acquisition time; a return the run ends before re-acquiring counts with the time to
       the run's end); None if the target never leaves the reach or never returns;
       ``out_of_reach_error_gap_deg``, the largest ``|pointing error - reach_error|`` (deg; the
-      reference's ``reach_error`` is the least error any safe aim can have) over the samples out of
-      reach after the acquisition, excluding the first ``settle`` s (0.5) after each exit from the
-      reach and after each jump of the nearest boundary point (``run.reference.aim_jump``): there the
-      aim must stop following the target and turn along the boundary (a kink of the reference, or a
-      slew across the reach) which the shaping and the controller absorb in ~0.1-0.3 s; None without
-      such samples;
+      reference's ``reach_error`` is the least error of a safe aim that follows the boundary) over the
+      samples out of reach after the acquisition, excluding the first ``settle`` s (0.5) after each exit
+      from the reach: there the aim must stop following the target and turn along the boundary at
+      once, a kink of the reference that the shaping and the controller absorb in ~0.1-0.3 s; and
+      excluding each jump of the nearest boundary point (``run.reference.aim_jump``, e.g. a target
+      passing behind the mount) until the shaped reference has arrived there (within 1e-3 rad of
+      ``aim_q``) and ``settle`` s more: a slew across the reach; None without such samples;
     * effort: peak applied leg force (N) and leg speed (m/s), whether the actuator
       limits were respected, the fraction of saturated commands; ``stroke_respected``: every leg
       within its stroke (to ``STROKE_TOL``) at every sample and at the state the run ended in
@@ -454,8 +456,14 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
     out = ~reach
     out[:start] = False
     n_settle = int(round(settle / dt))
-    for k in np.concatenate([exits, np.flatnonzero(ref.aim_jump[:e.size])]):
+    for k in exits:
         out[k:k + n_settle] = False
+    lag = np.abs(ref.aim_q[:e.size] - ref.q[:e.size]).max(axis=1) if e.size else np.zeros(0)
+    arrived = np.flatnonzero(lag < REACH_ARRIVED)
+    for k in np.flatnonzero(ref.aim_jump[:e.size]):  # the slew to the new point, then the settling
+        j = np.searchsorted(arrived, k)
+        end = arrived[j] if j < arrived.size else e.size
+        out[k:end + n_settle] = False
     gap = np.abs(e[out] - ref.reach_error[:e.size][out])
     legs = run.legs if run.final_legs is None else np.vstack([run.legs.reshape(-1, 3), run.final_legs])
     lo, hi = design.stroke

@@ -44,14 +44,14 @@ from .._core.layout import pack_limits
 from .._validate import as_vectors, bounded, flag, freeze, integer, real_array
 from ..design import Design, as_design
 from ..tolerances import (
-    REACH_GLOBAL_EVERY,
-    REACH_REFINE_EVERY,
     MAX_ANGLE,
     MAX_ANGLE_STEP,
     MAX_SIM_STEPS,
+    REACH_GLOBAL_EVERY,
     REACH_MARGIN,
     REACH_MIN_SEARCH_STEP,
     REACH_MIN_STEP,
+    REACH_REFINE_EVERY,
     REACH_ROLL_STEP,
     REACH_SEARCH_STEP,
 )
