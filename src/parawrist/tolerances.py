@@ -276,14 +276,15 @@ ACQUISITION_HOLD = 0.5
 
 # --- reachability-aware aim reference (issue 10, part 2) ---------------------------------------
 #: Samples between the azimuth refinements of the warm nearest-feasible search
-#: (:func:`parawrist.workspace.reach_track`): 10 ms at 1 kHz, in which a walking target moves the
-#: boundary point by ~1 mrad, so the azimuth carried over from the previous point errs to second
-#: order (~1e-7 rad of distance) between refinements.
-REACH_REFINE_EVERY = 10
-#: Samples between the cold checks of the warm search (0.2 s at 1 kHz): a cold search costs
-#: 0.4-2 ms, so this adds at most ~10 us a sample, and a farther part of the boundary becoming the
-#: nearest (a target crossing behind the mount) is caught within 0.2 s.
-REACH_GLOBAL_EVERY = 200
+#: (:func:`parawrist.workspace.reach.reach_track`): 50 ms at 1 kHz.  Between them the boundary point
+#: moves with the line of sight along the transported azimuth, which errs only to second order; on a
+#: 60 s track (18,000 samples out of reach) every 10 samples gave errors within 0.001 deg of these at
+#: 2.7 times the cost (a refinement is a golden-section search, ~0.5 ms).
+REACH_REFINE_EVERY = 50
+#: Samples between the cold checks of the warm search (1 s at 1 kHz): a cold search costs 1-5 ms
+#: (more the farther out of reach), so this adds ~5 us a sample; a farther part of the boundary
+#: becoming the nearest (a target passing behind the mount) is caught within 1 s.
+REACH_GLOBAL_EVERY = 1000
 #: Settling window after the target leaves the reach, and after the nearest boundary point jumps,
 #: excluded from ``out_of_reach_error_gap_deg``, s: at the exit the aim's rate along the line of
 #: sight must drop to the boundary's at once (a kink of the reference the rate- and acceleration-

@@ -627,12 +627,14 @@ def _toward(u, q0, q1, q2, F, w):
 
 
 @njit
-def aim_track(u, pitch, yaw, r_pref, nroll, drho, refine_every, global_every, geom, lims, ok, q, err, jump):
+def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, global_every, geom, lims, ok, q, err, jump):
     """The safe aim along a sequence of lines of sight (one per control sample).
 
     Per sample ``k``: if the barrel direction ``(pitch[k], yaw[k])`` (that of the unit vector
     ``u[k]``) is reachable, ``q[k]`` points exactly along it with the feasible roll nearest
-    ``r_pref[k]`` (:func:`safe_roll`), ``ok[k]`` True, ``err[k]`` 0.  Otherwise ``q[k]`` is the
+    ``r_pref[k]`` (:func:`safe_roll`; with ``roll_step > 0`` the preference is first brought within
+    ``roll_step`` rad of the previous sample's roll, so the roll returns to the schedule gradually,
+    e.g. after the target comes back into reach), ``ok[k]`` True, ``err[k]`` 0.  Otherwise ``q[k]`` is the
     nearest feasible orientation and ``err[k]`` its pointing error: found cold
     (:func:`nearest_dir`) at the first sample out of reach, then continued warm from the previous
     sample (:func:`nearest_warm`), refined every ``refine_every`` samples and compared with a cold
@@ -658,7 +660,13 @@ def aim_track(u, pitch, yaw, r_pref, nroll, drho, refine_every, global_every, ge
     dlast = 0.0
     for k in range(u.shape[0]):
         jump[k] = False
-        if safe_roll(pitch[k], yaw[k], r_pref[k], nroll, geom, lims, W, F, C, E, out):
+        rp = r_pref[k]
+        if roll_step > 0.0 and k > 0:  # towards the preference at a bounded rate (e.g. after a return)
+            if rp > q[k - 1, 0] + roll_step:
+                rp = q[k - 1, 0] + roll_step
+            elif rp < q[k - 1, 0] - roll_step:
+                rp = q[k - 1, 0] - roll_step
+        if safe_roll(pitch[k], yaw[k], rp, nroll, geom, lims, W, F, C, E, out):
             ok[k] = True
             err[k] = 0.0
             q[k, 0], q[k, 1], q[k, 2] = out[0], out[1], out[2]

@@ -394,7 +394,9 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
             raise ValueError("roll: must be finite")
         q_aim[:, 0] = float(roll)
     los = line_of_sight(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=height)
-    aim = reach_track(design, los, margin=margin, roll=q_aim[:, 0], angles=q_aim[:, 1:])
+    # the roll comes back to the schedule at the shaping's roll rate (after a return into reach)
+    slew = float(np.broadcast_to(np.asarray(rate_max, dtype=np.float64), (3,))[0]) * dt
+    aim = reach_track(design, los, margin=margin, roll=q_aim[:, 0], angles=q_aim[:, 1:], roll_slew=min(slew, 1.0))
     if fixes is None:
         truth = aim
     else:  # the true target's reachability (the preferred rolls: the aim's, so most samples cost one check)

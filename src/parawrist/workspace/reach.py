@@ -224,7 +224,7 @@ def barrel_angles(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def reach_track(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN, roll: ArrayLike = 0.0,
                 refine_every: int = REACH_REFINE_EVERY, global_every: int = REACH_GLOBAL_EVERY,
                 roll_step: float = REACH_ROLL_STEP, search_step: float = REACH_SEARCH_STEP,
-                angles: ArrayLike | None = None) -> ReachTrack:
+                angles: ArrayLike | None = None, roll_slew: float = 0.0) -> ReachTrack:
     """Reachability and the nearest feasible orientation along a sequence of lines of sight (warm-started).
 
     For a time series (a target's lines of sight sampled at a control rate) :func:`nearest_feasible`
@@ -254,6 +254,10 @@ def reach_track(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN,
     angles : array_like (n, 2) or None, rad
         ``[pitch, yaw]`` of the barrel along each line of sight, if already known (taken as given, so
         an aim computed elsewhere is kept bit for bit); default: from ``los``.
+    roll_slew : float, rad
+        Where the preferred roll differs from the previous sample's roll by more than this, the
+        preference is taken that far from it instead (the roll returns to the preference gradually,
+        e.g. from the boundary's roll after the target comes back into reach); 0: no limit.
 
     Returns
     -------
@@ -267,6 +271,7 @@ def reach_track(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN,
     m, lims = margin_limits(design, margin)
     rstep = bounded("roll_step", roll_step, REACH_MIN_STEP, MAX_ANGLE_STEP, unit="rad")
     sstep = bounded("search_step", search_step, REACH_MIN_SEARCH_STEP, MAX_ANGLE_STEP, unit="rad")
+    slew = bounded("roll_slew", roll_slew, 0.0, MAX_ANGLE_STEP, unit="rad")
     ref_every = integer("refine_every", refine_every, 1, MAX_SIM_STEPS)
     glob_every = integer("global_every", global_every, 1, MAX_SIM_STEPS)
     r = real_array("roll", roll)
@@ -291,7 +296,7 @@ def reach_track(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN,
     err = np.zeros(n)
     jump = np.zeros(n, dtype=np.bool_)
     if n:
-        core.aim_track(np.ascontiguousarray(u), pitch, yaw, r, nroll, sstep, ref_every, glob_every,
+        core.aim_track(np.ascontiguousarray(u), pitch, yaw, r, slew, nroll, sstep, ref_every, glob_every,
                        design.packed_geometry, lims, ok, q, err, jump)
     freeze(ok, q, err, jump)
     return ReachTrack(ok=ok, q=q, error=err, jump=jump, margin=m)
