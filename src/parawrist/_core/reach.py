@@ -359,6 +359,11 @@ TRACK_WIDEN_SLACK = 1e-3
 #: point moves by far less than ``rho h`` between refinements; a kink of the boundary (a corner of
 #: the reach, where the nearest point may sit or leave) is handled, unlike by a parabola.
 TRACK_AZIMUTH_STEP = 0.05
+#: The warm search refines (at once, with a window twice this wide at least) when the line of sight has
+#: turned by this much of the distance to the boundary since the last refinement (sum of
+#: ``|u_k - u_k-1| / rho``, rad): the nearest point's azimuth turns about that fast where the boundary
+#: curves, fast when the target is just out of reach.
+TRACK_DRIFT = 0.05
 #: Golden-section steps of that refinement: the window shrinks to 0.008 of itself (8e-4 rad of azimuth;
 #: the distance errs to second order in it, ~rho 3e-7 rad).
 TRACK_GOLDEN_STEPS = 10
@@ -489,7 +494,7 @@ def _bracketed(u, e1, e2, alpha, rho, delta, top, r0, nroll, geom, lims, W, F, C
 
 
 @njit
-def nearest_warm(u, qprev, w, delta, refine, nroll, geom, lims, W, F, C, E, out):
+def nearest_warm(u, qprev, w, delta, refine, h, nroll, geom, lims, W, F, C, E, out):
     """The nearest feasible orientation for ``u``, continued from the previous sample's ``qprev`` (3,).
 
     Two predictions of the azimuth (about ``u``) of the new boundary point: that of the previous
@@ -497,8 +502,7 @@ def nearest_warm(u, qprev, w, delta, refine, nroll, geom, lims, W, F, C, E, out)
     direction ``w`` (3,) from the line of sight to its point, transported to the plane normal to ``u``
     (right on a smooth part of the boundary, whose normal barely turns: the point moves with the line
     of sight).  Along each the boundary distance is bracketed (``+- delta``) and bisected, the better
-    is kept; with ``refine`` a golden-section search over the azimuth (``+-TRACK_AZIMUTH_STEP``)
-    refines it.  The roll is kept as near ``qprev[0]`` as feasible
+    is kept; with ``refine`` a golden-section search over the azimuth (``+-h`` rad) refines it.  The roll is kept as near ``qprev[0]`` as feasible
     (:func:`safe_roll`).  Returns the pointing error of ``out`` (rad), or ``pi`` if nothing was found
     (the caller then searches cold).
     """
@@ -532,7 +536,6 @@ def nearest_warm(u, qprev, w, delta, refine, nroll, geom, lims, W, F, C, E, out)
             alpha = alpha_t
             out[0], out[1], out[2] = qo[0], qo[1], qo[2]
     if refine:  # golden section over the azimuth in +-h (a kink of the boundary, e.g. at a corner, is fine)
-        h = TRACK_AZIMUTH_STEP
         side = best + h * h + TRACK_WIDEN_SLACK
         g = 0.5 * (math.sqrt(5.0) - 1.0)
         x0, x3 = alpha - h, alpha + h
@@ -637,7 +640,9 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
     e.g. after the target comes back into reach), ``ok[k]`` True, ``err[k]`` 0.  Otherwise ``q[k]`` is the
     nearest feasible orientation and ``err[k]`` its pointing error: found cold
     (:func:`nearest_dir`) at the first sample out of reach, then continued warm from the previous
-    sample (:func:`nearest_warm`), refined every ``refine_every`` samples and compared with a cold
+    sample (:func:`nearest_warm`), refined every ``refine_every`` samples (sooner, and over a wider
+    azimuth, when the line of sight turns fast against its distance to the boundary: ``TRACK_DRIFT``)
+    and compared with a cold
     search every ``global_every`` samples: where that one is better by ``TRACK_SWITCH_TOL`` and the
     straight path to it from the current aim is feasible (:func:`_segment_ok`), the aim switches to it
     (``jump[k]`` True if it is farther than ``TRACK_JUMP_ANGLE``: the aim jumps; its roll is then taken
@@ -658,6 +663,7 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
     k_glob = 0
     last = 0.0
     dlast = 0.0
+    drift = 0.0
     for k in range(u.shape[0]):
         jump[k] = False
         rp = r_pref[k]
@@ -679,10 +685,14 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
             qprev[0], qprev[1], qprev[2] = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
             delta = min(max(4.0 * dlast, TRACK_MIN_BRACKET), TRACK_MAX_BRACKET)
             is_glob = k - k_glob >= global_every
-            refine = is_glob or k - k_ref >= refine_every
-            e = nearest_warm(u[k], qprev, wdir, delta, refine, nroll, geom, lims, W, F, C, E, qw)
+            du = math.sqrt((u[k, 0] - u[k - 1, 0]) ** 2 + (u[k, 1] - u[k - 1, 1]) ** 2 + (u[k, 2] - u[k - 1, 2]) ** 2)
+            drift += du / max(last, 1e-9)
+            refine = is_glob or k - k_ref >= refine_every or drift > TRACK_DRIFT
+            h = min(max(TRACK_AZIMUTH_STEP, 2.0 * drift), 1.0)
+            e = nearest_warm(u[k], qprev, wdir, delta, refine, h, nroll, geom, lims, W, F, C, E, qw)
             if refine:
                 k_ref = k
+                drift = 0.0
             if is_glob or e >= math.pi:
                 k_glob = k
                 ec = nearest_dir(u[k], r0, nroll, drho, geom, lims, W, F, C, E, out)
@@ -719,6 +729,7 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
                     e = math.pi
             k_ref = k
             k_glob = k
+            drift = 0.0
             last = e
         if e < math.pi and not _toward(u[k], qw[0], qw[1], qw[2], F, wdir):
             e = math.pi
