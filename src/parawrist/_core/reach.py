@@ -15,6 +15,12 @@ analytic stroke test passes, and stops at the first feasible roll.  If none is f
 the midpoint of every arc between consecutive exact stroke boundaries, so an arc of stroke-feasible
 rolls narrower than the step is not missed.  A roll is reported feasible only after ``pose_check``
 accepts it.
+
+Along a sequence of lines of sight (a target tracked at the control rate), :func:`aim_track` gives the
+safe aim per sample: :func:`safe_roll` where the direction is reachable, the nearest feasible
+orientation continued from the previous sample (:func:`nearest_warm`) where it is not.
+:func:`shape_safe` is the sentry reference's rate- and acceleration-limited tracker with every step
+kept in the safe set.
 """
 
 from __future__ import annotations
@@ -494,7 +500,7 @@ def _bracketed(u, e1, e2, alpha, rho, delta, top, r0, nroll, geom, lims, W, F, C
 
 
 @njit
-def nearest_warm(u, qprev, w, delta, refine, h, nroll, geom, lims, W, F, C, E, out):
+def nearest_warm(u, qprev, w, delta, refine, h, nroll, geom, lims, W, F, C, E, S, out):
     """The nearest feasible orientation for ``u``, continued from the previous sample's ``qprev`` (3,).
 
     Two predictions of the azimuth (about ``u``) of the new boundary point: that of the previous
@@ -503,13 +509,10 @@ def nearest_warm(u, qprev, w, delta, refine, h, nroll, geom, lims, W, F, C, E, o
     (right on a smooth part of the boundary, whose normal barely turns: the point moves with the line
     of sight).  Along each the boundary distance is bracketed (``+- delta``) and bisected, the better
     is kept; with ``refine`` a golden-section search over the azimuth (``+-h`` rad) refines it.  The roll is kept as near ``qprev[0]`` as feasible
-    (:func:`safe_roll`).  Returns the pointing error of ``out`` (rad), or ``pi`` if nothing was found
-    (the caller then searches cold).
+    (:func:`safe_roll`).  ``S`` (4, 3) scratch.  Returns the pointing error of ``out`` (rad), or ``pi``
+    if nothing was found (the caller then searches cold).
     """
-    e1 = np.empty(3)
-    e2 = np.empty(3)
-    d = np.empty(3)
-    qo = np.empty(3)
+    e1, e2, d, qo = S[0], S[1], S[2], S[3]
     _basis(u, e1, e2)
     r0 = qprev[0]
     # the previous point's own azimuth: the point itself is reachable there
@@ -658,6 +661,7 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
     qw = np.empty(3)
     qprev = np.empty(3)
     wdir = np.empty(3)
+    S = np.empty((4, 3))
     warm = False
     k_ref = 0
     k_glob = 0
@@ -689,7 +693,7 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
             drift += du / max(last, 1e-9)
             refine = is_glob or k - k_ref >= refine_every or drift > TRACK_DRIFT
             h = min(max(TRACK_AZIMUTH_STEP, 2.0 * drift), 1.0)
-            e = nearest_warm(u[k], qprev, wdir, delta, refine, h, nroll, geom, lims, W, F, C, E, qw)
+            e = nearest_warm(u[k], qprev, wdir, delta, refine, h, nroll, geom, lims, W, F, C, E, S, qw)
             if refine:
                 k_ref = k
                 drift = 0.0
@@ -749,11 +753,11 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
 
 
 @njit
-def _project_stroke(qk, geo, cw, Jq, dl, dd, lims):
+def _project_stroke(qk, geo, cw, Jq, dl, dd, zero, lims):
     """Move ``qk`` (3,) in place onto the safe set's stroke limits (``PROJECT_INSET`` inside) where a leg
     is beyond one: the least-norm Euler-angle step per violated leg (``d_i + grad d_i . dq = limit``),
-    ``PROJECT_PASSES`` passes.  Returns True if every leg ends within the limits."""
-    zero = np.zeros(3)
+    ``PROJECT_PASSES`` passes (``zero`` (3,) zeros: the rates of the Jacobian call).  Returns True if
+    every leg ends within the limits."""
     lo, hi = lims[D_MIN] + PROJECT_INSET, lims[D_MAX] - PROJECT_INSET
     for _ in range(PROJECT_PASSES):
         jq_and_legs(geo, qk, zero, cw, Jq, dl, dd)
@@ -803,6 +807,7 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
     dd = np.empty(3)
     vdes = np.empty(3)
     v = np.zeros(3)
+    zero = np.zeros(3)
     for m in range(3):
         q[0, m] = q0[m]
         qd[0, m] = 0.0
@@ -833,7 +838,7 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
         if not safe or pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
             continue
         repaired[k] = True
-        if _project_stroke(q[k], geo, cw, Jq, dl, dd, lims) and pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
+        if _project_stroke(q[k], geo, cw, Jq, dl, dd, zero, lims) and pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
             for m in range(3):
                 vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
                 qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
