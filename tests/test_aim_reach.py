@@ -117,7 +117,8 @@ def test_reach_track_against_the_batch_functions(design):
     cold = nearest_feasible(design, los[~tr.ok][::20])
     warm = tr.error[~tr.ok][::20]
     # no worse than the cold search, but where the cold one is on the flipped branch (roll near pi,
-    # looking up) that no feasible straight path reaches from the upright aim: the aim stays upright
+    # looking up): feasible, but not connected to home (the 2 deg workspace map), so no motion reaches
+    # it and the aim stays upright
     upright = np.abs(np.angle(np.exp(1j * cold.q[:, 0]))) < math.pi / 2
     assert upright.sum() > 0.5 * upright.size
     # (between its refinements, every 50 samples, the warm point lags a minimum that moves round a corner
