@@ -34,7 +34,11 @@ TRACKS = {
     "side_and_back": Track.from_waypoints([[12, 0], [4, -8], [-6, -8], [4, -8], [12, 4]], 1.4, name="side"),
     # towards the mount, within 1.5 m of its foot (steeper than the reach), and away
     "close_pass": Track.from_waypoints([[10, -2], [1.5, 0], [10, 2]], 1.4, name="close"),
+    # past the mount's side, behind it and back on the other side: the aim slews across the front once
+    "behind_and_round": Track.from_waypoints([[10, 3], [-8, 3], [-8, -3], [10, -3]], 1.4, name="behind"),
 }
+#: Jumps of the nearest boundary point on each track (a slew from one side of the reach to the other).
+JUMPS = {"side_and_back": 0, "close_pass": 0, "behind_and_round": 1}
 
 
 @pytest.fixture(scope="module")
@@ -80,16 +84,20 @@ def _brute_reachable(safe_design, u, step_deg=0.25):
 def test_the_reference_stays_in_the_safe_set(refs, safe, name):
     ref = refs[name]
     out = ~ref.reachable
-    assert 0.5 < out.sum() * DT < 0.5 * ref.t[-1]  # the track does leave the reach, for a while
+    assert 0.5 < out.sum() * DT < 0.7 * ref.t[-1]  # the track does leave the reach, for a while
     assert pw.feasible(safe, ref.q).ok.all()  # every shaped sample, 2 mm of stroke at both ends
     assert pw.feasible(safe, ref.aim_q).ok.all()  # and every target the shaping follows
     e_aim = pw.pointing_error(ref.aim_q, _los(ref))
     assert np.all(e_aim[ref.reachable] < 1e-12)  # reachable: exactly at the target
     np.testing.assert_allclose(e_aim, ref.reach_error, atol=1e-12)  # else: at the nearest-feasible distance
     assert np.all(ref.reach_error[ref.reachable] == 0.0) and np.all(ref.reach_error[out] > 0.0)
-    # continuous: no jump of the nearest point on these tracks, steps of the aim below 1 deg
-    assert not ref.aim_jump.any()
-    assert np.abs(np.diff(ref.aim_q, axis=0)).max() < math.radians(1.0)
+    # continuous: steps of the aim below 1 deg but at the jumps of the nearest point
+    assert ref.aim_jump.sum() == JUMPS[name]
+    steps = np.abs(np.diff(ref.aim_q, axis=0)).max(axis=1)
+    assert steps[~ref.aim_jump[1:]].max() < math.radians(1.0)
+    # the shaped reference never jumps: within the rate limit (3 rad/s) at every step, the slew included
+    assert np.abs(np.diff(ref.q, axis=0)).max() <= 3.0 * DT * (1.0 + 1e-9)
+    assert np.abs(ref.qd).max() <= 3.0
 
 
 def test_reachability_against_brute_force_over_roll(refs, design, safe):
@@ -99,11 +107,13 @@ def test_reachability_against_brute_force_over_roll(refs, design, safe):
         brute = _brute_reachable(safe, u)
         assert np.array_equal(ok | brute, ok)  # whatever the brute force reaches, the reference does
         assert np.array_equal(ok, reachable(design, u).ok)  # and it is the library's reachability test
-        # the nearest-feasible distance of the warm-started search against the cold one
-        cold = nearest_feasible(design, u[~ok]).error
+        # the nearest-feasible distance of the warm-started search against the cold one, where the cold
+        # one is upright (not on the flipped branch: test_the_flipped_branch_is_outside_...)
+        cold = nearest_feasible(design, u[~ok])
+        up = np.abs(np.angle(np.exp(1j * cold.q[:, 0]))) < math.pi / 2
         warm = ref.reach_error[::25][~ok]
-        assert np.all(warm <= cold + math.radians(1e-3)), np.degrees(warm - cold).max()
-        assert np.all(warm >= cold - math.radians(0.1))  # the cold search is within 0.1 deg of the minimum
+        assert np.all(warm[up] <= cold.error[up] + math.radians(1e-3)), np.degrees(warm - cold.error)[up].max()
+        assert np.all(warm >= cold.error - math.radians(0.1))  # the cold search is within 0.1 deg of the minimum
 
 
 def test_reach_track_against_the_batch_functions(design):
@@ -264,3 +274,24 @@ def test_a_reference_without_reachability_is_all_reachable():
     assert ref.head(3).reachable.shape == (3,)
     with pytest.raises(ValueError, match="^reachable:"):
         AimReference(t, q, q, q, np.zeros((5, 2)), np.zeros((5, 2)), None, np.ones(4, bool))
+
+
+def test_the_flipped_branch_is_outside_the_home_connected_workspace(design, refs):
+    """Behind the mount the cold search finds nearer orientations with the platform rolled by ~180 deg,
+    looking up; they are feasible, but no home-connected cell of the workspace map is next to them, so
+    the aim, which moves only along feasible paths, stays upright (``CONVENTIONS.md``, "Workspace")."""
+    ref = refs["behind_and_round"]
+    k = np.flatnonzero(~ref.reachable)
+    k = k[ref.reach_error[k] > math.radians(40.0)][::500]  # the aim held at the full-extension corner
+    cold = nearest_feasible(design, _los(ref)[k])
+    flipped = np.abs(np.angle(np.exp(1j * cold.q[:, 0]))) > 2.0
+    assert flipped.all() and np.all(cold.error < ref.reach_error[k] - math.radians(10.0))
+    m = pw.workspace_map(design, math.radians(2.0))
+    g = m.grid
+    for q in cold.q:
+        i = np.argmin(np.abs(np.angle(np.exp(1j * (g.roll - q[0])))))
+        j = np.argmin(np.abs(g.pitch - q[1]))
+        n = np.argmin(np.abs(np.angle(np.exp(1j * (g.yaw - q[2])))))
+        near = np.ix_([(i - 1) % g.roll.size, i, (i + 1) % g.roll.size], range(max(j - 1, 0), j + 2),
+                      [(n - 1) % g.yaw.size, n, (n + 1) % g.yaw.size])
+        assert m.feasible[near].any() and not m.reachable[near].any()

@@ -74,7 +74,7 @@ def _stroke_ok(phi, C, lo2, hi2):
 
 
 @njit
-def reach_dir(u0, u1, u2, r0, nroll, geom, lims, W, F, C, E, out):
+def reach_dir(u0, u1, u2, r0, nroll, geom, lims, W, F, C, E, out, kmax=-1):
     """Is some roll feasible for the unit barrel direction ``u``?  ``out`` (3,) gets the Euler angles.
 
     The roll nearest ``r0`` on the grid ``r0 + j 2 pi / nroll`` that is feasible (else an exact
@@ -82,15 +82,16 @@ def reach_dir(u0, u1, u2, r0, nroll, geom, lims, W, F, C, E, out):
     (3, 3), ``C`` (3, 3), ``E`` (12,) scratch.
     """
     pitch, yaw = _frame(u0, u1, u2, F)
-    return reach_angles(pitch, yaw, r0, nroll, geom, lims, W, F, C, E, out)
+    return reach_angles(pitch, yaw, r0, nroll, geom, lims, W, F, C, E, out, kmax)
 
 
 @njit
-def reach_angles(pitch, yaw, r0, nroll, geom, lims, W, F, C, E, out):
+def reach_angles(pitch, yaw, r0, nroll, geom, lims, W, F, C, E, out, kmax=-1):
     """:func:`reach_dir` for the barrel direction of ``(pitch, yaw)`` given as angles.
 
     ``F`` must hold ``R_los = Rz(yaw) Ry(pitch)`` (:func:`_frame` fills it); :func:`reach_pitch_yaw`
-    fills it itself.
+    fills it itself.  ``kmax > 0`` scans only the ``kmax`` grid rolls nearest ``r0`` (a roll window of
+    ``+-(kmax // 2)`` steps; the arc midpoints outside it are skipped too); default every roll.
     """
     a, b, p = geometry(geom)
     dmin, dmax = lims[D_MIN], lims[D_MAX]
@@ -142,7 +143,9 @@ def reach_angles(pitch, yaw, r0, nroll, geom, lims, W, F, C, E, out):
     cm, sm = cp, sp  # ... of r0 - j step
     best_gap = -1e300
     best_phi = r0
-    for k in range(nroll):
+    nk = nroll if kmax <= 0 else min(kmax, nroll)
+    half = math.pi + 1.0 if kmax <= 0 else (kmax // 2) * step + 1e-12
+    for k in range(nk):
         j = (k + 1) // 2
         if k % 2 == 1:
             cp, sp = cp * cd - sp * sd, sp * cd + cp * sd
@@ -174,7 +177,7 @@ def reach_angles(pitch, yaw, r0, nroll, geom, lims, W, F, C, E, out):
         nxt = E[i + 1] if i + 1 < ne else E[0] + two_pi
         mid = 0.5 * (E[i] + nxt)
         mid += two_pi * math.floor((r0 - mid) / two_pi + 0.5)
-        if _stroke_ok(mid, C, lo2, hi2):
+        if abs(mid - r0) <= half and _stroke_ok(mid, C, lo2, hi2):
             s_ok, a_ok, gap = pose_check(mid, pitch, yaw, geom, lims, W)
             if s_ok and a_ok and gap > 0.0:
                 out[0], out[1], out[2] = mid, pitch, yaw
@@ -197,19 +200,19 @@ def _ray(u, e1, e2, rho, alpha, d):
 
 
 @njit
-def _boundary(u, e1, e2, alpha, lo, hi, r0, nroll, geom, lims, W, F, C, E, d, qo):
+def _boundary(u, e1, e2, alpha, lo, hi, r0, nroll, geom, lims, W, F, C, E, d, qo, kmax=-1):
     """Smallest reachable ``rho`` along azimuth ``alpha`` by bisection in ``[lo, hi]`` (``hi`` tried first).
 
     Returns ``(rho, found)``; ``qo`` gets the feasible orientation at ``rho`` when found.
     """
     _ray(u, e1, e2, hi, alpha, d)
-    if not reach_dir(d[0], d[1], d[2], r0, nroll, geom, lims, W, F, C, E, qo):
+    if not reach_dir(d[0], d[1], d[2], r0, nroll, geom, lims, W, F, C, E, qo, kmax):
         return hi, False
     q0, q1, q2 = qo[0], qo[1], qo[2]
     for _ in range(BISECT_STEPS):
         mid = 0.5 * (lo + hi)
         _ray(u, e1, e2, mid, alpha, d)
-        if reach_dir(d[0], d[1], d[2], r0, nroll, geom, lims, W, F, C, E, qo):
+        if reach_dir(d[0], d[1], d[2], r0, nroll, geom, lims, W, F, C, E, qo, kmax):
             hi = mid
             q0, q1, q2 = qo[0], qo[1], qo[2]
         else:
@@ -219,7 +222,7 @@ def _boundary(u, e1, e2, alpha, lo, hi, r0, nroll, geom, lims, W, F, C, E, d, qo
 
 
 @njit
-def nearest_dir(u, r0, nroll, drho, geom, lims, W, F, C, E, out):
+def nearest_dir(u, r0, nroll, drho, geom, lims, W, F, C, E, out, kmax=-1):
     """The feasible orientation whose barrel is nearest the unit vector ``u``; returns the angle, rad.
 
     Rings of directions at ``rho = k drho`` around ``u`` (azimuth spacing about ``drho`` on the
@@ -227,8 +230,9 @@ def nearest_dir(u, r0, nroll, drho, geom, lims, W, F, C, E, out):
     azimuth of that ring the boundary is bisected between the two rings, and a golden-section
     search over the azimuth around the best one refines the minimum.  ``out`` gets the Euler
     angles (``u`` itself at ``r0`` and ``pi`` returned if no ring holds a reachable direction).
+    ``kmax > 0`` searches only the rolls within ``+-(kmax // 2)`` grid steps of ``r0`` (:func:`reach_angles`).
     """
-    if reach_dir(u[0], u[1], u[2], r0, nroll, geom, lims, W, F, C, E, out):
+    if reach_dir(u[0], u[1], u[2], r0, nroll, geom, lims, W, F, C, E, out, kmax):
         return 0.0
     e1 = np.empty(3)
     e2 = np.empty(3)
@@ -247,13 +251,13 @@ def nearest_dir(u, r0, nroll, drho, geom, lims, W, F, C, E, out):
     e2[0] = u[1] * e1[2] - u[2] * e1[1]
     e2[1] = u[2] * e1[0] - u[0] * e1[2]
     e2[2] = u[0] * e1[1] - u[1] * e1[0]
-    kmax = int(math.ceil(math.pi / drho))
+    kring = int(math.ceil(math.pi / drho))
     best = math.pi
     qb[0], qb[1], qb[2] = out[0], out[1], out[2]
     found = False
     best_alpha = 0.0
     width = 0.0
-    for k in range(1, kmax + 1):
+    for k in range(1, kring + 1):
         rho = min(k * drho, math.pi)
         rlo = (k - 1) * drho
         na = max(6, int(math.ceil(2.0 * math.pi * math.sin(rho) / drho)))
@@ -261,8 +265,8 @@ def nearest_dir(u, r0, nroll, drho, geom, lims, W, F, C, E, out):
         for m in range(na):
             alpha = 2.0 * math.pi * (m + off) / na
             _ray(u, e1, e2, rho, alpha, d)
-            if reach_dir(d[0], d[1], d[2], r0, nroll, geom, lims, W, F, C, E, qo):
-                rb, ok = _boundary(u, e1, e2, alpha, rlo, rho, r0, nroll, geom, lims, W, F, C, E, d, qo)
+            if reach_dir(d[0], d[1], d[2], r0, nroll, geom, lims, W, F, C, E, qo, kmax):
+                rb, ok = _boundary(u, e1, e2, alpha, rlo, rho, r0, nroll, geom, lims, W, F, C, E, d, qo, kmax)
                 if ok and rb < best:
                     best = rb
                     best_alpha = alpha
@@ -281,11 +285,11 @@ def nearest_dir(u, r0, nroll, drho, geom, lims, W, F, C, E, out):
     x0, x3 = best_alpha - width, best_alpha + width
     x1 = x3 - g * (x3 - x0)
     x2 = x0 + g * (x3 - x0)
-    f1, ok1 = _boundary(u, e1, e2, x1, rlo, rhi, r0, nroll, geom, lims, W, F, C, E, d, qo)
+    f1, ok1 = _boundary(u, e1, e2, x1, rlo, rhi, r0, nroll, geom, lims, W, F, C, E, d, qo, kmax)
     if ok1 and f1 < best:
         best = f1
         qb[0], qb[1], qb[2] = qo[0], qo[1], qo[2]
-    f2, ok2 = _boundary(u, e1, e2, x2, rlo, rhi, r0, nroll, geom, lims, W, F, C, E, d, qo)
+    f2, ok2 = _boundary(u, e1, e2, x2, rlo, rhi, r0, nroll, geom, lims, W, F, C, E, d, qo, kmax)
     if ok2 and f2 < best:
         best = f2
         qb[0], qb[1], qb[2] = qo[0], qo[1], qo[2]
@@ -293,14 +297,14 @@ def nearest_dir(u, r0, nroll, drho, geom, lims, W, F, C, E, out):
         if f1 < f2:
             x3, x2, f2 = x2, x1, f1
             x1 = x3 - g * (x3 - x0)
-            f1, ok1 = _boundary(u, e1, e2, x1, rlo, rhi, r0, nroll, geom, lims, W, F, C, E, d, qo)
+            f1, ok1 = _boundary(u, e1, e2, x1, rlo, rhi, r0, nroll, geom, lims, W, F, C, E, d, qo, kmax)
             if ok1 and f1 < best:
                 best = f1
                 qb[0], qb[1], qb[2] = qo[0], qo[1], qo[2]
         else:
             x0, x1, f1 = x1, x2, f2
             x2 = x0 + g * (x3 - x0)
-            f2, ok2 = _boundary(u, e1, e2, x2, rlo, rhi, r0, nroll, geom, lims, W, F, C, E, d, qo)
+            f2, ok2 = _boundary(u, e1, e2, x2, rlo, rhi, r0, nroll, geom, lims, W, F, C, E, d, qo, kmax)
             if ok2 and f2 < best:
                 best = f2
                 qb[0], qb[1], qb[2] = qo[0], qo[1], qo[2]
@@ -378,6 +382,11 @@ TRACK_GOLDEN_STEPS = 10
 TRACK_SWITCH_TOL = 1e-4
 #: A replaced boundary point this far (rad, barrel angle) from the warm one is a jump of the aim.
 TRACK_JUMP_ANGLE = 0.01
+#: Half-width of the roll window of the second cold search (rad, 90 deg), when the nearest point over
+#: every roll lies where the aim cannot go (e.g. behind the mount: the platform rolled by ~180 deg,
+#: looking up, a part of the feasible set not connected to home): the nearest point with the roll
+#: within 90 deg of the aim's.
+ROLL_WINDOW = 0.5 * math.pi
 #: Bisection steps of the shaped reference's repair along the segment to the (feasible) target.
 REPAIR_STEPS = 30
 #: A repaired step may move the pose at most this many rate-limited steps (``rmax dt``) from where the
@@ -651,7 +660,9 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
     (``jump[k]`` True if it is farther than ``TRACK_JUMP_ANGLE``: the aim jumps; its roll is then taken
     the short way round from the current aim, its yaw the short or the long way, whichever path is
     feasible).  A nearer point that cannot be reached along
-    such a path is not taken: the aim stays on its part of the boundary (a local minimum of the error).  ``u`` (N, 3); ``pitch``, ``yaw``, ``r_pref`` (N,) rad.
+    such a path is not taken; the nearest point with the roll within ``ROLL_WINDOW`` of the aim's is
+    then tried instead, and failing that the aim stays on its part of the boundary (a local minimum of
+    the error).  ``u`` (N, 3); ``pitch``, ``yaw``, ``r_pref`` (N,) rad.
     """
     W = new_pose_work()
     F = np.empty((3, 3))
@@ -662,6 +673,7 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
     qprev = np.empty(3)
     wdir = np.empty(3)
     S = np.empty((4, 3))
+    kwin = 2 * int(math.ceil(ROLL_WINDOW * nroll / (2.0 * math.pi))) + 1
     warm = False
     k_ref = 0
     k_glob = 0
@@ -699,14 +711,16 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
                 drift = 0.0
             if is_glob or e >= math.pi:
                 k_glob = k
-                ec = nearest_dir(u[k], r0, nroll, drho, geom, lims, W, F, C, E, out)
-                if ec < e - TRACK_SWITCH_TOL:
-                    if safe_roll(out[1], out[2], r0, nroll, geom, lims, W, F, C, E, qprev):
-                        out[0] = qprev[0]
-                    qprev[0], qprev[1], qprev[2] = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
-                    accept = _path_to(qprev, out, geom, lims, W)
-                else:
-                    accept = False
+                accept = False
+                for kw in (-1, kwin):  # every roll; then, if that is out of the aim's way, a roll window
+                    if accept:
+                        break
+                    ec = nearest_dir(u[k], r0, nroll, drho, geom, lims, W, F, C, E, out, kw)
+                    if ec < e - TRACK_SWITCH_TOL:
+                        if safe_roll(out[1], out[2], r0, nroll, geom, lims, W, F, C, E, qprev):
+                            out[0] = qprev[0]
+                        qprev[0], qprev[1], qprev[2] = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
+                        accept = _path_to(qprev, out, geom, lims, W)
                 if accept:
                     jump[k] = True
                     if e < math.pi:
@@ -723,7 +737,13 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
                 qw[0] = out[0]
             if e < math.pi and k > 0:
                 qprev[0], qprev[1], qprev[2] = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
-                if _path_to(qprev, qw, geom, lims, W):
+                ok_path = _path_to(qprev, qw, geom, lims, W)
+                if not ok_path:  # the nearest point of a roll window, if that one is on the aim's way
+                    e = nearest_dir(u[k], r0, nroll, drho, geom, lims, W, F, C, E, qw, kwin)
+                    if e < math.pi and safe_roll(qw[1], qw[2], r0, nroll, geom, lims, W, F, C, E, out):
+                        qw[0] = out[0]
+                    ok_path = e < math.pi and _path_to(qprev, qw, geom, lims, W)
+                if ok_path:
                     euler_to_matrix(qw[0], qw[1], qw[2], F)
                     b0, b1, b2 = F[0, 0], F[1, 0], F[2, 0]
                     euler_to_matrix(qprev[0], qprev[1], qprev[2], F)
