@@ -285,6 +285,9 @@ REACH_REFINE_EVERY = 50
 #: (more the farther out of reach), so this adds ~5 us a sample; a farther part of the boundary
 #: becoming the nearest (a target passing behind the mount) is caught within 1 s.
 REACH_GLOBAL_EVERY = 1000
+#: The control period those two sample counts are set for, s (1 kHz); the aim reference scales them
+#: to its own period (50 ms and 1 s whatever the rate).
+REACH_TRACK_DT = 1e-3
 #: Settling window after the target leaves the reach, and after the nearest boundary point jumps,
 #: excluded from ``out_of_reach_error_gap_deg``, s: at the exit the aim's rate along the line of
 #: sight must drop to the boundary's at once (a kink of the reference the rate- and acceleration-

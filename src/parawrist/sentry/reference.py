@@ -40,7 +40,14 @@ from ..design import Design
 from ..dynamics.model import plant_record
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
-from ..tolerances import KALMAN_ACCEL_PSD, REACH_MARGIN, REACH_ROLL_STEP
+from ..tolerances import (
+    KALMAN_ACCEL_PSD,
+    REACH_GLOBAL_EVERY,
+    REACH_MARGIN,
+    REACH_REFINE_EVERY,
+    REACH_ROLL_STEP,
+    REACH_TRACK_DT,
+)
 from ..workspace.feasibility import feasible
 from ..workspace.reach import margin_limits, reach_track
 from .track import Track
@@ -396,14 +403,18 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     los = line_of_sight(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=height)
     # the roll comes back to the schedule at the shaping's roll rate (after a return into reach)
     slew = float(np.broadcast_to(np.asarray(rate_max, dtype=np.float64), (3,))[0]) * dt
-    aim = reach_track(design, los, margin=margin, roll=q_aim[:, 0], angles=q_aim[:, 1:], roll_slew=min(slew, 1.0))
+    scale = REACH_TRACK_DT / dt  # the warm search's periods in time (50 ms, 1 s), whatever the rate
+    every = {"refine_every": max(1, int(round(REACH_REFINE_EVERY * scale))),
+             "global_every": max(1, int(round(REACH_GLOBAL_EVERY * scale)))}
+    aim = reach_track(design, los, margin=margin, roll=q_aim[:, 0], angles=q_aim[:, 1:], roll_slew=min(slew, 1.0),
+                      **every)
     if fixes is None:
         truth = aim
     else:  # the true target's reachability (the preferred rolls: the aim's, so most samples cost one check)
         q_true = aim_angles(true_xy[:, 0], true_xy[:, 1], mount_height=mount_height, target_height=height, roll=0.0)
         truth = reach_track(design, line_of_sight(true_xy[:, 0], true_xy[:, 1], mount_height=mount_height,
                                                   target_height=height),
-                            margin=margin, roll=aim.q[:, 0], angles=q_true[:, 1:])
+                            margin=margin, roll=aim.q[:, 0], angles=q_true[:, 1:], **every)
     if safe:
         q_target = np.array(aim.q)
         _continuous_yaw(q_target, aim.jump)

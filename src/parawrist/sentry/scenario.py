@@ -9,7 +9,10 @@ position fixes (``noise=0.2`` m at ``fix_rate=25`` Hz, filtered by a Kalman
 filter), and plant masses and inertias off the controller's model
 (``mass_error=+-0.2``).  Any target track (:class:`~parawrist.sentry.track.Track`: waypoints walked at
 a speed, or timestamped positions read from a CSV file) replaces Tab. 2 with ``track=``; the mount
-height, the aim height and the camera's field of view are options too.
+height, the aim height and the camera's field of view are options too.  A track may leave the
+wrist's reach: the aim reference stays in the safe set (:mod:`parawrist.sentry.reference`), follows
+the nearest feasible orientation while the target is out of reach, and the metrics report the time
+out of reach, the re-acquisitions and the tracking over the reachable time (:func:`scenario_metrics`).
 """
 
 from __future__ import annotations
