@@ -8,6 +8,7 @@ import pytest
 import parawrist as pw
 from parawrist.rotations import rotation
 from parawrist.workspace import nearest_feasible, reachable
+from parawrist.workspace.reach import reach_track
 
 MARGIN = 0.002
 DESIGNS = {
@@ -156,3 +157,38 @@ def test_bad_other_arguments():
     # extreme but valid magnitudes
     assert reachable(d, [1e300, 0.0, 0.0]).ok and reachable(d, [1e-310, 0.0, 0.0]).ok
     assert reachable(d, np.zeros((0, 3))).ok.shape == (0,)
+
+
+@pytest.mark.parametrize("name", ["paper-optimized", "twisted"])
+def test_reach_track_against_reachable_and_nearest(name):
+    """The warm-started sequence search (``reach_track``) against the batch functions on a seeded random
+    walk of lines of sight (0.3 deg steps, round the vertical at 0.15 deg a step): the same
+    reachability, feasible answers, errors never worse than the cold search by more than 0.02 deg
+    where the aim can move to that one's point along a feasible straight path."""
+    d = DESIGNS[name]
+    rng = np.random.default_rng(17)
+    yaw = np.radians(0.15) * np.arange(1500) + np.cumsum(rng.normal(size=1500)) * math.radians(0.3)
+    pitch = np.cumsum(rng.normal(size=1500)) * math.radians(0.3)  # a random walk of the elevation
+    u = np.stack([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), -np.sin(pitch)], axis=-1)
+    tr = reach_track(d, u, refine_every=5, global_every=20)  # (a cold check every 20 samples: the contract below)
+    np.testing.assert_array_equal(tr.ok, reachable(d, u).ok)
+    assert pw.feasible(_with_margin(d), tr.q).ok.all()
+    np.testing.assert_allclose(tr.error, _angle(_barrel(tr.q), u), atol=1e-9)
+    out = np.flatnonzero(~tr.ok)
+    assert out.size > 50
+    k = out[::10]
+    cold = nearest_feasible(d, u[k])
+    # the contract: the aim moves to a nearer point only along a feasible straight Euler path (the
+    # roll the short way, the yaw the short or the long way round); where such a path to the cold
+    # search's point exists from the aim a sample before, the aim is no worse than it by 0.02 deg
+    s = np.linspace(0.0, 1.0, 400)[:, None]
+    movable = np.zeros(k.size, dtype=bool)
+    for j, (qa, qb) in enumerate(zip(tr.q[k - 1], cold.q)):
+        dq = np.angle(np.exp(1j * (qb - qa)))
+        dq[1] = qb[1] - qa[1]
+        for dy in (dq[2], dq[2] - 2.0 * math.pi * np.sign(dq[2])):
+            path = qa + s * np.array([dq[0], dq[1], dy])
+            movable[j] |= bool(pw.feasible(_with_margin(d), path).ok.all())
+    assert movable.sum() >= 10
+    assert np.all(tr.error[k][movable] <= cold.error[movable] + math.radians(0.02)), \
+        np.degrees(tr.error[k] - cold.error)[movable].max()
