@@ -295,3 +295,29 @@ ROBUSTNESS_RANDOM_WALKS = 3
 ROBUSTNESS_MAX_RANDOM_WALKS = 100_000
 #: ``--quick`` (a smoke run): every track cut to its first this many seconds, one random walk.
 ROBUSTNESS_QUICK_DURATION = 6.0
+
+
+# --- reachability-aware aim reference (issue 10, part 2) ---------------------------------------
+#: Samples between the azimuth refinements of the warm nearest-feasible search
+#: (:func:`parawrist.workspace.reach.reach_track`): 50 ms at 1 kHz.  Between them the boundary point
+#: moves with the line of sight along the transported azimuth, which errs only to second order; on a
+#: 60 s track (18,000 samples out of reach) every 10 samples gave errors within 0.001 deg of these at
+#: 2.7 times the cost (a refinement is a golden-section search, ~0.5 ms).
+REACH_REFINE_EVERY = 50
+#: Samples between the cold checks of the warm search (1 s at 1 kHz): a cold search costs 1-5 ms
+#: (more the farther out of reach), so this adds ~5 us a sample; a farther part of the boundary
+#: becoming the nearest (a target passing behind the mount) is caught within 1 s.
+REACH_GLOBAL_EVERY = 1000
+#: The control period those two sample counts are set for, s (1 kHz); the aim reference scales them
+#: to its own period (50 ms and 1 s whatever the rate).
+REACH_TRACK_DT = 1e-3
+#: Settling window after the target leaves the reach, and after the nearest boundary point jumps,
+#: excluded from ``out_of_reach_error_gap_deg``, s: at the exit the aim's rate along the line of
+#: sight must drop to the boundary's at once (a kink of the reference the rate- and acceleration-
+#: limited shaping and then the controller take ~0.1-0.3 s to absorb); the same 0.5 s as the
+#: acquisition hold.
+REACH_SETTLE = 0.5
+#: After a jump of the nearest boundary point the shaped reference has arrived at the new point when
+#: every Euler angle is within this of the safe target ``aim_q``, rad (0.06 deg; it lags a moving
+#: target by one control period, ~1e-4 rad at walking speeds).
+REACH_ARRIVED = 1e-3
