@@ -10,7 +10,7 @@ import numpy.typing as npt
 from .._io import atomic_write_text
 from ..sentry.scenario import ScenarioRun
 
-__all__ = ["TRAJECTORY_COLUMNS", "TRAJECTORY_UNITS", "CSV_FORMAT", "trajectory_table", "write_trajectory_csv"]
+__all__ = ["TRAJECTORY_COLUMNS", "TRAJECTORY_UNITS", "CSV_FORMAT", "CSV_DEFAULT_RATE", "trajectory_table", "write_trajectory_csv"]
 
 #: Columns of a trajectory CSV, in order, and their SI units.
 TRAJECTORY_UNITS = {
@@ -25,6 +25,11 @@ TRAJECTORY_UNITS = {
     "target_reachable": "1/0",
 }
 TRAJECTORY_COLUMNS = tuple(TRAJECTORY_UNITS)
+#: Rows per second of the sentry command's trajectory CSVs by default, Hz: a tenth of the 1 kHz control
+#: rate keeps every transient a plot can show (the slew takes ~0.5 s, turns ~1 s) at a tenth of the size
+#: (about 1.3 MB instead of 13 MB per controller on Tab. 2); ``--full-rate`` writes every control period.
+CSV_DEFAULT_RATE = 100.0
+
 #: Number format of the CSVs (9 significant digits: below 1e-9 relative, under the integrator's error).
 CSV_FORMAT = "%.9g"
 
@@ -43,9 +48,15 @@ def trajectory_table(run: ScenarioRun) -> npt.NDArray[np.float64]:
                             ref.reachable[:run.t.size].astype(np.float64)])
 
 
-def write_trajectory_csv(run: ScenarioRun, path: str | os.PathLike) -> str:
-    """Write :func:`trajectory_table` as CSV (header ``t,roll,...``, ``%.9g``) atomically; return the path."""
-    table = trajectory_table(run)
+def write_trajectory_csv(run: ScenarioRun, path: str | os.PathLike, *, every: int = 1) -> str:
+    """Write :func:`trajectory_table` as CSV (header ``t,roll,...``, ``%.9g``) atomically; return the path.
+
+    ``every`` keeps one row in ``every`` (1: every control period; the sentry command writes
+    :data:`CSV_DEFAULT_RATE` Hz unless asked for the full rate), always starting at the first row.
+    """
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise ValueError(f"every: expected an integer >= 1, got {every!r}")
+    table = trajectory_table(run)[::every]
     row = ",".join([CSV_FORMAT] * table.shape[1])
     body = "\n".join(row % tuple(r) for r in table.tolist())
     text = ",".join(TRAJECTORY_COLUMNS) + "\n" + (body + "\n" if body else "")
