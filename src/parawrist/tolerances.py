@@ -272,3 +272,38 @@ CHATTER_LIMIT = 0.01
 #: A target counts as acquired once the pointing error has stayed inside the field of view this
 #: long, s: half a second of steady tracking separates a lock from a pass through the view.
 ACQUISITION_HOLD = 0.5
+
+# --- the safety layer (stroke guard) and the scheduled leg servo (issue 10, parts 3 and 5) ------
+
+#: The stroke guard keeps every leg this far inside each end of its stroke, m: 0.5 mm, a quarter of
+#: the 2 mm stroke margin of the safe set (CONVENTIONS.md "Reachability"), so the guard never meets a
+#: feasible reference's legs at rest, yet leaves 0.5 mm for the model's error while it brakes.
+GUARD_MARGIN = 5e-4
+#: The guard plans its braking with this fraction of a leg's own force authority (``Lambda_ii fmax``):
+#: the other half is left for what the other legs and the model's error (20 % mass error in the
+#: scenario variants) take; the free acceleration (gravity, velocity terms) is subtracted as well.
+GUARD_BRAKE_FRACTION = 0.5
+#: Passes of the guard's projected Gauss-Seidel over the watched legs: the leg-space inverse inertia
+#: is diagonally dominant on the feasible set, four passes settle the forces to far below 1 N.
+GUARD_SWEEPS = 4
+#: A leg beyond the guard's margin is sent back at the speed that closes the gap in this many control
+#: periods (a gentle retreat; at the margin itself it is held).
+GUARD_RETREAT_PERIODS = 20.0
+#: The cheap test of the guard assumes at most this fraction of the design's worst braking acceleration
+#: (the smallest ``Lambda_ii fmax`` over a grid of feasible poses): a leg farther from its end than the
+#: stopping distance at that deceleration is left alone without computing the pose's dynamics.
+GUARD_TRIGGER_FRACTION = 0.25
+#: Grid of the Euler box on which that worst braking is taken (points per angle over +-90 deg, its
+#: feasible poses only): 13^3 poses, a few ms once per design.
+GUARD_TRIGGER_GRID = 13
+#: A leg faster than ``GUARD * max_speed`` may not exceed this fraction of ``max_speed`` at the next
+#: sample (the stroke guard's speed bound, from the pose's leg-space dynamics): 5 % below the limit
+#: leaves room for the model's error, where the force-speed envelope alone lets the other legs and
+#: the platform's inertia carry a leg past the limit.
+SPEED_CAP = 0.95
+#: The scheduled leg servo maps its leg-acceleration demand to the platform by damped least squares
+#: with this fraction of the controller's ``damping`` (the force map keeps the full one): a tenth
+#: halves the pointing error where the sentry's path crosses the singular surface (yaw ~ 0, the
+#: roll flip at t = 18-21 s: 0.115 against 0.25 mrad RMS at the full damping) and still bounds the
+#: platform's acceleration at a singular pose.
+LEG_ACCEL_DAMPING = 0.1

@@ -5,9 +5,13 @@ run (controller + plant, physics sub-steps under a zero-order hold) in one call
 (:func:`run_loop`), so a 55 s scenario at 1 kHz costs no Python per step.  The control laws are
 documented in :mod:`parawrist.control.controllers`, which builds the :class:`Law` records.
 
-Records: :class:`Law` (constant: kind, gains, fuzzy system, the controller's own model),
-:class:`CtrlWork` (scratch, :func:`new_ctrl_work`) and the controller state, a float array of
-:data:`STATE_SIZE`: the integrator ``[0:3]`` and the saturation flag ``[SATURATED]``.
+Records: :class:`Law` (constant: kind, gains, fuzzy system, the controller's own model, the stroke
+guard's constants), :class:`CtrlWork` (scratch, :func:`new_ctrl_work`) and the controller state, a
+float array of :data:`STATE_SIZE`: the integrator ``[0:3]`` and the saturation flag ``[SATURATED]``.
+
+Every command passes the same safety tail (:func:`controller_step`): the force saturation, the
+leg-speed guard and the stroke guard (:func:`stroke_guard`), which brakes a leg before either end
+of its stroke from the leg-space dynamics of the pose, whatever the reference.
 """
 
 from __future__ import annotations
@@ -16,10 +20,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..tolerances import BRAKE_FULL, GUARD
+from ..tolerances import BRAKE_FULL, GUARD, GUARD_RETREAT_PERIODS, GUARD_SWEEPS, LEG_ACCEL_DAMPING, SPEED_CAP
 from .dynamics import (
+    D_,
+    DD_,
     E_,
     H_,
+    J_,
     M_,
     R_,
     TAU_MEAN_,
@@ -37,8 +44,15 @@ from .legs import leg_jacobian
 from .sim import DIVERGED, LEFT_STROKE, OK, finite, record_state
 from .so3 import euler_rate, euler_rate_dot_times, euler_to_matrix, solve3
 
-#: Controller kinds (:attr:`Law.kind`).
-KINEMATIC, PID, FUZZY_PD, FUZZY_SMC, COMPUTED_TORQUE = 0, 1, 2, 3, 4
+#: Controller kinds (:attr:`Law.kind`): ``KINEMATIC`` the fixed-gain leg servo, ``KINEMATIC_SCHEDULED`` the
+#: leg servo with gains scheduled on the pose's reflected inertia (leg-space computed torque).
+KINEMATIC, PID, FUZZY_PD, FUZZY_SMC, COMPUTED_TORQUE, KINEMATIC_SCHEDULED = 0, 1, 2, 3, 4, 5
+#: Entries of :attr:`Law.guard`, the stroke guard's constants: on (1.0) or off (0.0); the margin kept
+#: from each end (m); the leg acceleration (m/s^2) below which a pose's braking is never assumed
+#: (the trigger of the exact check); the fraction of a leg's own braking authority it plans with.
+G_ON, G_MARGIN, G_ATRIG, G_FRACTION = range(4)
+#: Length of :attr:`Law.guard`.
+GUARD_SIZE = 4
 #: Length of the controller state: integrator (3) and the saturation flag.
 STATE_SIZE = 4
 #: Index of the saturation flag in the state (1.0 when the last command was limited).
@@ -55,7 +69,9 @@ class Law(NamedTuple):
     out_gain : fuzzy output gain (N m)
     damping : float, of the least-squares force map (m/rad)
     fis : packed fuzzy system (:mod:`.fuzzy`; a dummy (1,) when unused)
-    model : :class:`parawrist._core.dynamics.Bodies`, the controller's own model (COMPUTED_TORQUE)
+    model : :class:`parawrist._core.dynamics.Bodies`, the controller's own model (COMPUTED_TORQUE,
+        KINEMATIC_SCHEDULED, and the stroke guard of every kind)
+    guard : (:data:`GUARD_SIZE`,) the stroke guard's constants (entries ``G_*``)
     """
 
     kind: int
@@ -70,18 +86,24 @@ class Law(NamedTuple):
     damping: float
     fis: np.ndarray
     model: Bodies
+    guard: np.ndarray
 
 
 #: Rows of :attr:`CtrlWork.vec`, (3,) each: errors e, e_dot, the generalised force u, leg lengths and
-#: speeds (measured d, dd; reference dr, ddr), and the temporaries v, ev, f, y of the laws.
-C_E, C_ED, C_U, C_D, C_DD, C_DR, C_DDR, C_V, C_EV, C_F, C_Y = range(11)
+#: speeds (measured d, dd; reference dr, ddr), the temporaries v, ev, f, y of the laws; the scheduled
+#: leg servo's leg-acceleration demand al, the reference's angular velocity wr and acceleration wdr
+#: and its leg accelerations ddd; the stroke guard's free leg accelerations gb, the bounds ga <= d_ddot <= gb2
+#: it allows, end signs gs and watched flags gt.
+C_E, C_ED, C_U, C_D, C_DD, C_DR, C_DDR, C_V, C_EV, C_F, C_Y, C_AL, C_WR, C_WDR, C_DDD, C_GB, C_GA, C_GB2, C_GS, C_GT = \
+    range(20)
 #: Rows of :attr:`CtrlWork.mat`, (3, 3) each: J_q at the state and at the reference, the force map's
-#: normal matrix, and R, E, J of :func:`jq_and_legs`.
-C_JQ, C_JR, C_A, C_R, C_E3, C_J = range(6)
+#: normal matrix, R, E, J of :func:`jq_and_legs`, and the stroke guard's M^-1 J^T and leg-space
+#: inverse inertia Lambda = J M^-1 J^T.
+C_JQ, C_JR, C_A, C_R, C_E3, C_J, C_X, C_LAM = range(8)
 
 
 class CtrlWork(NamedTuple):
-    """Scratch of one control step (no allocation in the loop): ``vec`` (11, 3) and ``mat`` (6, 3, 3)
+    """Scratch of one control step (no allocation in the loop): ``vec`` (20, 3) and ``mat`` (8, 3, 3)
     indexed by the row names above, the fuzzy engine's ``fis_work`` (:data:`FIS_WORK`,) and the
     computed-torque model's :class:`parawrist._core.dynamics.DynWork` ``dyn``."""
 
@@ -94,7 +116,7 @@ class CtrlWork(NamedTuple):
 @njit
 def new_ctrl_work():
     """A fresh :class:`CtrlWork`."""
-    return CtrlWork(np.empty((11, 3)), np.empty((6, 3, 3)), np.empty(FIS_WORK), new_dyn_work())
+    return CtrlWork(np.empty((20, 3)), np.empty((8, 3, 3)), np.empty(FIS_WORK), new_dyn_work())
 
 
 @njit
@@ -165,6 +187,158 @@ def speed_guard(tau, dd, fmax, vmax):
 
 
 @njit
+def det3(A):
+    """Determinant of a 3x3 matrix."""
+    return (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]) - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
+            + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]))
+
+
+@njit
+def leg_accel_bias(geo, R, w, d, dd, out):
+    """Leg accelerations at zero angular acceleration, ``out = J_dot w`` (3,) m/s^2.
+
+    At rotation ``R``, angular velocity ``w`` (3,) rad/s, leg lengths ``d`` and speeds ``dd``:
+    ``d_ddot_i = s_i . (w x (w x b_i)) + (|w x b_i|^2 - d_dot_i^2) / d_i`` (the second derivative of
+    ``|p + R b_i - a_i|`` with ``w_dot = 0``), so that ``d_ddot = J w_dot + J_dot w``.
+    """
+    a, b, p = geo.a, geo.b, geo.p
+    for i in range(3):
+        bx = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
+        by = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
+        bz = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
+        di = d[i]
+        s0 = (p[0] + bx - a[i, 0]) / di
+        s1 = (p[1] + by - a[i, 1]) / di
+        s2 = (p[2] + bz - a[i, 2]) / di
+        v0 = w[1] * bz - w[2] * by
+        v1 = w[2] * bx - w[0] * bz
+        v2 = w[0] * by - w[1] * bx
+        a0 = w[1] * v2 - w[2] * v1
+        a1 = w[2] * v0 - w[0] * v2
+        a2 = w[0] * v1 - w[1] * v0
+        out[i] = s0 * a0 + s1 * a1 + s2 * a2 + (v0 * v0 + v1 * v1 + v2 * v2 - dd[i] * dd[i]) / di
+
+
+@njit
+def leg_space_dynamics(geo, bodies, q, qd, cw):
+    """The leg-space dynamics of the state ``(q, qd)`` under the model ``bodies``: ``d_ddot = Lambda tau + b``.
+
+    ``Lambda = J M_w^-1 J^T`` (3, 3) 1/kg into row ``C_LAM`` of ``cw.mat`` (the inverse of the
+    reflected inertia ``J^-T M_w J^-1``, finite at singular poses too) and the legs' free
+    acceleration ``b = J_dot w - J M_w^-1 h_w`` (3,) m/s^2 (gravity and velocity terms) into row
+    ``C_GB`` of ``cw.vec``; ``cw.dyn`` holds the model's terms (:func:`omega_dynamics`) afterwards.
+    """
+    ws = cw.dyn
+    omega_state(q, qd, ws)
+    omega_dynamics(geo, bodies, ws.mat[R_], ws.vec[W_], ws)
+    M, h, J, X, L = ws.mat[M_], ws.vec[H_], ws.mat[J_], cw.mat[C_X], cw.mat[C_LAM]
+    col, y, gb = cw.vec[C_F], cw.vec[C_Y], cw.vec[C_GB]
+    for k in range(3):  # X = M^-1 J^T, column k solves M x = J[k, :]
+        solve3(M, J[k], y)
+        for r in range(3):
+            X[r, k] = y[r]
+    for i in range(3):
+        for k in range(3):
+            L[i, k] = J[i, 0] * X[0, k] + J[i, 1] * X[1, k] + J[i, 2] * X[2, k]
+    solve3(M, h, y)
+    leg_accel_bias(geo, ws.mat[R_], ws.vec[W_], ws.vec[D_], ws.vec[DD_], col)
+    for i in range(3):
+        gb[i] = col[i] - (J[i, 0] * y[0] + J[i, 1] * y[1] + J[i, 2] * y[2])
+
+
+@njit
+def _allowed_speed(s, a_brake, dt):
+    """The largest speed (m/s) towards an end at distance ``s`` (m) from which one more control period of
+    travel and then braking at ``a_brake`` (m/s^2) stops short of it: ``v dt + v^2 / (2 a) = s``;
+    beyond the end (``s < 0``) a retreat speed that closes the gap in ``GUARD_RETREAT_PERIODS`` periods."""
+    if s <= 0.0:
+        return s / (GUARD_RETREAT_PERIODS * dt)
+    return a_brake * (np.sqrt(dt * dt + 2.0 * s / a_brake) - dt)
+
+
+@njit
+def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
+    """Keep every leg inside its stroke and below the speed limit whatever the command (the last guard).
+
+    Each leg is watched against its nearer end, less the margin ``law.guard[G_MARGIN]``: at distance
+    ``s`` with speed ``v`` towards it, the leg must be able to stop before it after one more control
+    period, ``v dt + v^2 / (2 a_brake) <= s``; a leg faster than ``GUARD * vmax`` must not pass
+    ``SPEED_CAP * vmax`` at the next sample.  A cheap test (the design's worst braking,
+    ``law.guard[G_ATRIG]``) leaves far and slow legs alone; otherwise the pose's leg-space dynamics
+    ``d_ddot = Lambda tau + b`` (:func:`leg_space_dynamics`, the controller's model) give the leg's
+    braking ``a_brake = fraction * Lambda_ii fmax - (its free acceleration towards the end)`` and the
+    range of leg accelerations that keeps it inside both envelopes at the next sample.  Where the
+    command leaves that range, its force on the leg is changed (projected Gauss-Seidel over the
+    watched legs, forces within ``fmax``): near the end, force that would push further (gravity and
+    the other legs included) is refused and the leg held.  If the other legs' forces still push a
+    watched leg out, they are dropped.  Returns True if the command was changed.
+    """
+    g = law.guard
+    if g[G_ON] < 0.5:
+        return False
+    fmax, vmax, dmin, dmax = plant.fmax, plant.vmax, plant.dmin, plant.dmax
+    margin, a_trig = g[G_MARGIN], g[G_ATRIG]
+    sg, lo, hi, gt = cw.vec[C_GS], cw.vec[C_GA], cw.vec[C_GB2], cw.vec[C_GT]
+    mid = 0.5 * (dmin + dmax)
+    vg = GUARD * vmax
+    near = False
+    for i in range(3):
+        sg[i] = 1.0 if d[i] >= mid else -1.0
+        s = (dmax - margin - d[i]) if sg[i] > 0.0 else (d[i] - dmin - margin)
+        vp = max(sg[i] * dd[i], 0.0)
+        gt[i] = 1.0 if (s < vp * dt + vp * vp / (2.0 * a_trig) + margin or abs(dd[i]) > vg) else 0.0
+        lo[i] = s  # the distance, until the bounds replace it
+        if gt[i] > 0.5:
+            near = True
+    if not near:
+        return False
+    leg_space_dynamics(plant.geo, law.model, q, qd, cw)
+    L, b = cw.mat[C_LAM], cw.vec[C_GB]
+    vcap = SPEED_CAP * vmax
+    for i in range(3):
+        if gt[i] < 0.5:
+            continue
+        v = sg[i] * dd[i]  # towards the nearer end
+        a_brake = max(g[G_FRACTION] * L[i, i] * fmax - max(sg[i] * b[i], 0.0), 1e-3 * L[i, i] * fmax)
+        up = (_allowed_speed(lo[i] - max(v, 0.0) * dt, a_brake, dt) - v) / dt  # sg * d_ddot <= up
+        down = -np.inf  # sg * d_ddot >= down
+        if abs(dd[i]) > vg:  # the speed limit in the direction of motion
+            if v >= 0.0:
+                up = min(up, (vcap - v) / dt)
+            else:
+                down = (-vcap - v) / dt
+        if sg[i] > 0.0:
+            lo[i], hi[i] = down, up
+        else:
+            lo[i], hi[i] = -up, -down
+    changed = False
+    for attempt in range(2):
+        for _ in range(GUARD_SWEEPS):
+            for i in range(3):
+                if gt[i] < 0.5 or not L[i, i] > 0.0:
+                    continue
+                acc = L[i, 0] * tau[0] + L[i, 1] * tau[1] + L[i, 2] * tau[2] + b[i]
+                if acc > hi[i] or acc < lo[i]:
+                    target = hi[i] if acc > hi[i] else lo[i]
+                    tau[i] = min(max(tau[i] + (target - acc) / L[i, i], -fmax), fmax)
+                    changed = True
+        ok = True
+        for i in range(3):
+            if gt[i] > 0.5:
+                acc = L[i, 0] * tau[0] + L[i, 1] * tau[1] + L[i, 2] * tau[2] + b[i]
+                tol = 1e-9 * (1.0 + abs(acc))
+                if acc > hi[i] + tol or acc < lo[i] - tol:
+                    ok = False
+        if ok or attempt == 1:
+            break
+        for i in range(3):  # the free legs' forces push a watched leg out: drop them
+            if gt[i] < 0.5 and tau[i] != 0.0:
+                tau[i] = 0.0
+                changed = True
+    return changed
+
+
+@njit
 def _integrate(st, x, dt, limit, hold):
     """Conditional integration with a clamp: ``st[i] = clip(st[i] + x[i] dt, -limit[i], limit[i])``
     unless ``hold`` (anti-windup: the previous command was saturated)."""
@@ -174,14 +348,74 @@ def _integrate(st, x, dt, limit, hold):
 
 
 @njit
+def leg_servo_scheduled(law, geo, st, q, qd, qr, qdr, qddr, dt, hold, cw, tau):
+    """The leg servo with gains scheduled on the pose's reflected inertia (``KINEMATIC_SCHEDULED``).
+
+    The errors are leg lengths and speeds (``e = d_r - d``, ``e_dot = d_dot_r - d_dot``, ``d_r`` by IK
+    of the reference); the law is a leg-space computed torque with the controller's model:
+    ``a = d_ddot_r + kd e_dot + kp e + ki int e`` (m/s^2, the reference's leg accelerations
+    ``d_ddot_r = J_r w_dot_r + J_dot_r w_r`` as feed-forward), ``w_dot = J^+ (a - J_dot w)`` (damped
+    least squares), ``tau = J^-T (M_w w_dot + h_w)`` (:func:`map_to_legs` on the base-frame Jacobian),
+    i.e. ``tau = M_d(q) (a - J_dot w) + J^-T h_w`` with ``M_d = J^-T M_w J^-1``: every leg's error obeys
+    ``e_ddot + kd e_dot + kp e + ki int e = 0`` at every pose, so one set of gains is stable at the
+    sampling everywhere.  Writes the leg forces ``tau`` (3,) N; ``hold``: the integrator holds.
+    """
+    d, dd, dr, ddr = cw.vec[C_D], cw.vec[C_DD], cw.vec[C_DR], cw.vec[C_DDR]
+    v, al, wr, wdr, ddd, f, y = cw.vec[C_V], cw.vec[C_AL], cw.vec[C_WR], cw.vec[C_WDR], cw.vec[C_DDD], \
+        cw.vec[C_F], cw.vec[C_Y]
+    jq_and_legs(geo, qr, qdr, cw, cw.mat[C_JR], dr, ddr)
+    R, E, J = cw.mat[C_R], cw.mat[C_E3], cw.mat[C_J]  # at the reference
+    euler_rate_dot_times(qr, qdr, wdr)
+    for i in range(3):
+        wr[i] = E[i, 0] * qdr[0] + E[i, 1] * qdr[1] + E[i, 2] * qdr[2]
+        wdr[i] += E[i, 0] * qddr[0] + E[i, 1] * qddr[1] + E[i, 2] * qddr[2]
+    leg_accel_bias(geo, R, wr, dr, ddr, ddd)
+    det_r = det3(J)
+    ed = cw.vec[C_ED]
+    for i in range(3):
+        ddd[i] += J[i, 0] * wdr[0] + J[i, 1] * wdr[1] + J[i, 2] * wdr[2]
+        v[i] = dr[i] - d[i]  # leg-length error, m
+        ed[i] = ddr[i] - dd[i]
+    ws = cw.dyn  # the model at the measured state
+    omega_state(q, qd, ws)
+    omega_dynamics(geo, law.model, ws.mat[R_], ws.vec[W_], ws)
+    M, h, Jm, w = ws.mat[M_], ws.vec[H_], ws.mat[J_], ws.vec[W_]
+    other_mode = det_r * det3(Jm) < 0.0
+    if other_mode:  # the legs' error would hold it there: steer by the linearised orientation error
+        Jq, e = cw.mat[C_JQ], cw.vec[C_E]
+        for i in range(3):
+            v[i] = Jq[i, 0] * e[0] + Jq[i, 1] * e[1] + Jq[i, 2] * e[2]
+    _integrate(st, v, dt, law.i_limit, hold or other_mode)
+    leg_accel_bias(geo, ws.mat[R_], w, ws.vec[D_], ws.vec[DD_], y)
+    for i in range(3):  # the leg accelerations asked of the plant beyond those of w_dot_r
+        al[i] = (ddd[i] + law.kd[i] * ed[i] + law.kp[i] * v[i] + law.ki[i] * st[i] - y[i]
+                 - (Jm[i, 0] * wdr[0] + Jm[i, 1] * wdr[1] + Jm[i, 2] * wdr[2]))
+    # w_dot = w_dot_r + (J^T J + damping^2 I)^-1 J^T al, then f = M_w w_dot + h_w
+    A = cw.mat[C_A]
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = Jm[0, i] * Jm[0, j] + Jm[1, i] * Jm[1, j] + Jm[2, i] * Jm[2, j]
+        A[i, i] += (LEG_ACCEL_DAMPING * law.damping) ** 2
+        f[i] = Jm[0, i] * al[0] + Jm[1, i] * al[1] + Jm[2, i] * al[2]
+    solve3(A, f, y)
+    for i in range(3):
+        y[i] += wdr[i]
+    for i in range(3):
+        f[i] = M[i, 0] * y[0] + M[i, 1] * y[1] + M[i, 2] * y[2] + h[i]
+    map_to_legs(Jm, f, law.damping, tau, A, y)
+
+
+@njit
 def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
     """One sampled control step: leg forces ``tau`` (3,) N from the measured state ``(q, qd)``
     and the reference ``(qr, qdr, qddr)`` (rad, rad/s, rad/s^2), control period ``dt`` (s).
 
     ``st`` (:data:`STATE_SIZE`,) is updated in place.  Anti-windup: the integrator holds while
     the previous command was saturated (conditional integration) and is clamped to ``i_limit``.
-    Every command passes the force saturation (:func:`saturate`) and then the leg-speed guard
-    (:func:`speed_guard`).  ``cw`` is a :func:`new_ctrl_work` scratch.
+    Every command passes the force saturation (:func:`saturate`), the leg-speed guard
+    (:func:`speed_guard`) and the stroke guard (:func:`stroke_guard`), then ``fmax`` once more; a
+    guard that changes the command counts as saturation (the integrators hold).  ``cw`` is a
+    :func:`new_ctrl_work` scratch.
     """
     geo, fmax, vmax = plant.geo, plant.fmax, plant.vmax
     e, ed, u, d, dd = cw.vec[C_E], cw.vec[C_ED], cw.vec[C_U], cw.vec[C_D], cw.vec[C_DD]
@@ -200,6 +434,8 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
         _integrate(st, v, dt, law.i_limit, hold)
         for i in range(3):
             tau[i] = law.kp[i] * v[i] + law.kd[i] * (ddr[i] - dd[i]) + law.ki[i] * st[i]
+    elif kind == KINEMATIC_SCHEDULED:
+        leg_servo_scheduled(law, geo, st, q, qd, qr, qdr, qddr, dt, hold, cw, tau)
     else:
         if kind == PID:
             _integrate(st, e, dt, law.i_limit, hold)
@@ -234,6 +470,10 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
     st[SATURATED] = 1.0 if saturate(tau, fmax) else 0.0
     if speed_guard(tau, dd, fmax, vmax):
         st[SATURATED] = 1.0
+    if stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
+        st[SATURATED] = 1.0
+        for i in range(3):
+            tau[i] = min(max(tau[i], -fmax), fmax)
 
 
 @njit

@@ -26,24 +26,31 @@ chosen values and the scan behind them are ``parawrist.sentry.scenario.DEFAULT_B
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
 from .._core import loop as _kl
-from .._core.dynamics import Bodies
+from .._core.dynamics import Bodies, omega_terms_batch
 from .._core.fuzzy import FIS_WORK
-from .._validate import integer, readonly
+from .._validate import flag, integer, readonly
 from ..design import Design, as_design
 from ..dynamics._checks import number
 from ..dynamics.bodies import MassModel, bodies_arg, mass_model
 from ..dynamics.model import check_state, mass_matrix, plant_record
+from ..kinematics.inverse import ik
 from ..errors import SingularPoseError
 from ..kinematics.jacobian import jacobian_euler
 from ..tolerances import (
     DEFAULT_DAMPING,
     FUZZY_MAX_GRID,
+    GUARD_BRAKE_FRACTION,
+    GUARD_MARGIN,
+    GUARD_TRIGGER_FRACTION,
+    GUARD_TRIGGER_GRID,
     JACOBIAN_SINGULAR,
     MAX_BANDWIDTH,
     MAX_DAMPING,
@@ -60,7 +67,7 @@ NOMINAL_POSE = (0.3, -0.07, 0.5)
 
 #: Stand-ins for the Law fields a controller kind does not use (same types as the used ones).
 _NO_FIS = readonly(np.zeros(1))
-_NO_MODEL = Bodies(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(3), np.zeros((3, 3)), np.zeros(3))
+_NO_MODEL = Bodies(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(3), np.zeros((3, 3)), np.zeros(3))  # Python step's plant
 _ZERO3 = (0.0, 0.0, 0.0)
 
 
@@ -88,15 +95,51 @@ def _n_out(v):
     return integer("n_out", v, 3, FUZZY_MAX_GRID)
 
 
-def _law(kind: int, damping: float, *, kp=_ZERO3, kd=_ZERO3, ki=_ZERO3, i_limit=_ZERO3, lam=_ZERO3,
-         x_scale=_ZERO3, dx_scale=_ZERO3, out_gain=_ZERO3, fis: np.ndarray = _NO_FIS,
-         model: Bodies = _NO_MODEL) -> _kl.Law:
-    """The one place a :class:`parawrist._core.loop.Law` is built."""
+@functools.lru_cache(maxsize=32)
+def _worst_braking(design: Design) -> float:
+    """The smallest leg acceleration a full leg force gives, ``min_i Lambda_ii fmax`` (m/s^2), over a
+    grid of the Euler box (:data:`GUARD_TRIGGER_GRID` per angle over +-90 deg, poses within the
+    stroke only), ``Lambda = J M_w^-1 J^T`` with the design's default bodies; the stroke guard's
+    cheap test assumes a fraction of it."""
+    g = np.linspace(-0.5 * math.pi, 0.5 * math.pi, GUARD_TRIGGER_GRID)[1:-1]  # off gimbal lock
+    q = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    legs = ik(design, q)
+    q = np.ascontiguousarray(q[np.all((legs >= design.stroke[0]) & (legs <= design.stroke[1]), axis=1)])
+    if q.shape[0] == 0:
+        q = np.zeros((1, 3))
+    n = q.shape[0]
+    M, h, J = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
+    geo = plant_record(design).geo
+    omega_terms_batch(geo, mass_model(design).record(), q, np.zeros_like(q), M, h, J)
+    lam = np.einsum("nij,nij->ni", J, np.linalg.solve(M, np.swapaxes(J, 1, 2)).swapaxes(1, 2))
+    return float(max(lam.min(), 0.0) * design.max_force)
+
+
+def guard_record(design: Design, *, on: bool = True) -> np.ndarray:
+    """The stroke guard's constants of :class:`parawrist._core.loop.Law` for ``design``
+    (:data:`parawrist._core.loop.GUARD_SIZE`,): on/off, the margin (m), the cheap test's braking
+    acceleration (m/s^2, a fraction of :func:`_worst_braking`, at least 1e-3 of ``fmax`` per kg of
+    a 1 kg leg) and the fraction of a leg's own authority the guard plans with."""
+    g = np.zeros(_kl.GUARD_SIZE)
+    g[_kl.G_ON] = 1.0 if on else 0.0
+    g[_kl.G_MARGIN] = GUARD_MARGIN
+    g[_kl.G_ATRIG] = max(GUARD_TRIGGER_FRACTION * _worst_braking(as_design(design)), 1e-3 * design.max_force)
+    g[_kl.G_FRACTION] = GUARD_BRAKE_FRACTION
+    return readonly(g)
+
+
+def _law(kind: int, damping: float, design: Design, *, kp=_ZERO3, kd=_ZERO3, ki=_ZERO3, i_limit=_ZERO3,
+         lam=_ZERO3, x_scale=_ZERO3, dx_scale=_ZERO3, out_gain=_ZERO3, fis: np.ndarray = _NO_FIS,
+         model: Bodies | None = None) -> _kl.Law:
+    """The one place a :class:`parawrist._core.loop.Law` is built: ``model`` the controller's own
+    (default the design's, :func:`mass_model`; the stroke guard of every controller uses it) and the
+    design's stroke guard (:func:`guard_record`)."""
     def v(x) -> np.ndarray:
         return np.array(x, dtype=np.float64)
 
+    rec = mass_model(design).record() if model is None else model
     return _kl.Law(kind, v(kp), v(kd), v(ki), v(i_limit), v(lam), v(x_scale), v(dx_scale), v(out_gain),
-                   float(damping), fis, model)
+                   float(damping), fis, rec, guard_record(design))
 
 
 def _fis(system: FuzzySystem) -> np.ndarray:
@@ -136,13 +179,22 @@ class Controller:
 
 @dataclass(frozen=True)
 class LegServo(Controller):
-    """Kinematic (leg) control for surveillance (§9): IK of the reference, one PID servo per leg.
+    """Kinematic (leg) control for surveillance (§9): IK of the reference, one servo per leg.
 
-    ``tau_i = kp (d_ri - d_i) + kd (d_dot_ri - d_dot_i) + ki int(d_ri - d_i)``; the
-    platform's orientation is not fed back (the leg lengths are), so the platform
-    can drift to another assembly mode with the same leg lengths (§9.2).
+    The errors are the leg lengths ``e_i = d_ri - d_i`` (IK of the reference) and their rates; the
+    platform's orientation is not an error (the legs are).  Two laws:
 
-    kp N/m, kd N s/m, ki N/(m s), i_limit m s.
+    * ``scheduled=False``, the paper's fixed-gain leg PID:
+      ``tau_i = kp e_i + kd e_dot_i + ki int e_i``; kp N/m, kd N s/m, ki N/(m s).  With one set of
+      gains for every pose, ``kd dt / m`` outgrows the discrete-time stability bound where the
+      leg's reflected inertia ``m`` is small: a Nyquist-rate limit cycle (issue 10).
+    * ``scheduled=True`` (what :func:`tuned` builds): the gains are leg accelerations, scheduled on
+      the pose's reflected inertia ``M_d(q) = J^-T M_w J^-1`` from the controller's ``model``
+      (default the design's): ``tau = M_d(q) (d_ddot_r + kd e_dot + kp e + ki int e - J_dot w)
+      + J^-T h_w`` (leg-space computed torque, damped near singular poses), so every leg's error
+      follows ``e_ddot + kd e_dot + kp e + ki int e = 0`` at every pose; kp 1/s^2, kd 1/s, ki 1/s^3.
+
+    i_limit m s (the integrator's clamp).
     """
 
     kp: float = 2.0e4
@@ -150,16 +202,21 @@ class LegServo(Controller):
     ki: float = 1.0e5
     i_limit: float = 1e-3
     damping: float = DEFAULT_DAMPING
+    scheduled: bool = False
+    model: MassModel | None = None
     name: str = field(default="kinematic", init=False)
 
     def __post_init__(self) -> None:
         _set(self, **{k: number(k, getattr(self, k), lo=0.0, hi=MAX_GAIN) for k in ("kp", "kd", "ki", "i_limit")},
-             damping=_damping(self.damping))
+             damping=_damping(self.damping), scheduled=flag("scheduled", self.scheduled),
+             model=bodies_arg(self.model, "model"))
 
     def pack(self, design: Design) -> _kl.Law:
         prm = np.array([self.kp, self.kd, self.ki, self.i_limit], dtype=np.float64)
         kp, kd, ki, il = ((float(x),) * 3 for x in prm)
-        return _law(_kl.KINEMATIC, self.damping, kp=kp, kd=kd, ki=ki, i_limit=il)
+        model = None if self.model is None else self.model.record()
+        kind = _kl.KINEMATIC_SCHEDULED if self.scheduled else _kl.KINEMATIC
+        return _law(kind, self.damping, design, kp=kp, kd=kd, ki=ki, i_limit=il, model=model)
 
 
 @dataclass(frozen=True)
@@ -181,7 +238,7 @@ class PID(Controller):
              damping=_damping(self.damping))
 
     def pack(self, design: Design) -> _kl.Law:
-        return _law(_kl.PID, self.damping, kp=_v3(self.kp, "kp"), kd=_v3(self.kd, "kd"), ki=_v3(self.ki, "ki"),
+        return _law(_kl.PID, self.damping, design, kp=_v3(self.kp, "kp"), kd=_v3(self.kd, "kd"), ki=_v3(self.ki, "ki"),
                     i_limit=_v3(self.i_limit, "i_limit"))
 
 
@@ -213,7 +270,7 @@ class FuzzyPD(Controller):
         es, ds, g = _v3(self.e_scale, "e_scale"), _v3(self.de_scale, "de_scale"), _v3(self.out_gain, "out_gain")
         if min(es + ds) <= 0:
             raise ValueError("FuzzyPD: e_scale and de_scale must be positive")
-        return _law(_kl.FUZZY_PD, self.damping, x_scale=es, dx_scale=ds, out_gain=g, fis=_fis(self.system()))
+        return _law(_kl.FUZZY_PD, self.damping, design, x_scale=es, dx_scale=ds, out_gain=g, fis=_fis(self.system()))
 
 
 @dataclass(frozen=True)
@@ -243,7 +300,7 @@ class FuzzySMC(Controller):
         lam, vs, g = _v3(self.lam, "lam"), _v3(self.v_scale, "v_scale"), _v3(self.out_gain, "out_gain")
         if min(vs) <= 0 or min(lam) <= 0:
             raise ValueError("FuzzySMC: lam and v_scale must be positive")
-        return _law(_kl.FUZZY_SMC, self.damping, lam=lam, x_scale=vs, out_gain=g, fis=_fis(self.system()))
+        return _law(_kl.FUZZY_SMC, self.damping, design, lam=lam, x_scale=vs, out_gain=g, fis=_fis(self.system()))
 
 
 @dataclass(frozen=True)
@@ -270,7 +327,7 @@ class ComputedTorque(Controller):
 
     def pack(self, design: Design) -> _kl.Law:
         model = mass_model(design) if self.model is None else self.model
-        return _law(_kl.COMPUTED_TORQUE, self.damping, kp=_v3(self.kp, "kp"), kd=_v3(self.kd, "kd"),
+        return _law(_kl.COMPUTED_TORQUE, self.damping, design, kp=_v3(self.kp, "kp"), kd=_v3(self.kd, "kd"),
                     ki=_v3(self.ki, "ki"), i_limit=_v3(self.i_limit, "i_limit"), model=model.record())
 
 
@@ -301,8 +358,11 @@ def tuned(name: str, design: Design, omega: float, *, q_nom: npt.ArrayLike = NOM
     * ``fuzzy_pd``: the PD part of the PID above reproduced by the rule base's small-signal
       slopes; ``e_scale`` (rad) sets where the fuzzy inputs saturate;
     * ``fuzzy_smc``: ``lam = omega``, the same derivative gain as the PD;
-    * ``kinematic``: the PID design in leg space with the reflected inertia
-      ``diag(J_q^-T M J_q^-1)`` at ``q_nom``.
+    * ``kinematic``: the leg servo scheduled on the pose's reflected inertia
+      (``LegServo(scheduled=True)``), ``(s + omega)^3`` error dynamics of every leg length:
+      ``kp = 3 omega^2``, ``kd = 3 omega``, ``ki = omega^3``, at every pose (``q_nom`` is only checked
+      to be away from singularities).  (It used to be the fixed-gain leg PID with the mean reflected
+      inertia at ``q_nom``, which limit-cycles at the Nyquist rate where that inertia is smaller.)
     """
     if not isinstance(name, str) or name not in CONTROLLERS:
         raise ValueError(f"name: unknown controller family {name!r}; choose one of {CONTROLLERS}")
@@ -335,8 +395,5 @@ def tuned(name: str, design: Design, omega: float, *, q_nom: npt.ArrayLike = NOM
         if not sv[-1] > JACOBIAN_SINGULAR * sv[0]:
             raise SingularPoseError(f"q_nom: the leg Jacobian is singular there (inverse condition "
                                     f"{sv[-1] / sv[0]:.2e}); choose a nominal pose away from singularities")
-        Jinv = np.linalg.inv(Jq)
-        Md = Jinv.T @ M @ Jinv
-        ml = float(np.mean(np.diag(Md)))
-        return LegServo(kp=3 * ml * omega**2, kd=3 * ml * omega, ki=ml * omega**3)
+        return LegServo(kp=3 * omega**2, kd=3 * omega, ki=omega**3, scheduled=True, model=bodies)
     raise AssertionError(name)  # pragma: no cover - every family of CONTROLLERS is handled above
