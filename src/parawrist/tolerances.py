@@ -307,3 +307,7 @@ SPEED_CAP = 0.95
 #: roll flip at t = 18-21 s: 0.115 against 0.25 mrad RMS at the full damping) and still bounds the
 #: platform's acceleration at a singular pose.
 LEG_ACCEL_DAMPING = 0.1
+#: The scheduled leg servo slews a leg at no more than this fraction of ``max_speed``: below the speed
+#: guard's ``GUARD`` (0.7), so a large error (the first slew) is a smooth speed-limited approach, not
+#: a fight between a high-gain servo and the guard (bursts of Nyquist-rate force reversals).
+LEG_SERVO_SPEED = 0.68

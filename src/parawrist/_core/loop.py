@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..tolerances import BRAKE_FULL, GUARD, GUARD_RETREAT_PERIODS, GUARD_SWEEPS, LEG_ACCEL_DAMPING, SPEED_CAP
+from ..tolerances import BRAKE_FULL, GUARD, GUARD_RETREAT_PERIODS, GUARD_SWEEPS, LEG_ACCEL_DAMPING, LEG_SERVO_SPEED, SPEED_CAP
 from .dynamics import (
     D_,
     DD_,
@@ -348,7 +348,7 @@ def _integrate(st, x, dt, limit, hold):
 
 
 @njit
-def leg_servo_scheduled(law, geo, st, q, qd, qr, qdr, qddr, dt, hold, cw, tau):
+def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, tau):
     """The leg servo with gains scheduled on the pose's reflected inertia (``KINEMATIC_SCHEDULED``).
 
     The errors are leg lengths and speeds (``e = d_r - d``, ``e_dot = d_dot_r - d_dot``, ``d_r`` by IK
@@ -358,7 +358,10 @@ def leg_servo_scheduled(law, geo, st, q, qd, qr, qdr, qddr, dt, hold, cw, tau):
     least squares), ``tau = J^-T (M_w w_dot + h_w)`` (:func:`map_to_legs` on the base-frame Jacobian),
     i.e. ``tau = M_d(q) (a - J_dot w) + J^-T h_w`` with ``M_d = J^-T M_w J^-1``: every leg's error obeys
     ``e_ddot + kd e_dot + kp e + ki int e = 0`` at every pose, so one set of gains is stable at the
-    sampling everywhere.  Writes the leg forces ``tau`` (3,) N; ``hold``: the integrator holds.
+    sampling everywhere.  A leg whose PID asks for a speed ``d_dot_r + (kp e + ki int e) / kd`` above
+    ``vlim`` (m/s) slews at ``vlim`` instead (``a = kd (+-vlim - d_dot)``, no feed-forward): the
+    slews stay below the speed guard.  Writes the leg forces ``tau`` (3,) N; ``hold``: the
+    integrator holds.
     """
     d, dd, dr, ddr = cw.vec[C_D], cw.vec[C_DD], cw.vec[C_DR], cw.vec[C_DDR]
     v, al, wr, wdr, ddd, f, y = cw.vec[C_V], cw.vec[C_AL], cw.vec[C_WR], cw.vec[C_WDR], cw.vec[C_DDD], \
@@ -388,8 +391,14 @@ def leg_servo_scheduled(law, geo, st, q, qd, qr, qdr, qddr, dt, hold, cw, tau):
     _integrate(st, v, dt, law.i_limit, hold or other_mode)
     leg_accel_bias(geo, ws.mat[R_], w, ws.vec[D_], ws.vec[DD_], y)
     for i in range(3):  # the leg accelerations asked of the plant beyond those of w_dot_r
-        al[i] = (ddd[i] + law.kd[i] * ed[i] + law.kp[i] * v[i] + law.ki[i] * st[i] - y[i]
-                 - (Jm[i, 0] * wdr[0] + Jm[i, 1] * wdr[1] + Jm[i, 2] * wdr[2]))
+        jw = Jm[i, 0] * wdr[0] + Jm[i, 1] * wdr[1] + Jm[i, 2] * wdr[2]
+        pid = law.kd[i] * ed[i] + law.kp[i] * v[i] + law.ki[i] * st[i]
+        if law.kd[i] > 0.0:  # the leg speed the PID asks for, d_dot_r + (kp e + ki int e) / kd, within vlim
+            vd = ddr[i] + (law.kp[i] * v[i] + law.ki[i] * st[i]) / law.kd[i]
+            if abs(vd) > vlim:  # a slew: at vlim, without the reference's feed-forward
+                al[i] = law.kd[i] * ((vlim if vd > 0.0 else -vlim) - dd[i]) - y[i] - jw
+                continue
+        al[i] = ddd[i] + pid - y[i] - jw
     # w_dot = w_dot_r + (J^T J + damping^2 I)^-1 J^T al, then f = M_w w_dot + h_w
     A = cw.mat[C_A]
     for i in range(3):
@@ -435,7 +444,7 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
         for i in range(3):
             tau[i] = law.kp[i] * v[i] + law.kd[i] * (ddr[i] - dd[i]) + law.ki[i] * st[i]
     elif kind == KINEMATIC_SCHEDULED:
-        leg_servo_scheduled(law, geo, st, q, qd, qr, qdr, qddr, dt, hold, cw, tau)
+        leg_servo_scheduled(law, geo, LEG_SERVO_SPEED * vmax, st, q, qd, qr, qdr, qddr, dt, hold, cw, tau)
     else:
         if kind == PID:
             _integrate(st, e, dt, law.i_limit, hold)
