@@ -93,9 +93,9 @@ class Law(NamedTuple):
 #: speeds (measured d, dd; reference dr, ddr), the temporaries v, ev, f, y of the laws; the scheduled
 #: leg servo's leg-acceleration demand al, the reference's angular velocity wr and acceleration wdr
 #: and its leg accelerations ddd; the stroke guard's free leg accelerations gb, the bounds ga <= d_ddot <= gb2
-#: it allows, end signs gs and watched flags gt.
-C_E, C_ED, C_U, C_D, C_DD, C_DR, C_DDR, C_V, C_EV, C_F, C_Y, C_AL, C_WR, C_WDR, C_DDD, C_GB, C_GA, C_GB2, C_GS, C_GT = \
-    range(20)
+#: it allows, end signs gs, watched flags gt, and the applied forces ta within the envelope's flo <= ta <= fhi.
+(C_E, C_ED, C_U, C_D, C_DD, C_DR, C_DDR, C_V, C_EV, C_F, C_Y, C_AL, C_WR, C_WDR, C_DDD, C_GB, C_GA, C_GB2, C_GS, C_GT,
+ C_TA, C_FLO, C_FHI) = range(23)
 #: Rows of :attr:`CtrlWork.mat`, (3, 3) each: J_q at the state and at the reference, the force map's
 #: normal matrix, R, E, J of :func:`jq_and_legs`, and the stroke guard's M^-1 J^T and leg-space
 #: inverse inertia Lambda = J M^-1 J^T.
@@ -103,7 +103,7 @@ C_JQ, C_JR, C_A, C_R, C_E3, C_J, C_X, C_LAM = range(8)
 
 
 class CtrlWork(NamedTuple):
-    """Scratch of one control step (no allocation in the loop): ``vec`` (20, 3) and ``mat`` (8, 3, 3)
+    """Scratch of one control step (no allocation in the loop): ``vec`` (23, 3) and ``mat`` (8, 3, 3)
     indexed by the row names above, the fuzzy engine's ``fis_work`` (:data:`FIS_WORK`,) and the
     computed-torque model's :class:`parawrist._core.dynamics.DynWork` ``dyn``."""
 
@@ -116,7 +116,7 @@ class CtrlWork(NamedTuple):
 @njit
 def new_ctrl_work():
     """A fresh :class:`CtrlWork`."""
-    return CtrlWork(np.empty((20, 3)), np.empty((8, 3, 3)), np.empty(FIS_WORK), new_dyn_work())
+    return CtrlWork(np.empty((23, 3)), np.empty((8, 3, 3)), np.empty(FIS_WORK), new_dyn_work())
 
 
 @njit
@@ -270,8 +270,10 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
     range of leg accelerations that keeps it inside both envelopes at the next sample.  Where the
     command leaves that range, its force on the leg is changed (projected Gauss-Seidel over the
     watched legs, forces within ``fmax``): near the end, force that would push further (gravity and
-    the other legs included) is refused and the leg held.  If the other legs' forces still push a
-    watched leg out, they are dropped.  Returns True if the command was changed.
+    the other legs included) is refused and the leg held.  The accelerations are those of the forces
+    the actuators will apply (the plant's force-speed envelope, :func:`limit_force`, at the current
+    speeds).  If the other legs' forces still push a watched leg out, they are dropped.  Returns
+    True if the command was changed.
     """
     g = law.guard
     if g[G_ON] < 0.5:
@@ -311,21 +313,33 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
             lo[i], hi[i] = down, up
         else:
             lo[i], hi[i] = -up, -down
+    # the forces the actuators will apply: the force-speed envelope of the plant (limit_force)
+    ta, flo, fhi = cw.vec[C_TA], cw.vec[C_FLO], cw.vec[C_FHI]
+    for i in range(3):
+        flo[i], fhi[i] = -fmax, fmax
+        if plant.limit:
+            cap = fmax * max(0.0, 1.0 - abs(dd[i]) / vmax)
+            if dd[i] > 0.0:
+                fhi[i] = cap
+            elif dd[i] < 0.0:
+                flo[i] = -cap
+        ta[i] = min(max(tau[i], flo[i]), fhi[i])
     changed = False
     for attempt in range(2):
         for _ in range(GUARD_SWEEPS):
             for i in range(3):
                 if gt[i] < 0.5 or not L[i, i] > 0.0:
                     continue
-                acc = L[i, 0] * tau[0] + L[i, 1] * tau[1] + L[i, 2] * tau[2] + b[i]
+                acc = L[i, 0] * ta[0] + L[i, 1] * ta[1] + L[i, 2] * ta[2] + b[i]
                 if acc > hi[i] or acc < lo[i]:
                     target = hi[i] if acc > hi[i] else lo[i]
-                    tau[i] = min(max(tau[i] + (target - acc) / L[i, i], -fmax), fmax)
+                    ta[i] = min(max(ta[i] + (target - acc) / L[i, i], flo[i]), fhi[i])
+                    tau[i] = ta[i]
                     changed = True
         ok = True
         for i in range(3):
             if gt[i] > 0.5:
-                acc = L[i, 0] * tau[0] + L[i, 1] * tau[1] + L[i, 2] * tau[2] + b[i]
+                acc = L[i, 0] * ta[0] + L[i, 1] * ta[1] + L[i, 2] * ta[2] + b[i]
                 tol = 1e-9 * (1.0 + abs(acc))
                 if acc > hi[i] + tol or acc < lo[i] - tol:
                     ok = False
@@ -333,7 +347,7 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
             break
         for i in range(3):  # the free legs' forces push a watched leg out: drop them
             if gt[i] < 0.5 and tau[i] != 0.0:
-                tau[i] = 0.0
+                tau[i] = ta[i] = 0.0
                 changed = True
     return changed
 
