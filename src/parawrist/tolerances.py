@@ -311,3 +311,18 @@ LEG_ACCEL_DAMPING = 0.1
 #: guard's ``GUARD`` (0.7), so a large error (the first slew) is a smooth speed-limited approach, not
 #: a fight between a high-gain servo and the guard (bursts of Nyquist-rate force reversals).
 LEG_SERVO_SPEED = 0.68
+#: The stroke guard counts on the coupling of the legs that brake with a leg (``Lambda_ii + sum Lambda_ik
+#: sgn``) for its braking; where that outweighs the leg's own authority (near singular poses, where
+#: the legs move together) it assumes this fraction of its own authority: a tenth, so that it
+#: brakes early there.
+GUARD_COUPLING_FLOOR = 0.1
+#: The guard's braking plan subtracts this share of a leg's free acceleration towards its end: that
+#: acceleration is mostly the velocity terms (quadratic in the speed, a third of their initial value
+#: on average over a stop at constant deceleration), the rest gravity; one half covers both.
+GUARD_BIAS_WEIGHT = 0.5
+#: The guard watches the speed limit of every leg faster than this fraction of ``max_speed`` (the
+#: speed guard's ``GUARD``): a full leg force can add ~0.15 m/s in one 1 ms period near singular poses
+#: (``Lambda_ii fmax`` up to 170 m/s^2 on the sentry), so a lower watch would catch more of the worst
+#: references (0.6: 27 instead of 36 of 270 random beyond-the-stroke runs over the speed limit), but it
+#: then also trims the default run's first slew (acquisition 0.577 -> 0.576 s for computed torque).
+GUARD_WATCH_SPEED = 0.7

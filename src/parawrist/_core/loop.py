@@ -20,7 +20,18 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..tolerances import BRAKE_FULL, GUARD, GUARD_RETREAT_PERIODS, GUARD_SWEEPS, LEG_ACCEL_DAMPING, LEG_SERVO_SPEED, SPEED_CAP
+from ..tolerances import (
+    BRAKE_FULL,
+    GUARD,
+    GUARD_BIAS_WEIGHT,
+    GUARD_COUPLING_FLOOR,
+    GUARD_RETREAT_PERIODS,
+    GUARD_SWEEPS,
+    GUARD_WATCH_SPEED,
+    LEG_ACCEL_DAMPING,
+    LEG_SERVO_SPEED,
+    SPEED_CAP,
+)
 from .dynamics import (
     D_,
     DD_,
@@ -257,16 +268,38 @@ def _allowed_speed(s, a_brake, dt):
 
 
 @njit
+def braking(L, b, dd, i, sign, fmax, fraction):
+    """The deceleration (m/s^2) leg ``i`` can plan with towards the end of ``sign`` (+1 the upper).
+
+    When a leg brakes, the legs moving with it brake too (their own ends, the speed cap), and
+    through the coupling they take from its braking or add to it: the leg's authority is that of
+    every leg braking its own motion, ``fmax (Lambda_ii + sum_k!=i Lambda_ik sign sgn(d_dot_k))``, at
+    most its own ``Lambda_ii fmax`` and at least ``GUARD_COUPLING_FLOOR`` of it; the guard plans
+    with ``fraction`` of that, less ``GUARD_BIAS_WEIGHT`` of the leg's free acceleration ``b_i`` towards
+    the end (its velocity terms fall with the speed while it brakes), and at least
+    ``1e-3 Lambda_ii fmax``.  ``L`` the leg-space inverse inertia (3, 3) 1/kg, ``b``, ``dd`` (3,)
+    m/s^2, m/s.
+    """
+    own = L[i, i]
+    cap = own
+    for k in range(3):
+        if k != i and dd[k] != 0.0:
+            cap += L[i, k] * sign * (1.0 if dd[k] > 0.0 else -1.0)
+    cap = min(max(cap, GUARD_COUPLING_FLOOR * own), own)
+    return max(fraction * fmax * cap - GUARD_BIAS_WEIGHT * max(sign * b[i], 0.0), 1e-3 * own * fmax)
+
+
+@njit
 def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
     """Keep every leg inside its stroke and below the speed limit whatever the command (the last guard).
 
     Each leg is watched against its nearer end, less the margin ``law.guard[G_MARGIN]``: at distance
     ``s`` with speed ``v`` towards it, the leg must be able to stop before it after one more control
-    period, ``v dt + v^2 / (2 a_brake) <= s``; a leg faster than ``GUARD * vmax`` must not pass
-    ``SPEED_CAP * vmax`` at the next sample.  A cheap test (the design's worst braking,
+    period, ``v dt + v^2 / (2 a_brake) <= s``; a leg faster than ``GUARD_WATCH_SPEED * vmax`` must not
+    pass ``SPEED_CAP * vmax`` at the next sample.  A cheap test (the design's worst braking,
     ``law.guard[G_ATRIG]``) leaves far and slow legs alone; otherwise the pose's leg-space dynamics
     ``d_ddot = Lambda tau + b`` (:func:`leg_space_dynamics`, the controller's model) give the leg's
-    braking ``a_brake = fraction * Lambda_ii fmax - (its free acceleration towards the end)`` and the
+    braking ``a_brake`` (:func:`braking`, with the coupling of the legs moving with it) and the
     range of leg accelerations that keeps it inside both envelopes at the next sample.  Where the
     command leaves that range, its force on the leg is changed (projected Gauss-Seidel over the
     watched legs, forces within ``fmax``): near the end, force that would push further (gravity and
@@ -282,13 +315,13 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
     margin, a_trig = g[G_MARGIN], g[G_ATRIG]
     sg, lo, hi, gt = cw.vec[C_GS], cw.vec[C_GA], cw.vec[C_GB2], cw.vec[C_GT]
     mid = 0.5 * (dmin + dmax)
-    vg = GUARD * vmax
+    vw = GUARD_WATCH_SPEED * vmax
     near = False
     for i in range(3):
         sg[i] = 1.0 if d[i] >= mid else -1.0
         s = (dmax - margin - d[i]) if sg[i] > 0.0 else (d[i] - dmin - margin)
         vp = max(sg[i] * dd[i], 0.0)
-        gt[i] = 1.0 if (s < vp * dt + vp * vp / (2.0 * a_trig) + margin or abs(dd[i]) > vg) else 0.0
+        gt[i] = 1.0 if (s < vp * dt + vp * vp / (2.0 * a_trig) + margin or abs(dd[i]) > vw) else 0.0
         lo[i] = s  # the distance, until the bounds replace it
         if gt[i] > 0.5:
             near = True
@@ -301,10 +334,10 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
         if gt[i] < 0.5:
             continue
         v = sg[i] * dd[i]  # towards the nearer end
-        a_brake = max(g[G_FRACTION] * L[i, i] * fmax - max(sg[i] * b[i], 0.0), 1e-3 * L[i, i] * fmax)
+        a_brake = braking(L, b, dd, i, sg[i], fmax, g[G_FRACTION])
         up = (_allowed_speed(lo[i] - max(v, 0.0) * dt, a_brake, dt) - v) / dt  # sg * d_ddot <= up
         down = -np.inf  # sg * d_ddot >= down
-        if abs(dd[i]) > vg:  # the speed limit in the direction of motion
+        if abs(dd[i]) > vw:  # the speed limit in the direction of motion
             if v >= 0.0:
                 up = min(up, (vcap - v) / dt)
             else:

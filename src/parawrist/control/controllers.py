@@ -41,8 +41,8 @@ from ..design import Design, as_design
 from ..dynamics._checks import number
 from ..dynamics.bodies import MassModel, bodies_arg, mass_model
 from ..dynamics.model import check_state, mass_matrix, plant_record
-from ..kinematics.inverse import ik
 from ..errors import SingularPoseError
+from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
 from ..tolerances import (
     DEFAULT_DAMPING,
@@ -97,10 +97,10 @@ def _n_out(v):
 
 @functools.lru_cache(maxsize=32)
 def _worst_braking(design: Design) -> float:
-    """The smallest leg acceleration a full leg force gives, ``min_i Lambda_ii fmax`` (m/s^2), over a
-    grid of the Euler box (:data:`GUARD_TRIGGER_GRID` per angle over +-90 deg, poses within the
-    stroke only), ``Lambda = J M_w^-1 J^T`` with the design's default bodies; the stroke guard's
-    cheap test assumes a fraction of it."""
+    """The smallest braking deceleration the stroke guard assumes (m/s^2, :func:`parawrist._core.loop.braking`
+    for every pattern of the legs' directions of motion, gravity included) over a grid of the Euler box (:data:`GUARD_TRIGGER_GRID` per angle over
+    +-90 deg, poses within the stroke only) with the design's default bodies; the guard's cheap test
+    assumes a fraction of it."""
     g = np.linspace(-0.5 * math.pi, 0.5 * math.pi, GUARD_TRIGGER_GRID)[1:-1]  # off gimbal lock
     q = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
     legs = ik(design, q)
@@ -111,19 +111,28 @@ def _worst_braking(design: Design) -> float:
     M, h, J = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
     geo = plant_record(design).geo
     omega_terms_batch(geo, mass_model(design).record(), q, np.zeros_like(q), M, h, J)
-    lam = np.einsum("nij,nij->ni", J, np.linalg.solve(M, np.swapaxes(J, 1, 2)).swapaxes(1, 2))
-    return float(max(lam.min(), 0.0) * design.max_force)
+    X = np.linalg.solve(M, np.swapaxes(J, 1, 2))  # M^-1 J^T
+    lam = J @ X
+    b = -np.einsum("nij,nj->ni", J, np.linalg.solve(M, h[..., None])[..., 0])
+    worst = np.inf
+    for i in range(3):
+        for sign in (1.0, -1.0):
+            for dd in ((1.0, 1.0, 1.0), (1.0, -1.0, 1.0), (1.0, 1.0, -1.0), (-1.0, 1.0, 1.0)):
+                v = np.array(dd) * sign
+                worst = min(worst, min(_kl.braking(lam[k], b[k], v, i, sign, float(design.max_force),
+                                                   GUARD_BRAKE_FRACTION) for k in range(n)))
+    return worst
 
 
 def guard_record(design: Design, *, on: bool = True) -> np.ndarray:
     """The stroke guard's constants of :class:`parawrist._core.loop.Law` for ``design``
     (:data:`parawrist._core.loop.GUARD_SIZE`,): on/off, the margin (m), the cheap test's braking
-    acceleration (m/s^2, a fraction of :func:`_worst_braking`, at least 1e-3 of ``fmax`` per kg of
-    a 1 kg leg) and the fraction of a leg's own authority the guard plans with."""
+    acceleration (m/s^2, a fraction of :func:`_worst_braking`) and the fraction of a leg's sure
+    authority the guard plans with."""
     g = np.zeros(_kl.GUARD_SIZE)
     g[_kl.G_ON] = 1.0 if on else 0.0
     g[_kl.G_MARGIN] = GUARD_MARGIN
-    g[_kl.G_ATRIG] = max(GUARD_TRIGGER_FRACTION * _worst_braking(as_design(design)), 1e-3 * design.max_force)
+    g[_kl.G_ATRIG] = GUARD_TRIGGER_FRACTION * _worst_braking(as_design(design))
     g[_kl.G_FRACTION] = GUARD_BRAKE_FRACTION
     return readonly(g)
 
