@@ -107,8 +107,10 @@ def test_closed_loop_is_its_steps_on_the_open_loop_plant(design, name):
 
 
 def test_a_failed_run_is_reported_not_raised(design):
-    # A step far outside the stroke: the loop stops at the state that left it.
-    r = closed_loop(design, tuned("computed_torque", design, 60.0), *_const(POSE + [0.0, 0.9, 0.0], 3000), q0=POSE)
+    # A step far outside the stroke on a plant 20 times lighter than the controller's model (the stroke
+    # guard, which brakes by that model, then brakes far too late): the loop stops at the state that left it.
+    r = closed_loop(design, tuned("computed_torque", design, 60.0), *_const(POSE + [0.0, 0.9, 0.0], 3000), q0=POSE,
+                    plant=pw.mass_model(design).scaled(0.05))
     assert not r.success and "stroke" in r.message
     m = r.n_periods
     assert r.q.shape == (m + 1, 3) and r.command.shape == (m, 3) and m < 3000
