@@ -326,3 +326,11 @@ GUARD_BIAS_WEIGHT = 0.5
 #: references (0.6: 27 instead of 36 of 270 random beyond-the-stroke runs over the speed limit), but it
 #: then also trims the default run's first slew (acquisition 0.577 -> 0.576 s for computed torque).
 GUARD_WATCH_SPEED = 0.7
+#: The scheduled leg servo steers by the linearised leg error of the orientation, ``J_q (q_r - q)``,
+#: once some Euler-angle error exceeds MODE_BLEND_TO (rad, 2 deg), by the exact leg error below
+#: MODE_BLEND_FROM (1 deg), blended in between: the two agree to first order (0.3 % apart at 1 deg),
+#: but far from the reference the leg lengths do not identify the assembly mode (the sentry's first
+#: slew from the singular home pose ended in a mirror mode with the same legs, 23 s lost); tracking
+#: after acquisition (errors below 0.1 deg) is by the legs alone.
+MODE_BLEND_FROM = 0.017453292519943295
+MODE_BLEND_TO = 0.03490658503988659

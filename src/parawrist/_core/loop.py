@@ -30,6 +30,8 @@ from ..tolerances import (
     GUARD_WATCH_SPEED,
     LEG_ACCEL_DAMPING,
     LEG_SERVO_SPEED,
+    MODE_BLEND_FROM,
+    MODE_BLEND_TO,
     SPEED_CAP,
 )
 from .dynamics import (
@@ -430,12 +432,22 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
     omega_state(q, qd, ws)
     omega_dynamics(geo, law.model, ws.mat[R_], ws.vec[W_], ws)
     M, h, Jm, w = ws.mat[M_], ws.vec[H_], ws.mat[J_], ws.vec[W_]
-    other_mode = det_r * det3(Jm) < 0.0
-    if other_mode:  # the legs' error would hold it there: steer by the linearised orientation error
-        Jq, e = cw.mat[C_JQ], cw.vec[C_E]
+    # Far from the reference or across the singular surface from it (another assembly mode) the leg
+    # lengths do not tell the platform where to go: the error is then the linearised leg error of the
+    # orientation, J_q (q_r - q), blended in from MODE_BLEND_FROM to MODE_BLEND_TO (equal to first order near the reference).
+    e = cw.vec[C_E]
+    big = max(abs(e[0]), abs(e[1]), abs(e[2]))
+    beta = min(max((big - MODE_BLEND_FROM) / (MODE_BLEND_TO - MODE_BLEND_FROM), 0.0), 1.0)
+    if det_r * det3(Jm) < 0.0:
+        beta = 1.0
+    if beta > 0.0:
+        Jq = cw.mat[C_JQ]
         for i in range(3):
-            v[i] = Jq[i, 0] * e[0] + Jq[i, 1] * e[1] + Jq[i, 2] * e[2]
-    _integrate(st, v, dt, law.i_limit, hold or other_mode)
+            lin = Jq[i, 0] * e[0] + Jq[i, 1] * e[1] + Jq[i, 2] * e[2]
+            lin_d = Jq[i, 0] * qdr[0] + Jq[i, 1] * qdr[1] + Jq[i, 2] * qdr[2] - dd[i]
+            v[i] += beta * (lin - v[i])
+            ed[i] += beta * (lin_d - ed[i])
+    _integrate(st, v, dt, law.i_limit, hold or beta > 0.0)
     leg_accel_bias(geo, ws.mat[R_], w, ws.vec[D_], ws.vec[DD_], y)
     for i in range(3):  # the leg accelerations asked of the plant beyond those of w_dot_r
         jw = Jm[i, 0] * wdr[0] + Jm[i, 1] * wdr[1] + Jm[i, 2] * wdr[2]
