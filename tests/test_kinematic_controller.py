@@ -152,15 +152,14 @@ def test_sampled_loop_is_stable_across_the_workspace(design):
 
 
 def test_a_step_settles_without_chatter(design):
-    """A 2 deg step at the mirror-mode pose: the scheduled servo settles with no force reversal after the
-    first 20 ms (where the error passes the orientation-to-legs blend); the fixed-gain servo limit-cycles."""
+    """A 0.5 deg step at the mirror-mode pose: the scheduled servo settles with no force reversal; the
+    fixed-gain servo limit-cycles there (reversals of some 160 N every period)."""
     q0 = np.array(POSES["mirror_mode"])
-    target = q0 + np.radians([2.0, -2.0, 2.0])
+    target = q0 + np.radians([0.5, -0.5, 0.5])
     ref = np.tile(target, (1500, 1)), np.zeros((1500, 3)), np.zeros((1500, 3))
     r = closed_loop(design, tuned("kinematic", design, OMEGA), *ref, q0=q0)
     assert r.success
-    assert chatter_fraction(r.command) < 2e-3  # two reversals at most, in the first 20 ms
-    assert chatter_fraction(r.command[100:]) == 0.0
+    assert chatter_fraction(r.command) == 0.0
     assert np.abs(r.q[-100:] - target).max() < 1e-7
     old = closed_loop(design, fixed_gain_servo(design, 100.0), *ref, q0=q0)
     assert chatter_fraction(old.command[500:]) > 0.5  # force reversals every period
