@@ -141,7 +141,7 @@ def test_leg_space_dynamics_against_the_plant():
         accelerations_batch(plant, q[None], qd[None], tau[None], qdd)
         h = 1e-6
 
-        def speed(sign, q=q, qd=qd, a=qdd[0]):
+        def speed(sign, q=q, qd=qd, a=qdd[0], h=h):
             return pw.jacobian_euler(design, q + sign * h * qd + 0.5 * h * h * a) @ (qd + sign * h * a)
 
         np.testing.assert_allclose(pred, (speed(1) - speed(-1)) / (2 * h), rtol=1e-6, atol=1e-6)

@@ -14,8 +14,14 @@ import pytest
 import parawrist as pw
 from parawrist.control import CONTROLLERS, LegServo, closed_loop, tuned
 from parawrist.control.controllers import NOMINAL_POSE
-from parawrist.sentry.scenario import DEFAULT_BANDWIDTH, Scenario, build_reference, chatter_fraction, run_scenario, \
-    sentry_design
+from parawrist.sentry.scenario import (
+    DEFAULT_BANDWIDTH,
+    Scenario,
+    build_reference,
+    chatter_fraction,
+    run_scenario,
+    sentry_design,
+)
 from parawrist.sentry.track import Track
 from parawrist.sim import simulate
 from parawrist.tolerances import CHATTER_LIMIT

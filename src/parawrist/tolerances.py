@@ -334,3 +334,10 @@ GUARD_WATCH_SPEED = 0.7
 #: after acquisition (errors below 0.1 deg) is by the legs alone.
 MODE_BLEND_FROM = 0.017453292519943295
 MODE_BLEND_TO = 0.03490658503988659
+#: ... and near the singular surface, where the assembly modes meet: fully once the Jacobian's
+#: orthogonality ``|det J| / prod |j_i|`` of the pose or of the reference is below MODE_SINGULAR_FROM,
+#: not at all above MODE_SINGULAR_TO.  The sentry's path has 0.58 at the start (off the home pose),
+#: 0.06-0.2 around the roll flip at 18-21 s and 0 on it; with noisy fixes the leg lengths alone
+#: let the platform swing across the surface there (13 deg pointing error, 0.8 s).
+MODE_SINGULAR_FROM = 0.025
+MODE_SINGULAR_TO = 0.05

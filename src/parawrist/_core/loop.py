@@ -32,6 +32,8 @@ from ..tolerances import (
     LEG_SERVO_SPEED,
     MODE_BLEND_FROM,
     MODE_BLEND_TO,
+    MODE_SINGULAR_FROM,
+    MODE_SINGULAR_TO,
     SPEED_CAP,
 )
 from .dynamics import (
@@ -204,6 +206,16 @@ def det3(A):
     """Determinant of a 3x3 matrix."""
     return (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]) - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
             + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]))
+
+
+@njit
+def orthogonality(J, det):
+    """``|det J| / (|j_1| |j_2| |j_3|)`` in [0, 1] of the Jacobian rows ``j_i`` with determinant ``det``:
+    0 on the singular set, 1 when the rows are orthogonal (a scale-free distance from singularity)."""
+    n = 1.0
+    for i in range(3):
+        n *= np.sqrt(J[i, 0] * J[i, 0] + J[i, 1] * J[i, 1] + J[i, 2] * J[i, 2])
+    return abs(det) / n if n > 0.0 else 0.0
 
 
 @njit
@@ -432,14 +444,19 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
     omega_state(q, qd, ws)
     omega_dynamics(geo, law.model, ws.mat[R_], ws.vec[W_], ws)
     M, h, Jm, w = ws.mat[M_], ws.vec[H_], ws.mat[J_], ws.vec[W_]
-    # Far from the reference or across the singular surface from it (another assembly mode) the leg
-    # lengths do not tell the platform where to go: the error is then the linearised leg error of the
-    # orientation, J_q (q_r - q), blended in from MODE_BLEND_FROM to MODE_BLEND_TO (equal to first order near the reference).
+    # Far from the reference, near the singular surface or across it from the reference (another
+    # assembly mode) the leg lengths do not tell the platform where to go: the error is then the
+    # linearised leg error of the orientation, J_q (q_r - q), blended in (MODE_* bounds; the two agree
+    # to first order near the reference).
     e = cw.vec[C_E]
     big = max(abs(e[0]), abs(e[1]), abs(e[2]))
     beta = min(max((big - MODE_BLEND_FROM) / (MODE_BLEND_TO - MODE_BLEND_FROM), 0.0), 1.0)
-    if det_r * det3(Jm) < 0.0:
+    det_q = det3(Jm)
+    if det_r * det_q < 0.0:
         beta = 1.0
+    else:  # near the singular surface too: there the modes meet
+        near = min(orthogonality(J, det_r), orthogonality(Jm, det_q))
+        beta = max(beta, min(max((MODE_SINGULAR_TO - near) / (MODE_SINGULAR_TO - MODE_SINGULAR_FROM), 0.0), 1.0))
     if beta > 0.0:
         Jq = cw.mat[C_JQ]
         for i in range(3):

@@ -61,7 +61,7 @@ def tune_bandwidth(name: str, omegas: npt.ArrayLike = (10.0, 20.0, 30.0, 40.0, 6
             all_rms[i] = m["rms_pointing_error_mrad"]
             if acq[i] <= max_acquisition:
                 rms[i] = m["rms_pointing_error_mrad"]
-    if not np.isfinite(rms).any():  # nothing acquires in time (the leg servo): the best of those that acquire
+    if not np.isfinite(rms).any():  # nothing acquires in time: the best of those that acquire at all
         rms = np.where(np.isfinite(acq), all_rms, np.inf)
     best = float(omegas[int(np.argmin(rms))]) if np.isfinite(rms).any() else float("nan")
     return BandwidthScan(name, omegas, rms, acq, best)
