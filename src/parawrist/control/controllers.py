@@ -17,9 +17,13 @@ Tuning (:func:`tuned`) is systematic, not by trial and error: the plant is
 linearised at a nominal pose as three decoupled axes with the inertia
 ``M_jj(q_nom)`` of Eq. 18 and every controller is given the same closed-loop
 bandwidth ``omega`` (rad/s): a triple pole at ``-omega`` for the PID,
-``(s + omega)^3`` error dynamics for computed torque, the small-signal gains of
+``(s + omega)^3`` error dynamics for computed torque and, in every leg at every pose, for the
+leg servo (scheduled on the pose's reflected inertia), the small-signal gains of
 the PD for the fuzzy PD (its rule table is close to linear near zero) and
-``lambda = omega`` for the sliding surface.  ``omega`` itself is chosen by a
+``lambda = omega`` for the sliding surface.
+
+Every command then passes the compiled loop's safety tail (:func:`parawrist._core.loop.controller_step`):
+the force saturation, the leg-speed guard and the stroke guard (``docs/sentry.md``, "Safety layer").  ``omega`` itself is chosen by a
 one-dimensional search on the scenario (:func:`parawrist.sentry.tuning.tune_bandwidth`; the
 chosen values and the scan behind them are ``parawrist.sentry.scenario.DEFAULT_BANDWIDTH``).
 """
@@ -202,6 +206,11 @@ class LegServo(Controller):
       (default the design's): ``tau = M_d(q) (d_ddot_r + kd e_dot + kp e + ki int e - J_dot w)
       + J^-T h_w`` (leg-space computed torque, damped near singular poses), so every leg's error
       follows ``e_ddot + kd e_dot + kp e + ki int e = 0`` at every pose; kp 1/s^2, kd 1/s, ki 1/s^3.
+      Large errors slew each leg at no more than ``LEG_SERVO_SPEED * max_speed``.  Leg lengths do not
+      identify the assembly mode: far from the reference (1-2 deg), near the singular surface or
+      across it from the reference, the leg error is the orientation's linearised one
+      ``J_q (q_r - q)`` (equal to first order near the reference; tracking is by the legs alone).
+      This is what brings the sentry from its singular home pose into the reference's mode.
 
     i_limit m s (the integrator's clamp).
     """

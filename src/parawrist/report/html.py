@@ -178,7 +178,7 @@ def _scenario_html(study: Any, design: Design) -> str:
 
 
 _GAIN_UNITS = {
-    "kinematic": {"kp": "N/m", "kd": "N s/m", "ki": "N/(m s)", "i_limit": "m s"},
+    "kinematic": {"kp": "1/s^2", "kd": "1/s", "ki": "1/s^3", "i_limit": "m s"},  # the scheduled servo of tuned()
     "pid": {"kp": "N m/rad", "kd": "N m s/rad", "ki": "N m/(rad s)", "i_limit": "rad s"},
     "fuzzy_pd": {"e_scale": "rad", "de_scale": "rad/s", "out_gain": "N m"},
     "fuzzy_smc": {"lam": "1/s", "v_scale": "rad/s", "out_gain": "N m"},
@@ -212,8 +212,8 @@ def _tuning_html(tunings: Mapping[str, tuple[float, Any]]) -> str:
         "derivative gain as the PD;</li>"
         "<li><b>computed_torque</b> (beyond the paper): error dynamics (s + omega)^3 through the controllers' own "
         "model M, C, K;</li>"
-        "<li><b>kinematic</b> (leg servos, §9): the PID design in leg space with the reflected inertia "
-        "diag(J_q^-T M J_q^-1).</li></ul>",
+        "<li><b>kinematic</b> (leg servos, §9): error dynamics (s + omega)^3 of every leg length, the gains "
+        "scheduled on the pose's reflected inertia J^-T M J^-1.</li></ul>",
         "<p>All controllers are sampled-data (one command per control period, held), saturate the leg-force "
         "command at the force limit (direction-preserving) with anti-windup, and map joint-space forces to legs "
         "through the Euler-rate Jacobian by damped least squares.</p>",

@@ -64,7 +64,7 @@ FOV_HALF_ANGLE = math.radians(FOV_HALF_ANGLE_DEG)
 #: pid - 0.12 0.089 0.076 0.065 0.060 0.058 0.060; computed_torque - 0.12 0.088 0.076 0.065 0.060 0.058 0.057;
 #: fuzzy_pd 7.4 1.8 0.79 0.44 0.19 0.11 0.077 0.061; fuzzy_smc 7.6 1.8 0.78 0.44 0.19 0.11 0.076 0.061;
 #: kinematic (the leg servo scheduled on the pose's reflected inertia, issue 10; acquires in 0.51-0.71 s)
-#: 0.20 0.096 0.074 0.065 0.058 0.055 0.053 0.052 (150 rad/s: 0.066).  The fixed-gain leg PID it replaces
+#: 0.22 0.11 0.081 0.070 0.060 0.056 0.054 0.053 (150 rad/s: 0.052).  The fixed-gain leg PID it replaces
 #: acquired only after about 23 s at every bandwidth (the wrong assembly mode first) and limit-cycled at
 #: the Nyquist rate (19 % of the run's steps): 0.41 - 0.21 - 0.064 - 0.054 - (after 23 s only).
 DEFAULT_BANDWIDTH = {"kinematic": 120.0, "pid": 100.0, "fuzzy_pd": 120.0, "fuzzy_smc": 120.0, "computed_torque": 120.0}
