@@ -304,14 +304,42 @@ def braking(L, b, dd, i, sign, fmax, fraction):
 
 
 @njit
+def guard_watch(g, dmin, dmax, vmax, d, dd, dt, sg, dist, gt):
+    """The stroke guard's cheap test (:func:`stroke_guard`): True if some leg needs the exact check.
+
+    Writes per leg the sign of its nearer end ``sg`` (+1 the upper), the distance ``dist`` (m) to that
+    end less the margin, and ``gt`` 1.0 for a watched leg: nearer than its stopping distance at the
+    design's worst braking ``g[G_ATRIG]`` (plus one control period of travel and the margin), or
+    faster than ``GUARD_WATCH_SPEED * vmax``.  ``g`` the guard record, stroke ``[dmin, dmax]`` m, leg
+    lengths ``d`` and speeds ``dd`` (3,).
+    """
+    if g[G_ON] < 0.5:
+        return False
+    margin, a_trig = g[G_MARGIN], g[G_ATRIG]
+    mid = 0.5 * (dmin + dmax)
+    vw = GUARD_WATCH_SPEED * vmax
+    near = False
+    for i in range(3):
+        sg[i] = 1.0 if d[i] >= mid else -1.0
+        s = (dmax - margin - d[i]) if sg[i] > 0.0 else (d[i] - dmin - margin)
+        vp = max(sg[i] * dd[i], 0.0)
+        gt[i] = 1.0 if (s < vp * dt + vp * vp / (2.0 * a_trig) + margin or abs(dd[i]) > vw) else 0.0
+        dist[i] = s
+        if gt[i] > 0.5:
+            near = True
+    return near
+
+
+@njit
 def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
     """Keep every leg inside its stroke and below the speed limit whatever the command (the last guard).
 
     Each leg is watched against its nearer end, less the margin ``law.guard[G_MARGIN]``: at distance
     ``s`` with speed ``v`` towards it, the leg must be able to stop before it after one more control
     period, ``v dt + v^2 / (2 a_brake) <= s``; a leg faster than ``GUARD_WATCH_SPEED * vmax`` must not
-    pass ``SPEED_CAP * vmax`` at the next sample.  A cheap test (the design's worst braking,
-    ``law.guard[G_ATRIG]``) leaves far and slow legs alone; otherwise the pose's leg-space dynamics
+    pass ``SPEED_CAP * vmax`` at the next sample.  A cheap test (:func:`guard_watch`, the design's
+    worst braking ``law.guard[G_ATRIG]``) leaves far and slow legs alone: then nothing more is done
+    (``controller_step`` calls this function only when it fails).  Otherwise the pose's leg-space dynamics
     ``d_ddot = Lambda tau + b`` (:func:`leg_space_dynamics`, the controller's model) give the leg's
     braking ``a_brake`` (:func:`braking`, with the coupling of the legs moving with it) and the
     range of leg accelerations that keeps it inside both envelopes at the next sample.  Where the
@@ -323,24 +351,11 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
     True if the command was changed.
     """
     g = law.guard
-    if g[G_ON] < 0.5:
-        return False
-    fmax, vmax, dmin, dmax = plant.fmax, plant.vmax, plant.dmin, plant.dmax
-    margin, a_trig = g[G_MARGIN], g[G_ATRIG]
+    fmax, vmax = plant.fmax, plant.vmax
     sg, lo, hi, gt = cw.vec[C_GS], cw.vec[C_GA], cw.vec[C_GB2], cw.vec[C_GT]
-    mid = 0.5 * (dmin + dmax)
-    vw = GUARD_WATCH_SPEED * vmax
-    near = False
-    for i in range(3):
-        sg[i] = 1.0 if d[i] >= mid else -1.0
-        s = (dmax - margin - d[i]) if sg[i] > 0.0 else (d[i] - dmin - margin)
-        vp = max(sg[i] * dd[i], 0.0)
-        gt[i] = 1.0 if (s < vp * dt + vp * vp / (2.0 * a_trig) + margin or abs(dd[i]) > vw) else 0.0
-        lo[i] = s  # the distance, until the bounds replace it
-        if gt[i] > 0.5:
-            near = True
-    if not near:
+    if not guard_watch(g, plant.dmin, plant.dmax, vmax, d, dd, dt, sg, lo, gt):
         return False
+    vw = GUARD_WATCH_SPEED * vmax
     leg_space_dynamics(plant.geo, law.model, q, qd, cw)
     L, b = cw.mat[C_LAM], cw.vec[C_GB]
     vcap = SPEED_CAP * vmax
@@ -555,7 +570,8 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
     st[SATURATED] = 1.0 if saturate(tau, fmax) else 0.0
     if speed_guard(tau, dd, fmax, vmax):
         st[SATURATED] = 1.0
-    if stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
+    if guard_watch(law.guard, plant.dmin, plant.dmax, vmax, d, dd, dt, cw.vec[C_GS], cw.vec[C_GA], cw.vec[C_GT]) \
+            and stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
         st[SATURATED] = 1.0
         for i in range(3):
             tau[i] = min(max(tau[i], -fmax), fmax)
