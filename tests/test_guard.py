@@ -17,7 +17,8 @@ from parawrist._core.dynamics import accelerations_batch
 from parawrist.control import CONTROLLERS, closed_loop, tuned
 from parawrist.control.controllers import guard_record
 from parawrist.dynamics.model import plant_record
-from parawrist.sentry.scenario import DEFAULT_BANDWIDTH, Scenario, build_reference, sentry_design
+from parawrist.sentry.scenario import DEFAULT_BANDWIDTH, Scenario, build_reference, run_scenario, sentry_design
+from parawrist.sentry.track import Track
 from parawrist.sim.result import from_trace
 from parawrist.tolerances import GUARD_MARGIN, LIMIT_TOL
 
@@ -67,9 +68,9 @@ def bad_references(design):
 
 
 def unguarded(design, controller, ref):
-    """The closed loop with the stroke guard switched off (the behaviour before issue 10)."""
+    """The closed loop with the stroke guard switched off (the behaviour before issue 10), from Q0 at rest."""
     law = controller.pack(design)._replace(guard=guard_record(design, on=False))
-    trace = ks.new_trace(N)
+    trace = ks.new_trace(ref[0].shape[0])
     status, m = kl.run_loop(law, plant_record(design), *(np.ascontiguousarray(x) for x in ref), Q0.copy(),
                             np.zeros(3), DT, 1, trace)
     return from_trace(trace, DT, status, m, "unguarded", design.stroke)
@@ -163,9 +164,10 @@ def test_the_guard_leaves_a_good_run_alone():
         np.testing.assert_array_equal(g.q, u.q)
 
 
-def test_a_guarded_command_counts_as_saturated_and_holds_the_integrator():
+def test_a_guarded_command_counts_as_saturated_and_the_integrator_may_only_shrink():
     """A leg 0.2 mm from its end moving into it at 0.1 m/s: the guard cuts the command (within fmax) so
-    the leg decelerates (the model's prediction), flags saturation, and the next step holds the integral."""
+    the leg decelerates (the model's prediction) and flags it; the next step holds the integral where it
+    would grow and lets it shrink (a wound-up integral pushing into the end must be able to let go)."""
     design = sentry_design()
     r_end = _leg_end_roll(design)
     q = np.array([r_end - 0.0008, 0.0, 0.0])  # leg 3 just above the lower end
@@ -182,14 +184,34 @@ def test_a_guarded_command_counts_as_saturated_and_holds_the_integrator():
     free = tau.copy()
     st = np.zeros(4)
     kl.controller_step_alone(law, plant, st, q, qd, *ref, DT, tau)
-    assert not np.array_equal(tau, free) and st[kl.SATURATED] == 1.0
+    assert not np.array_equal(tau, free) and st[kl.SATURATED] == 2.0  # limited by the stroke guard
     assert np.abs(tau).max() <= design.max_force
     cw = kl.new_ctrl_work()
     kl.leg_space_dynamics(plant.geo, law.model, q, qd, cw)
     acc = cw.mat[kl.C_LAM] @ tau + cw.vec[kl.C_GB]
     acc_free = cw.mat[kl.C_LAM] @ free + cw.vec[kl.C_GB]
     assert acc[2] > acc_free[2] + 1.0  # it brakes harder than the controller asked (m/s^2)
-    st[:3] = [1e-4, -2e-4, 3e-4]
-    before = st[:3].copy()
+    st[:3] = [-5e-4, 2e-4, 3e-4]  # the roll error (0.3 rad) would add 3e-4 rad s to the first
     kl.controller_step_alone(law, plant, st, q, qd, *ref, DT, tau)
-    np.testing.assert_array_equal(st[:3], before)  # anti-windup: held while limited
+    np.testing.assert_allclose(st[:3], [-2e-4, 2e-4, 3e-4], rtol=1e-9)  # it may only shrink
+    st[:3] = [1e-4, 2e-4, 3e-4]
+    kl.controller_step_alone(law, plant, st, q, qd, *ref, DT, tau)
+    np.testing.assert_array_equal(st[:3], [1e-4, 2e-4, 3e-4])  # growing: held
+
+
+def test_a_wide_yaw_track_no_longer_aborts():
+    """A feasible track beside the mount (yaw -80 to -100 deg): computed torque's first slew overshot into
+    a stroke end and aborted the run (issue 10); with the guard every controller acquires within a
+    second, inside the limits, without chatter."""
+    design = sentry_design()
+    sc = Scenario(track=Track.from_waypoints([[2, 12], [-2, 12], [2, 14]], 1.4))
+    ref = build_reference(design, sc)
+    assert pw.feasible(design, ref.q).ok.all()
+    ct = tuned("computed_torque", design, DEFAULT_BANDWIDTH["computed_torque"])
+    u = unguarded(design, ct, (ref.q, ref.qd, ref.qdd))
+    assert not u.success and "left its stroke" in u.message
+    for c in CONTROLLERS:
+        m = run_scenario(c, sc, design=design, reference=ref).metrics
+        assert m["status"] == "ok" and m["acquisition_time_s"] < 1.0, (c, m["acquisition_time_s"])
+        assert m["force_limit_respected"] and m["speed_limit_respected"]
+        assert m["chatter_fraction"] < 0.01 and m["chatter_fraction_run"] < 0.01

@@ -70,8 +70,11 @@ G_ON, G_MARGIN, G_ATRIG, G_FRACTION = range(4)
 GUARD_SIZE = 4
 #: Length of the controller state: integrator (3) and the saturation flag.
 STATE_SIZE = 4
-#: Index of the saturation flag in the state (1.0 when the last command was limited).
+#: Index of the saturation flag in the state: 0.0, or 1.0 when the last command was limited (the
+#: integrators hold), 2.0 when the stroke guard limited it (the integrators may only shrink).
 SATURATED = 3
+#: :func:`_integrate`'s ``hold`` after a command the stroke guard limited.
+UNWIND = 2
 
 
 class Law(NamedTuple):
@@ -417,10 +420,17 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
 @njit
 def _integrate(st, x, dt, limit, hold):
     """Conditional integration with a clamp: ``st[i] = clip(st[i] + x[i] dt, -limit[i], limit[i])``
-    unless ``hold`` (anti-windup: the previous command was saturated)."""
-    if not hold:
+    unless ``hold`` (anti-windup): ``hold`` 0 integrates, 1 holds (the previous command was
+    saturated), :data:`UNWIND` lets the integral shrink only (the stroke guard limited the previous
+    command: a wound-up integral that pushes a leg into its end must be able to let go)."""
+    if hold == 0:
         for i in range(3):
             st[i] = min(max(st[i] + x[i] * dt, -limit[i]), limit[i])
+    elif hold == UNWIND:
+        for i in range(3):
+            v = st[i] + x[i] * dt
+            if abs(v) < abs(st[i]):
+                st[i] = v
 
 
 @njit
@@ -479,7 +489,7 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
             lin_d = Jq[i, 0] * qdr[0] + Jq[i, 1] * qdr[1] + Jq[i, 2] * qdr[2] - dd[i]
             v[i] += beta * (lin - v[i])
             ed[i] += beta * (lin_d - ed[i])
-    _integrate(st, v, dt, law.i_limit, hold or beta > 0.0)
+    _integrate(st, v, dt, law.i_limit, 1 if beta > 0.0 else hold)
     leg_accel_bias(geo, ws.mat[R_], w, ws.vec[D_], ws.vec[DD_], y)
     for i in range(3):  # the leg accelerations asked of the plant beyond those of w_dot_r
         jw = Jm[i, 0] * wdr[0] + Jm[i, 1] * wdr[1] + Jm[i, 2] * wdr[2]
@@ -511,7 +521,8 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
     and the reference ``(qr, qdr, qddr)`` (rad, rad/s, rad/s^2), control period ``dt`` (s).
 
     ``st`` (:data:`STATE_SIZE`,) is updated in place.  Anti-windup: the integrator holds while
-    the previous command was saturated (conditional integration) and is clamped to ``i_limit``.
+    the previous command was saturated (conditional integration), may only shrink after one the
+    stroke guard limited, and is clamped to ``i_limit``.
     Every command passes the force saturation (:func:`saturate`), the leg-speed guard
     (:func:`speed_guard`) and the stroke guard (:func:`stroke_guard`), then ``fmax`` once more; a
     guard that changes the command counts as saturation (the integrators hold).  ``cw`` is a
@@ -523,7 +534,7 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
     for i in range(3):
         e[i] = qr[i] - q[i]
         ed[i] = qdr[i] - qd[i]
-    hold = st[SATURATED] > 0.5
+    hold = UNWIND if st[SATURATED] > 1.5 else (1 if st[SATURATED] > 0.5 else 0)
     jq_and_legs(geo, q, qd, cw, cw.mat[C_JQ], d, dd)
     kind = law.kind
     if kind == KINEMATIC:
@@ -572,7 +583,7 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
         st[SATURATED] = 1.0
     if guard_watch(law.guard, plant.dmin, plant.dmax, vmax, d, dd, dt, cw.vec[C_GS], cw.vec[C_GA], cw.vec[C_GT]) \
             and stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
-        st[SATURATED] = 1.0
+        st[SATURATED] = 2.0
         for i in range(3):
             tau[i] = min(max(tau[i], -fmax), fmax)
 
