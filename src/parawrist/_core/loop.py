@@ -525,7 +525,7 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
     stroke guard limited, and is clamped to ``i_limit``.
     Every command passes the force saturation (:func:`saturate`), the leg-speed guard
     (:func:`speed_guard`) and the stroke guard (:func:`stroke_guard`), then ``fmax`` once more; a
-    guard that changes the command counts as saturation (the integrators hold).  ``cw`` is a
+    guard that changes the command counts as saturation (flag 2.0 for the stroke guard).  ``cw`` is a
     :func:`new_ctrl_work` scratch.
     """
     geo, fmax, vmax = plant.geo, plant.fmax, plant.vmax
