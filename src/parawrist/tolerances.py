@@ -321,3 +321,72 @@ REACH_SETTLE = 0.5
 #: every Euler angle is within this of the safe target ``aim_q``, rad (0.06 deg; it lags a moving
 #: target by one control period, ~1e-4 rad at walking speeds).
 REACH_ARRIVED = 1e-3
+
+# --- the safety layer (stroke guard) and the scheduled leg servo (issue 10, parts 3 and 5) ------
+
+#: The stroke guard keeps every leg this far inside each end of its stroke, m: 0.5 mm, a quarter of
+#: the 2 mm stroke margin of the safe set (CONVENTIONS.md "Reachability"), so the guard never meets a
+#: feasible reference's legs at rest, yet leaves 0.5 mm for the model's error while it brakes.
+GUARD_MARGIN = 5e-4
+#: The guard plans its braking with this fraction of a leg's own force authority (``Lambda_ii fmax``):
+#: the other half is left for what the other legs and the model's error (20 % mass error in the
+#: scenario variants) take; the free acceleration (gravity, velocity terms) is subtracted as well.
+GUARD_BRAKE_FRACTION = 0.5
+#: Passes of the guard's projected Gauss-Seidel over the watched legs: the leg-space inverse inertia
+#: is diagonally dominant on the feasible set, four passes settle the forces to far below 1 N.
+GUARD_SWEEPS = 4
+#: A leg beyond the guard's margin is sent back at the speed that closes the gap in this many control
+#: periods (a gentle retreat; at the margin itself it is held).
+GUARD_RETREAT_PERIODS = 20.0
+#: The cheap test of the guard assumes at most this fraction of the design's worst braking acceleration
+#: (the smallest ``Lambda_ii fmax`` over a grid of feasible poses): a leg farther from its end than the
+#: stopping distance at that deceleration is left alone without computing the pose's dynamics.
+GUARD_TRIGGER_FRACTION = 0.25
+#: Grid of the Euler box on which that worst braking is taken (points per angle over +-90 deg, its
+#: feasible poses only): 13^3 poses, a few ms once per design.
+GUARD_TRIGGER_GRID = 13
+#: A leg faster than ``GUARD * max_speed`` may not exceed this fraction of ``max_speed`` at the next
+#: sample (the stroke guard's speed bound, from the pose's leg-space dynamics): 5 % below the limit
+#: leaves room for the model's error, where the force-speed envelope alone lets the other legs and
+#: the platform's inertia carry a leg past the limit.
+SPEED_CAP = 0.95
+#: The scheduled leg servo maps its leg-acceleration demand to the platform by damped least squares
+#: with this fraction of the controller's ``damping`` (the force map keeps the full one): a tenth
+#: halves the pointing error where the sentry's path crosses the singular surface (yaw ~ 0, the
+#: roll flip at t = 18-21 s: 0.115 against 0.25 mrad RMS at the full damping) and still bounds the
+#: platform's acceleration at a singular pose.
+LEG_ACCEL_DAMPING = 0.1
+#: The scheduled leg servo slews a leg at no more than this fraction of ``max_speed``: below the speed
+#: guard's ``GUARD`` (0.7), so a large error (the first slew) is a smooth speed-limited approach, not
+#: a fight between a high-gain servo and the guard (bursts of Nyquist-rate force reversals).
+LEG_SERVO_SPEED = 0.68
+#: The stroke guard counts on the coupling of the legs that brake with a leg (``Lambda_ii + sum Lambda_ik
+#: sgn``) for its braking; where that outweighs the leg's own authority (near singular poses, where
+#: the legs move together) it assumes this fraction of its own authority: a tenth, so that it
+#: brakes early there.
+GUARD_COUPLING_FLOOR = 0.1
+#: The guard's braking plan subtracts this share of a leg's free acceleration towards its end: that
+#: acceleration is mostly the velocity terms (quadratic in the speed, a third of their initial value
+#: on average over a stop at constant deceleration), the rest gravity; one half covers both.
+GUARD_BIAS_WEIGHT = 0.5
+#: The guard watches the speed limit of every leg faster than this fraction of ``max_speed`` (the
+#: speed guard's ``GUARD``): a full leg force can add ~0.15 m/s in one 1 ms period near singular poses
+#: (``Lambda_ii fmax`` up to 170 m/s^2 on the sentry), so a lower watch would catch more of the worst
+#: references (0.6: 27 instead of 36 of 270 random beyond-the-stroke runs over the speed limit), but it
+#: then also trims the default run's first slew (acquisition 0.577 -> 0.576 s for computed torque).
+GUARD_WATCH_SPEED = 0.7
+#: The scheduled leg servo steers by the linearised leg error of the orientation, ``J_q (q_r - q)``,
+#: once some Euler-angle error exceeds MODE_BLEND_TO (rad, 2 deg), by the exact leg error below
+#: MODE_BLEND_FROM (1 deg), blended in between: the two agree to first order (0.3 % apart at 1 deg),
+#: but far from the reference the leg lengths do not identify the assembly mode (the sentry's first
+#: slew from the singular home pose ended in a mirror mode with the same legs, 23 s lost); tracking
+#: after acquisition (errors below 0.1 deg) is by the legs alone.
+MODE_BLEND_FROM = 0.017453292519943295
+MODE_BLEND_TO = 0.03490658503988659
+#: ... and near the singular surface, where the assembly modes meet: fully once the Jacobian's
+#: orthogonality ``|det J| / prod |j_i|`` of the pose or of the reference is below MODE_SINGULAR_FROM,
+#: not at all above MODE_SINGULAR_TO.  The sentry's path has 0.58 at the start (off the home pose),
+#: 0.06-0.2 around the roll flip at 18-21 s and 0 on it; with noisy fixes the leg lengths alone
+#: let the platform swing across the surface there (13 deg pointing error, 0.8 s).
+MODE_SINGULAR_FROM = 0.025
+MODE_SINGULAR_TO = 0.05
