@@ -26,13 +26,13 @@ from parawrist.sentry.path import tab2_path
 from parawrist.sentry.scenario import Scenario, run_scenario, sentry_design
 
 HEADER = ("t,roll,pitch,yaw,roll_rate,pitch_rate,yaw_rate,tau_1,tau_2,tau_3,leg_1,leg_2,leg_3,"
-          "ref_roll,ref_pitch,ref_yaw,target_x,target_y,pointing_error")
+          "ref_roll,ref_pitch,ref_yaw,target_x,target_y,pointing_error,target_reachable")
 COL = {name: j for j, name in enumerate(HEADER.split(","))}
 PNG = b"\x89PNG\r\n\x1a\n"
 METRICS_KEYS = {"scenario", "primary_variant", "controllers", "variants", "targets", "findings", "wall_s",
                 "csv_columns", "files"}
 FIGURES = ("fig6_pid.png", "fig8_ground_map.png", "fig9_fuzzy_pd.png", "fig11_fuzzy_smc.png",
-           "pointing_error.png", "variants.png")
+           "pointing_error.png", "variants.png", "chatter.png")
 
 
 def sentry(argv):
@@ -110,7 +110,7 @@ def pid_csv(walking):
 def test_csv_header_and_time_axis(pid_csv):
     header, a = pid_csv
     assert header == HEADER
-    assert a.shape[1] == 19
+    assert a.shape[1] == 20
     t = a[:, COL["t"]]
     dt = 1e-3  # control period (Scenario.control_dt), s
     np.testing.assert_allclose(np.diff(t), dt, rtol=0, atol=1e-9)
@@ -191,6 +191,7 @@ def test_report_is_self_contained(walking):
     assert "Targets" in page and ("PASS" in page or "FAIL" in page)
     assert "How the controllers were tuned" in page
     assert res["findings"] and all(html.escape(f, quote=True) in page for f in res["findings"])
+    assert "chatter after acq. (%)" in page and "chatter.png" in page  # the chatter column and figure
 
 
 # ---------------------------------------------------------------------------- errors

@@ -6,8 +6,11 @@
 Writes into DIR, replacing it whole (:class:`parawrist._io.OutputDir`: staged next to it and
 swapped in atomically; a failure leaves DIR as it was): ``result.json`` (best design, fitness,
 history, ...; file names relative to DIR; the same bytes for the same command), ``timings.json``
-(``elapsed_s``, and ``evaluation`` with the address of a local cluster) and, for ``nsga2``,
-``pareto.csv`` and the figure ``pareto.png``.  :func:`run` returns the JSON object (keys
+(``elapsed_s``, and ``evaluation`` with the address of a local cluster), ``design.json`` (the best
+design as a design file of ``docs/conventions.md``, named ``ga-best`` or ``nsga2-best``: every
+command's ``--design`` takes it), for ``ga`` the figure ``convergence.png`` (best fitness per
+generation against the paper's designs) and, for ``nsga2``, ``pareto.csv`` and the figure ``pareto.png``
+(the reported best ringed).  :func:`run` returns the JSON object (keys
 ``best``, ``fitness``, ``paper_fitness``, ``initial_fitness``, ``elapsed_s``, ``evaluation``,
 ``files`` -- absolute paths, ``result.json`` last --, ...).  Lengths are
 metres; degrees only where a name says ``_deg``.  Bad options raise :class:`ValueError`
@@ -27,7 +30,8 @@ from typing import Any
 import numpy as np
 
 from .._io import OutputDir, atomic_write_text, plain, write_json
-from ._common import add_json, add_out, add_progress, finite, options, show_progress
+from ..design import Design
+from ._common import ProgressBar, add_json, add_out, add_progress, finite, options, show_progress
 
 __all__ = ["add_parser", "run", "command", "OptimizeOptions", "METHODS"]
 
@@ -84,7 +88,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     add_out(p, "directory for result.json (and pareto.csv)")
     add_progress(p, "progress line on stderr per generation (default: when stderr is a terminal)")
     p.add_argument("--figure", action=argparse.BooleanOptionalAction, default=True,
-                   help="nsga2: also write pareto.png (default yes)")
+                   help="also write the figure: convergence.png (ga) or pareto.png (nsga2) (default yes)")
     add_json(p)
     p.set_defaults(func=command)
     return p
@@ -131,8 +135,6 @@ def run(args: Any) -> dict:
     ValueError
         Unknown method, pop size < 2, generations < 1, bad bounds, an unreachable scheduler, ...
     """
-    from ..optimize.distributed import StderrProgress
-
     o = args if isinstance(args, OptimizeOptions) else options(OptimizeOptions, args)
     method = o.method
     if method not in METHODS:
@@ -151,7 +153,11 @@ def run(args: Any) -> dict:
         if method != "nsga2":
             raise ValueError("--grid-step-deg: only nsga2 uses a workspace grid")
         kw["grid_step"] = math.radians(o.grid_step_deg)
-    progress = StderrProgress(f"optimize {method}, generation") if show_progress(o.progress) else None
+    progress = None
+    if show_progress(o.progress):
+        describe = ((lambda best: f"best Eq. 3 fitness {best:.4f}") if method == "ga"
+                    else (lambda n: f"{n} designs on the front"))
+        progress = ProgressBar(f"optimize {method}", unit="generations", describe=describe)
 
     # Validate the cheap options (with the flags' names) before starting a cluster.
     _check_int("--seed", kw["seed"], 0, 2**32)
@@ -165,8 +171,12 @@ def run(args: Any) -> dict:
     if workers is not None and scheduler is not None:
         raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
 
-    with OutputDir(out_dir) as od:
-        out = _optimize(o, method, kw, progress, workers, scheduler, od)
+    try:
+        with OutputDir(out_dir) as od:
+            out = _optimize(o, method, kw, progress, workers, scheduler, od)
+    finally:
+        if progress is not None:
+            progress.close()
     return out
 
 
@@ -185,6 +195,14 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
 
             res = paper_ga(evaluator=ev, progress=progress, **kw)
             out = res.summary()
+            best: Design | None = res.design
+            if o.figure:
+                from ..report.pareto import plot_convergence  # plotting only at the edge
+
+                files.append(plot_convergence(
+                    res.history, os.path.join(out_dir, "convergence.png"),
+                    reference={"paper-optimized": res.paper_fitness, "paper-initial": res.initial_fitness},
+                    title=f"GA on Eq. 3: seed {res.seed}, {res.generations} generations of {res.pop_size}"))
         else:
             from ..optimize.multiobjective import delta_finding, nsga2, objectives_array
 
@@ -193,8 +211,6 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
                 raise ValueError(
                     f"nsga2: no feasible design in {front.generations} generations of {front.pop_size}; widen the "
                     "bounds or run more generations")
-            from ..design import Design
-
             presets = [Design.preset(n) for n in ("paper-optimized", "paper-initial")]
             pf, inf = eq3_fitness(presets)
             out = front.summary()
@@ -208,6 +224,9 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
                 "home_inverse_condition": row["home_inverse_condition"],
                 "chosen_by": "highest Eq. 3 fitness in the Pareto set",
             }
+            from ..optimize.fitness import designs_from_array
+
+            best = designs_from_array(front.x[i:i + 1])[0]
             out["fitness"] = float(front.eq3_fitness[i])
             out["paper_fitness"] = float(pf)
             out["initial_fitness"] = float(inf)
@@ -223,6 +242,10 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
                 from ..report.pareto import plot_pareto  # plotting only at the edge
 
                 files.append(plot_pareto(front, os.path.join(out_dir, "pareto.png"), reference=out["reference"]))
+    if best is not None:  # the best design as a design file (docs/conventions.md), for every --design
+        path = os.path.join(out_dir, "design.json")
+        best.replace(name=f"{method}-best").to_json(path)
+        files.insert(0, path)
     out["evaluation"] = evaluation
     names = [od.relative(p) for p in files] + ["timings.json", "result.json"]
     saved = {k: v for k, v in out.items() if k != "elapsed_s"}
@@ -234,6 +257,13 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
     write_json(os.path.join(out_dir, "result.json"), plain(saved))
     out["files"] = [os.path.join(od.path, n) for n in names]
     return out
+
+
+def _sentences(text: str) -> list[str]:
+    """``text`` split into sentences (at ". " followed by a capital), without their final full stop."""
+    import re
+
+    return [p.rstrip(".") for p in re.split(r"(?<=\.)\s+(?=[A-Z])", text) if p.strip()]
 
 
 def command(args: Any) -> tuple[dict, list[str]]:
@@ -250,6 +280,9 @@ def command(args: Any) -> tuple[dict, list[str]]:
     if out["method"] == "nsga2":
         lines.append(f"  Pareto set: {len(out['pareto'])} designs; coverage {b['coverage_sr']:.3f} sr, "
                      f"dexterity {b['dexterity']:.3f} for the best by Eq. 3")
-        lines.append("  " + out["delta_finding"]["text"])
+        lines.append("  the twist delta (measured on paper-optimized; the whole finding is delta_finding.text in the "
+                     "JSON and result.json):")
+        short = [x for x in _sentences(out["delta_finding"]["text"])[1:] if len(x) <= 200]  # the gist, not the lists
+        lines += [f"    - {x.strip()}." for x in short[:3]]
     lines.append("  wrote " + ", ".join(out["files"]))
     return out, lines
