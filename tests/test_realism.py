@@ -158,11 +158,14 @@ def test_friction_compensation_reduces_the_tracking_error_of_a_pd():
     assert e_comp < 0.5 * e_plain, (e_comp, e_plain)
 
 
-def test_friction_compensation_only_without_integral_action():
-    """PID's integrator cancels the Coulomb offset: the feedforward is not added (bit-identical runs)."""
+def test_friction_compensation_is_the_formula_on_the_reference_leg_speeds():
+    """Friction only, no estimator: the command with compensation minus the one without is, at the
+    first period (same state, same controller state), 5 tanh(v_ref / v_eps) + 10 v_ref per leg."""
     on = _run(Realism.parse("friction"), name="pid")
     off = _run(Realism(force_lag=2e-3, coulomb=5.0, viscous=10.0, compensate=False), name="pid")
-    np.testing.assert_array_equal(on.command, off.command)
+    vr = jacobian_euler(DESIGN, Q_REF[0]) @ QD_REF[0]
+    np.testing.assert_allclose(on.command[0] - off.command[0], 5.0 * np.tanh(vr / FRICTION_V_EPS) + 10.0 * vr,
+                               rtol=1e-9, atol=1e-9)
 
 
 def test_tracker_gains_double_pole():

@@ -61,8 +61,7 @@ def closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd
         estimator (encoder readings, ``latency_steps`` periods late, to forward kinematics by Newton
         from the filter's prediction, then an alpha-beta tracker for the rates, extrapolated over
         the latency); with friction the plant applies the command through the force lag and adds
-        each leg's friction; ``compensate`` adds a friction feedforward to a controller without
-        integral action (every ``ki`` zero: the fuzzy PD and sliding mode), where it pays.
+        each leg's friction; ``compensate`` adds a friction feedforward.
 
     Returns
     -------
@@ -115,7 +114,7 @@ def _real_loop(design: Design, name: str, law, pl, realism: Realism, q_ref, qd_r
                   reach_floor=TRACK_REACH_FLOOR, max_jump=ESTIMATOR_MAX_JUMP,
                   trust_sv=realism.trust_sv, lag=float(realism.force_lag),
                   coulomb=float(realism.coulomb), viscous=float(realism.viscous), v_eps=FRICTION_V_EPS,
-                  ff=bool(realism.compensate and friction and not np.any(law.ki > 0)), ff_coulomb=float(realism.coulomb),
+                  ff=bool(realism.compensate and friction), ff_coulomb=float(realism.coulomb),
                   ff_viscous=float(realism.viscous))
     if realism.encoder_noise > 0:
         noise = np.random.default_rng(realism.seed).standard_normal((n, 3)) * realism.encoder_noise

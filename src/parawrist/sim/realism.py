@@ -43,11 +43,11 @@ class Realism:
     trust_sv : m/rad, the estimator takes a reading in proportion ``sigma^2 / (sigma^2 + trust_sv^2)``
     along a direction of Euler-rate Jacobian singular value ``sigma`` (near a singular pose it trusts
     its model's prediction instead; default :data:`~parawrist.tolerances.ESTIMATOR_TRUST_SV`)
-    compensate : bool, add a friction feedforward to the commands of a controller without integral
-    action (the nominal ``coulomb`` with a smooth sign of the reference leg speed, plus ``viscous``
-    times it, re-saturated): it removes the fuzzy PD's and sliding mode's Coulomb offset (0.022 deg
-    -> 0.0035 deg walking), while an integrator cancels it already and the feedforward, signed by
-    the reference speed rather than the actual one, measured 15-25 % worse on PID and computed torque
+    compensate : bool, add a friction feedforward to the commands (the nominal ``coulomb`` with a
+    smooth sign of the reference leg speed, plus ``viscous`` times it, re-saturated): it removes the
+    Coulomb offset of the controllers without (enough) integral action, the fuzzy PD and sliding
+    mode (0.022 deg -> 0.0037 deg walking) and the leg servo (0.24 deg -> 0.0032 deg), and is neutral
+    (+-4 %) on PID and computed torque, whose integrators cancel the offset anyway
     """
 
     encoder_resolution: float = 0.0
