@@ -27,7 +27,7 @@ from parawrist.sentry.robustness import (
     run_task,
     track_pace,
 )
-from parawrist.sentry.scenario import Scenario, chatter_fraction, run_scenario
+from parawrist.sentry.scenario import Scenario, chatter_fraction, run_scenario, sentry_design
 from parawrist.sentry.study import VARIANTS, scenario_variants, variant_parts
 from parawrist.sentry.track import Track
 from parawrist.tolerances import RANDOM_WALK_BEARING_DEG, RANDOM_WALK_RHO
@@ -271,8 +271,6 @@ def test_a_task_with_realism():
     tr = clip_track(random_walk(SEED, 0), 2.0)
     task = RobustnessTask(tr.name, tr.t, tr.xy, None, "encoders+friction+latency", ("pid",), SEED)
     metrics, status, wall = run_task(task)
-    if status["pid"].startswith("not run"):
-        pytest.skip(f"closed_loop does not implement the realism options yet ({status['pid']})")
     assert status["pid"] == "ok" and metrics["pid"]["rms_pointing_error_deg"] is not None and wall["pid"] > 0
     ideal = run_task(task._replace(realism=IDEAL))[0]["pid"]
     assert metrics["pid"] != ideal  # the options change the run
@@ -363,3 +361,14 @@ def test_cli_bad_study_options_exit_2(tmp_path, argv, option):
     assert code == 2 and out == "" and len(err.splitlines()) == 1, err
     assert option in json.loads(err)["error"]
     assert not (tmp_path / "never").exists()
+
+
+def test_a_task_on_another_design():
+    from parawrist.design import Design
+
+    tr = clip_track(random_walk(SEED, 1), 2.0)
+    other = sentry_design().replace(payload_mass=1.5, name="heavier")
+    task = RobustnessTask(tr.name, tr.t, tr.xy, None, IDEAL, ("pid",), SEED, other.to_json())
+    heavy = run_task(task)[0]["pid"]
+    assert Design.from_json(task.design) == other
+    assert heavy != run_task(task._replace(design=None))[0]["pid"]  # the design reached the worker

@@ -37,6 +37,7 @@ import numpy as np
 
 from .._validate import callable_or_none, flag, integer, real_number, seed_value
 from ..control.controllers import CONTROLLERS
+from ..design import Design, as_design
 from ..sim.realism import Realism
 from ..tolerances import (
     MAX_LOCAL_WORKERS,
@@ -181,7 +182,8 @@ def track_pace(track: Track) -> str:
 class RobustnessTask(NamedTuple):
     """One task: a track (its arrays, so that it pickles small), one realism, the controllers.
 
-    ``realism`` is :data:`IDEAL` or options joined by ``+``; ``seed`` seeds the encoder noise.
+    ``realism`` is :data:`IDEAL` or options joined by ``+``; ``seed`` seeds the encoder noise; ``design``
+    the wrist as design-file text (``Design.to_json``; None: :func:`~parawrist.sentry.scenario.sentry_design`).
     """
 
     track: str
@@ -191,32 +193,28 @@ class RobustnessTask(NamedTuple):
     realism: str
     controllers: tuple[str, ...]
     seed: int
+    design: str | None = None
 
 
 def run_task(task: RobustnessTask) -> tuple[dict[str, dict | None], dict[str, str], dict[str, float]]:
     """Run every controller of ``task`` on its track and realism: ``(metrics, status, wall)`` per controller.
 
-    ``metrics[c]`` is the run's :class:`~parawrist.sentry.scenario.ScenarioMetrics` as a plain dict (None
-    when the run could not be made: a realism option the closed loop does not implement yet, status
-    ``"not run: ..."``); ``status[c]`` ``"ok"`` or why the run failed; ``wall[c]`` its wall time, s.
+    ``metrics[c]`` is the run's :class:`~parawrist.sentry.scenario.ScenarioMetrics` as a plain dict;
+    ``status[c]`` ``"ok"`` or why the run failed; ``wall[c]`` its wall time, s.
     """
     track = Track(task.t, task.xy, task.z, task.track)
     realism = "" if task.realism == IDEAL else task.realism
     sc = Scenario(track=track, realism=realism, seed=task.seed)
-    design = sentry_design()
+    design = sentry_design() if task.design is None else Design.from_json(task.design)
     ref = build_reference(design, sc)
     metrics: dict[str, dict | None] = {}
     status: dict[str, str] = {}
     wall: dict[str, float] = {}
     for c in task.controllers:
         t0 = time.perf_counter()
-        try:
-            run = run_scenario(c, sc, design=design, reference=ref)
-        except NotImplementedError as e:  # the realism loop has not landed yet
-            metrics[c], status[c] = None, f"not run: {' '.join(str(e).split())}"
-        else:
-            assert run.metrics is not None
-            metrics[c], status[c] = run.metrics.to_dict(), run.status
+        run = run_scenario(c, sc, design=design, reference=ref)
+        assert run.metrics is not None
+        metrics[c], status[c] = run.metrics.to_dict(), run.status
         wall[c] = time.perf_counter() - t0
     return metrics, status, wall
 
@@ -332,8 +330,8 @@ class RobustnessStudy:
     """The runs of a robustness study (metrics only, no arrays).
 
     ``tracks`` name -> Track ; ``realisms`` and ``controllers`` in order ;
-    ``metrics[track][realism][controller]`` -> the metrics dict (None: not run) ;
-    ``status[track][realism][controller]`` -> ``"ok"``, why the run failed, or ``"not run: ..."`` ;
+    ``metrics[track][realism][controller]`` -> the metrics dict ;
+    ``status[track][realism][controller]`` -> ``"ok"`` or why the run failed ;
     ``wall[track][realism][controller]`` -> s ; ``seed`` ; ``quick`` ; ``evaluation`` {mode, workers}.
     """
 
@@ -392,7 +390,7 @@ def run_robustness(tracks: Mapping[str, Track] | None = None, controllers: Seque
                    realisms: Sequence[str] = REALISMS, seed: int = 0, n_random: int = ROBUSTNESS_RANDOM_WALKS,
                    quick: bool = False, workers: int | None = None, scheduler: str | None = None,
                    connect_timeout: float = 10.0, progress: Callable[..., None] | None = None,
-                   runner: TaskRunner | None = None) -> RobustnessStudy:
+                   runner: TaskRunner | None = None, design: Design | None = None) -> RobustnessStudy:
     """Run every controller on every track with every realism option set.
 
     Parameters
@@ -409,6 +407,9 @@ def run_robustness(tracks: Mapping[str, Track] | None = None, controllers: Seque
     runner : TaskRunner, optional
         An open runner to use (and leave open: e.g. a warmed-up cluster); then ``workers`` and
         ``scheduler`` must be None.
+    design : Design, optional
+        The wrist (default :func:`~parawrist.sentry.scenario.sentry_design`); sent to the tasks as its
+        design file.
 
     Returns
     -------
@@ -441,8 +442,9 @@ def run_robustness(tracks: Mapping[str, Track] | None = None, controllers: Seque
         if not isinstance(tr, Track):
             raise ValueError(f"tracks: {n!r} is not a Track ({type(tr).__name__})")
         Scenario(track=tr)  # a track too long for a run is refused here, not in a worker
+    design_text = None if design is None else as_design(design).to_json()
     tasks = [RobustnessTask(n, np.asarray(tr.t), np.asarray(tr.xy), None if tr.z is None else np.asarray(tr.z), r,
-                            controllers, seed)
+                            controllers, seed, design_text)
              for n, tr in tracks.items() for r in labels]
     # longest tracks first: the cluster's last tasks are short ones (load balance); results are keyed by name
     tasks.sort(key=lambda t: -(t.t[-1] - t.t[0]))

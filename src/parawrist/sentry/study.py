@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from ..control.controllers import CONTROLLERS, tuned
-from ..design import Design
+from ..design import Design, as_design
 from ..sim.realism import REALISM_OPTIONS, Realism
 from .scenario import (
     DEFAULT_BANDWIDTH,
@@ -127,10 +127,11 @@ class SentryStudy:
 
 
 def run_study(variants: Mapping[str, Scenario] | None = None, controllers: Sequence[str] = CONTROLLERS, *,
-              progress: Callable[[int, int, str], None] | None = None) -> SentryStudy:
-    """Run every controller on every variant; ``progress(done, total, label)`` after each run."""
+              progress: Callable[[int, int, str], None] | None = None, design: Design | None = None) -> SentryStudy:
+    """Run every controller on every variant of ``design`` (default :func:`sentry_design`);
+    ``progress(done, total, label)`` after each run."""
     variants = VARIANTS if variants is None else variants
-    design = sentry_design()
+    design = sentry_design() if design is None else as_design(design)
     runs: dict[str, dict[str, ScenarioRun]] = {}
     wall: dict[str, dict[str, float]] = {}
     rwall: dict[str, float] = {}
