@@ -55,19 +55,20 @@ import argparse
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TextIO
 
 from .._io import OutputDir, check_interrupt, plain, write_json
-from ..assessment import assess, judge_robustness, realism_costs
+from ..assessment import assess, best_controller, judge_robustness, realism_costs
 from ..control.controllers import CONTROLLERS
 from ..report import csv as report_csv
 from ..report import html as report_html
 from ..report.text import findings_text, verdict_word
 from ..sentry.study import TAB2_ONLY_VARIANTS, VARIANTS, run_study, scenario_variants, tuned_controllers, variant_parts
 from ..sentry.track import Track, read_track_csv
-from ._common import add_json, add_out, add_progress, finite, options, show_progress
+from ..sentry.scenario import sentry_design
+from ._common import ProgressBar, add_json, add_out, add_progress, finite, options, show_progress
 
 __all__ = ["add_parser", "run", "command", "SentryOptions", "PRIMARY_VARIANT", "STUDIES", "run_robustness_study"]
 
@@ -95,6 +96,8 @@ class SentryOptions:
     connect_timeout: float = 10.0
     seed: Any = 0
     quick: bool = False
+    animate: bool = False
+    animate_controller: str | None = None
 
 
 #: The studies of ``--study``.
@@ -127,6 +130,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="also write trajectory_<variant>_<controller>.csv for every variant (about 13 MB each)")
     p.add_argument("--no-figures", dest="figures", action="store_false", default=True,
                    help="skip the figures (metrics.json, the CSVs and report.html are still written)")
+    p.add_argument("--animate", action="store_true", default=False,
+                   help="also write animation.gif (the wrist and the intruder over the first slew and the first "
+                        "turn, in real time) and show it in report.html")
+    p.add_argument("--animate-controller", default=None, metavar="NAME",
+                   help="with --animate: the controller to animate (default: the best of the primary variant by "
+                        "RMS pointing error)")
     p.add_argument("--study", default=None, metavar="NAME",
                    help="run a study instead: robustness (a battery of tracks beyond Tab. 2, every controller, with "
                         "and without encoders+friction+latency; writes robustness.json and report.html)")
@@ -201,6 +210,26 @@ def _scenarios(o: SentryOptions) -> tuple[dict, Track | None]:
         raise
 
 
+#: The file ``--animate`` writes.
+ANIMATION_FILE = "animation.gif"
+
+
+def _animate(study: Any, variant: str, controller: str, path: str, show: bool) -> str:
+    """Write the animated GIF of one run (:func:`parawrist.report.animation.animate_run`), with a progress bar."""
+    from ..report.animation import animate_run  # matplotlib only when drawing
+
+    run = study.runs[variant][controller]
+    sc = study.variants[variant]
+    heights = sc.target_track.aim_height(run.t, default=sc.target_height)
+    bar = ProgressBar(f"sentry: animation of {variant}/{controller}", unit="frames") if show else None
+    try:
+        return animate_run(sentry_design(), run, path, mount_height=sc.mount_height, target_height=heights,
+                           fov_deg=sc.fov_deg, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def _csv_name(variant: str, controller: str) -> str:
     return f"trajectory_{controller}.csv" if variant == PRIMARY_VARIANT else f"trajectory_{variant}_{controller}.csv"
 
@@ -256,6 +285,12 @@ def run(args: Any) -> dict:
     scenarios, track = _scenarios(o)
     variants = list(scenarios)
     controllers = _names(o.controllers, CONTROLLERS, "--controllers", "controller")
+    if o.animate_controller is not None:
+        if not o.animate:
+            raise ValueError("--animate-controller: only with --animate")
+        if o.animate_controller not in controllers:
+            raise ValueError(f"--animate-controller: {o.animate_controller!r} is not among the controllers run "
+                             f"({', '.join(controllers)})")
     show = show_progress(o.progress)
     with OutputDir(o.out) as out:  # swapped in as a whole on success; untouched on a failure
         printer = _Progress() if show else None
@@ -289,10 +324,20 @@ def run(args: Any) -> dict:
 
             figs = figures.study_figures(study, stage, variant=primary)
         staged += figs
+        anim: str | None = None
+        animated: str | None = None
+        t_anim = 0.0
+        if o.animate:
+            animated = o.animate_controller or best_controller(study.runs[primary]) or controllers[0]
+            t_anim = time.perf_counter()
+            anim = _animate(study, primary, animated, os.path.join(stage, ANIMATION_FILE), show)
+            t_anim = time.perf_counter() - t_anim
+            staged.append(anim)
         names = [out.relative(p) for p in staged] + ["report.html", "timings.json", "metrics.json"]
         report_html.write_html_report(
             study, os.path.join(stage, "report.html"), targets=judged.targets, findings=fnd,
             tunings=tuned_controllers(controllers), figures=figs, variant=primary, realism_costs=costs,
+            claims=judged.findings, animation=anim, animated=animated,
             files=[n for n in names if n.endswith(".csv")],
             note=f"parawrist sentry: variants {', '.join(variants)}; controllers {', '.join(controllers)}"
                  + ("." if track is None else f"; track {o.track} ({track.t.size} rows, {track.start:g}-"
@@ -307,9 +352,11 @@ def run(args: Any) -> dict:
             "realism_costs": [c.to_dict() for c in costs],
             "csv_columns": dict(report_csv.TRAJECTORY_UNITS),
             "files": names,
+            **({"animation": {"file": ANIMATION_FILE, "variant": primary, "controller": animated}} if anim else {}),
         })
         wall = plain({
             "runs": study.wall,
+            **({"animation": t_anim} if anim else {}),
             "reference": study.reference_wall,
             "study": t_study,
             "outputs": time.perf_counter() - t_write,
@@ -343,7 +390,7 @@ def command(args: Any) -> tuple[dict, list[str]]:
                      f"in FOV {f(m.get('fov_fraction'), '.3f')}, limits {'respected' if lim else 'EXCEEDED'}"
                      + ("" if m.get("status") == "ok" else f" [{m.get('status')}]"))
     for key, t in r["targets"].items():
-        lines.append(f"  target {key}: {verdict_word(t['passed'])} ({t['controller'] or 'n/a'})")
+        lines.append("  " + _target_line(key, t))
     for cost in r.get("realism_costs", []):
         lines.append(f"  cost of {cost['variant']} against {cost['base']}: best RMS "
                      f"{f(cost['best_base_rms_deg'], '.3g')} -> {f(cost['best_rms_deg'], '.3g')} deg "
@@ -353,11 +400,41 @@ def command(args: Any) -> tuple[dict, list[str]]:
     return r, lines
 
 
+#: What each target of :data:`parawrist.assessment.TARGETS` checks, in a few words (the human output).
+_TARGET_WORDS = {
+    "walking_rms": "walking intruder, best controller's RMS pointing error",
+    "running_rms": "running intruder, best controller's RMS pointing error",
+    "acquisition": "walking intruder, best controller's acquisition time",
+    "limits": "actuator force and speed limits (and the stroke), every run",
+    "no_aborts": "no aborted run, every run",
+    "chatter": "chatter below 1 % of the control steps, every run",
+}
+
+
+def _target_line(key: str, t: Mapping[str, Any]) -> str:
+    """One target in words: what it checks, the verdict, and the controller only where the target is about one."""
+    what = _TARGET_WORDS.get(key, t.get("description") or key)
+    thr, unit, meas = t.get("threshold"), t.get("unit") or "", t.get("measured")
+    verdict = verdict_word(t.get("passed"))
+    if t.get("passed") is None:
+        return f"{what}: {verdict}"
+    if isinstance(t.get("variant"), str):  # about the best controller of one variant
+        val = "" if not isinstance(meas, (int, float)) else f"{meas:.3g} {unit}".rstrip()
+        lim = "" if thr is None else f" (target {'<=' if key != 'acquisition' else '<'} {thr:g} {unit})".replace(" )", ")")
+        return f"{what}: {verdict}, {t.get('controller') or 'none'} {val}{lim}"
+    bad = t.get("all_runs_exceeding") or []
+    if key == "chatter" and isinstance(meas, (int, float)):
+        return (f"{what}: {verdict} (worst {t.get('controller')}, {100 * meas:.3g} %"
+                + (f"; above: {', '.join(bad)}" if bad else "") + ")")
+    return f"{what}: {verdict}" + (f" ({', '.join(bad[:6])}{', ...' if len(bad) > 6 else ''})" if bad else "")
+
+
 # ---------------------------------------------------------------------------- the robustness study
 #: Options that only ``--study`` takes, with their defaults (given without ``--study``: an error).
 _STUDY_ONLY = {"workers": None, "scheduler": None, "seed": 0, "quick": False}
 #: Options that ``--study robustness`` does not take (the battery sets the tracks and variants).
 _NOT_WITH_STUDY = {"track": "--track", "variants": "--variants", "all_trajectories": "--all-trajectories",
+                   "animate": "--animate", "animate_controller": "--animate-controller",
                    "mount_height": "--mount-height", "target_height": "--target-height", "fov_deg": "--fov-deg"}
 
 

@@ -12,8 +12,8 @@ Two panels per frame, both in the ground map frame (X forward, Y left, Z up; ``d
 
 The frames cover the run's first seconds (the first slew, ``slew_s``) and a window around the track's
 first turn (``turn_s``), sampled every ``1 / fps`` s of simulated time and played at ``fps`` frames a
-second, i.e. in real time.  Written with matplotlib's animation machinery and its Pillow writer
-(Pillow ships with matplotlib), atomically.  Drawing only: nothing here computes the run.
+second, i.e. in real time.  Drawn with matplotlib (Agg, blitting: the static axes once, the moving
+parts per frame) and written as a GIF by Pillow (which ships with matplotlib), atomically.  Drawing only: nothing here computes the run.
 """
 
 from __future__ import annotations
@@ -87,9 +87,9 @@ def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mo
         windows (:func:`animation_frames`) ; dpi : of the frames (the figure is 9.6 x 4.2 in).
     progress : callable(done, total), optional, after each frame.
     """
-    from matplotlib import animation
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from PIL import Image
 
     idx, labels = animation_frames(run, fps=fps, slew_s=slew_s, turn_s=turn_s)
     t = run.t
@@ -216,12 +216,28 @@ def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mo
             progress(j + 1, idx.size)
         return [*legs, plat, barrel, sight, trail, target, aim, fov, zaim, zfov, zpath, title]
 
-    anim = animation.FuncAnimation(fig, draw, frames=idx.size, blit=False)
+    # Blitting: the axes, ticks and labels are drawn once; each frame restores that background and draws
+    # only the moving artists (a full redraw per frame costs ~10x more, most of it in the tick labels).
+    moving = [*legs, plat, sight, barrel, trail, target, aim, fov, zaim, zfov, zpath, title]
+    for art in moving:
+        art.set_animated(True)
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    size = canvas.get_width_height()
+    frames = []
+    for j in range(idx.size):
+        canvas.restore_region(background)
+        for art in draw(j):
+            fig.draw_artist(art)
+        frames.append(Image.frombuffer("RGBA", size, bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1)
+                      .convert("RGB"))
     path = os.fspath(path)
-    # PillowWriter writes by name: render to a temporary name beside the target, then rename it in
+    # write to a temporary name beside the target, then rename it in (atomic)
     tmp = os.path.join(os.path.dirname(os.path.abspath(path)), f".tmp-anim-{os.getpid()}-{os.path.basename(path)}")
     try:
-        anim.save(tmp, writer=animation.PillowWriter(fps=round(fps)), dpi=dpi)
+        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=int(round(1000 / fps)),
+                       loop=0)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -12,12 +12,14 @@ Figures (the file names :func:`study_figures` uses):
 
 * ``fig6_pid.png`` -- Fig. 6: PID, Euler-angle errors and leg-length errors against time;
 * ``fig8_ground_map.png`` -- Fig. 8: the intruder's path on the ground map, the 12 points
-  of Tab. 2 numbered, the mount at the origin and where each controller's barrel points;
+  of Tab. 2 numbered, the mount at the origin and where each controller's barrel points; beside it
+  how far each aim point misses the intruder along the path;
 * ``fig9_fuzzy_pd.png`` -- Fig. 9: fuzzy PD, Euler-angle errors (omega, phi, psi);
 * ``fig11_fuzzy_smc.png`` -- Fig. 11: fuzzy sliding mode, Euler-angle errors;
-* ``pointing_error.png`` -- the pointing error of every controller (log scale, mrad) with
+* ``pointing_error.png`` -- the pointing error, one panel per controller (log scale, mrad) with
   the 1.1 deg field of view, the 0.1 deg target and the waypoint times;
 * ``variants.png`` -- RMS pointing error after acquisition per controller per variant;
+* ``forces.png``, ``legs.png``, ``leg_speed.png`` -- what the actuators do (:mod:`parawrist.report.effort`);
 * ``chatter.png`` -- each controller's chatter: the rolling fraction of control steps at which a
   leg's commanded force reverses its change by more than 5 N (``CONVENTIONS.md``), with the 1 % line,
   and the largest commanded-force change per step.
@@ -42,6 +44,7 @@ from ..kinematics.inverse import ik
 from ..rotations import rotation
 from ..sentry.scenario import FOV_HALF_ANGLE, Scenario, ScenarioRun, sentry_design
 from ..tolerances import ACQUISITION_HOLD, CHATTER_FORCE, CHATTER_LIMIT
+from .effort import effort_figures
 from .text import fmt
 from .workspace_figs import save_figure
 
@@ -108,7 +111,8 @@ def euler_error_figure(run: ScenarioRun, path: str | os.PathLike, *, legs: bool 
                        title: str | None = None, window: float = 5.0) -> list[str]:
     """Figs. 6, 9, 11: Euler-angle errors ``q_ref - q`` (and with ``legs`` the leg errors) against time.
 
-    Left: the first ``window`` s (the slew from (0.01, 0, 0) rad onto the target), angles in deg, legs
+    Left: the first ``window`` s (the slew from (0.01, 0, 0) rad onto the target), cut to 1.6 x the
+    acquisition time (at least 0.5 s) so that the transient fills the panel; angles in deg, legs
     in mm; right: the tracking phase after acquisition (mrad, mm), where the errors are small.
 
     Parameters
@@ -129,7 +133,10 @@ def euler_error_figure(run: ScenarioRun, path: str | os.PathLike, *, legs: bool 
     fig = _figure((11.0, 3.6 * rows + 0.6))
     axes = fig.subplots(rows, 2, squeeze=False)
     start = _hold_start(run)
-    early = t <= window
+    acq = None if start is None else start - ACQUISITION_HOLD
+    if acq is not None:  # zoom on the transient: the slew, not seconds of flat line
+        window = min(window, max(0.5, 1.6 * (acq - float(t[0]))))
+    early = t <= (t[0] if t.size else 0.0) + window
     late = t >= (start if start is not None else 0.0)
     series = [(e, np.degrees(1.0), 1e3, "Euler-angle error", "deg", "mrad", _ANGLE_LABELS)]
     if legs:
@@ -142,15 +149,16 @@ def euler_error_figure(run: ScenarioRun, path: str | os.PathLike, *, legs: bool 
             ax1.plot(t[late], k_late * err[late, j], lw=0.6, label=labels[j])
         ax0.set_ylabel(f"{what} ({u_early})")
         ax1.set_ylabel(f"{what} ({u_late})")
-        ax0.set_title(f"{what}, first {window:g} s", fontsize=9)
+        ax0.set_title(f"{what}, first {window:.2g} s (the slew)", fontsize=9)
         ax1.set_title(f"{what}, tracking (t ≥ {start:.2f} s)" if start is not None else
                       f"{what}, whole run (never acquired)", fontsize=9)
         for ax, loc in ((ax0, "lower right"), (ax1, "upper right")):
             ax.axhline(0.0, color="k", lw=0.5)
             ax.grid(True, lw=0.3, alpha=0.6)
             ax.legend(fontsize=7, loc=loc)
-        if start is not None:
-            ax0.axvline(start, color="k", lw=0.6, ls="--")
+        if acq is not None:
+            ax0.axvline(acq, color="k", lw=0.6, ls="--")
+            ax0.text(acq, 1.0, " acquired", transform=ax0.get_xaxis_transform(), ha="left", va="top", fontsize=7)
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
     fig.suptitle(title or f"{run.controller}: errors against the aim reference (status: {run.status})",
@@ -178,8 +186,8 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
     scenario = Scenario() if scenario is None else scenario
     tp = scenario.target_track
     pts = tp.points
-    fig = _figure((7.4, 7.6))
-    ax = fig.add_subplot(111)
+    fig = _figure((13.0, 6.6))
+    ax, axm = fig.subplots(1, 2, gridspec_kw={"width_ratios": (1.0, 1.25)})
     # top view: X up, Y to the left (horizontal axis = Y, inverted)
     ax.plot(pts[:, 1], pts[:, 0], color="k", lw=2.2, label=f"intruder's track ({tp.length:.1f} m)" if scenario.track is not None else f"intruder's path ({tp.length:.1f} m)", zorder=2)
     lo = np.minimum(pts.min(axis=0), 0.0)
@@ -192,10 +200,19 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
         g = _aim_ground(run.q, mount_height=scenario.mount_height,  # a track's z is the aim height
                         target_height=tp.aim_height(run.t, default=scenario.target_height))
         inside = np.all((g >= box_lo) & (g <= box_hi), axis=1)
-        g = np.where(inside[:, None], g, np.nan)
         start = _hold_start(run)
         k = run.t.size if start is None else int(np.searchsorted(run.t, start))
         color = COLORS.get(name)
+        # how far the line of sight passes from the intruder (pointing error x range), against the distance
+        # walked, after acquisition
+        pos = tp.position(run.t)
+        walked = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pos, axis=0).T))])
+        drop = scenario.mount_height - tp.aim_height(run.t, default=scenario.target_height)
+        miss = 100.0 * np.hypot(np.hypot(*pos.T), drop) * np.tan(np.minimum(run.pointing_error, 1.5))
+        if k < run.t.size:
+            axm.plot(walked[k:], np.maximum(miss[k:], 1e-3), lw=0.6, color=color, alpha=0.9,
+                     label=f"{name} (median {np.nanmedian(miss[k:]):.2g} cm)")
+        g = np.where(inside[:, None], g, np.nan)
         ax.plot(g[:k + 1, 1], g[:k + 1, 0], lw=0.7, ls=":", alpha=0.8, color=color, zorder=3)
         ax.plot(g[k:, 1], g[k:, 0], lw=1.0, alpha=0.85, color=color, zorder=3,
                 label=f"aim point, {name}" + (" (dotted: before acquisition)" if name == next(iter(runs)) else ""))
@@ -213,43 +230,69 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
     ax.legend(fontsize=7, loc="lower left")
     ax.set_title(title or f"Intruder's path (Tab. 2) at {scenario.speed:g} m/s, {tp.duration:.1f} s; "
                  f"aim {scenario.target_height:g} m above the ground", fontsize=9)
+    wt = np.asarray(tp.waypoint_times, dtype=float)
+    if 0 < wt.size <= 40:  # a user track of many rows: no numbers
+        tt = np.linspace(tp.start, tp.end, 4001)
+        pp = tp.position(tt)
+        ss = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pp, axis=0).T))])
+        for j, sj in enumerate(np.interp(wt, tt, ss)):
+            axm.axvline(sj, color="0.6", lw=0.6, ls=":", zorder=0)
+            axm.text(sj, 1.0, str(j + 1), transform=axm.get_xaxis_transform(), ha="center", va="bottom",
+                     fontsize=6.5, color="0.35")
+    axm.set_yscale("log")
+    axm.set_xlabel("distance walked by the intruder (m; numbers: the track's points)")
+    axm.set_ylabel("miss at the intruder: range x tan(pointing error) (cm, log scale)")
+    axm.grid(True, which="major", lw=0.3, alpha=0.6)
+    axm.legend(fontsize=7, loc="upper right", framealpha=0.85)
+    axm.set_title("Where the controllers differ: how far the barrel's line passes from the intruder, "
+                  "after acquisition", fontsize=9, pad=12)
+    fig.tight_layout()
     return save_figure(fig, path)
 
 
 def pointing_comparison_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, *,
                                waypoint_times: npt.ArrayLike | None = None, fov_half_angle: float = FOV_HALF_ANGLE,
                                title: str | None = None) -> list[str]:
-    """The pointing error of every controller against time (log scale, mrad).
+    """The pointing error against time, one panel per controller (log scale, mrad, shared axes).
 
-    Horizontal lines: the camera's field of view (1.1 deg half-angle) and the 0.1 deg target;
-    dotted verticals: the times the intruder reaches the Tab. 2 points (numbered on top).
+    Each panel draws its controller in colour over the others in light grey, so that no controller's
+    line hides another's.  Horizontal lines: the camera's field of view (1.1 deg half-angle) and the
+    0.1 deg target; dotted verticals: the times the intruder reaches the Tab. 2 points (numbered on top).
     """
-    fig = _figure((11.0, 5.0))
-    ax = fig.add_subplot(111)
+    names = [n for n, r in runs.items() if r.t.size]
+    rows = max(len(names), 1)
+    fig = _figure((11.0, 1.55 * rows + 1.3))
+    axes = fig.subplots(rows, 1, sharex=True, sharey=True, squeeze=False)[:, 0]
     floor = 1e-4  # mrad: exact zeros cannot be drawn on a log scale
-    for name, run in runs.items():
-        if run.t.size == 0:
-            continue
-        assert run.metrics is not None  # run_scenario always sets the metrics
-        rms = run.metrics.get("rms_pointing_error_mrad")
-        ax.plot(run.t, np.maximum(1e3 * run.pointing_error, floor), lw=0.6, color=COLORS.get(name),
-                label=f"{name} (RMS after acquisition {fmt(rms)} mrad)")
-    ax.set_yscale("log")
     fov = 1e3 * fov_half_angle
-    ax.axhline(fov, color="k", lw=1.0, ls="--", label=f"field of view, {math.degrees(fov_half_angle):.1f} deg "
-               f"= {fov:.1f} mrad")
     walk = _threshold("walking_rms")
-    ax.axhline(walk * _MRAD_PER_DEG, color="tab:purple", lw=1.0, ls="-.",
-               label=f"target, {walk:g} deg = {walk * _MRAD_PER_DEG:.2f} mrad")
-    if waypoint_times is not None:
-        _mark_waypoints(ax, waypoint_times)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("pointing error (mrad, log scale)")
-    ax.grid(True, which="major", lw=0.3, alpha=0.6)
-    ax.legend(fontsize=7, loc="upper right", ncol=2)
-    ax.set_title(title or "Pointing error: angle between the barrel R(q) e_x and the line of sight "
-                 "(numbers: Tab. 2 points)", fontsize=9, pad=14)
-    fig.tight_layout()
+    series = {n: np.maximum(1e3 * runs[n].pointing_error, floor) for n in names}
+    for ax, name in zip(axes, names):
+        run = runs[name]
+        assert run.metrics is not None  # run_scenario always sets the metrics
+        for other in names:
+            if other != name:
+                ax.plot(runs[other].t, series[other], lw=0.4, color="0.82", zorder=1)
+        rms = run.metrics.get("rms_pointing_error_mrad")
+        ax.plot(run.t, series[name], lw=0.6, color=COLORS.get(name), zorder=3,
+                label=f"{name} (RMS after acquisition {fmt(rms)} mrad)")
+        ax.axhline(fov, color="k", lw=0.9, ls="--", zorder=2)
+        ax.axhline(walk * _MRAD_PER_DEG, color="tab:purple", lw=0.9, ls="-.", zorder=2)
+        if waypoint_times is not None:
+            _mark_waypoints(ax, waypoint_times, label_top=ax is axes[0])
+        ax.set_yscale("log")
+        ax.grid(True, which="major", lw=0.3, alpha=0.6)
+        ax.tick_params(labelsize=7)
+        ax.legend(fontsize=7, loc="upper right", framealpha=0.85)
+        ax.set_ylabel("mrad", fontsize=8)
+    if names:
+        lo = min(float(np.min(series[n])) for n in names)
+        axes[0].set_ylim(max(lo * 0.7, 1e-3), 3e3)
+    axes[-1].set_xlabel("t (s)")
+    fig.suptitle((title or "Pointing error: angle between the barrel R(q) e_x and the line of sight")
+                 + f"\ndashed: field of view {math.degrees(fov_half_angle):.1f} deg = {fov:.1f} mrad; dash-dot: "
+                 f"target {walk:g} deg = {walk * _MRAD_PER_DEG:.2f} mrad; grey: the other controllers", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.985))
     return save_figure(fig, path)
 
 
@@ -437,4 +480,5 @@ def study_figures(study: Any, out_dir: str | os.PathLike, *, variant: str = "wal
     files += chatter_figure(runs, os.path.join(out_dir, "chatter.png"), title=f"Chatter, {variant} intruder: a leg's "
                             f"commanded force reversing its change by more than {CHATTER_FORCE:g} N "
                             "(dotted: start of tracking)")
+    files += effort_figures(sentry_design(), runs, out_dir)
     return files

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from .._io import atomic_write_text
-from ..assessment import ACQUIRE_WITHIN, RealismCost, TargetResult
+from ..assessment import ACQUIRE_WITHIN, PaperClaim, RealismCost, TargetResult, best_controller
 from ..design import Design
 from ..sentry.scenario import FOV_HALF_ANGLE, ScenarioRun, sentry_design
 from ..tolerances import CHATTER_LIMIT
@@ -30,30 +30,58 @@ __all__ = ["write_html_report", "write_robustness_report"]
 _MRAD_PER_DEG = 1e3 * math.pi / 180.0
 
 _CSS = """
-body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto; max-width: 1150px;
-       color: #222; line-height: 1.45; padding: 0 1em; }
-h1 { font-size: 1.6em; } h2 { font-size: 1.25em; margin-top: 1.8em; border-bottom: 1px solid #ccc; }
+* { box-sizing: border-box; }
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 1.2em auto; max-width: 1150px;
+       color: #222; line-height: 1.45; padding: 0 1em; overflow-wrap: break-word; }
+h1 { font-size: 1.5em; margin: 0.3em 0; } h2 { font-size: 1.25em; margin-top: 1.8em; border-bottom: 1px solid #ccc; }
 h3 { font-size: 1.05em; }
-table { border-collapse: collapse; margin: 0.6em 0 1.2em; font-size: 0.86em; }
-th, td { border: 1px solid #bbb; padding: 0.25em 0.55em; text-align: right; }
-th { background: #eef; } td.l, th.l { text-align: left; }
+.tw { overflow-x: auto; max-width: 100%; margin: 0.6em 0 1.2em; }
+table { border-collapse: collapse; font-size: 0.86em; }
+th, td { border: 1px solid #bbb; padding: 0.25em 0.5em; text-align: right; }
+th { background: #eef; font-weight: 600; } td.l, th.l { text-align: left; }
 .pass { background: #d8f5d8; font-weight: bold; } .fail { background: #f8d4d4; font-weight: bold; }
 .na { background: #eee; color: #666; }
-figure { margin: 1.2em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
+td.best { font-weight: bold; text-decoration: underline; text-decoration-color: #4a7; text-underline-offset: 2px; }
+#summary { background: #f6f8fc; border: 1px solid #cfd8ea; border-radius: 6px; padding: 0.2em 1em 0.6em; }
+#summary h2 { margin-top: 0.4em; border: none; }
+#summary p { margin: 0.4em 0; }
+figure { margin: 1.2em 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
 figcaption { font-size: 0.88em; color: #444; }
 code { background: #f4f4f4; padding: 0 0.2em; }
 .small { font-size: 0.85em; color: #555; }
 .wide { overflow-x: auto; max-width: 100%; }
+.model { columns: 2 24em; } .model li { break-inside: avoid; }
+@media (max-width: 640px) {
+  body { font-size: 14px; padding: 0 0.6em; margin-top: 0.6em; }
+  h1 { font-size: 1.3em; } h2 { font-size: 1.15em; }
+  #summary { padding: 0.1em 0.6em 0.4em; }
+  th, td { padding: 0.2em 0.35em; }
+}
 """
+
+
+_VIEWPORT = '<meta name="viewport" content="width=device-width, initial-scale=1">'
+_MIME = {".png": "image/png", ".gif": "image/gif"}
+
+
+def _embed(path: str, caption: str) -> str:
+    """A figure with the image at ``path`` inline (a base64 data URI) and its caption."""
+    with open(path, "rb") as fh:
+        data = base64.b64encode(fh.read()).decode("ascii")
+    name = os.path.basename(path)
+    mime = _MIME.get(os.path.splitext(name)[1].lower(), "image/png")
+    return (f'<figure><img alt="{_e(name)}" src="data:{mime};base64,{data}">'
+            f"<figcaption>{_e(caption)}</figcaption></figure>")
 
 
 def _e(x: Any) -> str:
     return html.escape(str(x), quote=True)
 
 
-def _table(header: Sequence[str], rows: Sequence[Sequence], *, left: int = 1, cls: Sequence[Sequence] | None = None
-           ) -> str:
-    """An HTML table; the first ``left`` columns left-aligned; ``cls[i][j]`` an optional cell class."""
+def _table(header: Sequence[str], rows: Sequence[Sequence], *, left: int = 1, cls: Sequence[Sequence] | None = None,
+           id: str | None = None) -> str:
+    """An HTML table in a box that scrolls sideways when the table is wider than the page; the first ``left``
+    columns left-aligned; ``cls[i][j]`` an optional cell class; ``id`` the box's."""
     h = "".join(f'<th class="l">{_e(c)}</th>' if j < left else f"<th>{_e(c)}</th>" for j, c in enumerate(header))
     body = []
     for i, r in enumerate(rows):
@@ -65,49 +93,115 @@ def _table(header: Sequence[str], rows: Sequence[Sequence], *, left: int = 1, cl
             attr = f' class="{" ".join(k)}"' if k else ""
             cells.append(f"<td{attr}>{_e(c)}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
-    return f"<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+    box = f"<div class='tw' id='{_e(id)}'>" if id else "<div class='tw'>"
+    return f"{box}<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table></div>"
 
 
-def _metrics_rows(runs: Mapping[str, ScenarioRun]) -> tuple[list[str], list[list], list[list]]:
-    header = ["controller", "acquisition (s)", "RMS after acq. (mrad)", "RMS after acq. (deg)",
+def _best_marks(values: Sequence[Any], *, lower: bool = True) -> list[bool]:
+    """Which of ``values`` (numbers or None) are the best of the column: the lowest (or highest) one and
+    any equal to it; nothing marked when fewer than two values are known."""
+    known = [float(v) for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)
+             and math.isfinite(float(v))]
+    if len(known) < 2:
+        return [False] * len(values)
+    best = min(known) if lower else max(known)
+    tol = 1e-12 * max(1.0, abs(best))
+    if all(abs(v - best) <= tol for v in known):  # all alike: nothing stands out
+        return [False] * len(values)
+    return [isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
+            and abs(float(v) - best) <= tol for v in values]
+
+
+def _add_best(cls: list[list], col: int, values: Sequence[Any], *, lower: bool = True,
+              among: Sequence[bool] | None = None) -> None:
+    """Add the class ``best`` to column ``col`` of the rows whose value is the best (:func:`_best_marks`),
+    counting only the rows where ``among`` holds (default all)."""
+    if among is not None:
+        values = [v if ok else None for v, ok in zip(values, among)]
+    for row, mark in zip(cls, _best_marks(values, lower=lower)):
+        if mark:
+            row[col] = f"{row[col]} best" if row[col] else "best"
+
+
+def _quick(ms: Sequence[Mapping[str, Any]]) -> list[bool]:
+    """Which runs acquire within :data:`~parawrist.assessment.ACQUIRE_WITHIN` (all, when none does): the
+    pool the best controller and the best accuracy values are taken from."""
+    ok = [m.get("acquisition_time_s") is not None and m["acquisition_time_s"] < ACQUIRE_WITHIN for m in ms]
+    return ok if any(ok) else [True] * len(ms)
+
+
+def _metrics_tables(runs: Mapping[str, ScenarioRun]) -> str:
+    """The metrics of one variant as two tables that fit the page: pointing, then effort and health.
+
+    The best value of each column where lower (or higher) is better is marked (class ``best``).
+    """
+    names = list(runs)
+    ms = [runs[c].metrics or {} for c in names]
+    # ---- pointing
+    p_head = ["controller", "acquisition (s)", "RMS after acq. (mrad)", "RMS after acq. (deg)",
               "max after acq. (mrad)", "max after acq. (deg)", "RMS at turns (mrad)", "max at turns (deg)",
-              "in FOV, whole run", "in FOV, after acq.", "peak force (N)", "peak command (N)",
-              "peak leg speed (m/s)", "limits respected", "chatter after acq. (%)", "chatter, whole run (%)"]
-    # the reachability metrics, when the runs have them
-    extra = [k for k in ("out_of_reach_s", "stroke_respected")
-             if any(r.metrics is not None and k in r.metrics for r in runs.values())]
-    header += [{"out_of_reach_s": "out of reach (s)", "stroke_respected": "stroke respected"}[k] for k in extra]
-    header += ["worst cond. J after acq.", "status"]
-    rows: list[list] = []
-    cls: list[list] = []
-    for c, run in runs.items():
-        m = run.metrics
-        assert m is not None  # run_scenario always sets the metrics
+              "in FOV, whole run", "in FOV, after acq."]
+    extra_p = [k for k in ("out_of_reach_s", "reacquisition_time_s", "out_of_reach_error_gap_deg")
+               if any(k in m for m in ms)]
+    p_head += [{"out_of_reach_s": "out of reach (s)", "reacquisition_time_s": "re-acquisition (s)",
+                "out_of_reach_error_gap_deg": "error gap out of reach (deg)"}[k] for k in extra_p]
+    p_rows: list[list] = []
+    for c, m in zip(names, ms):
         mx = m.get("max_pointing_error_deg")
+        row = [c, fmt(m.get("acquisition_time_s"), ".3f", "never"), fmt(m.get("rms_pointing_error_mrad")),
+               fmt(m.get("rms_pointing_error_deg")), fmt(None if mx is None else mx * _MRAD_PER_DEG),
+               fmt(mx), fmt(m.get("rms_error_at_turns_mrad")), fmt(m.get("max_error_at_turns_deg")),
+               fmt(m.get("fov_fraction"), ".4f"), fmt(m.get("fov_fraction_after_acquisition"), ".4f")]
+        row += [fmt(m.get(k), ".3f") for k in extra_p]
+        p_rows.append(row)
+    p_cls: list[list] = [[None] * len(p_head) for _ in names]
+    quick = _quick(ms)
+    best = best_controller(runs)
+    for i, c in enumerate(names):
+        if c == best:
+            p_cls[i][0] = "best"
+    _add_best(p_cls, 1, [m.get("acquisition_time_s") for m in ms])
+    for col, key, lower in ((2, "rms_pointing_error_mrad", True), (3, "rms_pointing_error_deg", True),
+                            (4, "max_pointing_error_deg", True), (5, "max_pointing_error_deg", True),
+                            (6, "rms_error_at_turns_mrad", True), (7, "max_error_at_turns_deg", True),
+                            (9, "fov_fraction_after_acquisition", False)):
+        _add_best(p_cls, col, [m.get(key) for m in ms], lower=lower, among=quick)
+    _add_best(p_cls, 8, [m.get("fov_fraction") for m in ms], lower=False)
+    # ---- effort and health
+    e_head = ["controller", "peak force (N)", "peak command (N)", "peak leg speed (m/s)", "limits respected"]
+    extra_e = [k for k in ("stroke_respected",) if any(k in m for m in ms)]
+    e_head += ["stroke respected" for _ in extra_e]
+    e_head += ["chatter after acq. (%)", "chatter, whole run (%)", "worst cond. J after acq.", "status"]
+    e_rows: list[list] = []
+    e_cls: list[list] = []
+    for c, m in zip(names, ms):
+        run = runs[c]
         lim = (m.get("force_limit_respected"), m.get("speed_limit_respected"))
         lim_ok = None if None in lim else bool(lim[0] and lim[1])
         lim_txt = "n/a" if lim_ok is None else ("yes" if lim_ok else
                                                "NO (" + ", ".join(n for n, ok in zip(("force", "speed"), lim)
                                                                   if not ok) + ")")
         cf, cfr = m.get("chatter_fraction"), m.get("chatter_fraction_run")
-        row = [c, fmt(m.get("acquisition_time_s"), ".3f", "never"), fmt(m.get("rms_pointing_error_mrad")),
-               fmt(m.get("rms_pointing_error_deg")), fmt(None if mx is None else mx * _MRAD_PER_DEG),
-               fmt(mx), fmt(m.get("rms_error_at_turns_mrad")), fmt(m.get("max_error_at_turns_deg")),
-               fmt(m.get("fov_fraction"), ".4f"), fmt(m.get("fov_fraction_after_acquisition"), ".4f"),
-               fmt(m.get("peak_leg_force_N"), ".4g"), fmt(m.get("peak_command_N"), ".4g"),
-               fmt(m.get("peak_leg_speed_m_s"), ".3f"), lim_txt,
-               fmt(None if cf is None else 100.0 * cf, ".3g"), fmt(None if cfr is None else 100.0 * cfr, ".3g")]
-        k = [None] * 13 + [None if lim_ok is None else ("pass" if lim_ok else "fail"),
-                           None if cf is None else ("pass" if cf < CHATTER_LIMIT else "fail"), None]
-        for key in extra:
+        row = [c, fmt(m.get("peak_leg_force_N"), ".4g"), fmt(m.get("peak_command_N"), ".4g"),
+               fmt(m.get("peak_leg_speed_m_s"), ".3f"), lim_txt]
+        k: list = [None] * 4 + [None if lim_ok is None else ("pass" if lim_ok else "fail")]
+        for key in extra_e:
             v = m.get(key)
-            row.append(fmt(v, ".3f") if key == "out_of_reach_s" else fmt(v))
-            k.append(None if key == "out_of_reach_s" or v is None else ("pass" if v else "fail"))
-        row += [fmt(m.get("worst_condition_number_after_acquisition"), ".3g"), run.status]
-        k += [None, None if run.status == "ok" else "fail"]
-        rows.append(row)
-        cls.append(k)
-    return header, rows, cls
+            row.append(fmt(v))
+            k.append(None if v is None else ("pass" if v else "fail"))
+        row += [fmt(None if cf is None else 100.0 * cf, ".3g"), fmt(None if cfr is None else 100.0 * cfr, ".3g"),
+                fmt(m.get("worst_condition_number_after_acquisition"), ".3g"), run.status]
+        k += [None if cf is None else ("pass" if cf < CHATTER_LIMIT else "fail"), None, None,
+              None if run.status == "ok" else "fail"]
+        e_rows.append(row)
+        e_cls.append(k)
+    n0 = 5 + len(extra_e)
+    for col, key in ((n0, "chatter_fraction"), (n0 + 1, "chatter_fraction_run"),
+                     (n0 + 2, "worst_condition_number_after_acquisition")):
+        _add_best(e_cls, col, [m.get(key) for m in ms])
+    return "\n".join([
+        "<h3>Pointing</h3>", _table(p_head, p_rows, cls=p_cls, id="metrics-pointing"),
+        "<h3>Effort and health</h3>", _table(e_head, e_rows, cls=e_cls, id="metrics-effort")])
 
 
 #: Rows of a user's track listed in the report (the rest is summarised).
@@ -275,12 +369,119 @@ def _targets_html(tg: Mapping[str, TargetResult]) -> str:
     return _table(["target", "threshold", "controller", "measured", "result"], rows, left=1, cls=cls)
 
 
+def _claim_word(outcome: str) -> str:
+    return {"holds": "holds", "tie": "a tie", "does not hold": "does not hold"}.get(outcome, outcome)
+
+
+def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Sequence[Any], variant: str) -> str:
+    """The answer first (``id="summary"``): one paragraph, the best controller per variant, the paper's claim
+    per variant and the targets' verdicts, all read from the judged results."""
+    rms_target = {r.target.variant: r for r in targets.values()
+                  if r.target.metric == "rms_pointing_error_deg" and isinstance(r.target.variant, str)}
+    rows, cls = [], []
+    for vn, runs in study.runs.items():
+        c = best_controller(runs)
+        m = (runs[c].metrics or {}) if c else {}
+        tr = rms_target.get(vn)
+        thr = tr.target.threshold if tr is not None else None
+        v = m.get("rms_pointing_error_deg")
+        ok = None if thr is None or v is None else v <= thr
+        rows.append([vn, c or "none acquired", fmt(v), fmt(m.get("rms_pointing_error_mrad")),
+                     fmt(m.get("acquisition_time_s"), ".3f", "never"),
+                     "n/a" if thr is None else f"<= {thr:g} deg", "n/a" if ok is None else verdict_word(ok)])
+        cls.append([None] * 6 + ["na" if ok is None else ("pass" if ok else "fail")])
+    passed = [r for r in targets.values() if r.passed is True]
+    failed = [r for r in targets.values() if r.passed is False]
+    b = best_controller(study.runs[variant]) if study.runs.get(variant) else None
+    head = []
+    if b:
+        m = study.runs[variant][b].metrics or {}
+        tr = rms_target.get(variant)
+        head.append(f"Best on the {_e(variant)} intruder: <b>{_e(b)}</b>, RMS pointing error after acquisition "
+                    f"{fmt(m.get('rms_pointing_error_deg'))} deg ({fmt(m.get('rms_pointing_error_mrad'))} mrad)"
+                    + (f" against the {tr.target.threshold:g} deg target" if tr is not None else "")
+                    + f", acquired in {fmt(m.get('acquisition_time_s'), '.3f', 'never')} s.")
+    pc = [f for f in claims if isinstance(f, PaperClaim)]
+    for f in pc:
+        parts = [f"{_e(_CLAIM_NAMES.get(v.claim, v.claim))}: <b>{_claim_word(v.outcome)}</b>"
+                 + ("" if v.outcome == "holds" or not v.winner else f" (measured: {_e(v.winner)})")
+                 for v in f.verdicts]
+        head.append(f"The paper's claim (§10) on the {_e(f.variant)} intruder: " + "; ".join(parts) + ".")
+    if targets:
+        head.append(f"Targets: {len(passed)} of {len(targets)} pass"
+                    + (f"; failing: {', '.join(_e(_TARGET_NAMES.get(r.target.key, r.target.key)) for r in failed)}"
+                       if failed else "") + ".")
+    tg = "".join(
+        f"<span class='{'na' if r.passed is None else ('pass' if r.passed else 'fail')}' "
+        f"style='display:inline-block;margin:0.15em 0.3em 0.15em 0;padding:0 0.4em;border-radius:3px'>"
+        f"{_e(_TARGET_NAMES.get(k, k))}: {verdict_word(r.passed)}</span>" for k, r in targets.items())
+    return "\n".join([
+        "<section id='summary'><h2>Summary</h2>",
+        "<p>" + " ".join(head) + "</p>",
+        _table(["variant", "best controller", "RMS (deg)", "RMS (mrad)", "acquisition (s)", "RMS target",
+                "verdict"], rows, cls=cls, left=2),
+        f"<p>{tg}</p>" if tg else "",
+        "<p class='small'>Best: the lowest RMS pointing error after acquisition among the controllers that "
+        f"acquire within {ACQUIRE_WITHIN:g} s. Details: <a href='#metrics'>metrics</a>, "
+        "<a href='#targets'>targets</a>, <a href='#findings'>findings</a>, <a href='#model'>what is modelled</a>"
+        ".</p>",
+        "</section>"])
+
+
+#: The parts of the paper's claim (§10) in words.
+_CLAIM_NAMES = {"pid_poorest": "PID poorest", "fuzzy_pd_fastest": "fuzzy PD fastest",
+                "fuzzy_smc_most_accurate_at_turns": "fuzzy sliding mode most accurate at the turns"}
+#: Short names of the targets in the summary.
+_TARGET_NAMES = {"walking_rms": "walking RMS", "running_rms": "running RMS", "acquisition": "acquisition",
+                 "limits": "actuator limits (all runs)", "no_aborts": "no aborted run (all runs)",
+                 "chatter": "chatter (all runs)"}
+
+
+def _model_html(study: Any) -> str:
+    """What is modelled and what is not: the plant, the realism options used, the idealisations left."""
+    used = sorted({p for s in study.variants.values() for p in (s.realism.split("+") if s.realism else [])})
+    opts = {"encoders": "encoders: leg lengths quantised to 1 µm with 0.3 µm RMS noise; the controller's orientation "
+                        "from forward-kinematics tracking, its rates from a filter",
+            "latency": "latency: the encoder readings reach the controller one control period late",
+            "friction": "friction: the actuator force lags the command (first order, 2 ms); 5 N Coulomb + "
+                        "10 N s/m viscous friction in each leg"}
+    used_txt = ("; ".join(_e(opts.get(u, u)) for u in used) if used else
+                "none in this report (every variant ran the ideal loop; <code>--variants encoders+friction+latency</code> "
+                "adds them)")
+    return "\n".join([
+        "<h2 id='model'>What is modelled and what is not</h2>",
+        "<ul class='model'>",
+        "<li><b>Modelled:</b> the full rigid-body dynamics of the legs, platform and payload (the plant), "
+        "gravity for the hanging mount, sampled-data control (one command per control period, held), the "
+        "actuator force limit (commands saturated) and the speed limit (checked), the leg stroke.</li>",
+        f"<li><b>Realism options used:</b> {used_txt}.</li>",
+        "<li><b>Ideal:</b> rigid links and platform (no elasticity, no vibration); joints without backlash or "
+        "play; no friction in the spherical and universal joints (and none in the legs without "
+        "<code>friction</code>); the actuator is a force source (no motor, current loop or supply limits; "
+        "without <code>friction</code> the force follows the command at once).</li>",
+        "<li><b>Ideal:</b> a perfect mount (rigid, level, at its nominal height) and a geometry known exactly "
+        "(no calibration error); the controllers' model equals the plant except in the mass-error variants.</li>",
+        "<li><b>Ideal:</b> exact joint state without <code>encoders</code>; no delay between measuring and "
+        "commanding without <code>latency</code>.</li>",
+        "<li><b>Target model:</b> a point moving linearly between the track's positions (Tab. 2 at a constant "
+        "speed by default), aimed at a fixed height; its fixes exact at every control step, or noisy at a fix "
+        "rate (<code>noisy_fixes</code>, Kalman-filtered); no occlusion, no detection delay, no image "
+        "processing.</li>",
+        "</ul>"])
+
+
 def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[str, TargetResult],
                       findings: Sequence[str] = (), tunings: Mapping[str, tuple[float, Any]] | None = None,
                       figures: Sequence[str] = (), design: Design | None = None, variant: str = "walking",
                       files: Sequence[str] = (), note: str = "",
-                      realism_costs: Sequence[RealismCost] = ()) -> str:
+                      realism_costs: Sequence[RealismCost] = (), claims: Sequence[Any] = (),
+                      animation: str | None = None, animated: str | None = None) -> str:
     """Write the self-contained HTML report of a study (inline CSS, figures as base64 data URIs).
+
+    The summary comes first (``id="summary"``: the best controller per variant, the paper's claim, the
+    targets' verdicts), then what is modelled and what is not, the animation, the scenario and the tables
+    (best values marked), the findings and the figures.  The page is responsive: tables scroll inside
+    their own box, images scale to the width.
 
     Parameters
     ----------
@@ -297,27 +498,41 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     note : a line added under the title (e.g. how the report was produced)
     realism_costs : what each realism variant costs against its base
         (:func:`parawrist.assessment.realism_costs`); a table when there are any
+    claims : the findings as data (:attr:`parawrist.assessment.Assessment.findings`); their
+        :class:`~parawrist.assessment.PaperClaim` entries are summarised at the top
+    animation : path of an animated GIF to embed (:func:`parawrist.report.animation.animate_run`), optional
+    animated : the controller the animation shows (for its caption)
     """
     design = sentry_design() if design is None else design
     if variant not in study.runs:
         variant = next(iter(study.runs))
-    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">', _VIEWPORT,
            "<title>parawrist sentry study</title>", f"<style>{_CSS}</style></head><body>",
            "<h1>Sentry study: aiming the 3-SPS-1S wrist at an intruder (paper §9)</h1>"]
     if note:
         out.append(f"<p class='small'>{_e(note)}</p>")
+    out.append(_summary_html(study, targets, claims, variant))
+    if animation is not None:
+        out.append("<h2 id='animation'>Animation</h2>")
+        out.append(_embed(animation, f"{animated or 'one controller'}, {variant} intruder: the wrist hanging under "
+                                     "its mount (legs orange, platform green, barrel blue, line of sight red), the "
+                                     "ground map and a close-up around the intruder with the field of view; the "
+                                     "first slew, then the first turn, in real time."))
+    out.append(_model_html(study))
     out += ["<h2>Scenario</h2>", _scenario_html(study, design)]
 
-    out.append(f"<h2>Metrics, {_e(variant)} intruder</h2>")
-    header, rows, cls = _metrics_rows(study.runs[variant])
-    out.append(f"<div class='wide'>{_table(header, rows, cls=cls)}</div>")
+    out.append(f"<h2 id='metrics'>Metrics, {_e(variant)} intruder</h2>")
+    out.append("<p class='small'>Bold and underlined: the best controller (its name) and the best value of each "
+               f"column; the accuracy columns count only the controllers that acquire within {ACQUIRE_WITHIN:g} s "
+               "(a controller that acquires late tracks an easier part of the path).</p>")
+    out.append(_metrics_tables(study.runs[variant]))
     out.append("<p class='small'>Acquisition: the first instant the pointing error enters the camera's field of "
                "view and stays there for 0.5 s. Tracking metrics (after acquisition) start at the end of that hold. "
                "Turns: within 1 s of the instants where the track's heading changes by more than the turn angle "
                "(20 deg by default; on Tab. 2, points 2, 3, 4, 7, 8 and 9). Peak force: the mean applied leg force over a control "
                "period; peak command: the commanded force. Condition number: of the Jacobian J.</p>")
 
-    out.append("<h2>Targets</h2>")
+    out.append("<h2 id='targets'>Targets</h2>")
     out.append("<p>The best controller of a variant is the one with the lowest RMS pointing error after "
                f"acquisition among those that acquire within {ACQUIRE_WITHIN:g} s.</p>")
     out.append(_targets_html(targets))
@@ -325,31 +540,38 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     out.append("<h2>Variants</h2>")
     for vn, runs in study.runs.items():
         out.append(f"<h3>{_e(vn)}</h3>")
-        r = []
-        for c, run in runs.items():
-            m = run.metrics
+        r, k = [], []
+        ms = [run.metrics or {} for run in runs.values()]
+        for (c, run), m in zip(runs.items(), ms):
             r.append([c, fmt(m.get("rms_pointing_error_mrad")), fmt(m.get("rms_pointing_error_deg")),
                       fmt(m.get("acquisition_time_s"), ".3f", "never"), fmt(m.get("fov_fraction"), ".4f"),
                       fmt(m.get("peak_leg_speed_m_s"), ".3f"), run.status])
+            k.append([None] * 6 + [None if run.status == "ok" else "fail"])
+        quick = _quick(ms)
+        best = best_controller(runs)
+        for i, c in enumerate(runs):
+            if c == best:
+                k[i][0] = "best"
+        _add_best(k, 1, [m.get("rms_pointing_error_mrad") for m in ms], among=quick)
+        _add_best(k, 2, [m.get("rms_pointing_error_deg") for m in ms], among=quick)
+        _add_best(k, 3, [m.get("acquisition_time_s") for m in ms])
+        _add_best(k, 4, [m.get("fov_fraction") for m in ms], lower=False)
         out.append(_table(["controller", "RMS after acq. (mrad)", "RMS after acq. (deg)", "acquisition (s)",
-                           "in FOV, whole run", "peak leg speed (m/s)", "status"], r))
+                           "in FOV, whole run", "peak leg speed (m/s)", "status"], r, cls=k))
 
     if realism_costs:
         out.append("<h2>Cost of each realism option</h2>")
         out.append(_costs_html(realism_costs))
 
-    out.append("<h2>Findings</h2>")
+    out.append("<h2 id='findings'>Findings</h2>")
     out.append("<ul>" + "".join(f"<li>{_e(f)}</li>" for f in findings) + "</ul>" if findings else
                "<p>No findings (the variants they need were not run).</p>")
 
     out.append("<h2>Figures</h2>")
     if figures:
         for fpath in figures:
-            with open(fpath, "rb") as fh:
-                data = base64.b64encode(fh.read()).decode("ascii")
             name = os.path.basename(fpath)
-            out.append(f'<figure><img alt="{_e(name)}" src="data:image/png;base64,{data}">'
-                       f"<figcaption>{_e(_CAPTIONS.get(name, name))}</figcaption></figure>")
+            out.append(_embed(fpath, _CAPTIONS.get(name, name)))
     else:
         out.append("<p>Figures were not drawn for this report.</p>")
 
@@ -399,7 +621,7 @@ def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Map
     """
     from ..sentry.robustness import track_pace
 
-    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">', _VIEWPORT,
            "<title>parawrist sentry robustness study</title>", f"<style>{_CSS}</style></head><body>",
            "<h1>Sentry robustness study: a battery of tracks beyond Tab. 2</h1>"]
     if note:
@@ -468,7 +690,7 @@ def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Map
                 k.append("fail" if bad else None)
             rows.append(row)
             cls.append(k)
-        out.append(f"<div class='wide'>{_table(header, rows, cls=cls)}</div>")
+        out.append(_table(header, rows, cls=cls))
     ab = summary["aborted"]
     if ab:
         out.append("<h2>Aborted runs</h2><ul class='small'>" +
@@ -484,11 +706,8 @@ def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Map
     if figures:
         out.append("<h2>Figures</h2>")
         for fpath in figures:
-            with open(fpath, "rb") as fh:
-                data = base64.b64encode(fh.read()).decode("ascii")
             name = os.path.basename(fpath)
-            out.append(f'<figure><img alt="{_e(name)}" src="data:image/png;base64,{data}">'
-                       f"<figcaption>{_e(_CAPTIONS.get(name, name))}</figcaption></figure>")
+            out.append(_embed(fpath, _CAPTIONS.get(name, name)))
     out.append("</body></html>")
     return atomic_write_text(path, "\n".join(out) + "\n")
 
@@ -499,13 +718,20 @@ _CAPTIONS = {
                    "change of a leg's command from one step to the next (bottom).",
     "robustness_tracks.png": "The battery's tracks on the ground map (X forward, Y left) with the mount at the origin.",
     "fig6_pid.png": "In the manner of Fig. 6: PID, Euler-angle errors (top) and leg-length errors (bottom); "
-                    "left the slew onto the target, right the tracking phase.",
+                    "left the slew onto the target (zoomed on the transient), right the tracking phase.",
     "fig8_ground_map.png": "In the manner of Fig. 8: the intruder's path on the ground map with the 12 points of "
                            "Tab. 2, the mount at the origin and where each controller's barrel points (its "
-                           "intersection with the plane of the aim point).",
+                           "intersection with the plane of the aim point); at this scale the controllers' aim "
+                           "points lie on the path, so the right panel shows how far each one's line of fire "
+                           "passes from the intruder (range x pointing error, cm, log scale) along the path.",
+    "forces.png": "Applied leg forces per controller (one row each) against the 100 N actuator limit (dashed); "
+                  "shaded: the control periods whose command was limited. Left the slew, right the whole run.",
+    "legs.png": "Leg lengths per controller against the stroke (dashed) and the safe set's 2 mm margin (dotted).",
+    "leg_speed.png": "Leg speeds per controller against the 0.5 m/s actuator limit (dashed).",
     "fig9_fuzzy_pd.png": "In the manner of Fig. 9: fuzzy PD, Euler-angle errors ω (roll), φ (pitch), ψ (yaw).",
     "fig11_fuzzy_smc.png": "In the manner of Fig. 11: fuzzy sliding mode, Euler-angle errors.",
-    "pointing_error.png": "Pointing error of every controller (log scale) with the field of view, the 0.1 deg "
-                          "target and the times the intruder reaches the Tab. 2 points.",
+    "pointing_error.png": "Pointing error, one panel per controller (log scale; the other controllers in grey "
+                          "behind), with the field of view, the 0.1 deg target and the times the intruder reaches "
+                          "the Tab. 2 points.",
     "variants.png": "RMS pointing error after acquisition per controller per variant (log scale).",
 }
