@@ -32,7 +32,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 METRICS_KEYS = {"scenario", "primary_variant", "controllers", "variants", "targets", "findings", "wall_s",
                 "csv_columns", "files"}
 FIGURES = ("fig6_pid.png", "fig8_ground_map.png", "fig9_fuzzy_pd.png", "fig11_fuzzy_smc.png",
-           "pointing_error.png", "variants.png", "chatter.png")
+           "pointing_error.png", "variants.png", "chatter.png", "forces.png", "legs.png", "leg_speed.png")
 
 
 def sentry(argv):
@@ -186,8 +186,9 @@ def test_report_is_self_contained(walking):
     # the metrics table: every controller with its RMS pointing error as printed in metrics.json
     assert "acquisition (s)" in page and "RMS after acq. (mrad)" in page
     for c, m in res["controllers"].items():
-        assert f'<td class="l">{c}</td><td>{m["acquisition_time_s"]:.3f}</td>' in page
-        assert f"<td>{m['rms_pointing_error_mrad']:.3g}</td>" in page
+        assert re.search(rf'<td class="l( best)?">{c}</td><td( class="best")?>{m["acquisition_time_s"]:.3f}</td>',
+                         page)
+        assert re.search(rf"<td( class=\"best\")?>{m['rms_pointing_error_mrad']:.3g}</td>", page)
     assert "Targets" in page and ("PASS" in page or "FAIL" in page)
     assert "How the controllers were tuned" in page
     assert res["findings"] and all(html.escape(f, quote=True) in page for f in res["findings"])
@@ -374,3 +375,74 @@ def test_bad_track_options_exit_2(tmp_path, argv, option):
                                 *argv])
     assert code == 2 and stdout == "" and len(err.splitlines()) == 1
     assert option in json.loads(err)["error"]
+
+
+# ---------------------------------------------------------------------------- the report answers first; --animate
+def test_report_summary_first_and_best_marked(walking):
+    out, res = walking
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert '<meta name="viewport" content="width=device-width, initial-scale=1">' in page
+    assert page.index("id='summary'") < page.index("<h2>Scenario</h2>") < page.index("id='metrics'")
+    summary = page[page.index("id='summary'"):page.index("</section>")]
+    best = res["targets"]["walking_rms"]["controller"]
+    assert f"Best on the walking intruder: <b>{best}</b>" in summary
+    assert "The paper's claim (§10) on the walking intruder" in summary  # pid, fuzzy_pd and fuzzy_smc were run
+    assert f"<td class=\"l best\">{best}</td>" in page  # the best controller's name marked in the metrics tables
+    # the lowest acquisition time is marked, and only it
+    acq = {c: m["acquisition_time_s"] for c, m in res["controllers"].items()}
+    first = min(acq, key=acq.get)
+    assert re.search(rf'<td class="l( best)?">{first}</td><td class="best">{acq[first]:.3f}</td>', page)
+    for c in acq:
+        if acq[c] > acq[first] + 1e-9:
+            assert re.search(rf'<td class="l( best)?">{c}</td><td>{acq[c]:.3f}</td>', page)
+    assert "What is modelled and what is not" in page and "backlash" in page and "rigid links" in page
+    assert "<div class='tw' id='metrics-pointing'>" in page and "<div class='tw' id='metrics-effort'>" in page
+
+
+def test_animate_writes_the_gif_into_the_report(tmp_path):
+    out_dir = tmp_path / "anim"
+    argv = ["sentry", "--out", str(out_dir), "--variants", "running", "--controllers", "pid", "fuzzy_smc",
+            "--no-figures", "--animate", "--animate-controller", "fuzzy_smc"]
+    buf, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(err):
+        assert main(argv) == 0, err.getvalue()
+    text = buf.getvalue()
+    from PIL import Image
+
+    gif = out_dir / "animation.gif"
+    im = Image.open(gif)
+    assert im.format == "GIF" and im.n_frames > 50 and im.info["duration"] == 50  # 20 frames a second
+    assert im.size[0] >= 1000  # as wide as the report's body
+    assert gif.stat().st_size < 1.5e6
+    page = (out_dir / "report.html").read_text(encoding="utf-8")
+    srcs = re.findall(r'<img[^>]*src="data:image/gif;base64,([^"]+)"', page)
+    assert len(srcs) == 1 and base64.b64decode(srcs[0]) == gif.read_bytes()
+    assert "fuzzy_smc, running intruder" in page
+    metrics = json.loads((out_dir / "metrics.json").read_text())
+    assert metrics["animation"] == {"file": "animation.gif", "variant": "running", "controller": "fuzzy_smc"}
+    assert "animation.gif" in metrics["files"]
+    assert json.loads((out_dir / "timings.json").read_text())["wall_s"]["animation"] > 0
+    # the human output says what each target means, naming a controller only where the target is about one
+    assert "target running_rms" not in text and "target limits" not in text
+    assert re.search(r"running intruder, best controller's RMS pointing error: (PASS|FAIL), (pid|fuzzy_smc) ", text)
+    line = next(ln for ln in text.splitlines() if "limits" in ln and "every run" in ln)
+    assert "pid" not in line and "fuzzy_smc" not in line
+    assert "walking intruder, best controller's RMS pointing error: not run" in text
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["--animate-controller", "pid"], "--animate-controller"),  # without --animate
+    (["--animate", "--animate-controller", "fuzzy_pd"], "--animate-controller"),  # not among the controllers run
+    (["--animate", "--animate-controller", "lqr"], "--animate-controller"),
+])
+def test_animate_options_are_checked(tmp_path, argv, option):
+    out = tmp_path / "never"
+    code, stdout, err = sentry(["--out", str(out), "--variants", "running", "--controllers", "pid", *argv])
+    assert code == 2 and stdout == "" and "Traceback" not in err
+    assert option in json.loads(err.splitlines()[0])["error"]
+    assert not out.exists()
+
+
+def test_animate_is_not_for_the_robustness_study(tmp_path):
+    code, stdout, err = sentry(["--study", "robustness", "--quick", "--animate", "--out", str(tmp_path / "r")])
+    assert code == 2 and "--animate" in json.loads(err.splitlines()[0])["error"]

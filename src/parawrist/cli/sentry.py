@@ -210,8 +210,10 @@ def _scenarios(o: SentryOptions) -> tuple[dict, Track | None]:
         raise
 
 
-#: The file ``--animate`` writes.
+#: The file ``--animate`` writes, and its resolution (dpi: frames 1152 x 403 px, as wide as the report's body;
+#: ~0.5 MB and ~3 s for the 122 frames of Tab. 2's first slew and first turn at 20 frames a second).
 ANIMATION_FILE = "animation.gif"
+ANIMATION_DPI = 96
 
 
 def _animate(study: Any, variant: str, controller: str, path: str, show: bool) -> str:
@@ -224,7 +226,7 @@ def _animate(study: Any, variant: str, controller: str, path: str, show: bool) -
     bar = ProgressBar(f"sentry: animation of {variant}/{controller}", unit="frames") if show else None
     try:
         return animate_run(sentry_design(), run, path, mount_height=sc.mount_height, target_height=heights,
-                           fov_deg=sc.fov_deg, progress=bar)
+                           fov_deg=sc.fov_deg, dpi=ANIMATION_DPI, progress=bar)
     finally:
         if bar is not None:
             bar.close()

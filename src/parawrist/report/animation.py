@@ -30,6 +30,11 @@ from ..sentry.scenario import ScenarioRun
 
 __all__ = ["animate_run", "animation_frames"]
 
+#: Colours of the GIF's one palette (anti-aliased lines need a few dozen; fewer colours, a smaller file).
+_COLORS = 96
+#: The drawing colours (matplotlib's tab10 blue, orange, green, red and greys).
+_SWATCHES = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (51, 51, 51), (102, 102, 102),
+             (191, 191, 191))
 #: Half width of the close-up panel around the intruder, m.
 _ZOOM = 1.5
 
@@ -232,6 +237,18 @@ def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mo
             fig.draw_artist(art)
         frames.append(Image.frombuffer("RGBA", size, bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1)
                       .convert("RGB"))
+    # one palette for every frame (from the first, middle and last frames side by side): the static parts
+    # keep their indices from frame to frame, so the GIF stores little more than what moves
+    probe = [frames[0], frames[len(frames) // 2], frames[-1]]
+    strip = Image.new("RGB", (size[0] * (len(probe) + 1), size[1]), "white")
+    for k, f in enumerate(probe):
+        strip.paste(f, (k * size[0], 0))
+    # and swatches of the drawing colours, so that small saturated marks keep their own colour
+    sw = max(8, size[1] // len(_SWATCHES))
+    for k, c in enumerate(_SWATCHES):
+        strip.paste(c, (len(probe) * size[0], k * sw, len(probe) * size[0] + size[0] // 2, (k + 1) * sw))
+    palette = strip.quantize(colors=_COLORS, method=Image.Quantize.MEDIANCUT)
+    frames = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
     path = os.fspath(path)
     # write to a temporary name beside the target, then rename it in (atomic)
     tmp = os.path.join(os.path.dirname(os.path.abspath(path)), f".tmp-anim-{os.getpid()}-{os.path.basename(path)}")
