@@ -17,8 +17,8 @@ import os
 import re
 
 import pytest
-
 from browser import chromium_path, view_page
+
 from parawrist.cli import main
 
 pytest.importorskip("playwright.sync_api", reason="playwright is in the test extra (pip install -e .[test])")

@@ -65,9 +65,9 @@ from ..control.controllers import CONTROLLERS
 from ..report import csv as report_csv
 from ..report import html as report_html
 from ..report.text import findings_text, verdict_word
+from ..sentry.scenario import sentry_design
 from ..sentry.study import TAB2_ONLY_VARIANTS, VARIANTS, run_study, scenario_variants, tuned_controllers, variant_parts
 from ..sentry.track import Track, read_track_csv
-from ..sentry.scenario import sentry_design
 from ._common import ProgressBar, add_json, add_out, add_progress, finite, options, show_progress
 
 __all__ = ["add_parser", "run", "command", "SentryOptions", "PRIMARY_VARIANT", "STUDIES", "run_robustness_study"]
@@ -556,7 +556,10 @@ def _robustness_lines(r: dict) -> tuple[dict, list[str]]:
             parts.append(f"{realism} {'n/a' if v is None else format(v, '.3g')} deg ({b['controller'] or 'none'})")
         lines.append(f"  {tn:16s} best RMS: " + "; ".join(parts))
     for key, t in rb["targets"].items():
-        lines.append(f"  target {key}: {verdict_word(t['passed'])} (measured {t['measured']})")
+        m = t.get("measured")
+        meas = (f"{m:.3g} {t.get('unit') or ''}".rstrip() if isinstance(m, (int, float)) and not isinstance(m, bool)
+                else str(m))
+        lines.append(f"  {t.get('description') or key}: {verdict_word(t['passed'])} (measured {meas})")
     lines.append(f"  wrote {len(r['files'])} files into {os.path.dirname(r['files'][-1])} in "
                  f"{r['wall_s']['total']:.1f} s")
     return r, lines

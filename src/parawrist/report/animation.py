@@ -118,7 +118,6 @@ def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mo
     hit = U[:, :2] * s[:, None]
 
     fig = Figure(figsize=(12.0, 4.2), dpi=dpi)
-    FigureCanvasAgg(fig)
     ax3 = fig.add_subplot(1, 3, 1, projection="3d")
     ax2 = fig.add_subplot(1, 3, 2)
     axz = fig.add_subplot(1, 3, 3)
@@ -226,7 +225,7 @@ def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mo
     moving = [*legs, plat, sight, barrel, trail, target, aim, fov, zaim, zfov, zpath, title]
     for art in moving:
         art.set_animated(True)
-    canvas = fig.canvas
+    canvas = FigureCanvasAgg(fig)  # typed as Agg: the blitting and buffer methods
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
     size = canvas.get_width_height()

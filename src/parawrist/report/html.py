@@ -136,7 +136,7 @@ def _metrics_tables(runs: Mapping[str, ScenarioRun]) -> str:
     The best value of each column where lower (or higher) is better is marked (class ``best``).
     """
     names = list(runs)
-    ms = [runs[c].metrics or {} for c in names]
+    ms: list[Mapping[str, Any]] = [runs[c].metrics or {} for c in names]
     # ---- pointing
     p_head = ["controller", "acquisition (s)", "RMS after acq. (mrad)", "RMS after acq. (deg)",
               "max after acq. (mrad)", "max after acq. (deg)", "RMS at turns (mrad)", "max at turns (deg)",
@@ -540,13 +540,14 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     out.append("<h2>Variants</h2>")
     for vn, runs in study.runs.items():
         out.append(f"<h3>{_e(vn)}</h3>")
-        r, k = [], []
+        r: list[list] = []
+        k: list[list] = []
         ms = [run.metrics or {} for run in runs.values()]
         for (c, run), m in zip(runs.items(), ms):
             r.append([c, fmt(m.get("rms_pointing_error_mrad")), fmt(m.get("rms_pointing_error_deg")),
                       fmt(m.get("acquisition_time_s"), ".3f", "never"), fmt(m.get("fov_fraction"), ".4f"),
                       fmt(m.get("peak_leg_speed_m_s"), ".3f"), run.status])
-            k.append([None] * 6 + [None if run.status == "ok" else "fail"])
+            k.append([None, None, None, None, None, None, None if run.status == "ok" else "fail"])
         quick = _quick(ms)
         best = best_controller(runs)
         for i, c in enumerate(runs):
