@@ -386,7 +386,7 @@ def test_report_summary_first_and_best_marked(walking):
     summary = page[page.index("id='summary'"):page.index("</section>")]
     best = res["targets"]["walking_rms"]["controller"]
     assert f"Best on the walking intruder: <b>{best}</b>" in summary
-    assert "The paper's claim (§10) on the walking intruder" in summary  # pid, fuzzy_pd and fuzzy_smc were run
+    assert "The paper's claim (§10):" in summary and "fuzzy PD fastest" in summary  # the three were run
     assert f"<td class=\"l best\">{best}</td>" in page  # the best controller's name marked in the metrics tables
     # the lowest acquisition time is marked, and only it
     acq = {c: m["acquisition_time_s"] for c, m in res["controllers"].items()}

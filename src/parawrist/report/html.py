@@ -45,6 +45,8 @@ td.best { font-weight: bold; text-decoration: underline; text-decoration-color: 
 #summary { background: #f6f8fc; border: 1px solid #cfd8ea; border-radius: 6px; padding: 0.2em 1em 0.6em; }
 #summary h2 { margin-top: 0.4em; border: none; }
 #summary p { margin: 0.4em 0; }
+#best td { white-space: nowrap; }
+#summary .tw { display: inline-block; vertical-align: top; margin: 0.3em 1.2em 0.3em 0; }
 figure { margin: 1.2em 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
 figcaption { font-size: 0.88em; color: #444; }
 code { background: #f4f4f4; padding: 0 0.2em; }
@@ -64,12 +66,30 @@ _VIEWPORT = '<meta name="viewport" content="width=device-width, initial-scale=1"
 _MIME = {".png": "image/png", ".gif": "image/gif"}
 
 
+def _palette_png(raw: bytes) -> bytes:
+    """``raw`` (a PNG) re-encoded with a 256-colour palette when that is smaller (line plots on white lose
+    nothing visible; the report is ~2.5 x smaller); ``raw`` itself otherwise."""
+    import io
+
+    from PIL import Image
+
+    try:
+        im = Image.open(io.BytesIO(raw))
+        q = im.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+        buf = io.BytesIO()
+        q.save(buf, format="PNG")
+    except (OSError, ValueError):  # not an image Pillow reads: embed it as it is
+        return raw
+    return buf.getvalue() if buf.tell() < len(raw) else raw
+
+
 def _embed(path: str, caption: str) -> str:
-    """A figure with the image at ``path`` inline (a base64 data URI) and its caption."""
-    with open(path, "rb") as fh:
-        data = base64.b64encode(fh.read()).decode("ascii")
+    """A figure with the image at ``path`` inline (a base64 data URI; a PNG with a palette) and its caption."""
     name = os.path.basename(path)
     mime = _MIME.get(os.path.splitext(name)[1].lower(), "image/png")
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    data = base64.b64encode(_palette_png(raw) if mime == "image/png" else raw).decode("ascii")
     return (f'<figure><img alt="{_e(name)}" src="data:{mime};base64,{data}">'
             f"<figcaption>{_e(caption)}</figcaption></figure>")
 
@@ -402,11 +422,24 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
                     + (f" against the {tr.target.threshold:g} deg target" if tr is not None else "")
                     + f", acquired in {fmt(m.get('acquisition_time_s'), '.3f', 'never')} s.")
     pc = [f for f in claims if isinstance(f, PaperClaim)]
-    for f in pc:
-        parts = [f"{_e(_CLAIM_NAMES.get(v.claim, v.claim))}: <b>{_claim_word(v.outcome)}</b>"
-                 + ("" if v.outcome == "holds" or not v.winner else f" (measured: {_e(v.winner)})")
-                 for v in f.verdicts]
-        head.append(f"The paper's claim (§10) on the {_e(f.variant)} intruder: " + "; ".join(parts) + ".")
+    claim_table = ""
+    if pc:
+        held = sum(v.outcome == "holds" for f in pc for v in f.verdicts)
+        n = sum(len(f.verdicts) for f in pc)
+        head.append(f"The paper's claim (§10): {held} of its {n} parts hold on the "
+                    f"{' and '.join(_e(f.variant) for f in pc)} intruder{'s' if len(pc) > 1 else ''} (table below).")
+        crow, ccls = [], []
+        for j, v0 in enumerate(pc[0].verdicts):
+            row, k = [_CLAIM_NAMES.get(v0.claim, v0.claim)], [None]
+            for f in pc:
+                v = f.verdicts[j]
+                row.append(_claim_word(v.outcome) + ("" if v.outcome == "holds" or not v.winner else
+                                                     f" ({_CLAIM_WINNER.get(v.claim, 'measured')}: {v.winner})"))
+                k.append({"holds": "pass", "does not hold": "fail"}.get(v.outcome, "na"))
+            crow.append(row)
+            ccls.append(k)
+        claim_table = _table(["the paper's claim (§10)", *[f"{f.variant} intruder" for f in pc]], crow, cls=ccls,
+                             left=len(pc) + 1, id="claims")
     if targets:
         head.append(f"Targets: {len(passed)} of {len(targets)} pass"
                     + (f"; failing: {', '.join(_e(_TARGET_NAMES.get(r.target.key, r.target.key)) for r in failed)}"
@@ -419,7 +452,8 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
         "<section id='summary'><h2>Summary</h2>",
         "<p>" + " ".join(head) + "</p>",
         _table(["variant", "best controller", "RMS (deg)", "RMS (mrad)", "acquisition (s)", "RMS target",
-                "verdict"], rows, cls=cls, left=2),
+                "verdict"], rows, cls=cls, left=2, id="best"),
+        claim_table,
         f"<p>{tg}</p>" if tg else "",
         "<p class='small'>Best: the lowest RMS pointing error after acquisition among the controllers that "
         f"acquire within {ACQUIRE_WITHIN:g} s. Details: <a href='#metrics'>metrics</a>, "
@@ -431,6 +465,9 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
 #: The parts of the paper's claim (§10) in words.
 _CLAIM_NAMES = {"pid_poorest": "PID poorest", "fuzzy_pd_fastest": "fuzzy PD fastest",
                 "fuzzy_smc_most_accurate_at_turns": "fuzzy sliding mode most accurate at the turns"}
+#: What the measured winner of each part of the claim is.
+_CLAIM_WINNER = {"pid_poorest": "poorest", "fuzzy_pd_fastest": "fastest",
+                 "fuzzy_smc_most_accurate_at_turns": "most accurate"}
 #: Short names of the targets in the summary.
 _TARGET_NAMES = {"walking_rms": "walking RMS", "running_rms": "running RMS", "acquisition": "acquisition",
                  "limits": "actuator limits (all runs)", "no_aborts": "no aborted run (all runs)",
