@@ -428,9 +428,11 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
         n = sum(len(f.verdicts) for f in pc)
         head.append(f"The paper's claim (§10): {held} of its {n} parts hold on the "
                     f"{' and '.join(_e(f.variant) for f in pc)} intruder{'s' if len(pc) > 1 else ''} (table below).")
-        crow, ccls = [], []
+        crow: list[list] = []
+        ccls: list[list] = []
         for j, v0 in enumerate(pc[0].verdicts):
-            row, k = [_CLAIM_NAMES.get(v0.claim, v0.claim)], [None]
+            row: list[str] = [_CLAIM_NAMES.get(v0.claim, v0.claim)]
+            k: list[str | None] = [None]
             for f in pc:
                 v = f.verdicts[j]
                 row.append(_claim_word(v.outcome) + ("" if v.outcome == "holds" or not v.winner else
