@@ -2,7 +2,7 @@
 
 ``parawrist sentry --out DIR [--track FILE.csv] [--mount-height M] [--target-height H] [--fov-deg F]
 [--variants NAME ...] [--controllers NAME ...] [--all-trajectories] [--no-figures]
-[--progress | --no-progress] [--json]``
+[--animate [--animate-controller NAME]] [--progress | --no-progress] [--json]``
 
 ``parawrist sentry --study robustness [--workers K | --scheduler ADDR] [--seed N] [--quick]
 [--controllers NAME ...] [--no-figures] --out DIR [--json]`` runs the robustness battery instead
@@ -37,7 +37,11 @@ writes into ``DIR``:
   ``trajectory_<variant>_<controller>.csv`` for the others (SI, control rate, columns
   :data:`parawrist.report.csv.TRAJECTORY_COLUMNS`);
 * the figures (unless ``--no-figures``, :mod:`parawrist.report.figures`) and ``report.html``
-  (self-contained, :mod:`parawrist.report.html`).
+  (self-contained, :mod:`parawrist.report.html`: the summary first);
+* with ``--animate``, ``animation.gif`` (:func:`parawrist.report.animation.animate_run`) of the
+  ``--animate-controller`` (default: the best of the primary variant,
+  :func:`parawrist.assessment.best_controller`), embedded in the report; ``metrics.json`` then has
+  ``animation`` {file, variant, controller} and ``timings.json`` ``wall_s.animation``.
 
 ``DIR`` is replaced whole (:class:`parawrist._io.OutputDir`): every file is written into a
 staging directory next to it, ``.DIR.parawrist-<pid>-<random>/``, which is swapped in as ``DIR``
