@@ -227,7 +227,7 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
     ax.set_xlabel("Y, left (m)")
     ax.set_ylabel("X, forward (m)")
     ax.grid(True, lw=0.3, alpha=0.6)
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2)  # off the map: the mount shows
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)  # off the map: the mount shows
     ax.set_title(title or f"Intruder's path (Tab. 2) at {scenario.speed:g} m/s, {tp.duration:.1f} s; "
                  f"aim {scenario.target_height:g} m above the ground", fontsize=9)
     wt = np.asarray(tp.waypoint_times, dtype=float)
