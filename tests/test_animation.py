@@ -59,3 +59,19 @@ def test_effort_figures(short_run, tmp_path):
         im = Image.open(p)
         assert im.size[0] > 800 and im.size[1] > 300  # two rows of panels, readable
     assert effort_figures(sentry_design(), {}, tmp_path / "none") == []
+
+
+def test_envelope_keeps_every_spike():
+    from parawrist.report.effort import envelope
+
+    t = np.arange(100_000) * 1e-3
+    y = np.column_stack([np.sin(t), np.cos(t)])
+    y[54_321, 0] = 7.0  # one spike
+    y[7_777, 1] = -9.0
+    te, ye = envelope(t, y, bins=500)
+    assert te.shape == (1000,) and ye.shape == (1000, 2)
+    assert ye[:, 0].max() == 7.0 and ye[:, 1].min() == -9.0  # the spikes survive
+    assert np.all(np.diff(te) >= 0) and te[0] == t[0] and te[-1] == t[-1]
+    assert np.allclose(ye.max(axis=0), y.max(axis=0)) and np.allclose(ye.min(axis=0), y.min(axis=0))
+    short_t, short_y = envelope(t[:100], y[:100, 0], bins=500)
+    assert short_t is not None and short_y.shape == (100,)  # short series untouched

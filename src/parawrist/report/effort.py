@@ -35,6 +35,28 @@ EFFORT_FIGURES = {
 _LEG_COLORS = ("tab:blue", "tab:orange", "tab:green")
 
 
+#: Samples a long series is drawn with (:func:`envelope`): a few per pixel column of a panel at dpi 150.
+ENVELOPE_BINS = 1200
+
+
+def envelope(t: np.ndarray, y: np.ndarray, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, np.ndarray]:
+    """A long series ``t`` (n,), ``y`` (n,) or (n, k) cut to its min / max per bin (``2 * bins`` points):
+    drawn as a line it looks as the full series (every spike kept) at a fraction of the cost.  Short
+    series are returned as they are."""
+    n = t.shape[0]
+    if n <= 4 * bins:
+        return t, y
+    edges = np.linspace(0, n, bins + 1).astype(np.int64)
+    yy = y.reshape(n, -1)
+    lo = np.minimum.reduceat(yy, edges[:-1], axis=0)
+    hi = np.maximum.reduceat(yy, edges[:-1], axis=0)
+    tm = t[edges[:-1]]
+    te = t[np.minimum(edges[1:] - 1, n - 1)]
+    tt = np.column_stack([tm, te]).ravel()
+    out = np.stack([lo, hi], axis=1).reshape(2 * bins, -1)
+    return tt, (out if y.ndim == 2 else out[:, 0])
+
+
 def _figure(rows: int) -> Any:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -74,8 +96,9 @@ def _one(runs: Mapping[str, ScenarioRun], path: str, *, series: str, design: Des
             y, lim, unit = run.leg_speed[:n], (-vmax, vmax), "m/s"
         for c, sel in enumerate((t <= window, np.ones(t.size, dtype=bool))):
             ax = axes[r, c]
+            te, ye = envelope(t[sel], y[sel])
             for i in range(3):
-                ax.plot(t[sel], y[sel, i], lw=0.8 if c == 0 else 0.5, color=_LEG_COLORS[i], label=f"leg {i + 1}")
+                ax.plot(te, ye[:, i], lw=0.8 if c == 0 else 0.5, color=_LEG_COLORS[i], label=f"leg {i + 1}")
             for v in lim:
                 ax.axhline(v, color="k", lw=0.9, ls="--")
             if series == "legs":
@@ -101,7 +124,9 @@ def _one(runs: Mapping[str, ScenarioRun], path: str, *, series: str, design: Des
             "legs": f"leg lengths; dashed the stroke [{lo:g}, {hi:g}] m, dotted the {1e3 * REACH_MARGIN:g} mm margin",
             "leg_speed": f"leg speeds; dashed ±{vmax:g} m/s (the actuator limit)"}[series]
     fig.suptitle(what, fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    # a fixed layout (inches kept whatever the rows): tight_layout would draw the 2 x rows panels twice more
+    h = fig.get_figheight()
+    fig.subplots_adjust(left=0.085, right=0.985, bottom=0.5 / h, top=1.0 - 0.62 / h, wspace=0.12, hspace=0.18)
     return save_figure(fig, path)
 
 

@@ -44,7 +44,7 @@ from ..kinematics.inverse import ik
 from ..rotations import rotation
 from ..sentry.scenario import FOV_HALF_ANGLE, Scenario, ScenarioRun, sentry_design
 from ..tolerances import ACQUISITION_HOLD, CHATTER_FORCE, CHATTER_LIMIT
-from .effort import effort_figures
+from .effort import effort_figures, envelope
 from .text import fmt
 from .workspace_figs import save_figure
 
@@ -267,14 +267,15 @@ def pointing_comparison_figure(runs: Mapping[str, ScenarioRun], path: str | os.P
     fov = 1e3 * fov_half_angle
     walk = _threshold("walking_rms")
     series = {n: np.maximum(1e3 * runs[n].pointing_error, floor) for n in names}
+    drawn = {n: envelope(runs[n].t, series[n]) for n in names}  # every spike, a fraction of the points
     for ax, name in zip(axes, names):
         run = runs[name]
         assert run.metrics is not None  # run_scenario always sets the metrics
         for other in names:
             if other != name:
-                ax.plot(runs[other].t, series[other], lw=0.4, color="0.82", zorder=1)
+                ax.plot(*drawn[other], lw=0.4, color="0.82", zorder=1)
         rms = run.metrics.get("rms_pointing_error_mrad")
-        ax.plot(run.t, series[name], lw=0.6, color=COLORS.get(name), zorder=3,
+        ax.plot(*drawn[name], lw=0.6, color=COLORS.get(name), zorder=3,
                 label=f"{name} (RMS after acquisition {fmt(rms)} mrad)")
         ax.axhline(fov, color="k", lw=0.9, ls="--", zorder=2)
         ax.axhline(walk * _MRAD_PER_DEG, color="tab:purple", lw=0.9, ls="-.", zorder=2)
