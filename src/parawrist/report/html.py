@@ -66,6 +66,11 @@ _VIEWPORT = '<meta name="viewport" content="width=device-width, initial-scale=1"
 _MIME = {".png": "image/png", ".gif": "image/gif"}
 
 
+#: matplotlib's tab10 colours (the controllers', the legs') and the mount's purple, as RGB.
+_SWATCHES = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
+             (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
+
+
 def _palette_png(raw: bytes) -> bytes:
     """``raw`` (a PNG) re-encoded with a 256-colour palette when that is smaller (line plots on white lose
     nothing visible; the report is ~2.5 x smaller); ``raw`` itself otherwise."""
@@ -74,8 +79,18 @@ def _palette_png(raw: bytes) -> bytes:
     from PIL import Image
 
     try:
-        im = Image.open(io.BytesIO(raw))
-        q = im.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+        im = Image.open(io.BytesIO(raw)).convert("RGB")
+        # the palette from a third-size copy (4 x faster) plus swatches of the plotting colours (so that a
+        # small marker keeps its own colour), applied to the full image
+        small = im.reduce(3)
+        w, h = small.size
+        probe = Image.new("RGB", (w, h + max(h // 2, 1)), "white")
+        probe.paste(small, (0, 0))
+        sw = max(w // len(_SWATCHES), 1)
+        for k, c in enumerate(_SWATCHES):
+            probe.paste(c, (k * sw, h, (k + 1) * sw, h + max(h // 2, 1)))
+        palette = probe.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+        q = im.quantize(palette=palette, dither=Image.Dither.NONE)
         buf = io.BytesIO()
         q.save(buf, format="PNG")
     except (OSError, ValueError):  # not an image Pillow reads: embed it as it is
