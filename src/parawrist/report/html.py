@@ -178,8 +178,8 @@ def _metrics_tables(runs: Mapping[str, ScenarioRun]) -> str:
               "in FOV, whole run", "in FOV, after acq."]
     extra_p = [k for k in ("out_of_reach_s", "reacquisition_time_s", "out_of_reach_error_gap_deg")
                if any(k in m for m in ms)]
-    p_head += [{"out_of_reach_s": "out of reach (s)", "reacquisition_time_s": "re-acquisition (s)",
-                "out_of_reach_error_gap_deg": "error gap out of reach (deg)"}[k] for k in extra_p]
+    p_head += [{"out_of_reach_s": "out of reach (s)", "reacquisition_time_s": "re-acq. (s)",
+                "out_of_reach_error_gap_deg": "gap, out of reach (deg)"}[k] for k in extra_p]
     p_rows: list[list] = []
     for c, m in zip(names, ms):
         mx = m.get("max_pointing_error_deg")
@@ -584,7 +584,10 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
                "view and stays there for 0.5 s. Tracking metrics (after acquisition) start at the end of that hold. "
                "Turns: within 1 s of the instants where the track's heading changes by more than the turn angle "
                "(20 deg by default; on Tab. 2, points 2, 3, 4, 7, 8 and 9). Peak force: the mean applied leg force over a control "
-               "period; peak command: the commanded force. Condition number: of the Jacobian J.</p>")
+               "period; peak command: the commanded force. Condition number: of the Jacobian J. Out of reach: the "
+               "time the target could not be pointed at by any feasible orientation; re-acq.: the time to re-acquire "
+               "it when it returns; gap: the largest difference, while out of reach, between the pointing error and the "
+               "least error of a safe aim along the boundary.</p>")
 
     out.append("<h2 id='targets'>Targets</h2>")
     out.append("<p>The best controller of a variant is the one with the lowest RMS pointing error after "
