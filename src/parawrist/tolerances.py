@@ -390,3 +390,32 @@ MODE_BLEND_TO = 0.03490658503988659
 #: let the platform swing across the surface there (13 deg pointing error, 0.8 s).
 MODE_SINGULAR_FROM = 0.025
 MODE_SINGULAR_TO = 0.05
+# --- sensing and actuation realism (parawrist.sim.realism, parawrist._core.realism) ------------
+#: Speed scale of the regularised Coulomb friction, m/s (``tanh(v / v_eps)``, a smooth sign): the
+#: slope 5 N / v_eps acts on the smallest reflected leg inertia of the sentry design (0.58 kg on the
+#: Tab. 2 path) as h 5 / (v_eps 0.58) = 0.86 at h = 1 ms, inside RK4's real-axis stability limit
+#: (2.78) and its accurate range (< 1); a sign() would chatter at the step rate.
+FRICTION_V_EPS = 0.01
+#: Bandwidth of the estimator's alpha-beta correction, rad/s (double pole at exp(-w dt)): three
+#: times the controllers' 100-120 rad/s; the model's prediction carries the motion, the correction
+#: its errors. Measured with all realism options (docs/realism.md): 200-400 rad/s give the
+#: smallest pointing errors, but at 200 a plant 20 % lighter than the estimator's model lets the
+#: prediction drift onto the other assembly mode across the sentry's singular start (computed
+#: torque never acquires); 300 holds on pid, fuzzy_smc and computed torque at 1.4 and 5 m/s with
+#: mass errors of 0 and +-20 %; 800 lets the encoder noise into the rates (chatter up to 0.8 %).
+ESTIMATOR_BANDWIDTH = 300.0
+#: An FK solution of the estimator farther than this from its prediction is rejected, rad (the
+#: filter coasts): the model's prediction is good to ~1e-5 rad per period, the encoders' FK noise
+#: ~4e-6 rad away from singular poses, so 0.05 rad (50 rad/s of error in one 1 ms period, over ten
+#: times the fastest reference rate) is only ever another assembly mode or a failed solve.
+ESTIMATOR_MAX_JUMP = 0.05
+#: Singular value of the Euler-rate Jacobian J_q below which the estimator trusts a reading less
+#: than its model's prediction, m/rad (weight sigma^2 / (sigma^2 + mu^2)): the sentry path's
+#: J_q has sigma ~0.05-0.17 m/rad away from singular poses (weight > 0.96); near the fold at home
+#: (sigma ~1e-3) a 0.4 um leg error is a 4e-4 rad FK error, which the weight cuts 100-fold.
+ESTIMATOR_TRUST_SV = 0.01
+#: Leg-length tolerance of the estimator's FK solves, m: 1e-9 m is 0.25 % of the readings' own
+#: error (1 um quantisation and 0.3 um noise: 0.42 um RMS), so a tighter solve (LEG_TOL, 1e-12 m)
+#: buys nothing but Newton iterations; started from the model's prediction (~1e-6 rad off) one
+#: iteration usually reaches it.
+ESTIMATOR_FK_TOL = 1e-9
