@@ -142,3 +142,26 @@ def test_cli_bad_design_file_exits_2_with_one_line(content, tmp_path):
 def test_cli_unknown_preset_names_the_option():
     r = _cli("ik", "--design", "paper-best", "--angles-deg", "0", "0", "0")
     assert r.returncode == 2 and "--design" in r.stderr and "paper-best" in r.stderr
+
+
+def test_sentry_flies_a_design_file_and_writes_compact_csvs(tmp_path):
+    """optimize -> design.json -> sentry --design: the design reaches the run; CSVs at 100 Hz unless --full-rate."""
+    track = tmp_path / "walk.csv"
+    track.write_text("t,x,y\n0,12,4\n4,12,-2\n")
+    heavy = sentry_design().replace(payload_mass=2.0, name="heavy-camera")
+    f = tmp_path / "heavy.json"
+    heavy.to_json(f)
+    common = ["sentry", "--track", str(track), "--variants", "walking", "--controllers", "pid", "--no-figures"]
+    r0 = _cli("--json", *common, "--out", str(tmp_path / "a"))
+    r1 = _cli("--json", *common, "--design", str(f), "--out", str(tmp_path / "b"), "--full-rate")
+    assert r0.returncode == 0 and r1.returncode == 0, (r0.stderr, r1.stderr)
+    m0, m1 = (json.loads(r.stdout)["controllers"]["pid"] for r in (r0, r1))
+    assert m0["peak_leg_force_N"] != m1["peak_leg_force_N"]  # a heavier camera needs other forces
+    rows0 = (tmp_path / "a" / "trajectory_pid.csv").read_text().splitlines()
+    rows1 = (tmp_path / "b" / "trajectory_pid.csv").read_text().splitlines()
+    assert len(rows1) - 1 == 4001 and len(rows0) - 1 == 401  # 1 kHz, or one row every 10 ms
+    t0 = np.array([float(x.split(",")[0]) for x in rows0[1:]])
+    np.testing.assert_allclose(np.diff(t0), 0.01, atol=1e-9)
+    bad = _cli("--json", *common, "--design", str(tmp_path / "nope.json"), "--out", str(tmp_path / "c"))
+    assert bad.returncode == 2 and "--design" in json.loads(bad.stderr)["error"]
+    assert not (tmp_path / "c").exists()

@@ -250,7 +250,7 @@ def findings(study: Any) -> list[Finding]:
                                   ct["acquisition_time_s"], base))
     pr = study.runs.get("paper_roll")
     if pr and w:
-        design = sentry_design()
+        design = getattr(study, "design", None) or sentry_design()
         k = int(round(CONDITION_AFTER / study.variants["walking"].control_dt))
         kp = int(round(CONDITION_AFTER / study.variants["paper_roll"].control_dt))
         ic_w = inverse_condition(design, next(iter(w.values())).reference.q[k:])

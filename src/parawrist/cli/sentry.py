@@ -1,10 +1,10 @@
 """``parawrist sentry``: the sentry study (paper §9), judged and written out.
 
-``parawrist sentry --out DIR [--track FILE.csv] [--mount-height M] [--target-height H] [--fov-deg F]
-[--variants NAME ...] [--controllers NAME ...] [--all-trajectories] [--no-figures]
+``parawrist sentry --out DIR [--design NAME|FILE.json] [--track FILE.csv] [--mount-height M] [--target-height H]
+[--fov-deg F] [--variants NAME ...] [--controllers NAME ...] [--all-trajectories] [--full-rate] [--no-figures]
 [--animate [--animate-controller NAME]] [--progress | --no-progress] [--json]``
 
-``parawrist sentry --study robustness [--workers K | --scheduler ADDR] [--seed N] [--quick]
+``parawrist sentry --study robustness [--design NAME|FILE.json] [--workers K | --scheduler ADDR] [--seed N] [--quick]
 [--controllers NAME ...] [--no-figures] --out DIR [--json]`` runs the robustness battery instead
 (:func:`run_robustness_study`).
 
@@ -34,8 +34,9 @@ writes into ``DIR``:
 * ``timings.json`` -- ``wall_s`` (the wall times, s: ``runs`` {variant: {controller: s}},
   ``reference`` {variant: s}, ``study``, ``outputs``, ``total``);
 * ``trajectory_<controller>.csv`` for the walking variant and, with ``--all-trajectories``,
-  ``trajectory_<variant>_<controller>.csv`` for the others (SI, control rate, columns
-  :data:`parawrist.report.csv.TRAJECTORY_COLUMNS`);
+  ``trajectory_<variant>_<controller>.csv`` for the others (SI, columns
+  :data:`parawrist.report.csv.TRAJECTORY_COLUMNS`; one row every 10 ms,
+  :data:`parawrist.report.csv.CSV_DEFAULT_RATE`, or every control period with ``--full-rate``);
 * the figures (unless ``--no-figures``, :mod:`parawrist.report.figures`) and ``report.html``
   (self-contained, :mod:`parawrist.report.html`: the summary first);
 * with ``--animate``, ``animation.gif`` (:func:`parawrist.report.animation.animate_run`) of the
@@ -49,30 +50,42 @@ in one atomic step when all of them are complete; at any instant ``DIR`` holds t
 complete run or the new one, never a mix.  A failure, or Ctrl-C, leaves ``DIR`` as it was and
 removes the staging; staging left by a killed run is removed by the next run.
 When the walking variant is not run, ``controllers`` holds the first variant run
-(``primary_variant`` says which).  Progress (one line per run) goes to stderr when stderr is a
-terminal, or with ``--progress``.  Bad options raise :class:`ValueError` naming the option.
+(``primary_variant`` says which).  A progress bar (:class:`parawrist.cli._common.ProgressBar`) goes to stderr when stderr is a
+terminal, or with ``--progress``.  ``--design`` takes a preset or a design file (default
+:func:`parawrist.sentry.scenario.sentry_design`, ``paper-optimized`` hanging inverted); a design file
+keeps its own gravity, so give an inverted mount's ``gravity`` ``[0, 0, 9.81]`` in it.  Bad options raise :class:`ValueError` naming the option.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, TextIO
+from typing import Any
 
 from .._io import OutputDir, check_interrupt, plain, write_json
 from ..assessment import assess, best_controller, judge_robustness, realism_costs
 from ..control.controllers import CONTROLLERS
 from ..report import csv as report_csv
 from ..report import html as report_html
+from ..report.csv import CSV_DEFAULT_RATE
 from ..report.text import findings_text, verdict_word
 from ..sentry.scenario import sentry_design
 from ..sentry.study import TAB2_ONLY_VARIANTS, VARIANTS, run_study, scenario_variants, tuned_controllers, variant_parts
 from ..sentry.track import Track, read_track_csv
-from ._common import ProgressBar, add_json, add_out, add_progress, finite, options, show_progress
+from ._common import (
+    ProgressBar,
+    add_design,
+    add_json,
+    add_out,
+    add_progress,
+    finite,
+    load_design,
+    options,
+    show_progress,
+)
 
 __all__ = ["add_parser", "run", "command", "SentryOptions", "PRIMARY_VARIANT", "STUDIES", "run_robustness_study"]
 
@@ -102,6 +115,8 @@ class SentryOptions:
     quick: bool = False
     animate: bool = False
     animate_controller: str | None = None
+    design: str | None = None
+    full_rate: bool = False
 
 
 #: The studies of ``--study``.
@@ -130,8 +145,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "the variants above)")
     p.add_argument("--controllers", nargs="+", default=None, metavar="NAME",
                    help=f"controllers to run, of {', '.join(CONTROLLERS)} (default: all)")
+    add_design(p, default=None,
+               help="the wrist: a preset or a design file (JSON of Design fields; e.g. optimize's design.json); "
+                    "default: paper-optimized hanging inverted (gravity +z in its base frame, docs/conventions.md)")
     p.add_argument("--all-trajectories", action="store_true", default=False,
-                   help="also write trajectory_<variant>_<controller>.csv for every variant (about 13 MB each)")
+                   help="also write trajectory_<variant>_<controller>.csv for every variant (about 1.3 MB each)")
+    p.add_argument("--full-rate", action="store_true", default=False,
+                   help=f"write the trajectory CSVs at the full control rate (default {CSV_DEFAULT_RATE:g} Hz, a "
+                        "tenth of the size)")
     p.add_argument("--no-figures", dest="figures", action="store_false", default=True,
                    help="skip the figures (metrics.json, the CSVs and report.html are still written)")
     p.add_argument("--animate", action="store_true", default=False,
@@ -229,28 +250,20 @@ def _animate(study: Any, variant: str, controller: str, path: str, show: bool) -
     heights = sc.target_track.aim_height(run.t, default=sc.target_height)
     bar = ProgressBar(f"sentry: animation of {variant}/{controller}", unit="frames") if show else None
     try:
-        return animate_run(sentry_design(), run, path, mount_height=sc.mount_height, target_height=heights,
+        return animate_run(study.design, run, path, mount_height=sc.mount_height, target_height=heights,
                            fov_deg=sc.fov_deg, dpi=ANIMATION_DPI, progress=bar)
     finally:
         if bar is not None:
             bar.close()
 
 
+def _csv_every(o: SentryOptions, sc: Any) -> int:
+    """Rows kept in a trajectory CSV: all with ``--full-rate``, else one in ``1 / (CSV_DEFAULT_RATE dt)``."""
+    return 1 if o.full_rate else max(1, int(round(1.0 / (CSV_DEFAULT_RATE * sc.control_dt))))
+
+
 def _csv_name(variant: str, controller: str) -> str:
     return f"trajectory_{controller}.csv" if variant == PRIMARY_VARIANT else f"trajectory_{variant}_{controller}.csv"
-
-
-class _Progress:
-    """One line on stderr per finished run, with its wall time."""
-
-    def __init__(self, stream: TextIO | None = None):
-        self.stream = sys.stderr if stream is None else stream
-        self.last = time.perf_counter()
-
-    def __call__(self, done: int, total: int, label: str) -> None:
-        now = time.perf_counter()
-        print(f"sentry: {done}/{total} {label} ({now - self.last:.2f} s)", file=self.stream, flush=True)
-        self.last = now
 
 
 # ---------------------------------------------------------------------------- the command
@@ -297,9 +310,10 @@ def run(args: Any) -> dict:
         if o.animate_controller not in controllers:
             raise ValueError(f"--animate-controller: {o.animate_controller!r} is not among the controllers run "
                              f"({', '.join(controllers)})")
+    design = sentry_design() if o.design is None else load_design(o.design)
     show = show_progress(o.progress)
     with OutputDir(o.out) as out:  # swapped in as a whole on success; untouched on a failure
-        printer = _Progress() if show else None
+        printer = ProgressBar("sentry", unit="runs", describe=lambda label: f"done {label}") if show else None
 
         def progress(done: int, total: int, label: str) -> None:
             check_interrupt()  # a Ctrl-C swallowed inside a run stops the study here
@@ -307,9 +321,10 @@ def run(args: Any) -> dict:
                 printer(done, total, label)
 
         try:
-            study = run_study(scenarios, tuple(controllers), progress=progress)
-        except NotImplementedError as e:  # a realism option the closed loop does not implement yet
-            raise ValueError(f"--variants: {e}") from None
+            study = run_study(scenarios, tuple(controllers), progress=progress, design=design)
+        finally:
+            if printer is not None:
+                printer.close()
         t_study = time.perf_counter() - t_start
         primary = PRIMARY_VARIANT if PRIMARY_VARIANT in study.runs else variants[0]
         judged = assess(study)
@@ -321,9 +336,10 @@ def run(args: Any) -> dict:
         staged: list[str] = []
         for v in variants:
             if v != primary and not o.all_trajectories:
-                continue  # ~13 MB each: the other variants' trajectories only on request
+                continue  # the other variants' trajectories only on request
             for c in controllers:
-                staged.append(report_csv.write_trajectory_csv(study.runs[v][c], os.path.join(stage, _csv_name(v, c))))
+                staged.append(report_csv.write_trajectory_csv(study.runs[v][c], os.path.join(stage, _csv_name(v, c)),
+                                                              every=_csv_every(o, study.variants[v])))
         figs: list[str] = []
         if o.figures:
             from ..report import figures  # matplotlib only when drawing
@@ -441,7 +457,7 @@ _STUDY_ONLY = {"workers": None, "scheduler": None, "seed": 0, "quick": False}
 #: Options that ``--study robustness`` does not take (the battery sets the tracks and variants).
 _NOT_WITH_STUDY = {"track": "--track", "variants": "--variants", "all_trajectories": "--all-trajectories",
                    "animate": "--animate", "animate_controller": "--animate-controller",
-                   "mount_height": "--mount-height", "target_height": "--target-height", "fov_deg": "--fov-deg"}
+                   "mount_height": "--mount-height", "target_height": "--target-height", "fov_deg": "--fov-deg", "full_rate": "--full-rate"}
 
 
 def _no_study_options(o: SentryOptions) -> None:
@@ -471,7 +487,6 @@ def run_robustness_study(o: SentryOptions) -> dict:
     Returns the JSON object: ``robustness`` (summary, table, targets), ``evaluation``, ``wall_s`` and
     ``files`` (absolute).  Bad options raise ValueError naming the option (before any cluster starts).
     """
-    from ..optimize.distributed import StderrProgress  # the cli sits above optimize and sentry
     from ..sentry.robustness import robustness_summary, run_robustness, track_pace
 
     t_start = time.perf_counter()
@@ -490,9 +505,10 @@ def run_robustness_study(o: SentryOptions) -> dict:
         raise ValueError(f"--scheduler: expected an address like tcp://HOST:PORT, got {o.scheduler!r}")
     if not (isinstance(o.connect_timeout, (int, float)) and o.connect_timeout > 0):
         raise ValueError(f"--connect-timeout: must be a positive number of seconds, got {o.connect_timeout!r}")
+    design = None if o.design is None else load_design(o.design)
     show = show_progress(o.progress)
     with OutputDir(o.out) as out:
-        printer = StderrProgress(f"sentry --study {o.study}, task") if show else None
+        printer = ProgressBar(f"sentry --study {o.study}", unit="tasks") if show else None
 
         def progress(done: int, total: int, label: str) -> None:
             check_interrupt()
@@ -502,13 +518,16 @@ def run_robustness_study(o: SentryOptions) -> dict:
         try:
             study = run_robustness(controllers=tuple(controllers), seed=o.seed, quick=bool(o.quick),
                                    workers=o.workers, scheduler=o.scheduler, connect_timeout=o.connect_timeout,
-                                   progress=progress)
+                                   progress=progress, design=design)
         except ValueError as e:
             msg = str(e)
             for k in ("scheduler", "workers"):
                 if msg.startswith(f"{k}:"):
                     raise ValueError(f"--{msg}") from None
             raise
+        finally:
+            if printer is not None:
+                printer.close()
         t_study = time.perf_counter() - t_start
         summary = robustness_summary(study)
         judged = judge_robustness(summary)

@@ -481,5 +481,5 @@ def study_figures(study: Any, out_dir: str | os.PathLike, *, variant: str = "wal
     files += chatter_figure(runs, os.path.join(out_dir, "chatter.png"), title=f"Chatter, {variant} intruder: a leg's "
                             f"commanded force reversing its change by more than {CHATTER_FORCE:g} N "
                             "(dotted: start of tracking)")
-    files += effort_figures(sentry_design(), runs, out_dir)
+    files += effort_figures(getattr(study, "design", None) or sentry_design(), runs, out_dir)
     return files

@@ -557,7 +557,7 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     animation : path of an animated GIF to embed (:func:`parawrist.report.animation.animate_run`), optional
     animated : the controller the animation shows (for its caption)
     """
-    design = sentry_design() if design is None else design
+    design = (getattr(study, "design", None) or sentry_design()) if design is None else design
     if variant not in study.runs:
         variant = next(iter(study.runs))
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">', _VIEWPORT,

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from ..control.controllers import CONTROLLERS, tuned
@@ -118,12 +118,14 @@ def scenario_variants(names: Sequence[str] | None = None, *, track: Track | None
 
 @dataclass(frozen=True)
 class SentryStudy:
-    """runs[variant][controller] -> ScenarioRun ; wall[variant][controller] -> s ; reference_wall[variant] -> s."""
+    """runs[variant][controller] -> ScenarioRun ; wall[variant][controller] -> s ; reference_wall[variant] -> s ;
+    design : the wrist of every run (default :func:`sentry_design`)."""
 
     runs: dict[str, dict[str, ScenarioRun]]
     wall: dict[str, dict[str, float]]
     reference_wall: dict[str, float]
     variants: dict[str, Scenario]
+    design: Design = field(default_factory=sentry_design)
 
 
 def run_study(variants: Mapping[str, Scenario] | None = None, controllers: Sequence[str] = CONTROLLERS, *,
@@ -149,7 +151,7 @@ def run_study(variants: Mapping[str, Scenario] | None = None, controllers: Seque
             done += 1
             if progress is not None:
                 progress(done, total, f"{vname}/{c}")
-    return SentryStudy(runs, wall, rwall, dict(variants))
+    return SentryStudy(runs, wall, rwall, dict(variants), design)
 
 
 def tuned_controllers(controllers: Sequence[str], design: Design | None = None) -> dict[str, tuple[float, Any]]:
