@@ -112,11 +112,11 @@ def test_csv_header_and_time_axis(pid_csv):
     assert header == HEADER
     assert a.shape[1] == 20
     t = a[:, COL["t"]]
-    dt = 1e-3  # control period (Scenario.control_dt), s
-    np.testing.assert_allclose(np.diff(t), dt, rtol=0, atol=1e-9)
+    dt = 1e-3  # control period (Scenario.control_dt), s; the CSV keeps one row in 10 (100 Hz, CSV_DEFAULT_RATE)
+    np.testing.assert_allclose(np.diff(t), 10 * dt, rtol=0, atol=1e-9)
     assert t[0] == 0.0
     duration = tab2_path(1.4).duration  # 77.5 m at 1.4 m/s, s
-    assert a.shape[0] == math.floor(duration / dt) + 1
+    assert a.shape[0] == math.floor(duration / dt) // 10 + 1
     # SI: the path starts at Tab. 2 point 1 (m), the reference at the initial roll 0.01 rad
     assert a[0, COL["target_x"]] == pytest.approx(30.8) and a[0, COL["target_y"]] == pytest.approx(20.8)
     assert a[-1, COL["target_x"]] == pytest.approx(2.0, abs=2e-3)
@@ -149,14 +149,15 @@ def test_csv_legs_are_the_ik_of_the_angles(pid_csv):
 def test_csv_matches_the_library_run_and_uses_the_held_command(pid_csv):
     _, a = pid_csv
     run = run_scenario("pid", Scenario())
+    k = slice(None, None, 10)  # the rows of the 100 Hz CSV
     cols = lambda *names: a[:, [COL[n] for n in names]]  # noqa: E731
-    np.testing.assert_allclose(cols("roll", "pitch", "yaw"), run.q, rtol=1e-8, atol=1e-12)
-    np.testing.assert_allclose(cols("roll_rate", "pitch_rate", "yaw_rate"), run.qd, rtol=1e-8, atol=1e-9)
-    np.testing.assert_allclose(cols("ref_roll", "ref_pitch", "ref_yaw"), run.reference.q, rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(cols("roll", "pitch", "yaw"), run.q[k], rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(cols("roll_rate", "pitch_rate", "yaw_rate"), run.qd[k], rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(cols("ref_roll", "ref_pitch", "ref_yaw"), run.reference.q[k], rtol=1e-8, atol=1e-12)
     tau = cols("tau_1", "tau_2", "tau_3")
-    np.testing.assert_allclose(tau, run.command, rtol=1e-8, atol=1e-7)  # N, the command held until the next row
+    np.testing.assert_allclose(tau, run.command[k], rtol=1e-8, atol=1e-7)  # N, the command held until the next row
     assert np.abs(tau).max() <= 100.0 + 1e-6  # the actuator limit
-    assert not np.allclose(run.command, run.tau, rtol=0, atol=1e-7)  # (not the mean applied force)
+    assert not np.allclose(run.command[k], run.tau[k], rtol=0, atol=1e-7)  # (not the mean applied force)
 
 
 # ---------------------------------------------------------------------------- figures and report
@@ -258,8 +259,11 @@ def test_two_runs_give_identical_csv_bytes(tmp_path):
     code1, r1, err1 = sentry(["--out", str(tmp_path / "a"), *args, "--progress"])
     code2, r2, err2 = sentry(["--out", str(tmp_path / "b"), *args])
     assert code1 == code2 == 0
-    # progress: one line per run on stderr with --progress, nothing otherwise (stderr is not a terminal)
-    assert [ln.split()[1:3] for ln in err1.splitlines()] == [["1/2", "running/pid"], ["2/2", "running/fuzzy_smc"]]
+    # progress: plain lines on stderr with --progress (stderr is not a terminal: the start and each quarter),
+    # nothing otherwise
+    lines = err1.splitlines()
+    assert lines[0] == "sentry: started" and "2/2 runs" in lines[-1] and "done running/fuzzy_smc" in lines[-1]
+    assert any("1/2 runs" in ln and "done running/pid" in ln for ln in lines)
     assert err2 == ""
     for name in ("trajectory_running_pid.csv", "trajectory_running_fuzzy_smc.csv"):
         with open(tmp_path / "a" / name, "rb") as fa, open(tmp_path / "b" / name, "rb") as fb:
@@ -271,7 +275,7 @@ def test_two_runs_give_identical_csv_bytes(tmp_path):
     assert os.path.isfile(tmp_path / "a" / "report.html")
     assert r1["variants"] == r2["variants"]
     _, a = load_csv(tmp_path / "a" / "trajectory_running_pid.csv")
-    assert a.shape[0] == math.floor(tab2_path(5.0).duration / 1e-3) + 1
+    assert a.shape[0] == math.floor(tab2_path(5.0).duration / 1e-3) // 10 + 1  # one row every 10 ms
 
 
 # ---------------------------------------------------------------------------- targets from the numbers
