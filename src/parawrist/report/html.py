@@ -294,7 +294,7 @@ def _scenario_html(study: Any, design: Design) -> str:
         "limits.</p>",
         "<h3>Device</h3>",
         _table(["quantity", "value"], [
-            ["design", f"{design.name} (GA result of §5.1, used by §9)"],
+            ["design", f"{design.name} (GA result of §5.1, used by §9)" if design.name == "paper-optimized" else design.name],
             ["h, r_b, r_p", f"{design.h:g} m, {design.rb:g} m, {design.rp:g} m"],
             ["platform twist delta", f"{design.delta:g} rad"],
             ["leg stroke", f"[{design.stroke[0]:g}, {design.stroke[1]:g}] m"],
@@ -315,9 +315,10 @@ def _scenario_html(study: Any, design: Design) -> str:
         ]),
         *_track_html(sc),
         "<h3>Variants</h3>",
-        _table(["variant", "speed (m/s)", "fix noise (m)", "fix rate (Hz)", "mass error", "roll", "seed"],
-               [[n, f"{s.speed:g}" if s.track is None else "the track's", f"{s.noise:g}", f"{s.fix_rate:g}" if s.noise > 0 else "every step",
-                 f"{s.mass_error:+g}", s.roll if isinstance(s.roll, str) else f"{s.roll:g} rad", s.seed]
+        _table(["variant", "speed (m/s)", "fix noise (m)", "fix rate (Hz)", "mass error", "roll", "realism", "seed"],
+               [[n, f"{s.speed:g}" if s.track is None else "the track's", f"{s.noise:g}",
+                 f"{s.fix_rate:g}" if s.noise > 0 else "every step", f"{s.mass_error:+g}",
+                 s.roll if isinstance(s.roll, str) else f"{s.roll:g} rad", s.realism or "ideal", s.seed]
                 for n, s in study.variants.items()]),
         "<p class='small'>Noisy fixes are filtered by a constant-velocity Kalman filter; the mass error scales "
         "the plant's masses and inertias against the controllers' model.</p>",
