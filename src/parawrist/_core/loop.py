@@ -64,12 +64,16 @@ from .so3 import euler_rate, euler_rate_dot_times, euler_to_matrix, solve3
 KINEMATIC, PID, FUZZY_PD, FUZZY_SMC, COMPUTED_TORQUE, KINEMATIC_SCHEDULED = 0, 1, 2, 3, 4, 5
 #: Entries of :attr:`Law.guard`, the stroke guard's constants: on (1.0) or off (0.0); the margin kept
 #: from each end (m); the leg acceleration (m/s^2) below which a pose's braking is never assumed
-#: (the trigger of the exact check); the fraction of a leg's own braking authority it plans with.
-G_ON, G_MARGIN, G_ATRIG, G_FRACTION = range(4)
+#: (the trigger of the exact check); the fraction of a leg's own braking authority it plans with; the
+#: actuators' force lag (s, 0 in the ideal loop: the realism loop sets it, :func:`with_lag`).
+G_ON, G_MARGIN, G_ATRIG, G_FRACTION, G_LAG = range(5)
 #: Length of :attr:`Law.guard`.
-GUARD_SIZE = 4
-#: Length of the controller state: integrator (3) and the saturation flag.
-STATE_SIZE = 4
+GUARD_SIZE = 5
+#: Length of the controller state: integrator (3), the saturation flag and (with a force lag) the
+#: previous step's leg speeds ``[PREV_DD:PREV_DD + 3]``.
+STATE_SIZE = 7
+#: Index of the previous leg speeds in the state (used only when ``guard[G_LAG] > 0``).
+PREV_DD = 4
 #: Index of the saturation flag in the state: 0.0, or 1.0 when the last command was limited (the
 #: integrators hold), 2.0 when the stroke guard limited it (the integrators may only shrink).
 SATURATED = 3
@@ -112,8 +116,9 @@ class Law(NamedTuple):
 #: leg servo's leg-acceleration demand al, the reference's angular velocity wr and acceleration wdr
 #: and its leg accelerations ddd; the stroke guard's free leg accelerations gb, the bounds ga <= d_ddot <= gb2
 #: it allows, end signs gs, watched flags gt, and the applied forces ta within the envelope's flo <= ta <= fhi.
+#: With a force lag, ``C_VP`` the leg speeds one lag ahead, ``d_dot + d_ddot T`` (the guards watch them).
 (C_E, C_ED, C_U, C_D, C_DD, C_DR, C_DDR, C_V, C_EV, C_F, C_Y, C_AL, C_WR, C_WDR, C_DDD, C_GB, C_GA, C_GB2, C_GS, C_GT,
- C_TA, C_FLO, C_FHI) = range(23)
+ C_TA, C_FLO, C_FHI, C_VP) = range(24)
 #: Rows of :attr:`CtrlWork.mat`, (3, 3) each: J_q at the state and at the reference, the force map's
 #: normal matrix, R, E, J of :func:`jq_and_legs`, and the stroke guard's M^-1 J^T and leg-space
 #: inverse inertia Lambda = J M^-1 J^T.
@@ -121,7 +126,7 @@ C_JQ, C_JR, C_A, C_R, C_E3, C_J, C_X, C_LAM = range(8)
 
 
 class CtrlWork(NamedTuple):
-    """Scratch of one control step (no allocation in the loop): ``vec`` (23, 3) and ``mat`` (8, 3, 3)
+    """Scratch of one control step (no allocation in the loop): ``vec`` (24, 3) and ``mat`` (8, 3, 3)
     indexed by the row names above, the fuzzy engine's ``fis_work`` (:data:`FIS_WORK`,) and the
     computed-torque model's :class:`parawrist._core.dynamics.DynWork` ``dyn``."""
 
@@ -134,7 +139,16 @@ class CtrlWork(NamedTuple):
 @njit
 def new_ctrl_work():
     """A fresh :class:`CtrlWork`."""
-    return CtrlWork(np.empty((23, 3)), np.empty((8, 3, 3)), np.empty(FIS_WORK), new_dyn_work())
+    return CtrlWork(np.empty((24, 3)), np.empty((8, 3, 3)), np.empty(FIS_WORK), new_dyn_work())
+
+
+@njit
+def with_lag(law, lag):
+    """``law`` with its stroke guard told the actuators' force lag ``lag`` (s): a copy (the guard record copied)."""
+    g = law.guard.copy()
+    g[G_LAG] = lag
+    return Law(law.kind, law.kp, law.kd, law.ki, law.i_limit, law.lam, law.x_scale, law.dx_scale, law.out_gain,
+               law.damping, law.fis, law.model, g)
 
 
 @njit
@@ -362,6 +376,8 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
     leg_space_dynamics(plant.geo, law.model, q, qd, cw)
     L, b = cw.mat[C_LAM], cw.vec[C_GB]
     vcap = SPEED_CAP * vmax
+    lagged = g[G_LAG] > 0.0
+    vpr = cw.vec[C_VP]
     for i in range(3):
         if gt[i] < 0.5:
             continue
@@ -370,10 +386,12 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
         up = (_allowed_speed(lo[i] - max(v, 0.0) * dt, a_brake, dt) - v) / dt  # sg * d_ddot <= up
         down = -np.inf  # sg * d_ddot >= down
         if abs(dd[i]) > vw:  # the speed limit in the direction of motion
+            # with a force lag the speed goes on for about a lag at the present acceleration: cap that one
+            vs = sg[i] * vpr[i] if lagged else v
             if v >= 0.0:
-                up = min(up, (vcap - v) / dt)
+                up = min(up, (vcap - vs) / dt)
             else:
-                down = (-vcap - v) / dt
+                down = (-vcap - vs) / dt
         if sg[i] > 0.0:
             lo[i], hi[i] = down, up
         else:
@@ -579,7 +597,15 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
                 u[i] = E[0, i] * f[0] + E[1, i] * f[1] + E[2, i] * f[2]
         map_to_legs(cw.mat[C_JQ], u, law.damping, tau, cw.mat[C_A], cw.vec[C_Y])
     st[SATURATED] = 1.0 if saturate(tau, fmax) else 0.0
-    if speed_guard(tau, dd, fmax, vmax):
+    lag = law.guard[G_LAG]
+    if lag > 0.0:  # the force lags the command: watch the speeds a lag ahead, d_dot + d_ddot T
+        vp = cw.vec[C_VP]
+        for i in range(3):
+            vp[i] = dd[i] + (dd[i] - st[PREV_DD + i]) / dt * lag
+            st[PREV_DD + i] = dd[i]
+        if speed_guard(tau, vp, fmax, vmax):
+            st[SATURATED] = 1.0
+    elif speed_guard(tau, dd, fmax, vmax):
         st[SATURATED] = 1.0
     if guard_watch(law.guard, plant.dmin, plant.dmax, vmax, d, dd, dt, cw.vec[C_GS], cw.vec[C_GA], cw.vec[C_GT]) \
             and stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):

@@ -60,7 +60,8 @@ from .dynamics import (
 from .jit import njit
 from .layout import MAX_ITER, TOL, geometry
 from .legs import leg_jacobian
-from .loop import C_DDR, C_DR, C_JR, SATURATED, STATE_SIZE, controller_step, jq_and_legs, new_ctrl_work, saturate
+from .loop import (C_DDR, C_DR, C_JR, SATURATED, STATE_SIZE, controller_step, jq_and_legs, new_ctrl_work, saturate,
+                   with_lag)
 from .newton import NEWTON_WORK_ROWS, _angle_bound, _mirror_guess, mode_separation_bound, newton_so3
 from .sim import DIVERGED, LEFT_STROKE, OK, finite, record_state
 from .so3 import euler_rate, euler_rate_dot_times, euler_to_matrix, matrix_to_euler, solve3, solve_euler_rate
@@ -420,6 +421,7 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
     of :func:`predict`, which does not feed back into the filter.
     """
     n = qr.shape[0]
+    law = with_lag(law, act.lag)  # the guards brake a force lag earlier
     st = np.zeros(STATE_SIZE)
     qc = q0.copy()
     vc = qd0.copy()
