@@ -10,7 +10,7 @@ import pytest
 import parawrist as pw
 from parawrist.control.controllers import CONTROLLERS
 from parawrist.report.csv import TRAJECTORY_COLUMNS, TRAJECTORY_UNITS, trajectory_table
-from parawrist.sentry.reference import AimReference, aim_reference, shape_reference
+from parawrist.sentry.reference import AimReference, _boundary_rate, aim_reference, shape_reference
 from parawrist.sentry.scenario import (
     Scenario,
     ScenarioRun,
@@ -150,7 +150,17 @@ def test_the_shaping_keeps_the_safe_set(refs, design, safe):
     ref = refs["side_and_back"]
     kw = dict(rate_max=3.0, accel_max=60.0, q0=(0.01, 0.0, 0.0), design=design, leg_speed_max=0.25)
     q_free, _, _ = shape_reference(ref.aim_q, DT, **kw)
-    q_safe, qd, _ = shape_reference(ref.aim_q, DT, safe=True, **kw)
+    rate = _boundary_rate(ref.aim_q, DT, ~ref.reachable, ref.aim_jump)  # smoothed along the boundary
+    assert np.array_equal(rate[ref.reachable & (ref.reach_error == 0)][:100],
+                          np.gradient(ref.aim_q, DT, axis=0)[ref.reachable][:100])  # far from it unchanged
+    q_safe, qd, qdd = shape_reference(ref.aim_q, DT, safe=True, target_rate=rate, **kw)
+    q_raw, _, qdd_raw = shape_reference(ref.aim_q, DT, safe=True, **kw)
+    out = ~ref.reachable
+    # the search's refinement steps made acceleration steps of 10-30 rad/s^2 along the boundary (829 of the
+    # 8065 samples out of reach step by more than 10 rad/s^2; 147 with the smoothed rates)
+    def steps(a):
+        return int((np.abs(np.diff(a, axis=0)).max(axis=1)[out[1:]] > 10.0).sum())
+    assert steps(qdd_raw) > 0.08 * out.sum() and steps(qdd) < 0.25 * steps(qdd_raw)
     assert not pw.feasible(safe, q_free).ok.all()  # the tracker alone cuts the corners of the reach
     assert pw.feasible(safe, q_safe).ok.all()
     np.testing.assert_array_equal(q_safe, ref.q)  # the reference is that shaping

@@ -419,3 +419,14 @@ ESTIMATOR_TRUST_SV = 0.01
 #: buys nothing but Newton iterations; started from the model's prediction (~1e-6 rad off) one
 #: iteration usually reaches it.
 ESTIMATOR_FK_TOL = 1e-9
+# --- issue 10, the last failures (sentry/reference.py, _core/loop.py) ----------------------------
+#: Half-width of the triangular moving average of the aim targets' rates along the reach boundary, s
+#: (``parawrist.sentry.reference._boundary_rate``): the warm nearest-feasible search refines the
+#: target in steps of a few 1e-5 rad every 50 samples (REACH_REFINE_EVERY); averaged over 50 ms a
+#: step's rate spike of 0.015 rad/s for 2 ms becomes 6e-4 rad/s, an acceleration step below 1 rad/s^2.
+REACH_RATE_SMOOTH = 0.025
+#: Rate at which the aim's roll returns to the schedule after the target comes back into reach, rad/s
+#: (at most the shaping's roll rate, 3 rad/s): every roll on the way aims the barrel exactly, so the
+#: return need not be fast; at 3 rad/s the close pass's return (0.75 rad of roll in 0.3 s, across the
+#: singular line roll = yaw = 0) asked the legs for 0.3 m/s and left the leg servo saturated for 5.7 s.
+REACH_ROLL_RETURN_RATE = 0.5

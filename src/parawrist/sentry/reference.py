@@ -42,6 +42,8 @@ from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
 from ..tolerances import (
     KALMAN_ACCEL_PSD,
+    REACH_RATE_SMOOTH,
+    REACH_ROLL_RETURN_RATE,
     REACH_GLOBAL_EVERY,
     REACH_MARGIN,
     REACH_REFINE_EVERY,
@@ -213,7 +215,7 @@ def roll_schedule(design: Design, pitch: npt.ArrayLike, yaw: npt.ArrayLike, *, r
 def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLike, accel_max: npt.ArrayLike,
                     q0: npt.ArrayLike | None = None, gain: float = 50.0,
                     design: Design | None = None, leg_speed_max: float | None = None,
-                    safe: bool = False, margin: float = REACH_MARGIN
+                    safe: bool = False, margin: float = REACH_MARGIN, target_rate: npt.ArrayLike | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Follow a target angle sequence with bounded rate and acceleration (a second-order tracker).
 
@@ -232,6 +234,9 @@ def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLi
     ----------
     q_target : (n, 3) rad
     dt : float, s
+    target_rate : (n, 3) rad/s, optional
+        The targets' rates the tracker feeds forward; default their central differences
+        (``numpy.gradient``).
 
     Returns
     -------
@@ -249,7 +254,12 @@ def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLi
         raise ValueError("rate_max, accel_max: must be positive")
     if safe and design is None:
         raise ValueError("safe: needs the design (design=...)")
-    tgt_rate = np.gradient(q_target, dt, axis=0) if n > 1 else np.zeros_like(q_target)
+    if target_rate is None:
+        tgt_rate = np.gradient(q_target, dt, axis=0) if n > 1 else np.zeros_like(q_target)
+    else:
+        tgt_rate = np.asarray(target_rate, dtype=np.float64)
+        if tgt_rate.shape != q_target.shape or not np.all(np.isfinite(tgt_rate)):
+            raise ValueError(f"target_rate: expected finite rates of shape {q_target.shape}, got {tgt_rate.shape}")
     start = np.ascontiguousarray(q_target[0] if q0 is None else np.asarray(q0, dtype=np.float64))
     leg_max = float(leg_speed_max) if design is not None and leg_speed_max is not None else 0.0
     geom_design = design if design is not None else Design.preset("paper-optimized")  # (only typed when unused)
@@ -335,6 +345,67 @@ def _continuous_yaw(q: np.ndarray, jump: np.ndarray) -> None:
         q[1:, 2] += np.cumsum(corr)
 
 
+def _blend_fixes(t: np.ndarray, pos: np.ndarray, vel: np.ndarray, fix_t: np.ndarray) -> np.ndarray:
+    """The filtered positions (n, 2) m with each fix's correction blended in over the samples until the next fix.
+
+    The Kalman estimate at the control instants ``t`` (n,) s is a constant-velocity prediction between
+    fixes (``pos``, ``vel`` (n, 2)) that jumps at every fix: a step of the aim angles at 25 Hz whose
+    rate and acceleration the shaping turns into steps of the reference's acceleration, and the
+    controllers into force reversals at every fix.  Between two fixes (the samples ``s .. e`` after fix
+    ``j``) the aim takes ``(1 - w) old + w new``: ``old`` the previous fix's prediction carried on,
+    ``new`` this one's, ``w`` the quintic smootherstep ``6 x^5 - 15 x^4 + 10 x^3`` of
+    ``x = (k - s + 1) / (e - s + 1)``, so that the aim is continuous in position, rate and acceleration
+    and is the filter's own estimate at the last sample before the next fix.
+    """
+    n = t.size
+    seg = np.searchsorted(fix_t, t, side="right")  # the fixes received by each sample
+    out = pos.copy()
+    if n < 2:
+        return out
+    starts = np.nonzero(np.diff(seg) != 0)[0] + 1  # the samples at which a new fix arrives
+    bounds = np.append(starts, n)
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        p = a - 1  # the last sample of the previous fix's prediction
+        k = np.arange(a, b)
+        old = pos[p] + vel[p] * (t[k] - t[p])[:, None]
+        x = (k - a + 1) / (b - a)
+        w = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+        out[a:b] = old + w[:, None] * (pos[a:b] - old)
+    return out
+
+
+def _box(x: np.ndarray, w: int) -> np.ndarray:
+    """Centred moving average of ``x`` (n, 3) over ``2 w + 1`` samples (shorter at the ends)."""
+    n = x.shape[0]
+    c = np.vstack([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)])
+    lo = np.clip(np.arange(n) - w, 0, n)
+    hi = np.clip(np.arange(n) + w + 1, 0, n)
+    return (c[hi] - c[lo]) / (hi - lo)[:, None]
+
+
+def _boundary_rate(q_target: np.ndarray, dt: float, along: np.ndarray, jump: np.ndarray) -> np.ndarray:
+    """The targets' rates (n, 3) rad/s for the shaping: central differences, smoothed along the reach boundary.
+
+    Out of reach (``along`` (n,) bool) the nearest feasible target comes from a search that refines it in
+    small steps (a few 1e-5 rad every tens of samples): their central differences are rate spikes of
+    0.01-0.03 rad/s for two samples, which the shaping turned into acceleration steps of 10-30 rad/s^2
+    and the controllers into force reversals.  There (and ``REACH_RATE_SMOOTH`` s around) the rate is
+    a triangular moving average over ``2 REACH_RATE_SMOOTH`` s; not across a jump of the boundary point
+    (``jump`` (n,) bool: the slew keeps its own rate).  Elsewhere the differences are unchanged.
+    """
+    g = np.gradient(q_target, dt, axis=0) if q_target.shape[0] > 1 else np.zeros_like(q_target)
+    if not np.any(along):
+        return g
+    w = max(1, int(round(REACH_RATE_SMOOTH / dt)))
+    sm = _box(_box(g, w), w)
+    win = np.ones(2 * w + 1, dtype=bool)
+    use = np.convolve(along, win, mode="same") > 0
+    if np.any(jump):
+        use &= ~(np.convolve(jump, np.ones(4 * w + 1, dtype=bool), mode="same") > 0)
+    g[use] = sm[use]
+    return g
+
+
 def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float = "schedule",
                   fixes: tuple[np.ndarray, np.ndarray] | None = None,
                   kalman: dict | None = None, mount_height: float = 3.0, target_height: float = 1.5,
@@ -390,7 +461,8 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     if fixes is None:
         xy = true_xy
     else:
-        xy = kalman_track(fixes[0], fixes[1], t, **(kalman or {})).position
+        kt = kalman_track(fixes[0], fixes[1], t, **(kalman or {}))
+        xy = _blend_fixes(t, kt.position, kt.velocity, np.asarray(fixes[0], dtype=np.float64))
     q_aim = aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=height, roll=0.0)
     if isinstance(roll, str):
         if roll != "schedule":
@@ -401,12 +473,16 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
             raise ValueError("roll: must be finite")
         q_aim[:, 0] = float(roll)
     los = line_of_sight(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=height)
-    # the roll comes back to the schedule at the shaping's roll rate (after a return into reach)
+    # the roll comes back to the schedule (after a return into reach) at REACH_ROLL_RETURN_RATE, at most the
+    # shaping's roll rate: any roll on the way aims exactly, so there is no hurry; never slower than the
+    # schedule's own steps (which the limit then never binds: a track always in reach is unchanged)
+    own = 1.0 + 1e-9 if q_aim.shape[0] < 2 else 1.01 * float(np.abs(np.diff(q_aim[:, 0])).max())
     slew = float(np.broadcast_to(np.asarray(rate_max, dtype=np.float64), (3,))[0]) * dt
     scale = REACH_TRACK_DT / dt  # the warm search's periods in time (50 ms, 1 s), whatever the rate
     every = {"refine_every": max(1, int(round(REACH_REFINE_EVERY * scale))),
              "global_every": max(1, int(round(REACH_GLOBAL_EVERY * scale)))}
-    aim = reach_track(design, los, margin=margin, roll=q_aim[:, 0], angles=q_aim[:, 1:], roll_slew=min(slew, 1.0),
+    aim = reach_track(design, los, margin=margin, roll=q_aim[:, 0], angles=q_aim[:, 1:],
+                      roll_slew=min(slew, max(REACH_ROLL_RETURN_RATE * dt, own), 1.0),
                       **every)
     if fixes is None:
         truth = aim
@@ -421,7 +497,9 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     else:
         q_target = q_aim
         q_target[:, 2] = np.unwrap(q_target[:, 2])
+    rate = _boundary_rate(q_target, dt, ~np.asarray(aim.ok), np.asarray(aim.jump)) if safe else None
     q, qd, qdd = shape_reference(q_target, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
-                                 leg_speed_max=leg_speed_fraction * design.max_speed, safe=safe, margin=margin)
+                                 leg_speed_max=leg_speed_fraction * design.max_speed, safe=safe, margin=margin,
+                                 target_rate=rate)
     return AimReference(t, q, qd, qdd, true_xy, xy, z, np.array(truth.ok), np.array(truth.error), q_target,
                         np.array(aim.jump))
