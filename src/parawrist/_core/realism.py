@@ -60,8 +60,18 @@ from .dynamics import (
 from .jit import njit
 from .layout import MAX_ITER, TOL, geometry
 from .legs import leg_jacobian
-from .loop import (C_DDR, C_DR, C_JR, SATURATED, STATE_SIZE, controller_step, jq_and_legs, new_ctrl_work, saturate,
-                   with_lag)
+from .loop import (
+    C_DDR,
+    C_DR,
+    C_JR,
+    SATURATED,
+    STATE_SIZE,
+    controller_step,
+    jq_and_legs,
+    new_ctrl_work,
+    saturate,
+    with_lag,
+)
 from .newton import NEWTON_WORK_ROWS, _angle_bound, _mirror_guess, mode_separation_bound, newton_so3
 from .sim import DIVERGED, LEFT_STROKE, OK, finite, record_state
 from .so3 import euler_rate, euler_rate_dot_times, euler_to_matrix, matrix_to_euler, solve3, solve_euler_rate

@@ -42,11 +42,11 @@ from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
 from ..tolerances import (
     KALMAN_ACCEL_PSD,
-    REACH_RATE_SMOOTH,
-    REACH_ROLL_RETURN_RATE,
     REACH_GLOBAL_EVERY,
     REACH_MARGIN,
+    REACH_RATE_SMOOTH,
     REACH_REFINE_EVERY,
+    REACH_ROLL_RETURN_RATE,
     REACH_ROLL_STEP,
     REACH_TRACK_DT,
 )
