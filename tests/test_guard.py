@@ -17,6 +17,7 @@ from parawrist._core.dynamics import accelerations_batch
 from parawrist.control import CONTROLLERS, closed_loop, tuned
 from parawrist.control.controllers import guard_record
 from parawrist.dynamics.model import plant_record
+from parawrist.kinematics.jacobian import jacobian_euler
 from parawrist.sentry.scenario import DEFAULT_BANDWIDTH, Scenario, build_reference, run_scenario, sentry_design
 from parawrist.sentry.track import Track
 from parawrist.sim.result import from_trace
@@ -215,3 +216,43 @@ def test_a_wide_yaw_track_no_longer_aborts():
         assert m["status"] == "ok" and m["acquisition_time_s"] < 1.0, (c, m["acquisition_time_s"])
         assert m["force_limit_respected"] and m["speed_limit_respected"]
         assert m["chatter_fraction"] < 0.01 and m["chatter_fraction_run"] < 0.01
+
+
+# ---------------------------------------------------------------------------- the force lag (issue 10)
+def test_with_a_force_lag_the_speed_guard_brakes_a_lag_earlier():
+    """The guard watches ``d_dot + d_ddot T``: a leg at 0.6 of the speed limit gaining 40 m/s^2 is, one 2 ms
+    lag on, at 0.76 of it, so the lag-aware law scales the command down where the ideal one does not."""
+    design = sentry_design()
+    plant = plant_record(design)
+    law = tuned("pid", design, 100.0).pack(design)
+    lagged = kl.with_lag(law, 2e-3)
+    assert lagged.guard[kl.G_LAG] == 2e-3 and law.guard[kl.G_LAG] == 0.0  # a copy: the law is untouched
+    q = np.array([0.05, -0.1, -0.3])
+    jq = jacobian_euler(design, q)
+    vmax, dt = design.max_speed, 1e-3
+    dd = np.array([0.6 * vmax, 0.0, 0.0])
+    qd = np.linalg.solve(jq, dd)
+    qr, qdr, qddr = q + 1e-4, qd, np.zeros(3)  # a reference a little ahead: the PID pushes, unsaturated
+    out = {}
+    for name, lw in (("ideal", law), ("lagged", lagged)):
+        st = np.zeros(kl.STATE_SIZE)
+        st[kl.PREV_DD:kl.PREV_DD + 3] = dd - np.array([40.0, 0.0, 0.0]) * dt  # gaining 40 m/s^2
+        tau = np.empty(3)
+        kl.controller_step_alone(lw, plant, st, q, qd, qr, qdr, qddr, dt, tau)
+        out[name] = (tau.copy(), st[kl.SATURATED])
+    assert out["ideal"][1] == 0.0 and out["lagged"][1] > 0.5  # only the lag-aware guard acts
+    assert out["lagged"][0][0] < min(out["ideal"][0][0], 0.0) - 10.0  # and leg 1 brakes against its motion
+
+
+def test_with_friction_no_controller_exceeds_the_speed_limit():
+    """The robustness battery's zigzag sprint (7 m/s) with every realism option: computed torque reached
+    0.50-0.555 m/s before the guards knew of the 2 ms force lag (docs/realism.md), now stays below 0.5."""
+    from parawrist.sentry.robustness import battery
+
+    sc = Scenario(track=battery(n_random=0)["zigzag_sprint"], realism="encoders+friction+latency")
+    design = sentry_design()
+    ref = build_reference(design, sc)
+    for c in ("computed_torque", "fuzzy_pd"):
+        m = run_scenario(c, sc, design=design, reference=ref).metrics
+        assert m["status"] == "ok" and m["speed_limit_respected"] and m["stroke_respected"], c
+        assert 0.35 < m["peak_leg_speed_m_s"] <= design.max_speed + LIMIT_TOL, (c, m["peak_leg_speed_m_s"])

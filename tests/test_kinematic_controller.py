@@ -210,3 +210,33 @@ def test_no_controller_chatters_on_other_tracks(design, name):
         assert m["force_limit_respected"] and m["speed_limit_respected"], c
         rms[c] = m["rms_pointing_error_mrad"]
     assert rms["kinematic"] < 1.05 * min(rms.values())  # with the best of them
+
+
+# ---------------------------------------------------------------------------- noisy fixes (issue 10)
+def test_fix_corrections_are_blended_in_smoothly():
+    """Between fixes the aim goes from the previous fix's prediction to the new one along a quintic
+    smootherstep: continuous where the raw estimate jumps, and the filter's own at each fix interval's end."""
+    from parawrist.sentry.reference import _blend_fixes, kalman_track, noisy_fixes
+
+    track = Track.from_waypoints([[20, -5], [20, 5]], 1.4)
+    dt = 1e-3
+    t = track.start + np.arange(int(track.duration / dt) + 1) * dt
+    ft, fxy = noisy_fixes(track, rate=25.0, sigma=0.2, seed=3)
+    kt = kalman_track(ft, fxy, t, sigma=0.2)
+    xy = _blend_fixes(t, kt.position, kt.velocity, ft)
+    raw = np.abs(np.diff(kt.position, axis=0)).max()
+    smooth = np.abs(np.diff(xy, axis=0)).max()
+    assert raw > 5e-3 and smooth < 0.2 * raw  # the 25 Hz jumps of the estimate are gone
+    last = np.searchsorted(t, ft[2:-1], side="right") - 2  # the sample before each fix's arrival
+    np.testing.assert_allclose(xy[last], kt.position[last], atol=1e-12)
+    acc = np.diff(xy, 2, axis=0) / dt**2
+    assert np.abs(acc).max() < 0.05 * (np.abs(np.diff(kt.position, 2, axis=0)).max() / dt**2)
+
+
+@pytest.mark.parametrize("name", ["kinematic", "computed_torque"])
+def test_noisy_fixes_no_longer_chatter(name):
+    """Before the blend the reference's acceleration stepped at every fix: chatter 4.9 % for both."""
+    m = run_scenario(name, Scenario(noise=0.2, fix_rate=25.0)).metrics
+    assert m["acquisition_time_s"] < 1.0
+    assert m["chatter_fraction"] < 0.1 * CHATTER_LIMIT
+    assert m["rms_pointing_error_deg"] < 0.3  # the fixes' own noise: 0.29 deg (0.286 before the blend)

@@ -543,8 +543,11 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
     stroke guard limited, and is clamped to ``i_limit``.
     Every command passes the force saturation (:func:`saturate`), the leg-speed guard
     (:func:`speed_guard`) and the stroke guard (:func:`stroke_guard`), then ``fmax`` once more; a
-    guard that changes the command counts as saturation (flag 2.0 for the stroke guard).  ``cw`` is a
-    :func:`new_ctrl_work` scratch.
+    guard that changes the command counts as saturation (flag 2.0 for the stroke guard).  With a force
+    lag ``law.guard[G_LAG]`` > 0 (the realism loop's, :func:`with_lag`) the speed guard and the stroke
+    guard's speed cap watch the leg speeds one lag ahead, ``d_dot + T (d_dot - d_dot_prev) / dt`` (the
+    previous speeds kept in ``st[PREV_DD:]``): the applied force follows a braking command only over
+    about a lag.  ``cw`` is a :func:`new_ctrl_work` scratch.
     """
     geo, fmax, vmax = plant.geo, plant.fmax, plant.vmax
     e, ed, u, d, dd = cw.vec[C_E], cw.vec[C_ED], cw.vec[C_U], cw.vec[C_D], cw.vec[C_DD]
