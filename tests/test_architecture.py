@@ -21,6 +21,7 @@ PKG = SRC / "parawrist"
 LAYERS = {
     "errors": 0, "tolerances": 0,
     "_validate": 1, "_io": 1, "_core": 1,
+    "_cluster": 2,
     "design": 2,
     "rotations": 3,
     "kinematics": 4, "aiming": 4,

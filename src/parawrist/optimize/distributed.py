@@ -47,20 +47,10 @@ import time
 
 import numpy as np
 
+from .._cluster import Cluster
 from .._validate import callable_or_none, integer, real_array, real_number
-from ..tolerances import MAX_LOCAL_WORKERS
 
 __all__ = ["Evaluator", "evaluate", "StderrProgress"]
-
-
-def _import_distributed():
-    try:
-        import distributed
-    except ImportError as exc:  # pragma: no cover - the optimize extra is missing
-        raise ImportError(
-            "parawrist.optimize: distributed evaluation needs Dask; install parawrist[optimize]"
-        ) from exc
-    return distributed
 
 
 class StderrProgress:
@@ -118,56 +108,28 @@ class Evaluator:
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None, *, min_chunk: int = 1000,
                  tasks_per_worker: int = 4, connect_timeout: float = 10.0, progress=None):
-        if workers is not None and scheduler is not None:
-            raise ValueError("workers, scheduler: give one or the other (a scheduler brings its own workers)")
-        if workers is not None:
-            workers = integer("workers", workers, 1, MAX_LOCAL_WORKERS)
         integer("min_chunk", min_chunk, 1)
         integer("tasks_per_worker", tasks_per_worker, 1)
-        connect_timeout = real_number("connect_timeout", connect_timeout, positive=True)
         callable_or_none("progress", progress)
         self.min_chunk = int(min_chunk)
         self.tasks_per_worker = int(tasks_per_worker)
         self.progress = progress
-        self._cluster = None
-        self._client = None
-        self.address: str | None = None
-        if scheduler is not None:
-            if not isinstance(scheduler, str) or "://" not in scheduler or scheduler.endswith("://"):
-                raise ValueError(f"scheduler: expected an address like tcp://HOST:PORT, got {scheduler!r}")
-            distributed = _import_distributed()
-            try:
-                self._client = distributed.Client(scheduler, timeout=float(connect_timeout), set_as_default=False)
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise ValueError(
-                    f"scheduler: cannot reach the Dask scheduler at {scheduler!r} within {connect_timeout:g} s "
-                    f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})"
-                ) from None
-            self.address = scheduler
-            self.mode = "remote"
-        elif workers is not None:
-            distributed = _import_distributed()
-            import logging
+        self._where = Cluster(workers, scheduler, connect_timeout=connect_timeout)
 
-            self._cluster = distributed.LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                silence_logs=logging.ERROR,
-            )
-            self._client = distributed.Client(self._cluster, set_as_default=False)
-            self.address = self._cluster.scheduler_address
-            self.mode = "local"
-        else:
-            self.mode = "serial"
+    @property
+    def mode(self) -> str:
+        """``"serial"``, ``"local"`` or ``"remote"``."""
+        return self._where.mode
+
+    @property
+    def address(self) -> str | None:
+        """The scheduler's address (None when serial)."""
+        return self._where.address
 
     # ------------------------------------------------------------------ lifetime
     def close(self) -> None:
         """Disconnect; shut down a local cluster this evaluator started."""
-        if self._client is not None:
-            self._client.close()
-            self._client = None
-        if self._cluster is not None:
-            self._cluster.close()
-            self._cluster = None
+        self._where.close()
 
     def __enter__(self) -> Evaluator:
         return self
@@ -181,12 +143,7 @@ class Evaluator:
     @property
     def n_workers(self) -> int:
         """Workers available (1 when serial)."""
-        if self._client is None:
-            return 1
-        try:
-            return max(1, len(self._client.scheduler_info().get("workers", {})))
-        except Exception:  # noqa: BLE001 - an unreachable cluster still "has" one slot
-            return 1
+        return self._where.n_workers
 
     def chunk_size(self, n: int, min_chunk: int | None = None) -> int:
         """Rows per task for a call on ``n`` rows."""
@@ -212,22 +169,16 @@ class Evaluator:
         c = self.chunk_size(n, min_chunk)
         bounds = list(range(0, n, c)) + [n]
         chunks = [X[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
-        if self._client is None:
-            parts = []
-            for ch in chunks:
-                parts.append(np.asarray(fn(ch)))
-                if self.progress is not None:
-                    self.progress(sum(len(p) for p in parts), n)
-            return np.concatenate(parts, axis=0)
-        distributed = _import_distributed()
-        futures = self._client.map(fn, chunks, pure=False)
-        if self.progress is not None:
-            size = {f.key: len(ch) for f, ch in zip(futures, chunks)}
-            done = 0
-            for f in distributed.as_completed(futures):
-                done += size[f.key]
-                self.progress(done, n)
-        parts = self._client.gather(futures)
+        sizes = [len(ch) for ch in chunks]
+        finished = 0
+
+        def done(k: int) -> None:
+            nonlocal finished
+            finished += sizes[k]
+            if self.progress is not None:
+                self.progress(finished, n)
+
+        parts = self._where.map(fn, chunks, done)
         return np.concatenate([np.asarray(p) for p in parts], axis=0)
 
 

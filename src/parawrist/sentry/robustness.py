@@ -35,12 +35,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .._cluster import Cluster
 from .._validate import callable_or_none, flag, integer, real_number, seed_value
 from ..control.controllers import CONTROLLERS
 from ..design import Design, as_design
 from ..sim.realism import Realism
 from ..tolerances import (
-    MAX_LOCAL_WORKERS,
     RANDOM_WALK_BEARING_DEG,
     RANDOM_WALK_DURATION,
     RANDOM_WALK_LEG_TIME,
@@ -220,22 +220,12 @@ def run_task(task: RobustnessTask) -> tuple[dict[str, dict | None], dict[str, st
 
 
 # ---------------------------------------------------------------------------- serial or Dask
-def _import_distributed() -> Any:
-    try:
-        import distributed
-    except ImportError as exc:  # pragma: no cover - the optimize extra is missing
-        raise ImportError("parawrist.sentry: a distributed study needs Dask; install parawrist[optimize]") from exc
-    return distributed
-
-
 class TaskRunner:
     """Map a module-level function over tasks, serially or on Dask, results in task order.
 
-    The sentry layer cannot import :mod:`parawrist.optimize` (a sibling on the same layer), whose
-    :class:`~parawrist.optimize.distributed.Evaluator` maps over rows of a float array; a study's
-    tasks are small records, so this is a small runner of the same three modes: serial (default),
-    ``workers=K`` (a ``distributed.LocalCluster`` of K single-threaded processes for the runner's
-    lifetime) or ``scheduler="tcp://HOST:PORT"`` (a running cluster, reached within
+    The three modes of :class:`parawrist._cluster.Cluster` (shared with the design evaluator): serial
+    (default), ``workers=K`` (a ``distributed.LocalCluster`` of K single-threaded processes for the
+    runner's lifetime) or ``scheduler="tcp://HOST:PORT"`` (a running cluster, reached within
     ``connect_timeout`` s).  Use it as a context manager so that a local cluster is shut down.
 
     Raises
@@ -245,54 +235,17 @@ class TaskRunner:
     """
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None, *, connect_timeout: float = 10.0):
-        if workers is not None and scheduler is not None:
-            raise ValueError("workers, scheduler: give one or the other (a scheduler brings its own workers)")
-        if workers is not None:
-            workers = integer("workers", workers, 1, MAX_LOCAL_WORKERS)
-        connect_timeout = real_number("connect_timeout", connect_timeout, positive=True)
-        self._cluster: Any = None
-        self._client: Any = None
-        self.address: str | None = None
-        if scheduler is not None:
-            if not isinstance(scheduler, str) or "://" not in scheduler or scheduler.endswith("://"):
-                raise ValueError(f"scheduler: expected an address like tcp://HOST:PORT, got {scheduler!r}")
-            distributed = _import_distributed()
-            try:
-                self._client = distributed.Client(scheduler, timeout=float(connect_timeout), set_as_default=False)
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise ValueError(f"scheduler: cannot reach the Dask scheduler at {scheduler!r} within "
-                                 f"{connect_timeout:g} s ({type(exc).__name__}: "
-                                 f"{' '.join(str(exc).split())[:200]})") from None
-            self.address, self.mode = scheduler, "remote"
-        elif workers is not None:
-            distributed = _import_distributed()
-            import logging
-
-            self._cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                     dashboard_address=None, silence_logs=logging.ERROR)
-            self._client = distributed.Client(self._cluster, set_as_default=False)
-            self.address, self.mode = self._cluster.scheduler_address, "local"
-        else:
-            self.mode = "serial"
+        self._where = Cluster(workers, scheduler, connect_timeout=connect_timeout)
+        self.mode, self.address = self._where.mode, self._where.address
 
     @property
     def n_workers(self) -> int:
         """Workers available (1 when serial)."""
-        if self._client is None:
-            return 1
-        try:
-            return max(1, len(self._client.scheduler_info().get("workers", {})))
-        except Exception:  # noqa: BLE001 - an unreachable cluster still "has" one slot
-            return 1
+        return self._where.n_workers
 
     def close(self) -> None:
         """Disconnect; shut down a local cluster this runner started."""
-        if self._client is not None:
-            self._client.close()
-            self._client = None
-        if self._cluster is not None:
-            self._cluster.close()
-            self._cluster = None
+        self._where.close()
 
     def __enter__(self) -> TaskRunner:
         return self
@@ -305,23 +258,17 @@ class TaskRunner:
         """``[fn(task) for task in tasks]``, on the cluster when there is one; ``progress(done, total, label)``
         after each finished task (in the order they finish)."""
         callable_or_none("progress", progress)
-        labels = [str(k) for k in range(len(tasks))] if labels is None else list(labels)
+        names = [str(k) for k in range(len(tasks))] if labels is None else list(labels)
         n = len(tasks)
-        if self._client is None:
-            out = []
-            for k, task in enumerate(tasks):
-                out.append(fn(task))
-                if progress is not None:
-                    progress(k + 1, n, labels[k])
-            return out
-        distributed = _import_distributed()
-        futures = self._client.map(fn, list(tasks), pure=False)
-        if progress is not None:
-            index = {f.key: k for k, f in enumerate(futures)}
-            # the client is not the default one (set_as_default=False): as_completed needs its loop
-            for done, f in enumerate(distributed.as_completed(futures, loop=self._client.loop), start=1):
-                progress(done, n, labels[index[f.key]])
-        return list(self._client.gather(futures))
+        finished = 0
+
+        def done(k: int) -> None:
+            nonlocal finished
+            finished += 1
+            if progress is not None:
+                progress(finished, n, names[k])
+
+        return self._where.map(fn, tasks, done)
 
 
 # ---------------------------------------------------------------------------- the study
