@@ -241,7 +241,8 @@ def test_the_fast_path_refuses_what_the_checked_path_refuses(call, error, names)
 
 
 def test_other_inputs_take_the_checked_path_with_the_same_answer():
-    """Ints, NumPy scalars, read-only and strided arrays, np.bool_ flags: the same numbers."""
+    """Other inputs give the same numbers: read-only and strided arrays (which the fast path takes as
+    they are), lists of NumPy scalars and of ints (which take the checked path), np.bool_ flags."""
     d = DESIGNS["inverted"]
     q, qd, _, tau = (x[0] for x in _states(d, 9, n=1))
     ref = pw.forward_dynamics(d, q[None], qd[None], tau[None], limits=True)[0]

@@ -182,7 +182,7 @@ SUBSTEP_RATIO_TOL = 1e-9
 EULER_LOCK = 1e-6
 #: Below this inverse condition number (sigma_min / sigma_max) the leg Jacobian counts as singular in
 #: inverse dynamics: the leg forces J^-T F would exceed the load by 1e9, no actuator holds that.
-JACOBIAN_SINGULAR = 1e-9
+JACOBIAN_SINGULAR = SINGULAR_INVERSE_CONDITION
 #: The controllers' speed guard acts above this fraction of ``design.max_speed``: 30 % headroom lets
 #: the guard slow a leg before the actuator envelope (zero force at max_speed) takes its authority away.
 GUARD = 0.7

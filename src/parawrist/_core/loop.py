@@ -7,7 +7,7 @@ documented in :mod:`parawrist.control.controllers`, which builds the :class:`Law
 
 Records: :class:`Law` (constant: kind, gains, fuzzy system, the controller's own model, the stroke
 guard's constants), :class:`CtrlWork` (scratch, :func:`new_ctrl_work`) and the controller state, a
-float array of :data:`STATE_SIZE`: the integrator ``[0:3]`` and the saturation flag ``[SATURATED]``.
+float array of :data:`STATE_SIZE`: the integrator ``[0:3]``, the saturation flag ``[SATURATED]`` and the previous leg speeds ``[PREV_DD:PREV_DD + 3]``.
 
 Every command passes the same safety tail (:func:`controller_step`): the force saturation, the
 leg-speed guard and the stroke guard (:func:`stroke_guard`), which brakes a leg before either end

@@ -313,7 +313,11 @@ def mass_matrix_one(q, pk, out):
 MODE_UNIT_GATE = 1e-3
 MODE_SAME = 1e-7
 MODE_DEGENERATE = 1e-10
-_NFFT = 16
+#: Relative slack of the circles' reach tests (a leg set at the edge of an assembly still has it).
+MODE_SLACK = 1e-9
+#: DFT size of the degree-8 polynomial's coefficients: > 2 * 4, so the 16-point DFT of a degree-4
+#: trigonometric polynomial is exact.
+MODE_NFFT = 16
 
 
 @njit_inline
@@ -467,7 +471,7 @@ def fk_all_one(legs, geom, rp, opt, q_out, res_out):
             u[i, c] = p[c] - a[i, c]
         nu[i] = math.sqrt(u[i, 0] * u[i, 0] + u[i, 1] * u[i, 1] + u[i, 2] * u[i, 2])
     for i in range(3):  # a leg that cannot reach the platform sphere: no assembly
-        slack = 1e-9 * (nu[i] + rp)
+        slack = MODE_SLACK * (nu[i] + rp)
         if not (legs[i] <= nu[i] + rp + slack and legs[i] >= abs(nu[i] - rp) - slack):
             return 0
     # relabel cyclically so that the smallest circle is last (``fk_all_batch``)
@@ -477,7 +481,7 @@ def fk_all_one(legs, geom, rp, opt, q_out, res_out):
     rho_min = np.inf
     for j in range(3):
         kap, rho = _circle(legs, u, nu, rp, j, C[0, 0:3], C[0, 3:6], C[0, 6:9])
-        if not abs(kap) <= 1.0 + 1e-9:
+        if not abs(kap) <= 1.0 + MODE_SLACK:
             reach = False
         if rho < rho_min:
             rho_min, last = rho, j
@@ -489,9 +493,9 @@ def fk_all_one(legs, geom, rp, opt, q_out, res_out):
         C[j, 9], C[j, 10] = kap, rho
     # P(t) at 16 angles, its exact 16-point DFT: the coefficients of z^4 P(z), highest power first
     e1 = np.empty(3)
-    P = np.empty(_NFFT)
-    for m in range(_NFFT):
-        a1, b1, r1, a2, b2, r2 = _mode_system(C, 2.0 * np.pi * m / _NFFT, e1)
+    P = np.empty(MODE_NFFT)
+    for m in range(MODE_NFFT):
+        a1, b1, r1, a2, b2, r2 = _mode_system(C, 2.0 * np.pi * m / MODE_NFFT, e1)
         N1 = r1 * b2 - r2 * b1
         N2 = a1 * r2 - a2 * r1
         D = a1 * b2 - a2 * b1
@@ -500,9 +504,9 @@ def fk_all_one(legs, geom, rp, opt, q_out, res_out):
     for idx in range(9):
         k = 4 - idx
         acc = 0.0 + 0.0j
-        for m in range(_NFFT):
-            acc += P[m] * complex(math.cos(2.0 * np.pi * k * m / _NFFT), -math.sin(2.0 * np.pi * k * m / _NFFT))
-        coef[idx] = acc / _NFFT
+        for m in range(MODE_NFFT):
+            acc += P[m] * complex(math.cos(2.0 * np.pi * k * m / MODE_NFFT), -math.sin(2.0 * np.pi * k * m / MODE_NFFT))
+        coef[idx] = acc / MODE_NFFT
     scale = 0.0
     for idx in range(9):
         scale = max(scale, abs(coef[idx]))

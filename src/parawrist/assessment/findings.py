@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from ..kinematics import inverse_condition
-from ..sentry.scenario import sentry_design
 from .targets import ACQUIRE_WITHIN, TARGETS, best_controller
 
 __all__ = [
@@ -250,7 +249,7 @@ def findings(study: Any) -> list[Finding]:
                                   ct["acquisition_time_s"], base))
     pr = study.runs.get("paper_roll")
     if pr and w:
-        design = getattr(study, "design", None) or sentry_design()
+        design = study.design
         k = int(round(CONDITION_AFTER / study.variants["walking"].control_dt))
         kp = int(round(CONDITION_AFTER / study.variants["paper_roll"].control_dt))
         ic_w = inverse_condition(design, next(iter(w.values())).reference.q[k:])

@@ -172,7 +172,7 @@ class Controller:
         raise NotImplementedError
 
     def init_state(self) -> npt.NDArray[np.float64]:
-        """A fresh controller state: the integrator (3) and the saturation flag, (4,)."""
+        """A fresh controller state: the integrator (3), the saturation flag and the previous leg speeds (3), (STATE_SIZE,) = (7,)."""
         return np.zeros(_kl.STATE_SIZE)
 
     def step(self, design: Design, state: npt.ArrayLike, q: npt.ArrayLike, qd: npt.ArrayLike,

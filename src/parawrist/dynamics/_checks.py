@@ -19,13 +19,7 @@ __all__ = ["vectors", "number"]
 
 def vectors(x: npt.ArrayLike, name: str, bound: float | None = None, unit: str = "") -> npt.NDArray[np.float64]:
     """``x`` as a finite float64 ``(..., 3)`` array with ``|x| <= bound`` (if given); else ``ValueError``."""
-    try:
-        arr = as_vectors(x, name)
-    except ValueError as exc:
-        if str(exc).startswith(f"{name}:"):
-            raise
-        raise ValueError(f"{name}: expected a regular array of numbers of shape (..., 3), got {type(x).__name__}"
-                         ) from exc
+    arr = as_vectors(x, name)
     if bound is not None and arr.size:
         if arr.ndim == 1:  # one state: plain floats are 3x cheaper than two NumPy reductions
             v = arr.tolist()

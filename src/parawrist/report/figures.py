@@ -42,7 +42,7 @@ from ..assessment import TARGETS
 from ..design import Design
 from ..kinematics.inverse import ik
 from ..rotations import rotation
-from ..sentry.scenario import FOV_HALF_ANGLE, Scenario, ScenarioRun, sentry_design
+from ..sentry.scenario import FOV_HALF_ANGLE, Scenario, ScenarioRun, chatter_steps, sentry_design
 from ..tolerances import ACQUISITION_HOLD, CHATTER_FORCE, CHATTER_LIMIT
 from .effort import effort_figures, envelope
 from .text import fmt
@@ -335,21 +335,6 @@ def variant_comparison_figure(study: Any, path: str | os.PathLike, *, title: str
     return save_figure(fig, path)
 
 
-def chatter_steps(command: npt.ArrayLike, threshold: float = CHATTER_FORCE) -> npt.NDArray[np.bool_]:
-    """(n,) bool: the control steps at which some leg's command reverses its change by more than ``threshold``
-    N, ``(tau_k - tau_k-1)(tau_k-1 - tau_k-2) < 0`` and ``|tau_k - tau_k-1| > threshold`` (the steps that
-    :func:`parawrist.sentry.scenario.chatter_fraction` counts; steps 0 and 1 are False).
-
-    ``command`` (n, 3) N, one row per control period.
-    """
-    tau = np.asarray(command, dtype=np.float64)
-    out = np.zeros(tau.shape[0], dtype=bool)
-    if tau.ndim == 2 and tau.shape[0] >= 3:
-        d = np.diff(tau, axis=0)
-        out[2:] = np.any((d[1:] * d[:-1] < 0.0) & (np.abs(d[1:]) > threshold), axis=1)
-    return out
-
-
 def rolling_chatter(command: npt.ArrayLike, window: int) -> npt.NDArray[np.float64]:
     """(n,) the fraction of chattering steps (:func:`chatter_steps`) over the last ``window`` steps
     (fewer at the start)."""
@@ -481,5 +466,5 @@ def study_figures(study: Any, out_dir: str | os.PathLike, *, variant: str = "wal
     files += chatter_figure(runs, os.path.join(out_dir, "chatter.png"), title=f"Chatter, {variant} intruder: a leg's "
                             f"commanded force reversing its change by more than {CHATTER_FORCE:g} N "
                             "(dotted: start of tracking)")
-    files += effort_figures(getattr(study, "design", None) or sentry_design(), runs, out_dir)
+    files += effort_figures(study.design, runs, out_dir)
     return files

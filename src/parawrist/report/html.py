@@ -20,7 +20,7 @@ import numpy as np
 from .._io import atomic_write_text
 from ..assessment import ACQUIRE_WITHIN, PaperClaim, RealismCost, TargetResult, best_controller
 from ..design import Design
-from ..sentry.scenario import FOV_HALF_ANGLE, ScenarioRun, sentry_design
+from ..sentry.scenario import FOV_HALF_ANGLE, ScenarioRun
 from ..tolerances import CHATTER_LIMIT
 from .csv import TRAJECTORY_UNITS
 from .text import fmt, verdict_word
@@ -547,7 +547,7 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     tunings : controller -> (bandwidth, rad/s; tuned controller), from
         :func:`parawrist.sentry.study.tuned_controllers` (the gains table; empty when None)
     figures : PNG paths to embed (read now), captioned by their file names
-    design : the device (default :func:`sentry_design`)
+    design : the device (default the study's, ``study.design``)
     variant : the variant of the main metrics table (default walking, else the first run)
     files : names of the other files written with the report, listed at the end
     note : a line added under the title (e.g. how the report was produced)
@@ -558,7 +558,7 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     animation : path of an animated GIF to embed (:func:`parawrist.report.animation.animate_run`), optional
     animated : the controller the animation shows (for its caption)
     """
-    design = (getattr(study, "design", None) or sentry_design()) if design is None else design
+    design = study.design if design is None else design
     if variant not in study.runs:
         variant = next(iter(study.runs))
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">', _VIEWPORT,

@@ -56,7 +56,7 @@ from .path import TAB2_PATH_LENGTH, tab2_path
 from .reference import AimReference, aim_reference, noisy_fixes
 from .track import TURN_ANGLE_DEG, Track
 
-__all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_scenario", "scenario_metrics", "chatter_fraction",
+__all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_scenario", "scenario_metrics", "chatter_fraction", "chatter_steps",
            "sentry_design", "FOV_HALF_ANGLE", "FOV_HALF_ANGLE_DEG", "DEFAULT_BANDWIDTH"]
 
 #: Half field of view of a 30x zoom camera, deg (the default of ``Scenario.fov_deg``).
@@ -378,6 +378,21 @@ def _acquisition_index(e: np.ndarray, threshold: float, need: int):
     return None
 
 
+def chatter_steps(command: npt.ArrayLike, threshold: float = CHATTER_FORCE) -> npt.NDArray[np.bool_]:
+    """(n,) bool: the control steps at which some leg's command reverses its change by more than ``threshold``
+    N, ``(tau_k - tau_k-1)(tau_k-1 - tau_k-2) < 0`` and ``|tau_k - tau_k-1| > threshold`` (the steps that
+    :func:`chatter_fraction` counts; steps 0 and 1 are False).
+
+    ``command`` (n, 3) N, one row per control period.
+    """
+    tau = np.asarray(command, dtype=np.float64)
+    out = np.zeros(tau.shape[0] if tau.ndim else 0, dtype=bool)
+    if tau.ndim == 2 and tau.shape[0] >= 3:
+        d = np.diff(tau, axis=0)
+        out[2:] = np.any((d[1:] * d[:-1] < 0.0) & (np.abs(d[1:]) > threshold), axis=1)
+    return out
+
+
 def chatter_fraction(command: npt.ArrayLike, start: int = 0, *, threshold: float = CHATTER_FORCE) -> float:
     """Fraction of control steps from ``start`` at which some leg's command reverses its change.
 
@@ -386,12 +401,7 @@ def chatter_fraction(command: npt.ArrayLike, start: int = 0, *, threshold: float
     (n, 3) N, one row per control period; the fraction is over the steps k >= max(start, 2) (0.0 when
     there are none). A controller chatters when it exceeds :data:`~parawrist.tolerances.CHATTER_LIMIT`.
     """
-    tau = np.asarray(command, dtype=np.float64)
-    if tau.ndim != 2 or tau.shape[0] < 3:
-        return 0.0
-    d = np.diff(tau, axis=0)  # d[k - 1] = tau_k - tau_k-1
-    rev = np.any((d[1:] * d[:-1] < 0.0) & (np.abs(d[1:]) > threshold), axis=1)  # step k = index + 2
-    rev = rev[max(int(start), 2) - 2:]
+    rev = chatter_steps(command, threshold)[max(int(start), 2):]
     return float(rev.mean()) if rev.size else 0.0
 
 

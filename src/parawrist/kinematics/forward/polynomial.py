@@ -32,20 +32,21 @@ import numpy as np
 
 from ..._core import newton
 from ..._core import single as _single
+from ..._core.single import MODE_DEGENERATE, MODE_NFFT, MODE_SAME, MODE_SLACK, MODE_UNIT_GATE
 from ..._validate import as_legs, instance_of, vec3_or_none
 from ...design import Design, as_design
 from ...errors import NoAssemblyError
 from ...rotations import euler_from_matrix_unchecked, rotation_angle
-from ...tolerances import MAX_LEG
 from .circles import circles, platform_rotation
 from .result import AssemblyModes, NewtonOptions
 
 __all__ = ["fk_all", "fk_all_batch", "mode_polynomial"]
 
 _DEFAULT = NewtonOptions()
-_NFFT = 16  # > 2 * 4: the 16-point DFT of a degree-4 trigonometric polynomial is exact
-_UNIT_GATE = 1e-3  # |z| within 1 +- this is a candidate; Newton then decides
-_SAME_MODE = 1e-7  # rad: two polished rotations closer than this are one mode
+# the thresholds are shared with the single-state kernel (_core.single), which must agree with this path
+_NFFT = MODE_NFFT
+_UNIT_GATE = MODE_UNIT_GATE  # |z| within 1 +- this is a candidate; Newton then decides
+_SAME_MODE = MODE_SAME  # rad: two polished rotations closer than this are one mode
 
 
 def _e1(uh, kappa, rho, f, g, t):
@@ -84,9 +85,7 @@ def mode_polynomial(design: Design, legs) -> np.ndarray:
         real assembly modes, ``t = arg z`` the angle of B_1 on its circle.
     """
     as_design(design)
-    legs = np.atleast_2d(as_legs(legs))
-    if np.any(legs > MAX_LEG):  # the coefficients are quartic in the legs: keep them finite
-        raise ValueError(f"legs: leg lengths must be at most {MAX_LEG:g} m, got {legs.max():g}")
+    legs = np.atleast_2d(as_legs(legs))  # as_legs caps them at MAX_LEG: the quartic coefficients stay finite
     uh, kappa, rho, f, g = circles(design, legs)
     return _coefficients(uh, kappa, rho, f, g)
 
@@ -112,7 +111,7 @@ def _roots(coeffs: np.ndarray) -> np.ndarray:
     roots = np.full((n, 8), np.inf, dtype=complex)
     scale = np.max(np.abs(coeffs), axis=1)
     scale = np.where(scale > 0.0, scale, 1.0)
-    regular = np.abs(coeffs[:, 0]) > 1e-10 * scale
+    regular = np.abs(coeffs[:, 0]) > MODE_DEGENERATE * scale
     if regular.any():
         cr = coeffs[regular]
         comp = np.zeros((cr.shape[0], 8, 8), dtype=complex)
@@ -176,7 +175,7 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
     # A leg longer than |p - a_i| + rp (or shorter than ||p - a_i| - rp|) cannot reach the platform
     # sphere; such rows (even absurd ones, 1e308 m) are no assembly, before any squaring overflows.
     nu = np.linalg.norm(design.p - design.a, axis=1)
-    slack = 1e-9 * (nu + design.rp)
+    slack = MODE_SLACK * (nu + design.rp)
     possible = np.all((legs <= nu + design.rp + slack) & (legs >= np.abs(nu - design.rp) - slack), axis=1)
     if not possible.all():
         out = AssemblyModes(q=np.zeros((n, 8, 3)), count=np.zeros(n, dtype=np.int64),
@@ -191,7 +190,7 @@ def fk_all_batch(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> 
     # is relabelled cyclically to put its smallest circle last (C_3 enters only linearly).
     _, kappa0, rho0, _, _ = circles(design, legs)
     # every leg sphere meets the platform sphere (with rounding slack: Newton then verifies)
-    reach = np.all(np.abs(kappa0) <= 1.0 + 1e-9, axis=1)
+    reach = np.all(np.abs(kappa0) <= 1.0 + MODE_SLACK, axis=1)
     last = np.argmin(rho0, axis=1)
     Rc = np.zeros((n, 8, 3, 3))
     cand = np.zeros((n, 8), dtype=bool)
@@ -265,7 +264,7 @@ def fk_all(design: Design, legs, *, options: NewtonOptions = _DEFAULT) -> np.nda
         If the wrist cannot be assembled with these legs.
 
     One compiled call (``_core.single.fk_all_one``: the same elimination, roots and Newton
-    polish as :func:`fk_all_batch`); the modes agree with the batch's to a few ulp.  Input the
+    polish as :func:`fk_all_batch`); the modes agree with the batch's to ~1e-11 rad.  Input the
     kernel does not answer (bad legs, no assembly, a degenerate polynomial) takes the batch path.
     """
     if type(design) is Design and type(options) is NewtonOptions:
