@@ -239,18 +239,7 @@ def nearest_dir(u, r0, nroll, drho, geom, lims, W, F, C, E, out, kmax=-1):
     d = np.empty(3)
     qo = np.empty(3)
     qb = np.empty(3)
-    # a basis of the plane normal to u
-    if abs(u[0]) <= abs(u[1]) and abs(u[0]) <= abs(u[2]):
-        e1[0], e1[1], e1[2] = 0.0, -u[2], u[1]
-    elif abs(u[1]) <= abs(u[2]):
-        e1[0], e1[1], e1[2] = u[2], 0.0, -u[0]
-    else:
-        e1[0], e1[1], e1[2] = -u[1], u[0], 0.0
-    n = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
-    e1 /= n
-    e2[0] = u[1] * e1[2] - u[2] * e1[1]
-    e2[1] = u[2] * e1[0] - u[0] * e1[2]
-    e2[2] = u[0] * e1[1] - u[1] * e1[0]
+    _basis(u, e1, e2)  # of the plane normal to u
     kring = int(math.ceil(math.pi / drho))
     best = math.pi
     qb[0], qb[1], qb[2] = out[0], out[1], out[2]
@@ -309,13 +298,7 @@ def nearest_dir(u, r0, nroll, drho, geom, lims, W, F, C, E, out, kmax=-1):
                 best = f2
                 qb[0], qb[1], qb[2] = qo[0], qo[1], qo[2]
     out[0], out[1], out[2] = qb[0], qb[1], qb[2]
-    # the exact angle between u and the barrel of the returned orientation
-    euler_to_matrix(qb[0], qb[1], qb[2], F)
-    cx = u[1] * F[2, 0] - u[2] * F[1, 0]
-    cy = u[2] * F[0, 0] - u[0] * F[2, 0]
-    cz = u[0] * F[1, 0] - u[1] * F[0, 0]
-    dot = u[0] * F[0, 0] + u[1] * F[1, 0] + u[2] * F[2, 0]
-    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot)
+    return barrel_angle(u, qb[0], qb[1], qb[2], F)  # the exact angle to the returned orientation's barrel
 
 
 @njit
