@@ -42,6 +42,23 @@ def test_ideal_realism_is_the_ideal_loop_bit_for_bit():
     assert b.q_est is None and b.friction is None and b.ambiguous_steps == 0
 
 
+@pytest.mark.parametrize("name", ["pid", "kinematic", "computed_torque"])
+def test_the_realistic_loop_with_nothing_added_is_the_ideal_loop(name):
+    """closed_loop sends an ideal Realism to the ideal loop; here the realistic loop itself runs with
+    nothing added (no estimator, lag, friction or feedforward): the same run, bit for bit."""
+    from parawrist._core import sim as ks
+    from parawrist.control.loop import _real_loop
+
+    ctrl = tuned(name, DESIGN, DEFAULT_BANDWIDTH[name])
+    ideal = _run(None, name)
+    law, pl = ctrl.pack(DESIGN), plant_record(DESIGN, None, name="plant")
+    real = _real_loop(DESIGN, ctrl.name, law, pl, Realism(), Q_REF, QD_REF, QDD_REF, Q_REF[0].copy(), np.zeros(3),
+                      1e-3, 1, ks.new_trace(Q_REF.shape[0]))
+    assert real.success and ideal.success
+    for f in ("q", "qd", "legs", "command", "tau", "saturated"):
+        np.testing.assert_array_equal(getattr(real, f), getattr(ideal, f), err_msg=f)
+
+
 def test_estimator_error_within_the_encoder_bound():
     """RMS orientation error of the estimate against the truth, per axis, against the raw FK error
     of the readings, sigma_legs * sqrt(diag((J_q^T J_q)^-1)) with sigma_legs^2 = res^2 / 12 + noise^2."""
