@@ -73,15 +73,16 @@ class Plant(NamedTuple):
 #: and the scratch of :func:`omega_dynamics` (T, G = -[b]x, the velocity maps A1, A2, Aw).
 R_, E_, M_, J_, T_, G_, A1_, A2_, AW_ = range(9)
 #: Rows of :attr:`DynWork.vec`, (3,) each: bias h_w, angular velocity w, leg lengths d and speeds dd,
-#: the solve's rhs, w_dot, E_dot q_dot, the applied forces ta, the RK4 stages and the mean force.
+#: the solve's rhs, w_dot, E_dot q_dot, the applied forces ta, the RK4 stages, the mean force and the leg
+#: accelerations at zero angular acceleration J_dot w.
 (H_, W_, D_, DD_, RHS_, WD_, ED_, TA_, K1Q_, K1V_, K2Q_, K2V_, K3Q_, K3V_, K4Q_, K4V_, QT_, VT_,
- TAU_MEAN_) = range(19)
+ TAU_MEAN_, JDW_) = range(20)
 
 
 class DynWork(NamedTuple):
     """Scratch of the dynamics and the RK4 step, two blocks indexed by the row names above (two
-    arrays, so a kernel call passes two pointers): ``mat`` (9, 3, 3) and ``vec`` (19, 3).  Outputs:
-    :func:`omega_dynamics` ``M_``, ``h``, ``J_``, ``D_``, ``DD_``; :func:`accelerations` also ``TA_``
+    arrays, so a kernel call passes two pointers): ``mat`` (9, 3, 3) and ``vec`` (20, 3).  Outputs:
+    :func:`omega_dynamics` ``M_``, ``h``, ``J_``, ``D_``, ``DD_``, ``JDW_``; :func:`accelerations` also ``TA_``
     (the applied forces); :func:`rk4_step` ``TAU_MEAN_``."""
 
     mat: np.ndarray
@@ -91,7 +92,7 @@ class DynWork(NamedTuple):
 @njit
 def new_dyn_work():
     """A fresh :class:`DynWork` (allocate once per loop, reuse)."""
-    return DynWork(np.empty((9, 3, 3)), np.empty((19, 3)))
+    return DynWork(np.empty((9, 3, 3)), np.empty((20, 3)))
 
 
 @njit
@@ -100,10 +101,12 @@ def omega_dynamics(geo, bodies, R, w, ws):
 
     At rotation ``R`` and angular velocity ``w`` (3,) rad/s writes into the rows of ``ws``: the 3x3
     inertia ``M_`` (kg m^2), the bias ``H_`` (velocity and gravity terms, N m), the leg Jacobian ``J_``
-    (rows ``b_i x s_i``, :func:`parawrist._core.legs.leg_jacobian`), the leg lengths ``D_`` and speeds ``DD_``.
+    (rows ``b_i x s_i``, :func:`parawrist._core.legs.leg_jacobian`), the leg lengths ``D_`` and speeds ``DD_``,
+    and the leg accelerations at zero angular acceleration ``JDW_`` (``J_dot w``, m/s^2; the controllers'
+    leg-space laws read them).
     """
     a, b, p = geo.a, geo.b, geo.p
-    M, h, J, d, dd = ws.mat[M_], ws.vec[H_], ws.mat[J_], ws.vec[D_], ws.vec[DD_]
+    M, h, J, d, dd, jdw = ws.mat[M_], ws.vec[H_], ws.mat[J_], ws.vec[D_], ws.vec[DD_], ws.vec[JDW_]
     T, G, A1, A2, Aw = ws.mat[T_], ws.mat[G_], ws.mat[A1_], ws.mat[A2_], ws.mat[AW_]
     m1, It1, l1 = bodies.m1, bodies.It1, bodies.l1
     m2, It2, lp2 = bodies.m2, bodies.It2, bodies.lp2
@@ -163,6 +166,7 @@ def omega_dynamics(geo, bodies, R, w, ws):
         aB2 = w[0] * vB1 - w[1] * vB0
         vv = vB0 * vB0 + vB1 * vB1 + vB2 * vB2
         ddd0 = s0 * aB0 + s1 * aB1 + s2 * aB2 + (vv - ddi * ddi) / di
+        jdw[i] = ddd0
         # s_ddot at w_dot = 0
         sdd0 = (aB0 - ddd0 * s0 - 2.0 * ddi * sd0) / di
         sdd1 = (aB1 - ddd0 * s1 - 2.0 * ddi * sd1) / di

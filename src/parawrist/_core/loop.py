@@ -37,11 +37,10 @@ from ..tolerances import (
     SPEED_CAP,
 )
 from .dynamics import (
-    D_,
-    DD_,
     E_,
     H_,
     J_,
+    JDW_,
     M_,
     R_,
     TAU_MEAN_,
@@ -274,7 +273,7 @@ def leg_space_dynamics(geo, bodies, q, qd, cw):
     omega_state(q, qd, ws)
     omega_dynamics(geo, bodies, ws.mat[R_], ws.vec[W_], ws)
     M, h, J, X, L = ws.mat[M_], ws.vec[H_], ws.mat[J_], cw.mat[C_X], cw.mat[C_LAM]
-    col, y, gb = cw.vec[C_F], cw.vec[C_Y], cw.vec[C_GB]
+    y, gb = cw.vec[C_Y], cw.vec[C_GB]
     for k in range(3):  # X = M^-1 J^T, column k solves M x = J[k, :]
         solve3(M, J[k], y)
         for r in range(3):
@@ -283,9 +282,9 @@ def leg_space_dynamics(geo, bodies, q, qd, cw):
         for k in range(3):
             L[i, k] = J[i, 0] * X[0, k] + J[i, 1] * X[1, k] + J[i, 2] * X[2, k]
     solve3(M, h, y)
-    leg_accel_bias(geo, ws.mat[R_], ws.vec[W_], ws.vec[D_], ws.vec[DD_], col)
+    jdw = ws.vec[JDW_]  # J_dot w, from omega_dynamics
     for i in range(3):
-        gb[i] = col[i] - (J[i, 0] * y[0] + J[i, 1] * y[1] + J[i, 2] * y[2])
+        gb[i] = jdw[i] - (J[i, 0] * y[0] + J[i, 1] * y[1] + J[i, 2] * y[2])
 
 
 @njit
@@ -486,7 +485,7 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
     ws = cw.dyn  # the model at the measured state
     omega_state(q, qd, ws)
     omega_dynamics(geo, law.model, ws.mat[R_], ws.vec[W_], ws)
-    M, h, Jm, w = ws.mat[M_], ws.vec[H_], ws.mat[J_], ws.vec[W_]
+    M, h, Jm = ws.mat[M_], ws.vec[H_], ws.mat[J_]
     # Far from the reference, near the singular surface or across it from the reference (another
     # assembly mode) the leg lengths do not tell the platform where to go: the error is then the
     # linearised leg error of the orientation, J_q (q_r - q), blended in (MODE_* bounds; the two agree
@@ -508,7 +507,7 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
             v[i] += beta * (lin - v[i])
             ed[i] += beta * (lin_d - ed[i])
     _integrate(st, v, dt, law.i_limit, 1 if beta > 0.0 else hold)
-    leg_accel_bias(geo, ws.mat[R_], w, ws.vec[D_], ws.vec[DD_], y)
+    y[0], y[1], y[2] = ws.vec[JDW_, 0], ws.vec[JDW_, 1], ws.vec[JDW_, 2]  # J_dot w at the state (omega_dynamics)
     for i in range(3):  # the leg accelerations asked of the plant beyond those of w_dot_r
         jw = Jm[i, 0] * wdr[0] + Jm[i, 1] * wdr[1] + Jm[i, 2] * wdr[2]
         pid = law.kd[i] * ed[i] + law.kp[i] * v[i] + law.ki[i] * st[i]
