@@ -492,3 +492,69 @@ def plain(x: Any) -> Any:
         v = float(x)
         return v if math.isfinite(v) else None
     return x
+
+
+# ---------------------------------------------------------------------------- number tables (CSV)
+def read_number_csv(path: str | os.PathLike, where: str, *, columns: tuple[str, ...], required: tuple[str, ...],
+                    min_rows: int, columns_hint: str, empty_hint: str, rows_hint: str, increasing: str | None = "t"
+                    ) -> tuple[dict[str, np.ndarray], list[int]]:
+    """A CSV table of numbers with a header row naming its columns (any order, case-insensitive): the
+    values of each named column ``(n,)`` float64 and the file row of each data row.
+
+    Rows are numbered as in a spreadsheet (the header is row 1; blank lines count but are skipped); a
+    UTF-8 byte-order mark is ignored.  Every cell must be a finite number; ``increasing`` names a column
+    that must strictly increase.  ``ValueError`` ``"{where}: row N ..."`` for a file that cannot be read
+    or is not text, an empty file (``empty_hint`` says what is expected), an unknown (``columns_hint`` says
+    which are known), repeated or missing column, fewer than ``min_rows`` rows (``rows_hint`` says why), a missing or extra cell, a cell that
+    is not a number or not finite, a value of ``increasing`` not after the previous row's.
+    """
+    import csv
+
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            rows = [(i + 1, r) for i, r in enumerate(csv.reader(fh))]
+    except OSError as e:
+        raise ValueError(f"{where}: cannot be read ({e.strerror or e})") from None
+    except (UnicodeDecodeError, csv.Error) as e:
+        raise ValueError(f"{where}: not a text CSV file ({e})") from None
+    rows = [(i, [c.strip() for c in r]) for i, r in rows if any(c.strip() for c in r)]
+    if not rows:
+        raise ValueError(f"{where}: empty file; expected {empty_hint}")
+    hrow, header = rows[0]
+    cols: dict[str, int] = {}
+    for j, h in enumerate(header):
+        key = h.lower()
+        if key not in columns:
+            raise ValueError(f"{where}: row {hrow}: unknown column {h!r}; {columns_hint}")
+        if key in cols:
+            raise ValueError(f"{where}: row {hrow}: column {h!r} appears twice")
+        cols[key] = j
+    missing = [c for c in required if c not in cols]
+    if missing:
+        raise ValueError(f"{where}: row {hrow}: missing column {', '.join(missing)} (the header must name "
+                         f"{', '.join(required)})")
+    data = rows[1:]
+    if len(data) < min_rows:
+        raise ValueError(f"{where}: {'no rows' if not data else 'only one row'} after the header; {rows_hint}")
+    names = list(cols)
+    out = np.empty((len(data), len(names)))
+    inc = names.index(increasing) if increasing in cols else None
+    for k, (i, r) in enumerate(data):
+        if len(r) > len(header):
+            raise ValueError(f"{where}: row {i}: {len(r)} cells, the header has {len(header)}")
+        for m, c in enumerate(names):
+            j = cols[c]
+            cell = r[j] if j < len(r) else ""
+            if cell == "":
+                raise ValueError(f"{where}: row {i}: missing column {c} (empty cell)")
+            try:
+                v = float(cell)
+            except ValueError:
+                raise ValueError(f"{where}: row {i}, column {c}: not a number: {cell!r}") from None
+            if not math.isfinite(v):
+                raise ValueError(f"{where}: row {i}, column {c}: not finite: {cell!r}")
+            out[k, m] = v
+        if inc is not None and k > 0 and not out[k, inc] > out[k - 1, inc]:
+            raise ValueError(f"{where}: row {i}: {increasing} = {out[k, inc]:g} s is not after the previous row's "
+                             f"{out[k - 1, inc]:g} s (times must strictly increase)")
+    return {c: out[:, m] for m, c in enumerate(names)}, [i for i, _ in data]

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import atomic_open
+from .._io import atomic_open, read_number_csv
 from ..dynamics.mjcf import to_mjcf
 from ..kinematics import fk_track, ik
 from ..workspace.feasibility import feasible, joint_angles
@@ -122,39 +122,19 @@ def cmd_feasible(args: argparse.Namespace) -> tuple[dict, list[str]]:
 def read_legs_csv(path: str) -> tuple[np.ndarray | None, np.ndarray]:
     """A leg-sensor CSV: ``(t (n,) s or None, legs (n, 3) m)``.
 
-    The header names the columns: ``d1, d2, d3`` and optionally ``t`` (first); every value finite,
-    ``t`` strictly increasing, at least one row.  ``ValueError`` naming the file and the row.
+    The header names the columns: ``d1, d2, d3`` and optionally ``t`` (any order); every value finite,
+    ``t`` strictly increasing, at least one row (:func:`parawrist._io.read_number_csv`, as track files).
+    ``ValueError`` naming the file and the row.
     """
-    try:
-        with open(path, encoding="utf-8", newline="") as fh:
-            text = fh.read()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"--legs-csv: cannot read {path!r} ({getattr(exc, 'strerror', None) or exc})") from None
-    rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
-    if not rows:
-        raise ValueError(f"--legs-csv: {path!r} is empty; expected a header d1,d2,d3 (optionally t first)")
-    head = [c.strip().lower() for c in rows[0]]
-    if head not in (["d1", "d2", "d3"], ["t", "d1", "d2", "d3"]):
-        raise ValueError(f"--legs-csv: {path!r} row 1: expected the header d1,d2,d3 or t,d1,d2,d3, got {rows[0]}")
-    if len(rows) - 1 > MAX_LEG_ROWS:
+    col, _ = read_number_csv(path, f"--legs-csv {path!r}", columns=("t", "d1", "d2", "d3"),
+                             required=("d1", "d2", "d3"), min_rows=1,
+                             columns_hint="the columns are d1, d2, d3 (m) and optionally t (s)",
+                             empty_hint="a header row d1,d2,d3 (optionally t) and at least one row",
+                             rows_hint="a recording needs at least one")
+    if col["d1"].size > MAX_LEG_ROWS:
         raise ValueError(f"--legs-csv: {path!r} has more than {MAX_LEG_ROWS} rows")
-    data = np.empty((len(rows) - 1, len(head)))
-    for k, r in enumerate(rows[1:]):
-        if len(r) != len(head):
-            raise ValueError(f"--legs-csv: {path!r} row {k + 2}: expected {len(head)} values, got {len(r)}")
-        try:
-            data[k] = [float(c) for c in r]
-        except ValueError:
-            raise ValueError(f"--legs-csv: {path!r} row {k + 2}: not a number in {r}") from None
-        if not np.all(np.isfinite(data[k])):
-            raise ValueError(f"--legs-csv: {path!r} row {k + 2}: values must be finite, got {r}")
-    if data.shape[0] == 0:
-        raise ValueError(f"--legs-csv: {path!r} has a header but no rows")
-    t = data[:, 0].copy() if head[0] == "t" else None
-    if t is not None and t.size > 1 and not np.all(np.diff(t) > 0):
-        k = int(np.argmin(np.diff(t) > 0))
-        raise ValueError(f"--legs-csv: {path!r} row {k + 3}: t must increase strictly ({t[k + 1]:g} after {t[k]:g})")
-    return t, np.ascontiguousarray(data[:, -3:])
+    legs = np.ascontiguousarray(np.stack([col["d1"], col["d2"], col["d3"]], axis=-1))
+    return (col["t"].copy() if "t" in col else None), legs
 
 
 def cmd_fk_track(args: argparse.Namespace) -> tuple[dict, list[str]]:

@@ -19,7 +19,6 @@ moving segment after it.
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 from dataclasses import dataclass, field
@@ -28,6 +27,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .._io import read_number_csv
 from ..tolerances import MAX_AIM_HEIGHT
 
 __all__ = ["Track", "read_track_csv", "TURN_ANGLE_DEG", "DEFAULT_AIM_HEIGHT", "TRACK_COLUMNS"]
@@ -265,58 +265,15 @@ def read_track_csv(path: str | os.PathLike[str], *, name: str | None = None) -> 
         is not a number or not finite, a ``t`` not after the previous row's, a negative ``z``.
     """
     where = f"track {os.fspath(path)}"
-    try:
-        with open(path, encoding="utf-8-sig", newline="") as fh:
-            rows = [(i + 1, r) for i, r in enumerate(csv.reader(fh))]
-    except OSError as e:
-        raise ValueError(f"{where}: cannot be read ({e.strerror or e})") from None
-    except (UnicodeDecodeError, csv.Error) as e:
-        raise ValueError(f"{where}: not a text CSV file ({e})") from None
-    rows = [(i, [c.strip() for c in r]) for i, r in rows if any(c.strip() for c in r)]
-    if not rows:
-        raise ValueError(f"{where}: empty file; expected a header row t,x,y (and optionally z) and at least two rows")
-    hrow, header = rows[0]
-    cols: dict[str, int] = {}
-    for j, h in enumerate(header):
-        key = h.lower()
-        if key not in TRACK_COLUMNS:
-            raise ValueError(f"{where}: row {hrow}: unknown column {h!r}; the columns are t, x, y and optionally z")
-        if key in cols:
-            raise ValueError(f"{where}: row {hrow}: column {h!r} appears twice")
-        cols[key] = j
-    missing = [c for c in _REQUIRED if c not in cols]
-    if missing:
-        raise ValueError(f"{where}: row {hrow}: missing column {', '.join(missing)} (the header must name t, x, y)")
-    data = rows[1:]
-    if len(data) < 2:
-        raise ValueError(f"{where}: {'no rows' if not data else 'only one row'} after the header; a track needs at "
-                         "least two (a start and an end time)")
-    names = list(cols)
-    out = np.empty((len(data), len(names)))
-    for k, (i, r) in enumerate(data):
-        if len(r) > len(header):
-            raise ValueError(f"{where}: row {i}: {len(r)} cells, the header has {len(header)}")
-        for m, c in enumerate(names):
-            j = cols[c]
-            cell = r[j] if j < len(r) else ""
-            if cell == "":
-                raise ValueError(f"{where}: row {i}: missing column {c} (empty cell)")
-            try:
-                v = float(cell)
-            except ValueError:
-                raise ValueError(f"{where}: row {i}, column {c}: not a number: {cell!r}") from None
-            if not math.isfinite(v):
-                raise ValueError(f"{where}: row {i}, column {c}: not finite: {cell!r}")
-            out[k, m] = v
-        if k > 0:  # strictly increasing times
-            t_prev, t_now = out[k - 1, names.index("t")], out[k, names.index("t")]
-            if not t_now > t_prev:
-                raise ValueError(f"{where}: row {i}: t = {t_now:g} s is not after the previous row's {t_prev:g} s "
-                                 "(times must strictly increase)")
-        if "z" in cols and not 0 <= out[k, names.index("z")] <= MAX_AIM_HEIGHT:
-            raise ValueError(f"{where}: row {i}, column z: {out[k, names.index('z')]:g} m is not a height in "
-                             f"[0, {MAX_AIM_HEIGHT:g}] m above the ground")
-    col = {c: out[:, m] for m, c in enumerate(names)}
+    col, row_of = read_number_csv(path, where, columns=TRACK_COLUMNS, required=_REQUIRED, min_rows=2,
+                                  columns_hint="the columns are t, x, y and optionally z",
+                                  empty_hint="a header row t,x,y (and optionally z) and at least two rows",
+                                  rows_hint="a track needs at least two (a start and an end time)")
+    if "z" in col:
+        for k, zk in enumerate(col["z"]):
+            if not 0 <= zk <= MAX_AIM_HEIGHT:
+                raise ValueError(f"{where}: row {row_of[k]}, column z: {zk:g} m is not a height in "
+                                 f"[0, {MAX_AIM_HEIGHT:g}] m above the ground")
     label = os.path.basename(os.fspath(path)) if name is None else name
     try:
         return Track(col["t"], np.stack([col["x"], col["y"]], axis=-1), col.get("z"), label)
