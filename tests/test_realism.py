@@ -116,8 +116,7 @@ def test_force_lag_step_response():
     """A 10 N step through the 2 ms lag: 63.2 % at 2 ms, exactly 1 - exp(-t / T) at every step."""
     plant = plant_record(DESIGN)
     act = kr.Act(estimate=False, resolution=0.0, latency=0, alpha=0.0, beta=0.0, reach_k=4.0, reach_floor=1e-9,
-                 max_jump=0.05, trust_sv=0.01, lag=2e-3, coulomb=0.0, viscous=0.0, v_eps=FRICTION_V_EPS, ff=False,
-                 ff_coulomb=0.0, ff_viscous=0.0)
+                 max_jump=0.05, trust_sv=0.01, lag=2e-3, coulomb=0.0, viscous=0.0, v_eps=FRICTION_V_EPS, ff=False)
     q, qd = Q_NOM.copy(), np.zeros(3)
     ws, rw = new_dyn_work(), np.zeros((kr.RW_ROWS, 3))
     cmd = np.array([10.0, -10.0, 5.0])

@@ -88,7 +88,7 @@ class Act(NamedTuple):
     trust_sv : m/rad, the singular value of ``J_q`` below which a reading is trusted less
     lag : s, the actuators' force time constant (0: none) ; coulomb : N ; viscous : N s/m ;
     v_eps : m/s, the speed scale of the regularised Coulomb friction (:func:`leg_friction`)
-    ff : bool, add the friction feedforward ; ff_coulomb : N ; ff_viscous : N s/m (its values)
+    ff : bool, add the friction feedforward (of the plant's own ``coulomb`` and ``viscous``)
     """
 
     estimate: bool
@@ -105,8 +105,6 @@ class Act(NamedTuple):
     viscous: float
     v_eps: float
     ff: bool
-    ff_coulomb: float
-    ff_viscous: float
 
 
 class RealTrace(NamedTuple):
@@ -516,7 +514,7 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
             dr, ddr = cw.vec[C_DR], cw.vec[C_DDR]
             jq_and_legs(plant.geo, qr[k], qdr[k], cw, cw.mat[C_JR], dr, ddr)
             for i in range(3):
-                tau[i] += act.ff_coulomb * math.tanh(ddr[i] / act.v_eps) + act.ff_viscous * ddr[i]
+                tau[i] += act.coulomb * math.tanh(ddr[i] / act.v_eps) + act.viscous * ddr[i]
             if saturate(tau, plant.fmax):
                 st[SATURATED] = 1.0
         out.saturated[k] = st[SATURATED] > 0.5

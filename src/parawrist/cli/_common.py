@@ -21,6 +21,8 @@ import time
 from collections.abc import Callable
 from typing import Any, NoReturn, TextIO, TypeVar
 
+import numpy as np
+
 from ..design import Design
 from ..errors import DesignFileError
 
@@ -216,6 +218,13 @@ class ProgressBar:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def check_int(flag: str, v: Any, lo: int, hi: int | None = None) -> None:
+    """``v`` is an integer in ``[lo, hi)`` (``>= lo`` without ``hi``); else ``ValueError`` naming ``flag``."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (hi is not None and v >= hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi})"
+        raise ValueError(f"{flag}: must be an integer {rng}, got {v!r}")
 
 
 def show_progress(flag: bool | None) -> bool:

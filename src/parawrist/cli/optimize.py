@@ -31,7 +31,7 @@ import numpy as np
 
 from .._io import OutputDir, atomic_write_text, plain, write_json
 from ..design import Design
-from ._common import ProgressBar, add_json, add_out, add_progress, finite, options, show_progress
+from ._common import ProgressBar, add_json, add_out, add_progress, check_int, finite, options, show_progress
 
 __all__ = ["add_parser", "run", "command", "OptimizeOptions", "METHODS"]
 
@@ -120,11 +120,6 @@ def _bounds(o: OptimizeOptions) -> Any:
     return Bounds(**kw)
 
 
-def _check_int(flag: str, v: Any, lo: int, hi: int | None = None) -> None:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (hi is not None and v >= hi):
-        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi})"
-        raise ValueError(f"{flag}: must be an integer {rng}, got {v!r}")
-
 
 def run(args: Any) -> dict:
     """Run ``parawrist optimize`` for parsed ``args`` (a namespace or :class:`OptimizeOptions`); write the
@@ -160,14 +155,14 @@ def run(args: Any) -> dict:
         progress = ProgressBar(f"optimize {method}", unit="generations", describe=describe)
 
     # Validate the cheap options (with the flags' names) before starting a cluster.
-    _check_int("--seed", kw["seed"], 0, 2**32)
+    check_int("--seed", kw["seed"], 0, 2**32)
     if "pop_size" in kw:
-        _check_int("--pop-size", kw["pop_size"], 2)
+        check_int("--pop-size", kw["pop_size"], 2)
     if "generations" in kw:
-        _check_int("--generations", kw["generations"], 1)
+        check_int("--generations", kw["generations"], 1)
     workers, scheduler = o.workers, o.scheduler
     if workers is not None:
-        _check_int("--workers", workers, 1)
+        check_int("--workers", workers, 1)
     if workers is not None and scheduler is not None:
         raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
 

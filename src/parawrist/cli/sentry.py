@@ -75,12 +75,14 @@ from ..report.text import findings_text, verdict_word
 from ..sentry.scenario import sentry_design
 from ..sentry.study import TAB2_ONLY_VARIANTS, VARIANTS, run_study, scenario_variants, tuned_controllers, variant_parts
 from ..sentry.track import Track, read_track_csv
+from ..tolerances import MAX_LOCAL_WORKERS
 from ._common import (
     ProgressBar,
     add_design,
     add_json,
     add_out,
     add_progress,
+    check_int,
     finite,
     load_design,
     options,
@@ -466,11 +468,6 @@ def _no_study_options(o: SentryOptions) -> None:
             raise ValueError(f"--{k}: only with --study (e.g. --study robustness)")
 
 
-def _check_int(flag: str, v: Any, lo: int, hi: int | None = None) -> None:
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo or (hi is not None and v >= hi):
-        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi})"
-        raise ValueError(f"{flag}: must be an integer {rng}, got {v!r}")
-
 
 def run_robustness_study(o: SentryOptions) -> dict:
     """``parawrist sentry --study robustness``: run the battery (:func:`parawrist.sentry.robustness.run_robustness`),
@@ -496,9 +493,9 @@ def run_robustness_study(o: SentryOptions) -> dict:
         if getattr(o, k) not in (None, False):
             raise ValueError(f"{flag}: not with --study {o.study} (the battery sets the tracks and variants)")
     controllers = _names(o.controllers, CONTROLLERS, "--controllers", "controller")
-    _check_int("--seed", o.seed, 0, 2**32)
+    check_int("--seed", o.seed, 0, 2**32)
     if o.workers is not None:
-        _check_int("--workers", o.workers, 1, 257)
+        check_int("--workers", o.workers, 1, MAX_LOCAL_WORKERS + 1)
     if o.workers is not None and o.scheduler is not None:
         raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
     if o.scheduler is not None and (not isinstance(o.scheduler, str) or "://" not in o.scheduler):

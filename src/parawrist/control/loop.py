@@ -114,8 +114,7 @@ def _real_loop(design: Design, name: str, law, pl, realism: Realism, q_ref, qd_r
                   reach_floor=TRACK_REACH_FLOOR, max_jump=ESTIMATOR_MAX_JUMP,
                   trust_sv=realism.trust_sv, lag=float(realism.force_lag),
                   coulomb=float(realism.coulomb), viscous=float(realism.viscous), v_eps=FRICTION_V_EPS,
-                  ff=bool(realism.compensate and friction), ff_coulomb=float(realism.coulomb),
-                  ff_viscous=float(realism.viscous))
+                  ff=bool(realism.compensate and friction))
     if realism.encoder_noise > 0:
         noise = np.random.default_rng(realism.seed).standard_normal((n, 3)) * realism.encoder_noise
     else:
