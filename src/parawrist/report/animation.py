@@ -24,6 +24,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .._io import atomic_open
 from ..design import Design
 from ..rotations import rotation
 from ..sentry.scenario import ScenarioRun
@@ -249,13 +250,7 @@ def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mo
     palette = strip.quantize(colors=_COLORS, method=Image.Quantize.MEDIANCUT)
     frames = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
     path = os.fspath(path)
-    # write to a temporary name beside the target, then rename it in (atomic)
-    tmp = os.path.join(os.path.dirname(os.path.abspath(path)), f".tmp-anim-{os.getpid()}-{os.path.basename(path)}")
-    try:
-        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=int(round(1000 / fps)),
+    with atomic_open(path, "wb") as fh:  # a failure leaves no partial file (and names the file)
+        frames[0].save(fh, format="GIF", save_all=True, append_images=frames[1:], duration=int(round(1000 / fps)),
                        loop=0)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path
