@@ -80,7 +80,7 @@ METRIC_KEYS = [
     "acquisition_time_s", "reacquisition_time_s", "rms_pointing_error_deg", "rms_pointing_error_mrad",
     "max_pointing_error_deg",
     "rms_error_at_turns_mrad", "max_error_at_turns_deg", "fov_fraction", "fov_fraction_after_acquisition",
-    "out_of_reach_s", "out_of_reach_error_gap_deg",
+    "out_of_reach_s", "out_of_reach_error_gap_deg", "lost_lock_s", "longest_lost_lock_s",
     "peak_leg_force_N", "peak_command_N", "peak_leg_speed_m_s", "saturated_fraction", "chatter_fraction",
     "chatter_fraction_run",
     "force_limit_respected",

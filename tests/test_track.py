@@ -19,7 +19,7 @@ from parawrist.sentry.track import TURN_ANGLE_DEG, Track, read_track_csv
 
 BASE = os.path.join(os.path.dirname(__file__), "data", "sentry_walking_metrics_base.json")  # before tracks existed
 #: Metrics added since that reference was taken (not in it).
-NEW_KEYS = ("chatter_fraction", "chatter_fraction_run")
+NEW_KEYS = ("chatter_fraction", "chatter_fraction_run", "lost_lock_s", "longest_lost_lock_s")
 TURN_KEYS = ("rms_error_at_turns_mrad", "max_error_at_turns_deg")
 
 

@@ -25,6 +25,7 @@ kept in the safe set.
 
 from __future__ import annotations
 
+import heapq
 import math
 
 import numpy as np
@@ -379,6 +380,12 @@ REPAIR_MAX_STEPS = 4.0
 #: Spacing (rad, 0.25 deg, the largest Euler step) at which the straight path to a farther nearest
 #: point is checked before the aim switches to it: the shaping slews along that path.
 PATH_STEP = 0.004363323129985824
+#: How far (rad, 5 deg) from the previous sample's roll the aim looks for the arc of feasible rolls it
+#: is on, at the next line of sight: between two control samples the edges of an arc move by ~1e-3 rad
+#: (faster only as the arc shrinks to nothing); an arc not found within this window has vanished.
+ROLL_CONNECT = 0.08726646259971647
+#: Step (rad, 0.25 deg) of that local search, outwards from the previous roll on both sides.
+ROLL_CONNECT_STEP = 0.004363323129985824
 
 
 @njit
@@ -416,6 +423,64 @@ def safe_roll(pitch, yaw, r_pref, nroll, geom, lims, W, F, C, E, out):
         else:
             bad = mid
     inset = good + (ROLL_INSET if good > r_pref else -ROLL_INSET)
+    out[0] = inset if pose_ok(inset, pitch, yaw, geom, lims, W) else good
+    return True
+
+
+@njit
+def connected_roll(pitch, yaw, r_prev, rp, geom, lims, W, out):
+    """The feasible roll for the barrel direction ``(pitch, yaw)`` on the arc of feasible rolls that
+    continues the previous sample's roll ``r_prev``, as near ``rp`` (within ``ROLL_CONNECT_STEP`` of
+    ``r_prev``) as that arc allows; ``out[0]`` gets it (rad).
+
+    ``rp`` itself when feasible; else the arc's edge facing ``rp`` (bisection; ``ROLL_INSET`` into the
+    arc when that is feasible), the arc found at ``r_prev`` or, if the arc has moved off it, by a scan
+    outwards from ``r_prev`` (``ROLL_CONNECT_STEP`` steps up to ``ROLL_CONNECT``).  Returns False when
+    no feasible roll lies within ``ROLL_CONNECT`` of ``r_prev``: the aim's arc has vanished, and any
+    other arc is reached only by leaving the line of sight (the fibre of feasible rolls over one
+    direction is a union of disjoint arcs).
+    """
+    sgn = 1.0 if rp > r_prev else (-1.0 if rp < r_prev else 0.0)
+    if pose_ok(rp, pitch, yaw, geom, lims, W):
+        if sgn == 0.0 or pose_ok(rp + sgn * ROLL_INSET, pitch, yaw, geom, lims, W):
+            out[0] = rp
+            return True
+        # the edge is less than ROLL_INSET ahead: stay that far from it (the aim moves with the edge,
+        # continuously; a step back into the arc each time the edge is met would be a saw-tooth)
+        good, bad = rp, rp + sgn * ROLL_INSET
+        for _ in range(ROLL_EDGE_STEPS):
+            mid = 0.5 * (bad + good)
+            if pose_ok(mid, pitch, yaw, geom, lims, W):
+                good = mid
+            else:
+                bad = mid
+        back = good - sgn * ROLL_INSET
+        out[0] = back if pose_ok(back, pitch, yaw, geom, lims, W) else good
+        return True
+    if pose_ok(r_prev, pitch, yaw, geom, lims, W):
+        good, bad = r_prev, rp
+    else:
+        n = int(math.ceil(ROLL_CONNECT / ROLL_CONNECT_STEP))
+        found = False
+        good, bad = r_prev, r_prev
+        for j in range(1, n + 1):
+            for sgn in (1.0, -1.0):
+                r = r_prev + sgn * j * ROLL_CONNECT_STEP
+                if pose_ok(r, pitch, yaw, geom, lims, W):
+                    good, bad = r, r - sgn * ROLL_CONNECT_STEP
+                    found = True
+                    break
+            if found:
+                break
+        if not found:
+            return False
+    for _ in range(ROLL_EDGE_STEPS):
+        mid = 0.5 * (bad + good)
+        if pose_ok(mid, pitch, yaw, geom, lims, W):
+            good = mid
+        else:
+            bad = mid
+    inset = good + (ROLL_INSET if good > bad else -ROLL_INSET)
     out[0] = inset if pose_ok(inset, pitch, yaw, geom, lims, W) else good
     return True
 
@@ -630,9 +695,13 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
 
     Per sample ``k``: if the barrel direction ``(pitch[k], yaw[k])`` (that of the unit vector
     ``u[k]``) is reachable, ``q[k]`` points exactly along it with the feasible roll nearest
-    ``r_pref[k]`` (:func:`safe_roll`; with ``roll_step > 0`` the preference is first brought within
-    ``roll_step`` rad of the previous sample's roll, so the roll returns to the schedule gradually,
-    e.g. after the target comes back into reach), ``ok[k]`` True, ``err[k]`` 0.  Otherwise ``q[k]`` is the
+    ``r_pref[k]`` (:func:`safe_roll`), ``ok[k]`` True, ``err[k]`` 0.  With ``roll_step > 0`` (tracking)
+    the preference is first brought within ``roll_step`` rad of the previous sample's roll, so the roll
+    returns to the schedule gradually (e.g. after the target comes back into reach), and the roll stays
+    on the arc of feasible rolls the previous sample's was on (:func:`connected_roll`: over one
+    direction the feasible rolls form disjoint arcs, joined only through other directions); when that
+    arc has vanished the aim takes :func:`safe_roll`'s on another arc and ``jump[k]`` is True (the
+    reference must go round to it: ``shape_safe`` plans the way).  Otherwise ``q[k]`` is the
     nearest feasible orientation and ``err[k]`` its pointing error: found cold
     (:func:`nearest_dir`) at the first sample out of reach, then continued warm from the previous
     sample (:func:`nearest_warm`), refined every ``refine_every`` samples (sooner, and over a wider
@@ -671,9 +740,18 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
                 rp = q[k - 1, 0] + roll_step
             elif rp < q[k - 1, 0] - roll_step:
                 rp = q[k - 1, 0] - roll_step
+        if roll_step > 0.0 and k > 0 and connected_roll(pitch[k], yaw[k], q[k - 1, 0], rp, geom, lims, W, out):
+            ok[k] = True  # on the arc of rolls the aim is on (the previous sample's, moved with the target)
+            err[k] = 0.0
+            q[k, 0], q[k, 1], q[k, 2] = out[0], pitch[k], yaw[k]
+            warm = False
+            continue
         if safe_roll(pitch[k], yaw[k], rp, nroll, geom, lims, W, F, C, E, out):
             ok[k] = True
             err[k] = 0.0
+            # tracking (roll_step > 0), an arc that is not the previous sample's is a jump: its arc has
+            # vanished (or the aim comes from a boundary point of another part of the reach)
+            jump[k] = roll_step > 0.0 and k > 0
             q[k, 0], q[k, 1], q[k, 2] = out[0], out[1], out[2]
             warm = False
             continue
@@ -755,6 +833,258 @@ def aim_track(u, pitch, yaw, r_pref, roll_step, nroll, drho, refine_every, globa
         q[k, 0], q[k, 1], q[k, 2] = qw[0], qw[1], qw[2]
 
 
+# --- a feasible path for the shaped reference when the straight way is blocked ------------------
+# The safe set of one design is a thin, curved region of the Euler-angle space; between two of its
+# poses a straight path is often blocked (e.g. two arcs of feasible rolls over one direction, joined
+# only far away).  When the shaping cannot move toward its target it plans a path over a grid of cells
+# (A*, 26 neighbours, roll and yaw periodic), evaluated lazily (a cell's pose is checked the first time
+# the search reaches it), and shortcuts it into straight segments checked every PATH_STEP.
+# Hand-written: SciPy's graph searches need the whole graph built first (2.9 million cells, ~1 s of
+# feasibility checks per design), where the search here visits only what it needs, in compiled code.
+#: Cell of the planning grid, rad (2 deg).
+PLAN_CELL = 0.03490658503988659
+#: Cells in roll and yaw (the full turn) and in pitch (from -88 deg to 88 deg: away from gimbal lock).
+PLAN_NR = 180
+PLAN_NP = 89
+PLAN_PITCH0 = -1.53588974175501
+#: The shaping plans when its repair has held the previous pose this many samples in a row, with its
+#: target farther than ``PLAN_FAR`` (rad, largest Euler angle difference): the straight way is blocked.
+PLAN_AFTER = 100
+PLAN_FAR = 0.02
+#: Searches of one plan: each drops a cell entered through the unsafe set and searches again.
+PLAN_REPAIRS = 20
+#: Longest path searched, rad (a full turn: the detours between the parts of a reach measured on the
+#: paper's designs are 6-7 rad long).
+PLAN_MAX_LEN = 2.5 * math.pi
+#: Samples ahead over which the planner looks for the target it can intercept.
+PLAN_HORIZON = 10000
+#: Path speed assumed for that interception, as a fraction of the smallest rate limit (the follower
+#: stops at each waypoint).
+PLAN_SPEED = 0.5
+#: Samples before a failed plan is tried again.
+PLAN_RETRY = 250
+#: The shortcut looks this many cells ahead along the path for the farthest one a straight segment reaches.
+PLAN_SHORTCUT = 96
+#: Most waypoints of a planned path.
+PLAN_MAX_WAYPOINTS = 512
+#: Gain (1/s) of the path follower's approach to each waypoint (it stops at each one, on the checked
+#: straight segments), and the distance (rad) at which a waypoint counts as reached.
+PLAN_GAIN = 200.0
+PLAN_ARRIVE = 1e-4
+#: Every this many samples along a path the follower checks whether the straight way to the (moving)
+#: target has become feasible, and leaves the path if so.
+PLAN_CHECK = 20
+
+
+@njit_inline
+def _wrap(x):
+    """``x`` (rad) wrapped into ``[-pi, pi)``."""
+    return x - 2.0 * math.pi * math.floor((x + math.pi) / (2.0 * math.pi))
+
+
+@njit
+def _cell_ok(grid, ir, ip, iy, geom, lims, W):
+    """Is the pose of a planning cell in the safe set?  ``grid`` caches it (0 unknown, 1 yes, 2 no)."""
+    v = grid[ir, ip, iy]
+    if v == 0:
+        good = pose_ok(-math.pi + ir * PLAN_CELL, PLAN_PITCH0 + ip * PLAN_CELL, -math.pi + iy * PLAN_CELL,
+                       geom, lims, W)
+        grid[ir, ip, iy] = 1 if good else 2
+        return good
+    return v == 1
+
+
+@njit
+def _cell_angles(c, near, out):
+    """The angles of cell ``c`` into ``out`` (3,), roll and yaw the turn nearest ``near`` (3,)."""
+    ir = c // (PLAN_NP * PLAN_NR)
+    ip = (c // PLAN_NR) % PLAN_NP
+    iy = c % PLAN_NR
+    r = -math.pi + ir * PLAN_CELL
+    y = -math.pi + iy * PLAN_CELL
+    out[0] = near[0] + _wrap(r - near[0])
+    out[1] = PLAN_PITCH0 + ip * PLAN_CELL
+    out[2] = near[2] + _wrap(y - near[2])
+
+
+@njit
+def _end_cell(q, grid, geom, lims, W, tmp):
+    """The nearest feasible cell within two cells of ``q`` (3,) joined to it by a feasible straight
+    segment, or -1."""
+    ir0 = int(round((_wrap(q[0]) + math.pi) / PLAN_CELL))
+    ip0 = int(round((q[1] - PLAN_PITCH0) / PLAN_CELL))
+    iy0 = int(round((_wrap(q[2]) + math.pi) / PLAN_CELL))
+    best, bd = -1, 1e300
+    for dr in range(-2, 3):
+        for dp in range(-2, 3):
+            for dy in range(-2, 3):
+                ip = ip0 + dp
+                if ip < 0 or ip >= PLAN_NP:
+                    continue
+                ir = (ir0 + dr) % PLAN_NR
+                iy = (iy0 + dy) % PLAN_NR
+                c = (ir * PLAN_NP + ip) * PLAN_NR + iy
+                _cell_angles(c, q, tmp)
+                dd = (tmp[0] - q[0]) ** 2 + (tmp[1] - q[1]) ** 2 + (tmp[2] - q[2]) ** 2
+                if dd < bd and _cell_ok(grid, ir, ip, iy, geom, lims, W) and _segment_ok(q, tmp, geom, lims, W):
+                    best, bd = c, dd
+    return best
+
+
+@njit
+def plan_search(qa, grid, geom, lims, W, g, parent, tmp):
+    """Shortest paths over the planning grid from the pose ``qa`` (3,) rad, in the safe set: Dijkstra
+    over the feasible cells (26 neighbours, roll and yaw periodic, Euclidean steps in rad), up to a
+    length of ``PLAN_MAX_LEN``.  ``g`` (cells,) gets each cell's path length (inf: not reached),
+    ``parent`` (cells,) its predecessor (-1 at the start cell, which is joined to ``qa`` by a feasible
+    straight segment).  Returns the start cell, or -1 if no cell near ``qa`` is joined to it.
+    """
+    ca = _end_cell(qa, grid, geom, lims, W, tmp)
+    if ca < 0:
+        return -1
+    g[:] = np.inf
+    parent[:] = -1
+    g[ca] = 0.0
+    heap = [(0.0, ca)]
+    while len(heap) > 0:
+        gc, c = heapq.heappop(heap)
+        if gc > g[c] or gc > PLAN_MAX_LEN:
+            continue
+        ir = c // (PLAN_NP * PLAN_NR)
+        ip = (c // PLAN_NR) % PLAN_NP
+        iy = c % PLAN_NR
+        for dr in range(-1, 2):
+            for dp in range(-1, 2):
+                for dy in range(-1, 2):
+                    if dr == 0 and dp == 0 and dy == 0:
+                        continue
+                    jp = ip + dp
+                    if jp < 0 or jp >= PLAN_NP:
+                        continue
+                    jr = (ir + dr) % PLAN_NR
+                    jy = (iy + dy) % PLAN_NR
+                    n = (jr * PLAN_NP + jp) * PLAN_NR + jy
+                    gn = gc + PLAN_CELL * math.sqrt(dr * dr + dp * dp + dy * dy)
+                    if gn < g[n] and _cell_ok(grid, jr, jp, jy, geom, lims, W):
+                        g[n] = gn
+                        parent[n] = c
+                        heapq.heappush(heap, (gn, n))
+    return ca
+
+
+@njit
+def plan_extract(qa, qb, cb, parent, geom, lims, W, way):
+    """The path found by :func:`plan_search` from ``qa`` to the cell ``cb`` and on to the pose ``qb``
+    (3,) rad, as waypoints ``way[0] = qa, ..., way[n - 1]`` (n, 3) joined by straight segments checked
+    every ``PATH_STEP`` (the grid path shortcut: from each waypoint the farthest cell, up to
+    ``PLAN_SHORTCUT`` ahead, that a feasible segment reaches); the last is ``qb`` with its roll and yaw
+    shifted by whole turns to the representation the path arrives in.  Returns ``n``; ``-(c + 2)`` when
+    the grid path crosses the unsafe set on its way into the cell ``c`` (a passage finer than a cell);
+    0 when the path fails otherwise (its end, or too many waypoints).
+    """
+    tmp = np.empty(3)
+    m = 0
+    c = cb
+    while c >= 0:
+        m += 1
+        c = parent[c]
+    pts = np.empty((m + 2, 3))
+    pts_cell = np.full(m + 2, -1, dtype=np.int64)
+    c = cb
+    for i in range(m, 0, -1):
+        pts_cell[i] = c
+        c = parent[c]
+    pts[0, 0], pts[0, 1], pts[0, 2] = qa[0], qa[1], qa[2]
+    for i in range(1, m + 1):
+        _cell_angles(pts_cell[i], pts[i - 1], tmp)
+        pts[i, 0], pts[i, 1], pts[i, 2] = tmp[0], tmp[1], tmp[2]
+    pts[m + 1, 0] = pts[m, 0] + _wrap(qb[0] - pts[m, 0])
+    pts[m + 1, 1] = qb[1]
+    pts[m + 1, 2] = pts[m, 2] + _wrap(qb[2] - pts[m, 2])
+    npts = m + 2
+    if not _segment_ok(pts[m], pts[m + 1], geom, lims, W):
+        return 0
+    way[0, 0], way[0, 1], way[0, 2] = qa[0], qa[1], qa[2]
+    nw = 1
+    i = 0
+    while i < npts - 1:
+        j = min(i + PLAN_SHORTCUT, npts - 1)  # the farthest first: visibility along the path is not monotone
+        while j > i + 1 and not _segment_ok(pts[i], pts[j], geom, lims, W):
+            j -= 1
+        if j == i + 1 and not _segment_ok(pts[i], pts[j], geom, lims, W):
+            # two neighbouring cells joined through the unsafe set (a passage finer than a cell)
+            return -(int(pts_cell[j]) + 2) if j <= m else 0
+        if nw >= way.shape[0]:
+            return 0
+        way[nw, 0], way[nw, 1], way[nw, 2] = pts[j, 0], pts[j, 1], pts[j, 2]
+        nw += 1
+        i = j
+    return nw
+
+
+@njit
+def _near_goal(q, g):
+    """The reached cell (least path length in ``g``) among the 27 around the pose ``q`` (3,):
+    ``(cell, length)``; ``(-1, inf)`` if none was reached."""
+    ir0 = int(round((_wrap(q[0]) + math.pi) / PLAN_CELL))
+    ip0 = int(round((q[1] - PLAN_PITCH0) / PLAN_CELL))
+    iy0 = int(round((_wrap(q[2]) + math.pi) / PLAN_CELL))
+    best, bg = -1, np.inf
+    for dr in range(-1, 2):
+        for dp in range(-1, 2):
+            for dy in range(-1, 2):
+                ip = ip0 + dp
+                if ip < 0 or ip >= PLAN_NP:
+                    continue
+                c = (((ir0 + dr) % PLAN_NR) * PLAN_NP + ip) * PLAN_NR + (iy0 + dy) % PLAN_NR
+                if g[c] < bg:
+                    best, bg = c, g[c]
+    return best, bg
+
+
+@njit
+def plan_intercept(k, q_target, off, q_from, grid, geom, lims, W, g, parent, way, rate):
+    """A feasible path from the pose ``q_from`` to the target sequence ``q_target`` (N, 3) (+ ``off``, whole
+    turns) from sample ``k`` on: the first sample ``j >= k`` whose target the path reaches by then at the
+    path speed ``rate`` (rad/s per control sample: rad) (the target keeps moving while the reference
+    goes round; a path to where it is now would be chased); failing that within ``PLAN_HORIZON``
+    samples, the sample of the nearest reachable target.  Returns ``(n_waypoints, j)`` (``n = 0``: none).
+    """
+    tmp = np.empty(3)
+    qb = np.empty(3)
+    for _ in range(PLAN_REPAIRS):
+        if plan_search(q_from, grid, geom, lims, W, g, parent, tmp) < 0:
+            return 0, k
+        nw, j = _intercept(k, q_target, off, q_from, geom, lims, W, g, parent, way, rate, qb)
+        if nw >= 0:
+            return nw, j
+        c = -nw - 2  # a cell entered through the unsafe set: dropped from the grid (lazily, like a PRM)
+        grid[c // (PLAN_NP * PLAN_NR), (c // PLAN_NR) % PLAN_NP, c % PLAN_NR] = 2
+    return 0, k
+
+
+@njit
+def _intercept(k, q_target, off, q_from, geom, lims, W, g, parent, way, rate, qb):
+    """The goal choice and path of :func:`plan_intercept` over one search (``g``, ``parent``)."""
+    n = q_target.shape[0]
+    best_j, best_c, best_g = -1, -1, np.inf
+    for j in range(k, min(n, k + PLAN_HORIZON)):
+        for m in range(3):
+            qb[m] = q_target[j, m] + off[m]
+        c, gc = _near_goal(qb, g)
+        if gc < best_g:
+            best_j, best_c, best_g = j, c, gc
+        if gc < np.inf and gc + 2.0 * PLAN_CELL <= rate * (j - k):
+            best_j, best_c = j, c
+            break
+    if best_j < 0:
+        return 0, k
+    for m in range(3):
+        qb[m] = q_target[best_j, m] + off[m]
+    nw = plan_extract(q_from, qb, best_c, parent, geom, lims, W, way)
+    return nw, best_j
+
+
 @njit
 def _project_stroke(qk, geo, cw, Jq, dl, dd, zero, lims):
     """Move ``qk`` (3,) in place onto the safe set's stroke limits (``PROJECT_INSET`` inside) where a leg
@@ -787,7 +1117,7 @@ def _project_stroke(qk, geo, cw, Jq, dl, dd, zero, lims):
 
 @njit
 def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, safe, geom, lims, nroll,
-               q, qd, qdd, repaired):
+               free_roll, q, qd, qdd, repaired):
     """The rate- and acceleration-limited tracker of ``sentry.reference.shape_reference``, kept safe.
 
     The step of the second-order tracker (see there) toward ``q_target`` (N, 3) with the target
@@ -797,7 +1127,16 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
     the boundary); if that does not give a safe pose, the pose keeps its barrel direction with the
     nearest feasible roll (:func:`safe_roll`) or moves along the segment to its (feasible) target to
     the first feasible point, whichever is nearer, unless that moves it more than ``REPAIR_MAX_STEPS``
-    rate-limited steps: then the previous pose is held.  The rate becomes the step taken (capped at ``rmax``).  ``repaired`` (N,) flags those samples.
+    rate-limited steps: then the previous pose is held.  The rate becomes the step taken (capped at
+    ``rmax``).  ``repaired`` (N,) flags those samples.
+
+    A reference that is repaired for ``PLAN_AFTER`` samples in a row while its target is farther than
+    ``PLAN_FAR`` is blocked (the straight way to the target leaves the safe set): it plans a feasible
+    path to the target where it can intercept it (:func:`plan_intercept`) and follows it segment by segment (straight, stopping at each
+    waypoint, at the rate, acceleration and leg-speed limits; ``repaired`` True), then tracks the target
+    again, in the representation (roll and yaw up to whole turns) the path arrived in.  A failed plan is
+    tried again ``PLAN_RETRY`` samples later.  Returns ``(plans, failed)``: the paths followed and the
+    plans that found none.
     """
     n = q_target.shape[0]
     W = new_pose_work()
@@ -811,14 +1150,102 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
     vdes = np.empty(3)
     v = np.zeros(3)
     zero = np.zeros(3)
+    off = np.zeros(3)  # whole turns of roll and yaw added to the target after a planned path
+    tk = np.empty(3)
+    qs = np.empty(3)
+    grid = np.zeros((1, 1, 1), dtype=np.uint8)  # the planning grid and search, allocated at the first plan
+    g_len = np.zeros(1)
+    parent = np.zeros(1, dtype=np.int64)
+    prate = PLAN_SPEED * min(rmax[0], min(rmax[1], rmax[2])) * dt
+    way = np.empty((PLAN_MAX_WAYPOINTS, 3))
+    useg = np.empty(3)
+    n_way = 0  # > 0 while a path is followed: way[wi] is the waypoint ahead
+    wi = 0
+    s_along = 0.0
+    v_along = 0.0
+    seg_len = 0.0
+    blocked = 0
+    next_try = 0
+    plans = 0
+    failed = 0
+    k_plan = 0
     for m in range(3):
         q[0, m] = q0[m]
         qd[0, m] = 0.0
         qdd[0, m] = 0.0
     repaired[0] = False
     for k in range(1, n):
+        if n_way > 0:  # follow the planned path: straight along the segment way[wi - 1] -> way[wi]
+            if s_along == 0.0 and v_along == 0.0:
+                seg_len = 0.0
+                for m in range(3):
+                    useg[m] = way[wi, m] - way[wi - 1, m]
+                    seg_len += useg[m] * useg[m]
+                seg_len = math.sqrt(seg_len)
+                for m in range(3):
+                    useg[m] = useg[m] / seg_len if seg_len > 0.0 else 0.0
+            vmax = 1e300
+            amx = 1e300
+            for m in range(3):
+                if abs(useg[m]) > 0.0:
+                    vmax = min(vmax, rmax[m] / abs(useg[m]))
+                    amx = min(amx, amax[m] / abs(useg[m]))
+            if leg_max > 0.0:
+                jq_and_legs(geo, q[k - 1], useg, cw, Jq, dl, dd)
+                top = max(abs(dd[0]), abs(dd[1]), abs(dd[2]))
+                if top * vmax > leg_max:
+                    vmax = leg_max / top
+            rem = seg_len - s_along
+            vd = min(PLAN_GAIN * rem, math.sqrt(2.0 * amx * max(rem, 0.0)), vmax)
+            a = min(max((vd - v_along) / dt, -amx), amx)
+            v_along += a * dt
+            s_along = min(s_along + v_along * dt, seg_len)
+            for m in range(3):
+                q[k, m] = way[wi - 1, m] + s_along * useg[m]
+            repaired[k] = True
+            if not pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):  # off the checked points: give up
+                n_way = 0
+                next_try = k + PLAN_RETRY
+                for m in range(3):
+                    q[k, m] = q[k - 1, m]
+                v_along = 0.0
+            elif seg_len - s_along <= PLAN_ARRIVE:
+                wi += 1
+                s_along = 0.0
+                v_along = 0.0
+                if wi >= n_way:
+                    n_way = 0
+            elif (k - k_plan) % PLAN_CHECK == 0:  # the target may have become reachable the straight way
+                for m in range(3):
+                    tk[m] = q_target[k, m] + off[m]
+                for m in (0, 2):
+                    tk[m] = q[k, m] + _wrap(tk[m] - q[k, m])
+                if _segment_ok(q[k], tk, geom, lims, W):
+                    for m in (0, 2):
+                        off[m] = 2.0 * math.pi * round((tk[m] - q_target[k, m]) / (2.0 * math.pi))
+                    n_way = 0
+            for m in range(3):
+                vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
+                qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
+                qd[k, m] = vm
+                v[m] = vm
+            if n_way == 0 and wi > 0:
+                wi = 0
+                blocked = 0
+            continue
         for m in range(3):
-            err = q_target[k, m] - q[k - 1, m]
+            tk[m] = q_target[k, m] + off[m]
+        if safe and free_roll[k] and abs(tk[0] - q[k - 1, 0]) > PATH_STEP:
+            # the target points along its line of sight at any roll: if the reference cannot roll to the
+            # target's over that direction (another arc of feasible rolls), it keeps its own arc
+            qs[0], qs[1], qs[2] = q[k - 1, 0], tk[1], tk[2]
+            if not _segment_ok(qs, tk, geom, lims, W):
+                # (it stays at its roll, moved only where the arc's edge pushes it: toward the target's
+                # roll it would ride the edge, a leg at its stroke margin, for nothing)
+                if connected_roll(tk[1], tk[2], q[k - 1, 0], q[k - 1, 0], geom, lims, W, out):
+                    tk[0] = out[0]
+        for m in range(3):
+            err = tk[m] - q[k - 1, m]
             ae = abs(err)
             sg = 1.0 if err > 0.0 else (-1.0 if err < 0.0 else 0.0)
             vt = tgt_rate[k, m]
@@ -839,42 +1266,69 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
             qdd[k, m] = a
         repaired[k] = False
         if not safe or pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
+            blocked = 0
             continue
         repaired[k] = True
+        held = False
         if _project_stroke(q[k], geo, cw, Jq, dl, dd, zero, lims) and pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
             for m in range(3):
                 vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
                 qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
                 qd[k, m] = vm
                 v[m] = vm
-            continue
-        for m in range(3):
-            q[k, m] = q[k - 1, m] + v[m] * dt
-        c0, c1, c2 = q[k, 0], q[k, 1], q[k, 2]
-        t0, t1, t2 = q_target[k, 0], q_target[k, 1], q_target[k, 2]
-        # along the segment to the target (feasible by construction): the first feasible point
-        lo, hi = 0.0, 1.0
-        for _ in range(REPAIR_STEPS):
-            mid = 0.5 * (lo + hi)
-            if pose_ok(c0 + mid * (t0 - c0), c1 + mid * (t1 - c1), c2 + mid * (t2 - c2), geom, lims, W):
-                hi = mid
+        else:
+            for m in range(3):
+                q[k, m] = q[k - 1, m] + v[m] * dt
+            c0, c1, c2 = q[k, 0], q[k, 1], q[k, 2]
+            t0, t1, t2 = tk[0], tk[1], tk[2]
+            # along the segment to the target (feasible by construction): the first feasible point
+            lo, hi = 0.0, 1.0
+            for _ in range(REPAIR_STEPS):
+                mid = 0.5 * (lo + hi)
+                if pose_ok(c0 + mid * (t0 - c0), c1 + mid * (t1 - c1), c2 + mid * (t2 - c2), geom, lims, W):
+                    hi = mid
+                else:
+                    lo = mid
+            s0, s1, s2 = c0 + hi * (t0 - c0), c1 + hi * (t1 - c1), c2 + hi * (t2 - c2)
+            if not pose_ok(s0, s1, s2, geom, lims, W):  # rounding at hi = 1: the target itself
+                s0, s1, s2 = t0, t1, t2
+            dseg = (s0 - c0) ** 2 + (s1 - c1) ** 2 + (s2 - c2) ** 2
+            # or the same barrel direction at the nearest feasible roll
+            if safe_roll(c1, c2, c0, nroll, geom, lims, W, F, C, E, out):
+                if (out[0] - c0) ** 2 < dseg:
+                    s0 = out[0]
+                    s1, s2 = c1, c2
+            far = ((s0 - c0) / rmax[0]) ** 2 + ((s1 - c1) / rmax[1]) ** 2 + ((s2 - c2) / rmax[2]) ** 2
+            held = far > (REPAIR_MAX_STEPS * dt) ** 2
+            if held:  # hold the previous pose
+                s0, s1, s2 = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
+            q[k, 0], q[k, 1], q[k, 2] = s0, s1, s2
+            for m in range(3):
+                vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
+                qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
+                qd[k, m] = vm
+                v[m] = vm
+        gap = max(abs(tk[0] - q[k, 0]), abs(tk[1] - q[k, 1]), abs(tk[2] - q[k, 2]))
+        blocked = blocked + 1 if held and gap > PLAN_FAR else 0
+        if blocked >= PLAN_AFTER and k >= next_try and pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
+            if grid.shape[0] == 1:
+                grid = np.zeros((PLAN_NR, PLAN_NP, PLAN_NR), dtype=np.uint8)
+                g_len = np.empty(PLAN_NR * PLAN_NP * PLAN_NR)
+                parent = np.empty(PLAN_NR * PLAN_NP * PLAN_NR, dtype=np.int64)
+            nw, jt = plan_intercept(k, q_target, off, q[k], grid, geom, lims, W, g_len, parent, way, prate)
+            if nw >= 2:
+                plans += 1
+                k_plan = k
+                for m in (0, 2):  # the turns the path arrives in (its end: a target sample's pose)
+                    off[m] = off[m] + 2.0 * math.pi * round((way[nw - 1, m] - q_target[jt, m] - off[m]) / (2.0 * math.pi))
+                n_way = nw
+                wi = 1
+                s_along = 0.0
+                v_along = 0.0
+                for m in range(3):
+                    v[m] = 0.0
             else:
-                lo = mid
-        s0, s1, s2 = c0 + hi * (t0 - c0), c1 + hi * (t1 - c1), c2 + hi * (t2 - c2)
-        if not pose_ok(s0, s1, s2, geom, lims, W):  # rounding at hi = 1: the target itself
-            s0, s1, s2 = t0, t1, t2
-        dseg = (s0 - c0) ** 2 + (s1 - c1) ** 2 + (s2 - c2) ** 2
-        # or the same barrel direction at the nearest feasible roll
-        if safe_roll(c1, c2, c0, nroll, geom, lims, W, F, C, E, out):
-            if (out[0] - c0) ** 2 < dseg:
-                s0 = out[0]
-                s1, s2 = c1, c2
-        far = ((s0 - c0) / rmax[0]) ** 2 + ((s1 - c1) / rmax[1]) ** 2 + ((s2 - c2) / rmax[2]) ** 2
-        if far > (REPAIR_MAX_STEPS * dt) ** 2:  # hold the previous pose
-            s0, s1, s2 = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
-        q[k, 0], q[k, 1], q[k, 2] = s0, s1, s2
-        for m in range(3):
-            vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
-            qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
-            qd[k, m] = vm
-            v[m] = vm
+                failed += 1
+                next_try = k + PLAN_RETRY
+            blocked = 0
+    return plans, failed

@@ -176,10 +176,11 @@ def _metrics_tables(runs: Mapping[str, ScenarioRun]) -> str:
     p_head = ["controller", "acquisition (s)", "RMS after acq. (mrad)", "RMS after acq. (deg)",
               "max after acq. (mrad)", "max after acq. (deg)", "RMS at turns (mrad)", "max at turns (deg)",
               "in FOV, whole run", "in FOV, after acq."]
-    extra_p = [k for k in ("out_of_reach_s", "reacquisition_time_s", "out_of_reach_error_gap_deg")
+    extra_p = [k for k in ("out_of_reach_s", "reacquisition_time_s", "out_of_reach_error_gap_deg", "lost_lock_s")
                if any(k in m for m in ms)]
     p_head += [{"out_of_reach_s": "out of reach (s)", "reacquisition_time_s": "re-acq. (s)",
-                "out_of_reach_error_gap_deg": "gap, out of reach (deg)"}[k] for k in extra_p]
+                "out_of_reach_error_gap_deg": "gap, out of reach (deg)",
+                "lost_lock_s": "lost lock in reach (s)"}[k] for k in extra_p]
     p_rows: list[list] = []
     for c, m in zip(names, ms):
         mx = m.get("max_pointing_error_deg")

@@ -215,8 +215,8 @@ def roll_schedule(design: Design, pitch: npt.ArrayLike, yaw: npt.ArrayLike, *, r
 def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLike, accel_max: npt.ArrayLike,
                     q0: npt.ArrayLike | None = None, gain: float = 50.0,
                     design: Design | None = None, leg_speed_max: float | None = None,
-                    safe: bool = False, margin: float = REACH_MARGIN, target_rate: npt.ArrayLike | None = None
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    safe: bool = False, margin: float = REACH_MARGIN, target_rate: npt.ArrayLike | None = None,
+                    free_roll: npt.ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Follow a target angle sequence with bounded rate and acceleration (a second-order tracker).
 
     The reference's rate is driven towards ``target rate + sign(e) min(gain |e|, sqrt(2 a_max |e|))``
@@ -237,6 +237,16 @@ def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLi
     target_rate : (n, 3) rad/s, optional
         The targets' rates the tracker feeds forward; default their central differences
         (``numpy.gradient``).
+    free_roll : (n,) bool, optional
+        With ``safe``: the samples whose target's roll is free, only its barrel direction (pitch, yaw)
+        mattering (every sample of :func:`aim_reference`: in reach or on the boundary, the pointing
+        error does not depend on the roll).  There, if the reference cannot roll to the target's roll
+        over that direction (its arc of feasible rolls is another one), it keeps its own roll, moved
+        only where its arc's edge pushes it.  Default: none.
+
+    A reference blocked from its target (held for 0.1 s, the straight way leaving the safe set) plans a
+    feasible path over a grid of the orientations and follows it to where the target will be when it
+    arrives (:func:`parawrist._core.reach.shape_safe`).
 
     Returns
     -------
@@ -269,10 +279,16 @@ def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLi
     q = np.empty_like(q_target)
     qd = np.empty_like(q_target)
     qdd = np.empty_like(q_target)
+    if free_roll is None:
+        free = np.zeros(n, dtype=np.bool_)
+    else:
+        free = np.ascontiguousarray(free_roll, dtype=np.bool_)
+        if free.shape != (n,):
+            raise ValueError(f"free_roll: expected ({n},) flags, one per sample, got shape {free.shape}")
     repaired = np.zeros(n, dtype=np.bool_)
     core_reach.shape_safe(q_target, np.ascontiguousarray(tgt_rate), start, float(dt), rmax, amax, float(gain), geo,
-                          new_ctrl_work(), leg_max, bool(safe),
-                          geom_design.packed_geometry, lims, nroll, q, qd, qdd, repaired)
+                          new_ctrl_work(), leg_max, bool(safe), geom_design.packed_geometry, lims, nroll, free,
+                          q, qd, qdd, repaired)
     return q, qd, qdd
 
 
@@ -383,6 +399,14 @@ def _box(x: np.ndarray, w: int) -> np.ndarray:
     return (c[hi] - c[lo]) / (hi - lo)[:, None]
 
 
+def _dilate(mask: np.ndarray, w: int) -> np.ndarray:
+    """(n,) bool: samples within ``w`` samples of a True sample of ``mask`` (n,)."""
+    n = mask.shape[0]
+    c = np.concatenate([[0], np.cumsum(mask, dtype=np.int64)])
+    k = np.arange(n)
+    return (c[np.clip(k + w + 1, 0, n)] - c[np.clip(k - w, 0, n)]) > 0
+
+
 def _boundary_rate(q_target: np.ndarray, dt: float, along: np.ndarray, jump: np.ndarray) -> np.ndarray:
     """The targets' rates (n, 3) rad/s for the shaping: central differences, smoothed along the reach boundary.
 
@@ -397,11 +421,10 @@ def _boundary_rate(q_target: np.ndarray, dt: float, along: np.ndarray, jump: np.
     if not np.any(along):
         return g
     w = max(1, int(round(REACH_RATE_SMOOTH / dt)))
-    sm = _box(_box(g, w), w)
-    win = np.ones(2 * w + 1, dtype=bool)
-    use = np.convolve(along, win, mode="same") > 0
+    use = _dilate(along, w)
     if np.any(jump):
-        use &= ~(np.convolve(jump, np.ones(4 * w + 1, dtype=bool), mode="same") > 0)
+        use &= ~_dilate(jump, 2 * w)
+    sm = _box(_box(g, w), w)
     g[use] = sm[use]
     return g
 
@@ -500,6 +523,6 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     rate = _boundary_rate(q_target, dt, ~np.asarray(aim.ok), np.asarray(aim.jump)) if safe else None
     q, qd, qdd = shape_reference(q_target, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
                                  leg_speed_max=leg_speed_fraction * design.max_speed, safe=safe, margin=margin,
-                                 target_rate=rate)
+                                 target_rate=rate, free_roll=np.ones(t.size, dtype=bool) if safe else None)
     return AimReference(t, q, qd, qdd, true_xy, xy, z, np.array(truth.ok), np.array(truth.error), q_target,
                         np.array(aim.jump))

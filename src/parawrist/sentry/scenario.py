@@ -245,6 +245,8 @@ class ScenarioMetrics(dict):
     fov_fraction_after_acquisition: float
     out_of_reach_s: float
     out_of_reach_error_gap_deg: float | None
+    lost_lock_s: float
+    longest_lost_lock_s: float
     peak_leg_force_N: float
     peak_command_N: float
     peak_leg_speed_m_s: float
@@ -432,6 +434,10 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
       excluding each jump of the nearest boundary point (``run.reference.aim_jump``, e.g. a target
       passing behind the mount) until the shaped reference has arrived there (within 1e-3 rad of
       ``aim_q``) and ``settle`` s more: a slew across the reach; None without such samples;
+      ``lost_lock_s`` and ``longest_lost_lock_s``, the total and the longest stretch of time after the
+      acquisition with the target in reach but the pointing error outside the field of view, other
+      than the re-acquisitions after returns into reach (the aim's arc of feasible rolls vanished and
+      the reference goes round to another part of the reach, or a controller lost the target);
     * effort: peak applied leg force (N) and leg speed (m/s), whether the actuator
       limits were respected, the fraction of saturated commands; ``stroke_respected``: every leg
       within its stroke (to ``STROKE_TOL``) at every sample and at the state the run ended in
@@ -468,6 +474,19 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
             j = np.searchsorted(good, r)
             worst = max(worst, float(t[good[j]] - t[r]) if j < good.size else float(t[-1] - t[r]))
         reacq = worst
+    # lost lock: after acquisition, the target in reach but out of view, other than while re-acquiring
+    # after a return into reach (e.g. the aim's arc of feasible rolls vanished: the reference goes round)
+    lost = reach & ~inside
+    lost[:start] = False
+    if returns.size:
+        ok_in = inside.astype(np.int64)
+        win_in = np.convolve(ok_in, np.ones(need, dtype=np.int64), mode="valid") == need
+        good_in = np.flatnonzero(win_in)
+        for r in returns:
+            j = np.searchsorted(good_in, r)
+            lost[r:good_in[j] if j < good_in.size else e.size] = False
+    lost_runs = np.diff(np.concatenate([[0], lost.astype(np.int8), [0]]))
+    run_len = np.flatnonzero(lost_runs < 0) - np.flatnonzero(lost_runs > 0)
     out = ~reach
     out[:start] = False
     n_settle = int(round(settle / dt))
@@ -511,6 +530,8 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
         fov_fraction_after_acquisition=float(np.mean(ea < fov)) if ea.size else 0.0,
         out_of_reach_s=float(np.count_nonzero(~reach) * dt) if t.size > 1 else 0.0,
         out_of_reach_error_gap_deg=fl(np.degrees(gap.max())) if gap.size else None,
+        lost_lock_s=float(np.count_nonzero(lost) * dt) if t.size > 1 else 0.0,
+        longest_lost_lock_s=float(run_len.max() * dt) if run_len.size and t.size > 1 else 0.0,
         peak_leg_force_N=float(np.abs(run.tau).max()) if run.tau.size else 0.0,
         peak_command_N=float(np.abs(run.command).max()) if run.command.size else 0.0,
         peak_leg_speed_m_s=float(np.abs(run.leg_speed).max()) if run.leg_speed.size else 0.0,
