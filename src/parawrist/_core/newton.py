@@ -11,16 +11,42 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import carray, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-from ..tolerances import MAX_GUESS
+from ..tolerances import MAX_GUESS, MAX_LEG
 from .jit import njit, njit_inline
 from .layout import MAX_ITER, MAX_STEP, MU0, SING_TOL, TOL, geometry
 from .legs import leg_jacobian, leg_lengths
-from .so3 import cayley_left, euler_to_matrix, matrix_to_euler, solve3
+from .so3 import cayley_left, euler_to_matrix, matrix_to_euler
 
-#: Rows of the Newton work buffer ``(NEWTON_WORK_ROWS, 3)``: vectors r, g, dphi, rn, then the
-#: 3x3 blocks J, A, Rn, Jn (see :func:`newton_so3`).
+#: Rows of the Newton work buffer ``(NEWTON_WORK_ROWS, 3)``: :func:`newton_so3` leaves the residual r
+#: in row 0, the last step in row 2 and the Jacobian J in rows 4-6; it neither reads nor writes the
+#: other rows (once its scratch, now kept so the callers' buffers keep their layout).
 NEWTON_WORK_ROWS = 16
+
+
+_STACK_SIZE = (NEWTON_WORK_ROWS + 3) * 3  # the work buffer and a rotation: the stack buffer of fk_one_checked
+
+
+@intrinsic
+def _stack_doubles(typingctx, n):
+    """A pointer to ``n`` (an integer literal) uninitialised float64 in the calling kernel's stack frame.
+
+    Hand-written because numba has no stack arrays: ``np.empty`` goes through the NRT allocator,
+    about 0.1 us an array, as long as two Newton iterations.  Wrapped by ``carray`` into
+    an array without a memory owner, valid only while the kernel runs: it must not be returned
+    or stored.
+    """
+    if not isinstance(n, types.IntegerLiteral):
+        return None
+    size = n.literal_value
+
+    def codegen(context, builder, sig, args):
+        return cgutils.alloca_once(builder, context.get_value_type(types.float64), size=size)
+
+    return types.CPointer(types.float64)(n), codegen
 
 
 @njit
@@ -31,31 +57,67 @@ def ik_batch(q, geom, out):
         leg_lengths(q[k, 0], q[k, 1], q[k, 2], a, b, p, out[k])
 
 
-@njit
-def _residual_and_jacobian(R, a, b, p, target, r, J):
-    """Residual ``r_i = d_i(R) - target_i`` and Jacobian rows ``(R b_i) x s_i``."""
-    leg_jacobian(R, a, b, p, J, r)
-    for i in range(3):
-        r[i] -= target[i]
+# --- the Newton iteration on scalars -----------------------------------------------------------
+# Hand-written transcriptions of legs.leg_jacobian, so3.solve3 and so3.cayley_left on scalars,
+# operation for operation (fastmath is off, so the same expressions give the same bits; the tests
+# check newton_so3 against the array primitives): the iterate, its Jacobian and the trial live
+# in registers, where the array version loaded and stored them through work arrays the compiler
+# must assume may alias (the iteration takes about 40 % less time).
+
+
+@njit_inline
+def _leg_row(r00, r01, r02, r10, r11, r12, r20, r21, r22, a, b, p, target, i):
+    """Leg i at the rotation ``r``: ``(d_i - target_i, J_i0, J_i1, J_i2)``, m; row i of Eq. 5 as
+    in :func:`parawrist._core.legs.leg_jacobian`."""
+    bx = r00 * b[i, 0] + r01 * b[i, 1] + r02 * b[i, 2]
+    by = r10 * b[i, 0] + r11 * b[i, 1] + r12 * b[i, 2]
+    bz = r20 * b[i, 0] + r21 * b[i, 1] + r22 * b[i, 2]
+    lx = p[0] + bx - a[i, 0]
+    ly = p[1] + by - a[i, 1]
+    lz = p[2] + bz - a[i, 2]
+    di = math.sqrt(lx * lx + ly * ly + lz * lz)
+    sx, sy, sz = lx / di, ly / di, lz / di
+    return di - target[i], by * sz - bz * sy, bz * sx - bx * sz, bx * sy - by * sx
+
+
+@njit_inline
+def _solve3s(a00, a01, a02, a10, a11, a12, a20, a21, a22, h0, h1, h2, x0, x1, x2):
+    """``(det A, x)`` with ``A x = h`` by the adjugate, as :func:`parawrist._core.so3.solve3`; for
+    ``det A == 0`` the previous ``x`` is returned unchanged (solve3 writes nothing)."""
+    c00 = a11 * a22 - a12 * a21
+    c01 = a12 * a20 - a10 * a22
+    c02 = a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    if det == 0.0:
+        return 0.0, x0, x1, x2
+    c10 = a02 * a21 - a01 * a22
+    c11 = a00 * a22 - a02 * a20
+    c12 = a01 * a20 - a00 * a21
+    c20 = a01 * a12 - a02 * a11
+    c21 = a02 * a10 - a00 * a12
+    c22 = a00 * a11 - a01 * a10
+    return (det, (c00 * h0 + c10 * h1 + c20 * h2) / det, (c01 * h0 + c11 * h1 + c21 * h2) / det,
+            (c02 * h0 + c12 * h1 + c22 * h2) / det)
 
 
 @njit
 def newton_so3(R, target, geom, opt, W):
-    """Damped Newton on SO(3) for ``d(R) = target``; updates ``R`` in place.
+    """Damped Newton on SO(3) for ``d(R) = target``; updates ``R`` (3, 3) in place.
 
     Plain Newton steps (``J dphi = -r``) while ``|det J| / rp^3 > opt[SING_TOL]``; near a
     singularity, or when a step does not reduce the residual, Levenberg-Marquardt steps
     ``(J^T J + mu I) dphi = -J^T r`` with ``mu`` growing x10 on rejection and shrinking /10 on
-    success.  Steps are capped at ``opt[MAX_STEP]`` rad.  ``W`` is a ``(NEWTON_WORK_ROWS, 3)``
-    work buffer (one per thread, reused across solves).
+    success.  Steps are capped at ``opt[MAX_STEP]`` rad.  ``target`` (3,) m; ``W`` is a
+    ``(NEWTON_WORK_ROWS, 3)`` work buffer (one per thread, reused across solves): on return
+    ``W[0]`` holds the residual ``r`` (m) and ``W[4:7]`` the Jacobian ``J`` of Eq. 5 at the
+    returned ``R`` (callers read them), ``W[2]`` the last step ``dphi`` (rad, also read: a
+    singular first solve keeps it); the other rows are neither read nor written.
 
-    Returns ``(converged, iterations, max-norm residual)``.
+    Returns ``(converged, iterations, max-norm residual m)``.
     """
     a, b, p = geometry(geom)
     tol, max_iter, max_step = opt[TOL], int(opt[MAX_ITER]), opt[MAX_STEP]
     sing_tol, mu0 = opt[SING_TOL], opt[MU0]
-    r, g, dphi, rn = W[0], W[1], W[2], W[3]
-    J, A, Rn, Jn = W[4:7], W[7:10], W[10:13], W[13:16]
     rp2 = 0.0
     for i in range(3):
         rp2 = max(rp2, b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2])
@@ -63,45 +125,75 @@ def newton_so3(R, target, geom, opt, W):
     mu_base = mu0 * rp2
     mu = 0.0
     it = 0
-    _residual_and_jacobian(R, a, b, p, target, r, J)
-    res = max(abs(r[0]), abs(r[1]), abs(r[2]))
-    res2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    r00, r01, r02 = R[0, 0], R[0, 1], R[0, 2]
+    r10, r11, r12 = R[1, 0], R[1, 1], R[1, 2]
+    r20, r21, r22 = R[2, 0], R[2, 1], R[2, 2]
+    x0, x1, x2 = W[2, 0], W[2, 1], W[2, 2]  # dphi: a singular solve leaves the last step in place
+    e0, j00, j01, j02 = _leg_row(r00, r01, r02, r10, r11, r12, r20, r21, r22, a, b, p, target, 0)
+    e1, j10, j11, j12 = _leg_row(r00, r01, r02, r10, r11, r12, r20, r21, r22, a, b, p, target, 1)
+    e2, j20, j21, j22 = _leg_row(r00, r01, r02, r10, r11, r12, r20, r21, r22, a, b, p, target, 2)
+    res = max(abs(e0), abs(e1), abs(e2))
+    res2 = e0 * e0 + e1 * e1 + e2 * e2
     while res > tol and it < max_iter:
         it += 1
-        det = 0.0
         if mu == 0.0:
-            g[0] = -r[0]
-            g[1] = -r[1]
-            g[2] = -r[2]
-            det = solve3(J, g, dphi)
+            det, x0, x1, x2 = _solve3s(j00, j01, j02, j10, j11, j12, j20, j21, j22, -e0, -e1, -e2, x0, x1, x2)
             if abs(det) < sing_tol * rp3:
                 mu = mu_base
         if mu > 0.0:
-            for i in range(3):
-                g[i] = -(J[0, i] * r[0] + J[1, i] * r[1] + J[2, i] * r[2])
-                for j in range(3):
-                    A[i, j] = J[0, i] * J[0, j] + J[1, i] * J[1, j] + J[2, i] * J[2, j]
-                A[i, i] += mu
-            det = solve3(A, g, dphi)
+            # (J^T J + mu I) dphi = -J^T r
+            h0 = -(j00 * e0 + j10 * e1 + j20 * e2)
+            h1 = -(j01 * e0 + j11 * e1 + j21 * e2)
+            h2 = -(j02 * e0 + j12 * e1 + j22 * e2)
+            a00 = j00 * j00 + j10 * j10 + j20 * j20 + mu
+            a01 = j00 * j01 + j10 * j11 + j20 * j21
+            a02 = j00 * j02 + j10 * j12 + j20 * j22
+            a10 = j01 * j00 + j11 * j10 + j21 * j20
+            a11 = j01 * j01 + j11 * j11 + j21 * j21 + mu
+            a12 = j01 * j02 + j11 * j12 + j21 * j22
+            a20 = j02 * j00 + j12 * j10 + j22 * j20
+            a21 = j02 * j01 + j12 * j11 + j22 * j21
+            a22 = j02 * j02 + j12 * j12 + j22 * j22 + mu
+            det, x0, x1, x2 = _solve3s(a00, a01, a02, a10, a11, a12, a20, a21, a22, h0, h1, h2, x0, x1, x2)
             if det == 0.0:
                 mu *= 10.0
                 continue
-        nrm = math.sqrt(dphi[0] * dphi[0] + dphi[1] * dphi[1] + dphi[2] * dphi[2])
+        nrm = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
         if nrm > max_step:
             sc = max_step / nrm
-            dphi[0] *= sc
-            dphi[1] *= sc
-            dphi[2] *= sc
-        cayley_left(dphi[0], dphi[1], dphi[2], R, Rn)
-        _residual_and_jacobian(Rn, a, b, p, target, rn, Jn)
-        new_res = max(abs(rn[0]), abs(rn[1]), abs(rn[2]))
-        new_res2 = rn[0] * rn[0] + rn[1] * rn[1] + rn[2] * rn[2]
+            x0 *= sc
+            x1 *= sc
+            x2 *= sc
+        # the trial rotation cay(dphi) R, as so3.cayley_left
+        x, y, z = 0.5 * x0, 0.5 * x1, 0.5 * x2
+        f = 2.0 / (1.0 + x * x + y * y + z * z)
+        c00 = 1.0 + f * (-(y * y) - z * z)
+        c11 = 1.0 + f * (-(x * x) - z * z)
+        c22 = 1.0 + f * (-(x * x) - y * y)
+        c01 = f * (-z + x * y)
+        c10 = f * (z + x * y)
+        c02 = f * (y + x * z)
+        c20 = f * (-y + x * z)
+        c12 = f * (-x + y * z)
+        c21 = f * (x + y * z)
+        n00 = c00 * r00 + c01 * r10 + c02 * r20
+        n10 = c10 * r00 + c11 * r10 + c12 * r20
+        n20 = c20 * r00 + c21 * r10 + c22 * r20
+        n01 = c00 * r01 + c01 * r11 + c02 * r21
+        n11 = c10 * r01 + c11 * r11 + c12 * r21
+        n21 = c20 * r01 + c21 * r11 + c22 * r21
+        n02 = c00 * r02 + c01 * r12 + c02 * r22
+        n12 = c10 * r02 + c11 * r12 + c12 * r22
+        n22 = c20 * r02 + c21 * r12 + c22 * r22
+        f0, k00, k01, k02 = _leg_row(n00, n01, n02, n10, n11, n12, n20, n21, n22, a, b, p, target, 0)
+        f1, k10, k11, k12 = _leg_row(n00, n01, n02, n10, n11, n12, n20, n21, n22, a, b, p, target, 1)
+        f2, k20, k21, k22 = _leg_row(n00, n01, n02, n10, n11, n12, n20, n21, n22, a, b, p, target, 2)
+        new_res = max(abs(f0), abs(f1), abs(f2))
+        new_res2 = f0 * f0 + f1 * f1 + f2 * f2
         if new_res2 < res2 or new_res <= tol:
-            for i in range(3):
-                r[i] = rn[i]
-                for j in range(3):
-                    R[i, j] = Rn[i, j]
-                    J[i, j] = Jn[i, j]
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = n00, n01, n02, n10, n11, n12, n20, n21, n22
+            j00, j01, j02, j10, j11, j12, j20, j21, j22 = k00, k01, k02, k10, k11, k12, k20, k21, k22
+            e0, e1, e2 = f0, f1, f2
             res, res2 = new_res, new_res2
             if mu > 0.0:
                 mu *= 0.1
@@ -111,6 +203,14 @@ def newton_so3(R, target, geom, opt, W):
             mu = mu_base
         else:
             mu *= 10.0
+    R[0, 0], R[0, 1], R[0, 2] = r00, r01, r02
+    R[1, 0], R[1, 1], R[1, 2] = r10, r11, r12
+    R[2, 0], R[2, 1], R[2, 2] = r20, r21, r22
+    W[0, 0], W[0, 1], W[0, 2] = e0, e1, e2
+    W[2, 0], W[2, 1], W[2, 2] = x0, x1, x2
+    W[4, 0], W[4, 1], W[4, 2] = j00, j01, j02
+    W[5, 0], W[5, 1], W[5, 2] = j10, j11, j12
+    W[6, 0], W[6, 1], W[6, 2] = j20, j21, j22
     return res <= tol, it, res
 
 
@@ -378,15 +478,17 @@ def fk_track(legs, q_prev, q0, has_prev, reach_k, reach_floor, geom, opt, q_out,
 def fk_one_checked(legs, guess, geom, opt, q):
     """One local solve on (3,) arrays (the low-overhead path of ``fk``), validating its own input.
 
-    Writes the angles into ``q`` (3,) and returns ``(status, iterations, residual)``: status 0
-    converged, 1 not converged, -1 input for the checked path (a guess beyond ``MAX_GUESS``
-    or non-finite, non-positive or non-finite legs; nothing written).
+    ``legs`` (3,) m, ``guess`` (3,) rad, ``geom`` and ``opt`` the packs of :mod:`.layout`.  Writes
+    the angles (rad) into ``q`` (3,) and returns ``(status, iterations, residual m)``: status 0
+    converged, 1 not converged, -1 input for the checked path (a guess beyond ``MAX_GUESS`` or
+    non-finite, legs not in ``(0, MAX_LEG]`` or non-finite; nothing written).  The same solve as
+    :func:`fk_batch` on one row (bit-identical); its work arrays live on the stack (no allocation).
     """
     for i in range(3):
-        if not (legs[i] > 0.0 and legs[i] < np.inf and abs(guess[i]) <= MAX_GUESS):
+        if not (legs[i] > 0.0 and legs[i] <= MAX_LEG and abs(guess[i]) <= MAX_GUESS):
             return -1, 0, 0.0
-    W = np.empty((NEWTON_WORK_ROWS, 3))
-    R = np.empty((3, 3))
+    buf = carray(_stack_doubles(_STACK_SIZE), (NEWTON_WORK_ROWS + 3, 3))  # type: ignore[call-arg]  # numba passes typingctx
+    W, R = buf[:NEWTON_WORK_ROWS], buf[NEWTON_WORK_ROWS:]
     euler_to_matrix(guess[0], guess[1], guess[2], R)
     ok, it, res = newton_so3(R, legs, geom, opt, W)
     matrix_to_euler(R, guess[0], guess[2], q)

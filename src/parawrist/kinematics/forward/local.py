@@ -49,8 +49,10 @@ def _single_pose(legs: Any, guess: Any) -> tuple[np.ndarray, np.ndarray] | None:
 
 _HOME = np.zeros(3)
 _HOME.setflags(write=False)
+_ND = np.ndarray
 _F64 = np.dtype(np.float64)
 _S3 = (3,)
+_single = FKResult._single
 
 
 def _plain(x: Any) -> bool:
@@ -86,30 +88,34 @@ def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
     NoAssemblyError
         Some leg set has no real assembly (the fallback found no mode).
     """
-    if type(design) is not Design:  # the exact-type test first: the hot path pays ~30 ns
-        design = as_design(design)
-    if type(options) is not NewtonOptions:
-        options = _check_options(options)
     # One pose: one compiled call.  The kernel checks the numbers (and the guess bound
     # MAX_GUESS) only to decide whether it may answer; any failure falls through to the
-    # checked path below, which raises the errors.  Float64 arrays skip the conversion.
-    x: np.ndarray | None
-    g: np.ndarray | None
-    if (type(legs) is np.ndarray and type(guess) is np.ndarray and legs.dtype is _F64 and guess.dtype is _F64
-            and legs.shape == _S3 and guess.shape == _S3):  # the common case, tested inline (~0.2 us less)
-        x, g = legs, guess
+    # checked path below, which raises the errors.  The common case of a loop (float64 (3,)
+    # arrays, a Design and NewtonOptions) is tested inline by exact types first, before
+    # anything else (~0.2 us less than the general gate in the else branch).
+    if (type(legs) is _ND and type(guess) is _ND and legs.dtype is _F64 and guess.dtype is _F64
+            and legs.shape == _S3 and guess.shape == _S3 and type(design) is Design
+            and type(options) is NewtonOptions):
+        q = np.empty(3)
+        status, it, res = newton.fk_one_checked(legs, guess, design.packed_geometry, options.packed, q)
+        if status == 0:
+            return _single(q, it, res)
     else:
+        if type(design) is not Design:
+            design = as_design(design)
+        if type(options) is not NewtonOptions:
+            options = _check_options(options)
         x = vec3_or_none(legs)
         g = _HOME if guess is None else vec3_or_none(guess)
-    if x is None or g is None:
-        pose = _single_pose(legs, guess)
-        if pose is not None:
-            x, g = pose
-    if x is not None and g is not None:
-        q = np.empty(3)
-        status, it, res = newton.fk_one_checked(x, g, design.packed_geometry, options.packed, q)
-        if status == 0:
-            return FKResult._single(q, it, res)
+        if x is None or g is None:
+            pose = _single_pose(legs, guess)
+            if pose is not None:
+                x, g = pose
+        if x is not None and g is not None:
+            q = np.empty(3)
+            status, it, res = newton.fk_one_checked(x, g, design.packed_geometry, options.packed, q)
+            if status == 0:
+                return _single(q, it, res)
     legs = as_legs(legs)
     guess = np.zeros(3) if guess is None else as_vectors(guess, "guess")
     if np.any(np.abs(guess) > MAX_GUESS):

@@ -108,22 +108,36 @@ class FKResult:
     def _single(cls, q: NDArray[np.float64], iterations: int, residual: float) -> FKResult:
         """A converged single solve, built without the per-field checks (hot path of ``fk``).
 
-        The fields have the types the batched path gives one pose: ``q`` a read-only (3,) array,
-        the status fields NumPy scalars.  Written into the instance dict one by one (replacing
-        the dict, or making the fields lazily, costs more once a field is read).
+        ``q`` (3,) rad, a fresh array (made read-only here), ``iterations`` the Newton trials and
+        ``residual`` the max-norm leg residual, m.  The fields have the types the batched path
+        gives one pose: ``q`` a read-only (3,) array, the status fields NumPy scalars.  Only the
+        three that vary are written into the instance dict; ``converged``, ``fallback``,
+        ``reason`` and ``ambiguous``, the same for every converged single solve, are read from
+        the class (:data:`_SINGLE_CONSTANTS`; the checked constructor always writes all seven).
+        Writing the dict entries one by one is the cheapest: replacing the dict, or making the
+        fields lazily, costs more once a field is read.
         """
-        q.setflags(write=False)
-        self = object.__new__(cls)
+        # write=False, passed by position (NumPy accepts it; its stubs say keyword): half the cost
+        q.setflags(False)  # type: ignore[call-arg]
+        self = _new(cls)
         d = self.__dict__
         d["q"] = q
-        d["converged"] = np.True_
         d["iterations"] = _INT64[iterations] if iterations < _N_INT64 else np.int64(iterations)
-        d["residual"] = np.float64(residual)
-        d["fallback"] = np.False_
-        d["reason"] = "converged"
-        d["ambiguous"] = np.False_
+        d["residual"] = _f64(residual)
         return self
 
+
+#: The fields every converged single solve shares, as class attributes of FKResult: an instance
+#: made by ``FKResult._single`` has no entry of its own for them, and reads these (each the
+#: value the checked path gives one converged pose).  A result built by the constructor has its
+#: own entries, which shadow them.
+_SINGLE_CONSTANTS = {"converged": np.True_, "fallback": np.False_, "reason": "converged", "ambiguous": np.False_}
+for _name, _value in _SINGLE_CONSTANTS.items():
+    setattr(FKResult, _name, _value)
+del _name, _value
+
+_new = object.__new__
+_f64 = np.float64  # bound once: looking it up in the module is a fifth of what making the scalar costs
 
 #: NumPy scalars of the usual iteration counts, made once (a fresh np.int64 costs about 7 % of a solve).
 _N_INT64 = 64
