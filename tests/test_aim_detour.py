@@ -167,17 +167,33 @@ def test_every_controller_follows_it_and_the_lost_lock_is_reported(runs, control
 @pytest.mark.parametrize("controller", ["computed_torque", "kinematic"])
 def test_the_model_based_controllers_barely_chatter_on_it(runs, controller):
     # measured 0.93 % and 1.03 %: the reversals come from the warm boundary search's refinement steps
-    # while the target is out of reach (the 90-run battery's worst is 0.16 %); PID and the fuzzy laws
-    # limit-cycle at some of this design's poses (the xfail below)
+    # while the target is out of reach (the 90-run battery's worst is 0.16 %)
     assert runs[controller].metrics["chatter_fraction"] < 0.015
 
 
-@pytest.mark.xfail(strict=True, reason="the paper's PID and fuzzy laws act on Euler-angle errors with fixed "
-                   "gains; at some feasible poses of paper-initial (|pitch| > ~55 deg with a large roll) "
-                   "the discrete loop limit-cycles at the 1 kHz sampling (known gap, issue 10 note)")
-def test_pid_holds_still_at_every_feasible_pose_it_visits(design):
-    q0 = np.radians([90.6, -54.39, 1.2])  # visited on this track while the target is out of reach
+@pytest.mark.parametrize("controller", ["pid", "fuzzy_pd", "fuzzy_smc"])
+def test_the_euler_angle_laws_do_not_chatter_on_it(runs, controller):
+    # measured 0.62-0.70 %; 4.7-6.1 % with fixed gains (they limit-cycled at poses the track visits)
+    assert runs[controller].metrics["chatter_fraction"] < 0.01
+
+
+@pytest.mark.parametrize("controller", ["pid", "fuzzy_pd", "fuzzy_smc"])
+def test_the_euler_angle_laws_hold_still_at_poses_where_fixed_gains_limit_cycle(design, controller):
+    # where dt lambda_max(M(q)^-1 Kd) nears 2 the paper's fixed-gain laws reversed +-100 N every period
+    # (before the stability schedule: 7, 6 and 11 of 150 random feasible poses of this design); the
+    # first pose is visited on this track, the others are random ones (seed 7) with the product >= 3
+    # (with fixed gains all six reverse at 98-100 % of the steps; at 1.5-2.3 some are still stable)
+    ctrl = tuned(controller, design, DEFAULT_BANDWIDTH[controller])
+    kd = np.asarray(ctrl.pack(design).kd_eff)
+    rng = np.random.default_rng(7)
+    cand = rng.uniform([-math.pi, -1.3, -math.pi], [math.pi, 1.3, math.pi], (4000, 3))
+    cand = cand[feasible(design, cand).ok]
+    M = pw.mass_matrix(design, cand)
+    lam = 1e-3 * np.abs(np.linalg.eigvals(np.linalg.solve(M, np.broadcast_to(np.diag(kd), M.shape)))).max(axis=1)
+    poses = [np.radians([90.6, -54.39, 1.2])] + list(cand[lam >= 3.0][:5])
+    assert len(poses) == 6
     n = 300
-    qr, z = np.tile(q0, (n, 1)), np.zeros((n, 3))
-    r = closed_loop(design, tuned("pid", design, DEFAULT_BANDWIDTH["pid"]), qr, z, z, q0=q0)
-    assert chatter_fraction(r.command, 100) < 0.01
+    for q0 in poses:
+        qr, z = np.tile(q0, (n, 1)), np.zeros((n, 3))
+        r = closed_loop(design, ctrl, qr, z, z, q0=q0)
+        assert chatter_fraction(r.command, 100) < 0.05, np.degrees(q0)  # fixed gains: 1.0 (every step)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import parawrist as pw
+from parawrist._core.loop import SATURATED
 from parawrist.control import (
     CONTROLLERS,
     PID,
@@ -99,7 +100,7 @@ def test_closed_loop_is_its_steps_on_the_open_loop_plant(design, name):
     for k in range(n):
         tau, st = ctrl.step(design, st, r.q[k], r.qd[k], (qr[k], qdr[k], qddr[k]), DT)
         np.testing.assert_array_equal(tau, r.command[k])
-        assert bool(st[-1] > 0.5) == r.saturated[k]
+        assert bool(st[SATURATED] > 0.5) == r.saturated[k]
     sim = simulate(design, POSE, np.zeros(3), r.command, n * DT)
     np.testing.assert_array_equal(sim.q, r.q)
     np.testing.assert_array_equal(sim.tau, r.tau)

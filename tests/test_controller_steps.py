@@ -14,7 +14,7 @@ from parawrist._core import loop as kl
 from parawrist.control import PID, ComputedTorque, FuzzyPD, FuzzySMC, LegServo
 from parawrist.dynamics.model import plant_record
 from parawrist.sentry.scenario import sentry_design
-from parawrist.tolerances import BRAKE_FULL, GUARD
+from parawrist.tolerances import BRAKE_FULL, GUARD, STABILITY_EVERY, STABILITY_FLOOR, STABILITY_LIMIT
 
 DT = 1e-3
 Q = np.array([0.3, -0.05, 0.5])  # well conditioned, inside the stroke
@@ -43,6 +43,14 @@ def _legs_of(design, u, q=Q):
     return np.linalg.solve(pw.jacobian_euler(design, q).T, u)
 
 
+def _scale(ctrl, design, q=Q):
+    """The stability schedule's factor on an Euler-angle law's output (``_core.loop.stability_scale``),
+    from NumPy: ``min(1, STABILITY_LIMIT / (dt lambda_max(M^-1 K)))``, M by :func:`parawrist.mass_matrix`."""
+    k = np.asarray(ctrl.pack(design).kd_eff)
+    lam = DT * np.abs(np.linalg.eigvals(np.linalg.solve(pw.mass_matrix(design, np.asarray(q, float)), np.diag(k)))).max()
+    return 1.0 if lam <= STABILITY_LIMIT else max(STABILITY_LIMIT / lam, STABILITY_FLOOR)
+
+
 def _state(integrator=(0.0, 0.0, 0.0), saturated=False):
     st = np.zeros(kl.STATE_SIZE)
     st[:3] = integrator
@@ -62,6 +70,23 @@ def test_pid_step_term_by_term(design):
     np.testing.assert_allclose(st[:3], integ, rtol=0, atol=1e-16)
     assert st[kl.SATURATED] == 0.0
     np.testing.assert_allclose(tau, _legs_of(design, u), rtol=1e-12, atol=1e-12)
+
+
+def test_the_stability_schedule_scales_a_fast_euler_law_and_recomputes_every_10_steps(design):
+    pid = PID(kp=KP, kd=(40.0, 40.0, 60.0), ki=KI, i_limit=IL, damping=0.0)  # dt kd / m ~ 3 at this pose
+    e, ed = QR - Q, QDR
+    u = np.multiply(KP, e) + np.multiply(pid.kd, ed) + np.multiply(KI, e * DT)
+    sc = _scale(pid, design)
+    assert STABILITY_FLOOR < sc < 0.5
+    tau, st = _step(pid, design, _state())
+    np.testing.assert_allclose(tau, _legs_of(design, sc * u), rtol=1e-10, atol=1e-12)
+    assert st[kl.STAB_SCALE] == pytest.approx(sc, rel=1e-10) and st[kl.STAB_COUNT] == STABILITY_EVERY - 1
+    # the next step keeps the factor (counting down), even at another pose
+    q2 = Q + np.array([0.0, -0.6, 0.0])
+    _, st2 = _step(pid, design, st, q=q2)
+    assert st2[kl.STAB_SCALE] == st[kl.STAB_SCALE] and st2[kl.STAB_COUNT] == STABILITY_EVERY - 2
+    # slow gains are not touched: the law as written (the tuned sentry gains stay below the limit)
+    assert _scale(PID(kp=KP, kd=KD, ki=KI, i_limit=IL, damping=0.0), design) == 1.0
 
 
 def test_pid_anti_windup_holds_the_integrator_after_a_saturated_command(design):
@@ -114,7 +139,9 @@ def test_fuzzy_pd_step_term_by_term(design):
     fis = ctrl.system()
     u = [g[i] * fis.explain(np.clip(e[i] / es[i], -1, 1), np.clip(ed[i] / des[i], -1, 1))["u"] for i in range(3)]
     assert np.all(np.abs(u) > 0.1)  # the rules fired
-    np.testing.assert_allclose(tau, _legs_of(design, u), rtol=1e-12, atol=1e-12)
+    sc = _scale(ctrl, design)
+    assert 0.5 < sc < 1.0  # these gains are fast enough at this pose for the schedule to act
+    np.testing.assert_allclose(tau, _legs_of(design, np.multiply(sc, u)), rtol=1e-10, atol=1e-12)
     np.testing.assert_array_equal(st[:3], 0.0)  # no integral action
 
 
@@ -126,7 +153,7 @@ def test_fuzzy_smc_step_term_by_term(design):
     v = (QDR - qd) + np.multiply(lam, QR - Q)
     fis = ctrl.system()
     u = [g[i] * fis.explain(np.clip(v[i] / vs[i], -1, 1))["u"] for i in range(3)]
-    np.testing.assert_allclose(tau, _legs_of(design, u), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(tau, _legs_of(design, np.multiply(_scale(ctrl, design), u)), rtol=1e-10, atol=1e-12)
 
 
 def test_computed_torque_step_uses_its_own_model(design):
@@ -201,3 +228,10 @@ def test_speed_guard_brakes_fully_at_brake_full():
         t, changed = _guard([30.0, -40.0, 50.0], [0.1, over * BRAKE_FULL * VMAX, 0.2])
         assert changed
         np.testing.assert_allclose(t, [0.0, -FMAX, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("state", [np.zeros(4), np.zeros(kl.STATE_SIZE + 1), np.full(kl.STATE_SIZE, np.nan)])
+def test_a_step_refuses_a_state_of_the_wrong_size(design, state):
+    # the compiled step indexes the state without bounds checks (a short one was overrun: heap corruption)
+    with pytest.raises(ValueError, match=r"^state: expected the \(9,\) finite state"):
+        PID().step(design, state, Q, np.zeros(3), (QR, QDR, QDDR), DT)

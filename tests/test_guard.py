@@ -180,10 +180,10 @@ def test_a_guarded_command_counts_as_saturated_and_the_integrator_may_only_shrin
     ref = (q + [0.3, 0.0, 0.0], np.zeros(3), np.zeros(3))  # the reference drives it further
     law = ctrl.pack(design)
     plant = plant_record(design)
-    st, tau = np.zeros(4), np.empty(3)
+    st, tau = np.zeros(kl.STATE_SIZE), np.empty(3)
     kl.controller_step_alone(law._replace(guard=guard_record(design, on=False)), plant, st, q, qd, *ref, DT, tau)
     free = tau.copy()
-    st = np.zeros(4)
+    st = np.zeros(kl.STATE_SIZE)
     kl.controller_step_alone(law, plant, st, q, qd, *ref, DT, tau)
     assert not np.array_equal(tau, free) and st[kl.SATURATED] == 2.0  # limited by the stroke guard
     assert np.abs(tau).max() <= design.max_force

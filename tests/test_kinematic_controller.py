@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import parawrist as pw
+from parawrist._core.loop import SATURATED, STATE_SIZE
 from parawrist.control import CONTROLLERS, LegServo, closed_loop, tuned
 from parawrist.control.controllers import NOMINAL_POSE
 from parawrist.sentry.scenario import (
@@ -78,7 +79,7 @@ def test_scheduled_step_is_leg_space_inverse_dynamics(design):
     qr, qdr, qddr = q + [1e-3, -2e-3, 1.5e-3], np.array([0.1, 0.05, -0.2]), np.array([1.0, -0.5, 0.3])
     assert np.sign(pw.jacobian_det(design, q)) == np.sign(pw.jacobian_det(design, qr))  # one assembly mode
     i0 = np.array([1e-5, -2e-5, 0.0])
-    st = np.zeros(4)
+    st = np.zeros(STATE_SIZE)
     st[:3] = i0
     tau, st = ctrl.step(design, st, q, qd, (qr, qdr, qddr), DT)
     d, dr = pw.ik(design, q), pw.ik(design, qr)
@@ -92,7 +93,7 @@ def test_scheduled_step_is_leg_space_inverse_dynamics(design):
     expected = pw.inverse_dynamics(design, q, qd, qdd)
     assert np.abs(expected).max() > 1.0 and np.abs(expected).max() < design.max_force  # not saturated
     np.testing.assert_allclose(tau, expected, rtol=1e-6, atol=1e-6)
-    assert st[-1] == 0.0
+    assert st[SATURATED] == 0.0  # not saturated
 
 
 def test_in_the_other_assembly_mode_it_steers_by_the_orientation(design):
@@ -103,7 +104,7 @@ def test_in_the_other_assembly_mode_it_steers_by_the_orientation(design):
     qr = np.array([-0.440, -0.040, -0.590])
     assert np.sign(pw.jacobian_det(design, q)) != np.sign(pw.jacobian_det(design, qr))
     assert np.abs(pw.ik(design, q) - pw.ik(design, qr)).max() < 1e-3
-    tau, _ = ctrl.step(design, np.zeros(4), q, np.zeros(3), (qr, np.zeros(3), np.zeros(3)), DT)
+    tau, _ = ctrl.step(design, ctrl.init_state(), q, np.zeros(3), (qr, np.zeros(3), np.zeros(3)), DT)
     Jq = pw.jacobian_euler(design, q)
     a = 2.5e4 * Jq @ (qr - q) - _jq_dot_times(design, qr, np.zeros(3))
     expected = pw.inverse_dynamics(design, q, np.zeros(3), np.linalg.solve(Jq, a))
@@ -114,7 +115,7 @@ def test_in_the_other_assembly_mode_it_steers_by_the_orientation(design):
 # ---------------------------------------------------------------------------- stability at 1 kHz
 def _one_period(design, ctrl, qs, x):
     """The sampled loop's map over one control period, state (q, qd, integrator) (9,), reference qs at rest."""
-    st = np.zeros(4)
+    st = np.zeros(STATE_SIZE)
     st[:3] = x[6:]
     tau, st2 = ctrl.step(design, st, x[:3], x[3:6], (qs, np.zeros(3), np.zeros(3)), DT)
     r = simulate(design, x[:3], x[3:6], tau[None], DT, check_stroke=False)

@@ -324,6 +324,21 @@ REACH_ARRIVED = 1e-3
 
 # --- the safety layer (stroke guard) and the scheduled leg servo (issue 10, parts 3 and 5) ------
 
+#: The paper's PID and fuzzy laws act on Euler-angle errors with fixed gains; their sampled loop
+#: limit-cycles where ``dt * lambda_max(M(q)^-1 K_d)`` nears 2 (``M`` the Euler-angle mass matrix of
+#: Eq. 18, whose smallest eigenvalue falls with |pitch|: measured unstable at 2.03, 2.25 and 6.2, stable
+#: at 1.25 and 1.32 on ``paper-initial``).  Above this value the law's output is scaled down so the
+#: product stays at it (``_core.loop.stability_scale``); the battery's poses stay below 0.61 (the
+#: laws there unchanged, bit for bit).
+STABILITY_LIMIT = 1.0
+#: The scale is recomputed every this many control steps (the pose moves little in 10 ms) ...
+STABILITY_EVERY = 10
+#: ... and never goes below this (at gimbal lock the Euler-angle mass matrix is singular).
+STABILITY_FLOOR = 0.02
+#: Half-step of the central difference that gives a normalised fuzzy system's slope at zero (the
+#: fuzzy laws' equivalent derivative gain for that schedule; their sets are 1/3-1/2 wide).
+FIS_SLOPE_STEP = 0.02
+
 #: The stroke guard keeps every leg this far inside each end of its stroke, m: 0.5 mm, a quarter of
 #: the 2 mm stroke margin of the safe set (CONVENTIONS.md "Reachability"), so the guard never meets a
 #: feasible reference's legs at rest, yet leaves 0.5 mm for the model's error while it brakes.

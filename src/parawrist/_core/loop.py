@@ -7,7 +7,7 @@ documented in :mod:`parawrist.control.controllers`, which builds the :class:`Law
 
 Records: :class:`Law` (constant: kind, gains, fuzzy system, the controller's own model, the stroke
 guard's constants), :class:`CtrlWork` (scratch, :func:`new_ctrl_work`) and the controller state, a
-float array of :data:`STATE_SIZE`: the integrator ``[0:3]``, the saturation flag ``[SATURATED]`` and the previous leg speeds ``[PREV_DD:PREV_DD + 3]``.
+float array of :data:`STATE_SIZE`: the integrator ``[0:3]``, the saturation flag ``[SATURATED]``, the previous leg speeds ``[PREV_DD:PREV_DD + 3]``, the stability scale ``[STAB_SCALE]`` and its countdown ``[STAB_COUNT]``.
 
 Every command passes the same safety tail (:func:`controller_step`): the force saturation, the
 leg-speed guard and the stroke guard (:func:`stroke_guard`), which brakes a leg before either end
@@ -16,6 +16,7 @@ of its stroke from the leg-space dynamics of the pose, whatever the reference.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -35,6 +36,9 @@ from ..tolerances import (
     MODE_SINGULAR_FROM,
     MODE_SINGULAR_TO,
     SPEED_CAP,
+    STABILITY_EVERY,
+    STABILITY_FLOOR,
+    STABILITY_LIMIT,
 )
 from .dynamics import (
     E_,
@@ -68,9 +72,12 @@ KINEMATIC, PID, FUZZY_PD, FUZZY_SMC, COMPUTED_TORQUE, KINEMATIC_SCHEDULED = 0, 1
 G_ON, G_MARGIN, G_ATRIG, G_FRACTION, G_LAG = range(5)
 #: Length of :attr:`Law.guard`.
 GUARD_SIZE = 5
-#: Length of the controller state: integrator (3), the saturation flag and (with a force lag) the
-#: previous step's leg speeds ``[PREV_DD:PREV_DD + 3]``.
-STATE_SIZE = 7
+#: Length of the controller state: integrator (3), the saturation flag, (with a force lag) the
+#: previous step's leg speeds ``[PREV_DD:PREV_DD + 3]``, the PID and fuzzy laws' stability scale and
+#: the steps until it is recomputed (:func:`stability_scale`).
+STATE_SIZE = 9
+#: Indices of the stability scale and its countdown in the state.
+STAB_SCALE, STAB_COUNT = 7, 8
 #: Index of the previous leg speeds in the state (used only when ``guard[G_LAG] > 0``).
 PREV_DD = 4
 #: Index of the saturation flag in the state: 0.0, or 1.0 when the last command was limited (the
@@ -93,6 +100,8 @@ class Law(NamedTuple):
     model : :class:`parawrist._core.dynamics.Bodies`, the controller's own model (COMPUTED_TORQUE,
         KINEMATIC_SCHEDULED, and the stroke guard of every kind)
     guard : (:data:`GUARD_SIZE`,) the stroke guard's constants (entries ``G_*``)
+    kd_eff : (3,) N m s/rad, the derivative gain per Euler angle the stability schedule assumes (PID:
+        kd; the fuzzy laws: their slope at zero error); zeros: no schedule (:func:`stability_scale`)
     """
 
     kind: int
@@ -108,6 +117,7 @@ class Law(NamedTuple):
     fis: np.ndarray
     model: Bodies
     guard: np.ndarray
+    kd_eff: np.ndarray
 
 
 #: Rows of :attr:`CtrlWork.vec`, (3,) each: errors e, e_dot, the generalised force u, leg lengths and
@@ -147,7 +157,7 @@ def with_lag(law, lag):
     g = law.guard.copy()
     g[G_LAG] = lag
     return Law(law.kind, law.kp, law.kd, law.ki, law.i_limit, law.lam, law.x_scale, law.dx_scale, law.out_gain,
-               law.damping, law.fis, law.model, g)
+               law.damping, law.fis, law.model, g, law.kd_eff)
 
 
 @njit
@@ -285,6 +295,64 @@ def leg_space_dynamics(geo, bodies, q, qd, cw):
     jdw = ws.vec[JDW_]  # J_dot w, from omega_dynamics
     for i in range(3):
         gb[i] = jdw[i] - (J[i, 0] * y[0] + J[i, 1] * y[1] + J[i, 2] * y[2])
+
+
+@njit
+def _sym3_max_eig(a00, a01, a02, a11, a12, a22):
+    """The largest eigenvalue of the symmetric 3x3 matrix with these entries (closed form, the
+    trigonometric solution of the characteristic cubic)."""
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    tr = (a00 + a11 + a22) / 3.0
+    if p1 == 0.0:
+        return max(a00, max(a11, a22))
+    b00, b11, b22 = a00 - tr, a11 - tr, a22 - tr
+    p = math.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1) / 6.0)
+    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02))
+    r = min(max(det / (2.0 * p * p * p), -1.0), 1.0)
+    return tr + 2.0 * p * math.cos(math.acos(r) / 3.0)
+
+
+@njit
+def stability_scale(law, geo, q, qd, dt, st, cw):
+    """The factor (0, 1] on the PID and fuzzy laws' output at the pose ``q`` that keeps the sampled loop
+    stable: ``min(1, STABILITY_LIMIT / (dt lambda_max(M(q)^-1 K)))``, ``M = E^T M_w E`` the
+    Euler-angle mass matrix of the controller's model (Eq. 18), ``K = diag(law.kd_eff)``; at least
+    ``STABILITY_FLOOR``.  Scaling the whole output (P, I and D) makes the loop that of the tuned one on
+    an inertia ``M / s``.  Recomputed every ``STABILITY_EVERY`` steps (the state's ``STAB_*``); 1.0
+    without a schedule (``kd_eff`` zeros).
+    """
+    k = law.kd_eff
+    if not (k[0] > 0.0 or k[1] > 0.0 or k[2] > 0.0):
+        return 1.0
+    if st[STAB_COUNT] > 0.0:
+        st[STAB_COUNT] -= 1.0
+        return st[STAB_SCALE]
+    st[STAB_COUNT] = STABILITY_EVERY - 1.0
+    ws = cw.dyn
+    omega_state(q, qd, ws)
+    omega_dynamics(geo, law.model, ws.mat[R_], ws.vec[W_], ws)
+    Mw, E, T = ws.mat[M_], ws.mat[E_], cw.mat[C_A]
+    Mq, col, x = cw.mat[C_X], cw.vec[C_V], cw.vec[C_EV]
+    for i in range(3):
+        for j in range(3):
+            T[i, j] = Mw[i, 0] * E[0, j] + Mw[i, 1] * E[1, j] + Mw[i, 2] * E[2, j]
+    for i in range(3):
+        for j in range(3):
+            Mq[i, j] = E[0, i] * T[0, j] + E[1, i] * T[1, j] + E[2, i] * T[2, j]
+    # B = K^1/2 M^-1 K^1/2 (symmetric), its columns by three solves
+    for j in range(3):
+        for i in range(3):
+            col[i] = math.sqrt(k[j]) if i == j else 0.0
+        if not solve3(Mq, col, x) > 0.0:
+            st[STAB_SCALE] = STABILITY_FLOOR  # (near) gimbal lock: M singular
+            return STABILITY_FLOOR
+        for i in range(3):
+            T[i, j] = math.sqrt(k[i]) * x[i]
+    lam = dt * _sym3_max_eig(T[0, 0], 0.5 * (T[0, 1] + T[1, 0]), 0.5 * (T[0, 2] + T[2, 0]), T[1, 1],
+                             0.5 * (T[1, 2] + T[2, 1]), T[2, 2])
+    s = 1.0 if lam <= STABILITY_LIMIT else max(STABILITY_LIMIT / lam, STABILITY_FLOOR)
+    st[STAB_SCALE] = s
+    return s
 
 
 @njit
@@ -597,6 +665,11 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
                 f[i] = M[i, 0] * ev[0] + M[i, 1] * ev[1] + M[i, 2] * ev[2] + h[i]
             for i in range(3):
                 u[i] = E[0, i] * f[0] + E[1, i] * f[1] + E[2, i] * f[2]
+        if kind != COMPUTED_TORQUE:  # the paper's laws: kept stable at the sampling whatever the pose
+            sc = stability_scale(law, geo, q, qd, dt, st, cw)
+            if sc < 1.0:
+                for i in range(3):
+                    u[i] *= sc
         map_to_legs(cw.mat[C_JQ], u, law.damping, tau, cw.mat[C_A], cw.vec[C_Y])
     st[SATURATED] = 1.0 if saturate(tau, fmax) else 0.0
     lag = law.guard[G_LAG]

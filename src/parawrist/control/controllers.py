@@ -50,6 +50,7 @@ from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
 from ..tolerances import (
     DEFAULT_DAMPING,
+    FIS_SLOPE_STEP,
     FUZZY_MAX_GRID,
     GUARD_BRAKE_FRACTION,
     GUARD_MARGIN,
@@ -143,16 +144,27 @@ def guard_record(design: Design, *, on: bool = True) -> np.ndarray:
 
 def _law(kind: int, damping: float, design: Design, *, kp=_ZERO3, kd=_ZERO3, ki=_ZERO3, i_limit=_ZERO3,
          lam=_ZERO3, x_scale=_ZERO3, dx_scale=_ZERO3, out_gain=_ZERO3, fis: np.ndarray = _NO_FIS,
-         model: Bodies | None = None) -> _kl.Law:
+         model: Bodies | None = None, kd_eff=_ZERO3) -> _kl.Law:
     """The one place a :class:`parawrist._core.loop.Law` is built: ``model`` the controller's own
-    (default the design's, :func:`mass_model`; the stroke guard of every controller uses it) and the
-    design's stroke guard (:func:`guard_record`)."""
+    (default the design's, :func:`mass_model`; the stroke guard of every controller uses it), the
+    design's stroke guard (:func:`guard_record`) and ``kd_eff``, the derivative gain the stability
+    schedule of the Euler-angle laws assumes (:func:`parawrist._core.loop.stability_scale`)."""
     def v(x) -> np.ndarray:
         return np.array(x, dtype=np.float64)
 
     rec = mass_model(design).record() if model is None else model
     return _kl.Law(kind, v(kp), v(kd), v(ki), v(i_limit), v(lam), v(x_scale), v(dx_scale), v(out_gain),
-                   float(damping), fis, rec, guard_record(design))
+                   float(damping), fis, rec, guard_record(design), v(kd_eff))
+
+
+def _fis_slope(system: FuzzySystem, second: bool) -> float:
+    """The slope at zero of a normalised fuzzy system's output (per unit of its normalised input; the
+    second input of a 2-input system with ``second``): a central difference over +-FIS_SLOPE_STEP."""
+    h = FIS_SLOPE_STEP
+    if system.n_inputs == 2:
+        a, b = ((0.0, h), (0.0, -h)) if second else ((h, 0.0), (-h, 0.0))
+        return float((system.evaluate(*a) - system.evaluate(*b)) / (2.0 * h))
+    return float((system.evaluate(h) - system.evaluate(-h)) / (2.0 * h))
 
 
 def _fis(system: FuzzySystem) -> np.ndarray:
@@ -172,7 +184,8 @@ class Controller:
         raise NotImplementedError
 
     def init_state(self) -> npt.NDArray[np.float64]:
-        """A fresh controller state: the integrator (3), the saturation flag and the previous leg speeds (3), (STATE_SIZE,) = (7,)."""
+        """A fresh controller state (STATE_SIZE,) = (9,): the integrator (3), the saturation flag, the previous
+        leg speeds (3) and the stability schedule's scale and countdown (:mod:`parawrist._core.loop`)."""
         return np.zeros(_kl.STATE_SIZE)
 
     def step(self, design: Design, state: npt.ArrayLike, q: npt.ArrayLike, qd: npt.ArrayLike,
@@ -181,6 +194,10 @@ class Controller:
         """One control step in Python: ``ref = (q_r, qd_r, qdd_r)`` (3,) each (rad, rad/s, rad/s^2),
         ``dt`` s; returns ``(tau (3,) N, the next state)`` (the compiled step of the closed loop)."""
         st = np.array(state, dtype=np.float64, copy=True)
+        if st.shape != (_kl.STATE_SIZE,) or not np.all(np.isfinite(st)):
+            # (the compiled step indexes the state without bounds checks: a shorter one would be overrun)
+            raise ValueError(f"state: expected the ({_kl.STATE_SIZE},) finite state of init_state() or of the "
+                             f"previous step, got shape {st.shape}")
         tau = np.empty(3)
         qr, qdr, qddr = (np.array(x, dtype=np.float64) for x in ref)
         # the step reads the plant's geometry and limits only, not its bodies
@@ -257,7 +274,7 @@ class PID(Controller):
 
     def pack(self, design: Design) -> _kl.Law:
         return _law(_kl.PID, self.damping, design, kp=_v3(self.kp, "kp"), kd=_v3(self.kd, "kd"), ki=_v3(self.ki, "ki"),
-                    i_limit=_v3(self.i_limit, "i_limit"))
+                    i_limit=_v3(self.i_limit, "i_limit"), kd_eff=_v3(self.kd, "kd"))
 
 
 @dataclass(frozen=True)
@@ -288,7 +305,10 @@ class FuzzyPD(Controller):
         es, ds, g = _v3(self.e_scale, "e_scale"), _v3(self.de_scale, "de_scale"), _v3(self.out_gain, "out_gain")
         if min(es + ds) <= 0:
             raise ValueError("FuzzyPD: e_scale and de_scale must be positive")
-        return _law(_kl.FUZZY_PD, self.damping, design, x_scale=es, dx_scale=ds, out_gain=g, fis=_fis(self.system()))
+        sys = self.system()
+        kd_eff = np.asarray(g) * _fis_slope(sys, True) / np.asarray(ds)  # d u / d e_dot at zero error
+        return _law(_kl.FUZZY_PD, self.damping, design, x_scale=es, dx_scale=ds, out_gain=g, fis=_fis(sys),
+                    kd_eff=kd_eff)
 
 
 @dataclass(frozen=True)
@@ -318,7 +338,10 @@ class FuzzySMC(Controller):
         lam, vs, g = _v3(self.lam, "lam"), _v3(self.v_scale, "v_scale"), _v3(self.out_gain, "out_gain")
         if min(vs) <= 0 or min(lam) <= 0:
             raise ValueError("FuzzySMC: lam and v_scale must be positive")
-        return _law(_kl.FUZZY_SMC, self.damping, design, lam=lam, x_scale=vs, out_gain=g, fis=_fis(self.system()))
+        sys = self.system()
+        kd_eff = np.asarray(g) * _fis_slope(sys, False) / np.asarray(vs)  # d u / d e_dot (v = e_dot + lam e)
+        return _law(_kl.FUZZY_SMC, self.damping, design, lam=lam, x_scale=vs, out_gain=g, fis=_fis(sys),
+                    kd_eff=kd_eff)
 
 
 @dataclass(frozen=True)
