@@ -4,6 +4,8 @@ Evaluations per second of the compiled scalar kernel called from a numba loop
 (how a compiled control loop uses it), of the vectorised ``FuzzySystem.evaluate``
 on a batch, of one Python-level ``evaluate`` call, and of scikit-fuzzy's
 ``ControlSystemSimulation.compute`` per input (the reference; ratios against it).
+The kernel is also timed per call at the inputs a tracking loop feeds it (normalised
+errors of ~1e-3, where the most output sets fire), in both centroid modes.
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ from parawrist.control.fuzzy import (
 from ._util import best_time, row
 
 
-@nb.njit(cache=True, nogil=True)
+# not cached: a numba cache of a loop keeps the kernel it was compiled with, whatever _core/fuzzy.py says now
+@nb.njit(nogil=True)
 def _loop2(p, x1, x2, work):
     s = 0.0
     for n in range(x1.shape[0]):
@@ -31,7 +34,7 @@ def _loop2(p, x1, x2, work):
     return s
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(nogil=True)
 def _loop1(p, x, work):
     s = 0.0
     for n in range(x.shape[0]):
@@ -111,7 +114,21 @@ def run(quick: bool = False) -> list[dict]:
     v = rng.uniform(-0.45, 0.45, n)
     _section(rows, "fuzzy PD (Tab. 1, 5x5 rules)", pd, (e, de), pd.inputs[0].labels, n_sk)
     _section(rows, "fuzzy SMC (Tab. 3, 7 rules)", smc, (v,), smc.inputs[0].labels, n_sk)
+    _tracking(rows, rng, n)
     return rows
+
+
+def _tracking(rows, rng, n):
+    """ns per kernel call at tracking-size inputs (normalised, N(0, 1e-3)), as the controllers' systems
+    (unit scales) see them in the closed loop, sampled and upsampled."""
+    x1, x2 = rng.normal(0.0, 1e-3, n), rng.normal(0.0, 1e-3, n)
+    for centroid in ("sampled", "upsampled"):
+        pd = fuzzy_pd_system(1.0, 1.0, 1.0, centroid=centroid)
+        smc = fuzzy_smc_system(1.0, 1.0, centroid=centroid)
+        t2 = best_time(lambda pd=pd: _loop2(pd.packed(), x1, x2, pd.new_work()), repeat=3) / n
+        t1 = best_time(lambda smc=smc: _loop1(smc.packed(), x1, smc.new_work()), repeat=3) / n
+        rows.append(row(f"fuzzy PD kernel per call, tracking inputs, {centroid}", t2 * 1e9, "ns"))
+        rows.append(row(f"fuzzy SMC kernel per call, tracking inputs, {centroid}", t1 * 1e9, "ns"))
 
 
 if __name__ == "__main__":

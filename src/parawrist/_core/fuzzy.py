@@ -77,7 +77,7 @@ def _piece(x1, x2, y1, y2):
 
 @njit
 def _agg_at(p, work, na, no, om, mm, m):
-    """Aggregated membership ``max_k min(c_k, O_k[m])`` over the ``na`` fired sets."""
+    """Aggregated membership ``max_k min(c_k, O_k[m])`` over the ``na`` fired sets (grid index ``m``)."""
     a = 0.0
     for q in range(na):
         k = int(work[no + q])
@@ -85,6 +85,185 @@ def _agg_at(p, work, na, no, om, mm, m):
         if v > a:
             a = v
     return a
+
+
+@njit
+def _relevant(p, work, na, no, sp, s, i1):
+    """The fired sets that touch segment ``s`` (grid points ``s``, ``s + 1``) and how far that holds.
+
+    Set ``k`` touches the segments ``lo_k - 1 .. hi_k`` of its span ``[lo_k, hi_k]``; the others have
+    ``O_k = 0`` at both ends, so they add nothing to the aggregate there and never cross their cut.
+    Returns ``(n, k0, k1, end)``: how many sets touch ``s``, the first two of them (``-1`` if fewer)
+    and the first segment ``end <= i1`` from which the touching sets differ.
+    """
+    n = 0
+    k0 = -1
+    k1 = -1
+    end = i1
+    for q in range(na):
+        k = int(work[no + q])
+        first = int(p[sp + 2 * k]) - 1
+        last = int(p[sp + 2 * k + 1])
+        if first <= s and s <= last:
+            if n == 0:
+                k0 = k
+            elif n == 1:
+                k1 = k
+            n += 1
+            end = min(end, last + 1)
+        elif first > s:
+            end = min(end, first)
+    return n, k0, k1, end
+
+
+@njit
+def _crossings(p, work, na, no, om, mm, i, xa, xb, ya, sm, sa):
+    """skfuzzy.control's upsampling of segment ``i`` (``[xa, xb]``, aggregate ``ya`` at ``xa``): the points
+    where a fired set's sampled membership crosses its cut, in increasing order, each with the pieces
+    of the centroid up to it added to ``(sm, sa)``.  Returns ``(x, y, sm, sa)``: the last point inserted
+    (``xa`` if none) and the aggregate there, and the sums."""
+    cur = xa
+    ycur = ya
+    while True:
+        t_best = xb
+        for q in range(na):
+            k = int(work[no + q])
+            c = work[k]
+            f0 = p[om + k * mm + i]
+            f1 = p[om + k * mm + i + 1]
+            if (f0 >= c) != (f1 >= c):
+                t = xa + (c - f0) * (xb - xa) / (f1 - f0)
+                if t > cur and t < t_best:
+                    t_best = t
+        if t_best >= xb:
+            break
+        yt = 0.0
+        for q in range(na):
+            k = int(work[no + q])
+            f0 = p[om + k * mm + i]
+            f1 = p[om + k * mm + i + 1]
+            v = min(work[k], (f1 - f0) / (xb - xa) * (t_best - xa) + f0)
+            if v > yt:
+                yt = v
+        dm, da = _piece(cur, t_best, ycur, yt)
+        sm += dm
+        sa += da
+        cur = t_best
+        ycur = yt
+    return cur, ycur, sm, sa
+
+
+@njit
+def _centroid_sampled(p, work, na, no, mm, gr, om, sp, i0, i1):
+    """``(sum moment * area, sum area)`` of the aggregate over the segments ``i0 .. i1 - 1``, in that order.
+
+    Hand-written (the controllers' hot spot: one call per axis per control step): the segments are
+    taken in runs that the same one or two fired sets touch (:func:`_relevant`), the aggregate of a
+    run read from those sets alone; a run no set touches adds only exact zeros and is skipped (``sm``
+    starts at +0.0 and is never -0.0, so adding +-0.0 leaves it unchanged); a run that three or more
+    sets touch reads every fired set.  Every piece and every addition is the one the plain
+    segment-by-segment loop makes, in the same order.  The innermost loop indexes with unsigned
+    integers: numba then emits no negative-index wraparound there.
+    """
+    sm = 0.0
+    sa = 0.0
+    s = i0
+    xa = p[gr + i0]
+    ya = _agg_at(p, work, na, no, om, mm, i0)
+    one = np.uint64(1)
+    while s < i1:
+        n, k0, k1, end = _relevant(p, work, na, no, sp, s, i1)
+        if n == 0:  # y = 0 at both ends of every segment of the run: (0, 0) pieces
+            xa = p[gr + end]
+            ya = 0.0
+        elif n <= 2:
+            # a set that does not touch the run counts as cut 0 (min(0, O) = 0 adds nothing)
+            c0 = work[k0]
+            c1 = work[k1] if n == 2 else 0.0
+            ux = np.uint64(gr)
+            u0 = np.uint64(om + k0 * mm)
+            u1 = np.uint64(om + k1 * mm) if n == 2 else u0
+            for i in range(np.uint64(s) + one, np.uint64(end) + one):
+                xb = p[ux + i]
+                yb = 0.0
+                v = min(c0, p[u0 + i])
+                if v > yb:
+                    yb = v
+                v = min(c1, p[u1 + i])
+                if v > yb:
+                    yb = v
+                dm, da = _piece(xa, xb, ya, yb)
+                sm += dm
+                sa += da
+                xa = xb
+                ya = yb
+        else:
+            for i in range(s, end):
+                xb = p[gr + i + 1]
+                yb = _agg_at(p, work, na, no, om, mm, i + 1)
+                dm, da = _piece(xa, xb, ya, yb)
+                sm += dm
+                sa += da
+                xa = xb
+                ya = yb
+        s = end
+    return sm, sa
+
+
+@njit
+def _centroid_upsampled(p, work, na, no, mm, gr, om, sp, i0, i1):
+    """:func:`_centroid_sampled` with skfuzzy.control's upsampling: a segment where a set that touches
+    it crosses its cut gets the inserted points (:func:`_crossings`, over every fired set), the others
+    none (a set that does not touch a segment is 0 at both its ends and crosses no cut there)."""
+    sm = 0.0
+    sa = 0.0
+    s = i0
+    xa = p[gr + i0]
+    ya = _agg_at(p, work, na, no, om, mm, i0)
+    while s < i1:
+        n, k0, k1, end = _relevant(p, work, na, no, sp, s, i1)
+        if n == 0:
+            xa = p[gr + end]
+            ya = 0.0
+        elif n <= 2:
+            c0 = work[k0]
+            c1 = work[k1] if n == 2 else 0.0
+            o0 = om + k0 * mm
+            o1 = om + k1 * mm if n == 2 else o0
+            for i in range(s, end):
+                xb = p[gr + i + 1]
+                f0a = p[o0 + i]
+                f0b = p[o0 + i + 1]
+                f1a = p[o1 + i]
+                f1b = p[o1 + i + 1]
+                yb = 0.0
+                v = min(c0, f0b)
+                if v > yb:
+                    yb = v
+                v = min(c1, f1b)
+                if v > yb:
+                    yb = v
+                cur = xa
+                ycur = ya
+                if (f0a >= c0) != (f0b >= c0) or (f1a >= c1) != (f1b >= c1):
+                    cur, ycur, sm, sa = _crossings(p, work, na, no, om, mm, i, xa, xb, ya, sm, sa)
+                dm, da = _piece(cur, xb, ycur, yb)
+                sm += dm
+                sa += da
+                xa = xb
+                ya = yb
+        else:
+            for i in range(s, end):
+                xb = p[gr + i + 1]
+                yb = _agg_at(p, work, na, no, om, mm, i + 1)
+                cur, ycur, sm, sa = _crossings(p, work, na, no, om, mm, i, xa, xb, ya, sm, sa)
+                dm, da = _piece(cur, xb, ycur, yb)
+                sm += dm
+                sa += da
+                xa = xb
+                ya = yb
+        s = end
+    return sm, sa
 
 
 @njit
@@ -145,48 +324,10 @@ def fis_eval2_kernel(p, x1, x2, work):
     i0 = max(lo_m - 1, 0)
     i1 = min(hi_m + 1, mm - 1)
     # 5-6: aggregate and take the centroid segment by segment
-    sm = 0.0
-    sa = 0.0
-    ya = _agg_at(p, work, na, no, om, mm, i0)
-    upsample = p[MODE] != 0.0
-    for i in range(i0, i1):
-        xa = p[gr + i]
-        xb = p[gr + i + 1]
-        yb = _agg_at(p, work, na, no, om, mm, i + 1)
-        cur = xa
-        ycur = ya
-        if upsample:
-            # skfuzzy.control inserts where each sampled set crosses its cut level
-            while True:
-                t_best = xb
-                for q in range(na):
-                    k = int(work[no + q])
-                    c = work[k]
-                    f0 = p[om + k * mm + i]
-                    f1 = p[om + k * mm + i + 1]
-                    if (f0 >= c) != (f1 >= c):
-                        t = xa + (c - f0) * (xb - xa) / (f1 - f0)
-                        if t > cur and t < t_best:
-                            t_best = t
-                if t_best >= xb:
-                    break
-                yt = 0.0
-                for q in range(na):
-                    k = int(work[no + q])
-                    f0 = p[om + k * mm + i]
-                    f1 = p[om + k * mm + i + 1]
-                    v = min(work[k], (f1 - f0) / (xb - xa) * (t_best - xa) + f0)
-                    if v > yt:
-                        yt = v
-                dm, da = _piece(cur, t_best, ycur, yt)
-                sm += dm
-                sa += da
-                cur = t_best
-                ycur = yt
-        dm, da = _piece(cur, xb, ycur, yb)
-        sm += dm
-        sa += da
-        ya = yb
+    if p[MODE] != 0.0:
+        sm, sa = _centroid_upsampled(p, work, na, no, mm, gr, om, sp, i0, i1)
+    else:
+        sm, sa = _centroid_sampled(p, work, na, no, mm, gr, om, sp, i0, i1)
     # 7: output gain
     return p[OUT_GAIN] * (sm / max(sa, CENTROID_EPS))
 

@@ -12,14 +12,21 @@ float array of :data:`STATE_SIZE`: the integrator ``[0:3]``, the saturation flag
 Every command passes the same safety tail (:func:`controller_step`): the force saturation, the
 leg-speed guard and the stroke guard (:func:`stroke_guard`), which brakes a leg before either end
 of its stroke from the leg-space dynamics of the pose, whatever the reference.
+
+The loops run on borrowed arrays (:func:`borrow`: no reference counting of the views the kernels
+take of their records and scratch blocks, which cost about half of each step), owned by the
+function that allocated them (:func:`run_loop`, :func:`parawrist._core.realism.run_real_loop`).
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple, TypeVar, cast
 
 import numpy as np
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from ..tolerances import (
     BRAKE_FULL,
@@ -61,6 +68,56 @@ from .jit import njit
 from .legs import leg_jacobian
 from .sim import DIVERGED, LEFT_STROKE, OK, finite, record_state
 from .so3 import euler_rate, euler_rate_dot_times, euler_to_matrix, solve3
+
+
+def _unowned(context, builder, ty, val):
+    """``val`` of numba type ``ty`` with every array in it (through nested tuples) stripped of its
+    meminfo and parent: the LLVM side of :func:`borrow`."""
+    if isinstance(ty, types.Array):
+        ary = context.make_array(ty)(context, builder, value=val)
+        ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+        ary.parent = cgutils.get_null_value(ary.parent.type)
+        return ary._getvalue()
+    if isinstance(ty, types.BaseTuple):
+        members: Any = ty  # the member types; numba's stubs do not type iterating a tuple type
+        out = val
+        for i, t in enumerate(members):
+            out = builder.insert_value(out, _unowned(context, builder, t, builder.extract_value(val, i)), i)
+        return out
+    return val
+
+
+def _borrow(typingctx, x):
+    """``x`` (an array, or a record or tuple holding arrays, nested) with its arrays borrowed: the same
+    data, shapes and strides, but no reference count (no NRT meminfo).
+
+    Hand-written for speed: numba counts the references to every array view it makes (a row of a
+    scratch block, a field of a record, each array argument of a kernel call) with atomic increments
+    the refcount pruning pass cannot always remove, and in the closed loops, whose work is a few
+    hundred flops per kernel on 3-vectors, those atomics took about half the time.  The reference
+    count of a borrowed array (and of every view of it) is a null pointer, which numba skips.
+    Borrowed arrays must not outlive their owner: borrow only arrays that stay referenced for as
+    long as the borrowed ones are used (a caller's arguments during the call; local ones kept by
+    :func:`keep_alive` after the last use), and never return them to Python.  Values are untouched,
+    so results are bit-identical.
+    """
+    def codegen(context, builder, sig, args):
+        return _unowned(context, builder, sig.args[0], args[0])
+
+    return x(x), codegen
+
+
+_T = TypeVar("_T")
+#: :func:`_borrow` as numba code calls it, ``borrow(x)`` (typed here for mypy, which sees the typing context too).
+borrow = cast(Callable[[_T], _T], intrinsic(_borrow))
+
+
+@njit
+def keep_alive(owners):
+    """Nothing: a use of ``owners`` (the arrays that :func:`borrow`'ed ones point into), placed after
+    the borrowed ones' last use, so that numba does not release the owners before."""
+    return None
+
 
 #: Controller kinds (:attr:`Law.kind`): ``KINEMATIC`` the fixed-gain leg servo, ``KINEMATIC_SCHEDULED`` the
 #: leg servo with gains scheduled on the pose's reflected inertia (leg-space computed torque).
@@ -690,6 +747,16 @@ def controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, cw, tau):
 
 
 @njit
+def reference_legs(law, geo, qr, qdr, cw):
+    """The reference's leg lengths ``d_r`` and speeds ``d_dot_r = J_q(q_r) q_dot_r`` (m, m/s) in rows
+    ``C_DR``, ``C_DDR`` of ``cw`` after :func:`controller_step` at the reference ``(qr, qdr)``: the leg
+    servos (``KINEMATIC``, ``KINEMATIC_SCHEDULED``) left them there, the other kinds compute them now
+    (:func:`jq_and_legs`, the same arithmetic)."""
+    if law.kind != KINEMATIC and law.kind != KINEMATIC_SCHEDULED:
+        jq_and_legs(geo, qr, qdr, cw, cw.mat[C_JR], cw.vec[C_DR], cw.vec[C_DDR])
+
+
+@njit
 def controller_step_alone(law, plant, st, q, qd, qr, qdr, qddr, dt, tau):
     """:func:`controller_step` with its own scratch (for a Python caller: no records to box)."""
     controller_step(law, plant, st, q, qd, qr, qdr, qddr, dt, new_ctrl_work(), tau)
@@ -700,14 +767,23 @@ def run_loop(law, plant, qr, qdr, qddr, q0, qd0, dt, n_sub, out):
     """Closed loop over the reference ``qr, qdr, qddr`` (n, 3) from ``(q0, qd0)``, control period ``dt``
     (s) with ``n_sub`` RK4 steps per period; fills the :class:`parawrist._core.sim.Trace` ``out``
     (``saturated``: the controller limited its command) and returns ``(status, m)``.
+
+    The scratch is allocated here and every array, the arguments' included, reaches the loop
+    (:func:`_run_loop`) borrowed (:func:`borrow`).
     """
+    scratch = (np.zeros(STATE_SIZE), q0.copy(), qd0.copy(), np.empty(3), new_ctrl_work(), new_dyn_work())
+    status, m = _run_loop(borrow(law), borrow(plant), borrow(qr), borrow(qdr), borrow(qddr), dt, n_sub, borrow(out),
+                          borrow(scratch))
+    keep_alive(scratch)
+    return status, m
+
+
+@njit
+def _run_loop(law, plant, qr, qdr, qddr, dt, n_sub, out, scratch):
+    """The loop of :func:`run_loop`: ``scratch`` = (controller state, q, q_dot (from q0, qd0), command,
+    :class:`CtrlWork`, :class:`parawrist._core.dynamics.DynWork`)."""
+    st, qc, vc, tau, cw, ws = scratch
     n = qr.shape[0]
-    st = np.zeros(STATE_SIZE)
-    qc = q0.copy()
-    vc = qd0.copy()
-    tau = np.empty(3)
-    cw = new_ctrl_work()
-    ws = new_dyn_work()
     h = dt / n_sub
     for k in range(n):
         if not record_state(plant, qc, vc, k, True, out):

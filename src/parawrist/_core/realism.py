@@ -62,13 +62,13 @@ from .layout import MAX_ITER, TOL, geometry
 from .legs import leg_jacobian
 from .loop import (
     C_DDR,
-    C_DR,
-    C_JR,
     SATURATED,
     STATE_SIZE,
+    borrow,
     controller_step,
-    jq_and_legs,
+    keep_alive,
     new_ctrl_work,
+    reference_legs,
     saturate,
     with_lag,
 )
@@ -427,32 +427,41 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
     first of those steps (:func:`predict_mid`) is also the filter's prediction for the next
     period (same state, same command), so it is computed once; the others take the Taylor step
     of :func:`predict`, which does not feed back into the filter.
+
+    The scratch is allocated here and every array, the arguments' included, reaches the loop
+    (:func:`_run_real_loop`) borrowed (:func:`parawrist._core.loop.borrow`).
     """
-    n = qr.shape[0]
     law = with_lag(law, act.lag)  # the guards brake a force lag earlier
-    st = np.zeros(STATE_SIZE)
-    qc = q0.copy()
-    vc = qd0.copy()
-    tau = np.empty(3)
-    cw = new_ctrl_work()
-    ws = new_dyn_work()
-    wm = new_dyn_work()  # the estimator model's
-    rw = np.zeros((RW_ROWS, 3))
-    W = np.empty((NEWTON_WORK_ROWS, 3))
-    W2 = np.empty((NEWTON_WORK_ROWS, 3))
-    R = np.empty((3, 3))
-    R2 = np.empty((3, 3))
-    Rp = np.empty((3, 3))
-    lat = act.latency
-    nring = lat + 1
-    ring = np.empty((nring, 3))  # readings, by instant
-    cmds = np.zeros((nring, 3))  # the commands of the last periods
-    fst = np.zeros((nring, 3))  # the model's actuator force at their start
-    rwm = np.zeros((RW_ROWS, 3))  # the model's scratch
-    ex = np.empty((2, 3))  # the extrapolation's state
+    nring = act.latency + 1
     opt_fine = opt.copy()  # the ambiguous steps' solves, as fk_track's
     opt_fine[TOL] = opt[TOL] * 1e-3
     opt_fine[MAX_ITER] = 8.0
+    scratch = (np.zeros(STATE_SIZE), q0.copy(), qd0.copy(), np.empty(3), new_ctrl_work(), new_dyn_work(),
+               new_dyn_work(), np.zeros((RW_ROWS, 3)), np.empty((NEWTON_WORK_ROWS, 3)), np.empty((NEWTON_WORK_ROWS, 3)),
+               np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((nring, 3)), np.zeros((nring, 3)),
+               np.zeros((nring, 3)), np.zeros((RW_ROWS, 3)), np.empty((2, 3)), opt_fine)
+    status, m = _run_real_loop(borrow(law), borrow(plant), borrow(model), act, borrow(geom), borrow(opt), borrow(qr),
+                               borrow(qdr), borrow(qddr), q0, dt, n_sub, borrow(noise), borrow(out), borrow(ext),
+                               borrow(scratch))
+    keep_alive((law, scratch))
+    return status, m
+
+
+@njit
+def _run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, dt, n_sub, noise, out, ext, scratch):
+    """The loop of :func:`run_real_loop` (``law`` with the force lag, :func:`parawrist._core.loop.with_lag`).
+
+    ``scratch`` = (controller state, true q, q_dot (from q0, qd0), command, the controller's
+    :class:`~parawrist._core.loop.CtrlWork`, the plant's and the estimator model's
+    :class:`~parawrist._core.dynamics.DynWork`, the realism rows ``(RW_ROWS, 3)``, two Newton work
+    buffers, R, R2 and the previous solution's rotation (3, 3), the ring of readings, the commands of the
+    last periods and the model's actuator force at their start ``(latency + 1, 3)``, the model's rows
+    ``(RW_ROWS, 3)``, the extrapolation's state (2, 3), the ambiguous steps' Newton options).
+    """
+    st, qc, vc, tau, cw, ws, wm, rw, W, W2, R, R2, Rp, ring, cmds, fst, rwm, ex, opt_fine = scratch
+    n = qr.shape[0]
+    lat = act.latency
+    nring = lat + 1
     _, b, _ = geometry(geom)
     rp_max = 0.0
     for i in range(3):
@@ -511,8 +520,8 @@ def run_real_loop(law, plant, model, act, geom, opt, qr, qdr, qddr, q0, qd0, dt,
                 v_c[j] = vc[j]
         controller_step(law, plant, st, q_c, v_c, qr[k], qdr[k], qddr[k], dt, cw, tau)
         if act.ff:
-            dr, ddr = cw.vec[C_DR], cw.vec[C_DDR]
-            jq_and_legs(plant.geo, qr[k], qdr[k], cw, cw.mat[C_JR], dr, ddr)
+            reference_legs(law, plant.geo, qr[k], qdr[k], cw)
+            ddr = cw.vec[C_DDR]
             for i in range(3):
                 tau[i] += act.coulomb * math.tanh(ddr[i] / act.v_eps) + act.viscous * ddr[i]
             if saturate(tau, plant.fmax):
