@@ -207,6 +207,18 @@ def omega_dynamics(geo, bodies, R, w, ws):
 
 
 @njit
+def euler_mass(Mw, E, T, out):
+    """The Euler-angle mass matrix ``out = E^T M_w E`` (3, 3) kg m^2 of Eq. 18 from the angular-velocity
+    form's ``M_w`` and ``E`` (3, 3); ``T`` (3, 3) scratch."""
+    for i in range(3):
+        for j in range(3):
+            T[i, j] = Mw[i, 0] * E[0, j] + Mw[i, 1] * E[1, j] + Mw[i, 2] * E[2, j]
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = E[0, i] * T[0, j] + E[1, i] * T[1, j] + E[2, i] * T[2, j]
+
+
+@njit
 def omega_state(q, qd, ws):
     """Rows ``R_ = R(q)``, ``E_ = E(q)`` and ``W_ = E q_dot`` (rad/s) of ``ws``: the state in angular-velocity form."""
     R, E, w = ws.mat[R_], ws.mat[E_], ws.vec[W_]

@@ -58,6 +58,7 @@ from .dynamics import (
     W_,
     Bodies,
     DynWork,
+    euler_mass,
     new_dyn_work,
     omega_dynamics,
     omega_state,
@@ -388,14 +389,8 @@ def stability_scale(law, geo, q, qd, dt, st, cw):
     ws = cw.dyn
     omega_state(q, qd, ws)
     omega_dynamics(geo, law.model, ws.mat[R_], ws.vec[W_], ws)
-    Mw, E, T = ws.mat[M_], ws.mat[E_], cw.mat[C_A]
-    Mq, col, x = cw.mat[C_X], cw.vec[C_V], cw.vec[C_EV]
-    for i in range(3):
-        for j in range(3):
-            T[i, j] = Mw[i, 0] * E[0, j] + Mw[i, 1] * E[1, j] + Mw[i, 2] * E[2, j]
-    for i in range(3):
-        for j in range(3):
-            Mq[i, j] = E[0, i] * T[0, j] + E[1, i] * T[1, j] + E[2, i] * T[2, j]
+    T, Mq, col, x = cw.mat[C_A], cw.mat[C_X], cw.vec[C_V], cw.vec[C_EV]
+    euler_mass(ws.mat[M_], ws.mat[E_], T, Mq)
     # B = K^1/2 M^-1 K^1/2 (symmetric), its columns by three solves
     for j in range(3):
         for i in range(3):

@@ -403,6 +403,21 @@ def pose_ok(roll, pitch, yaw, geom, lims, W):
 
 
 @njit
+def _edge_inside(pitch, yaw, good, bad, geom, lims, W):
+    """The edge of the arc of feasible rolls between the feasible roll ``good`` and the infeasible
+    ``bad`` over the direction ``(pitch, yaw)`` (``ROLL_EDGE_STEPS`` bisections), moved ``ROLL_INSET``
+    into the arc (away from ``bad``) when that is feasible (rad)."""
+    for _ in range(ROLL_EDGE_STEPS):
+        mid = 0.5 * (bad + good)
+        if pose_ok(mid, pitch, yaw, geom, lims, W):
+            good = mid
+        else:
+            bad = mid
+    inset = good + (ROLL_INSET if good > bad else -ROLL_INSET)
+    return inset if pose_ok(inset, pitch, yaw, geom, lims, W) else good
+
+
+@njit
 def safe_roll(pitch, yaw, r_pref, nroll, geom, lims, W, F, C, E, out):
     """A feasible roll for the barrel direction ``(pitch, yaw)``, as near ``r_pref`` as found.
 
@@ -415,15 +430,7 @@ def safe_roll(pitch, yaw, r_pref, nroll, geom, lims, W, F, C, E, out):
         return True
     if not reach_pitch_yaw(pitch, yaw, r_pref, nroll, geom, lims, W, F, C, E, out):
         return False
-    bad, good = r_pref, out[0]
-    for _ in range(ROLL_EDGE_STEPS):
-        mid = 0.5 * (bad + good)
-        if pose_ok(mid, pitch, yaw, geom, lims, W):
-            good = mid
-        else:
-            bad = mid
-    inset = good + (ROLL_INSET if good > r_pref else -ROLL_INSET)
-    out[0] = inset if pose_ok(inset, pitch, yaw, geom, lims, W) else good
+    out[0] = _edge_inside(pitch, yaw, out[0], r_pref, geom, lims, W)
     return True
 
 
@@ -447,15 +454,7 @@ def connected_roll(pitch, yaw, r_prev, rp, geom, lims, W, out):
             return True
         # the edge is less than ROLL_INSET ahead: stay that far from it (the aim moves with the edge,
         # continuously; a step back into the arc each time the edge is met would be a saw-tooth)
-        good, bad = rp, rp + sgn * ROLL_INSET
-        for _ in range(ROLL_EDGE_STEPS):
-            mid = 0.5 * (bad + good)
-            if pose_ok(mid, pitch, yaw, geom, lims, W):
-                good = mid
-            else:
-                bad = mid
-        back = good - sgn * ROLL_INSET
-        out[0] = back if pose_ok(back, pitch, yaw, geom, lims, W) else good
+        out[0] = _edge_inside(pitch, yaw, rp, rp + sgn * ROLL_INSET, geom, lims, W)
         return True
     if pose_ok(r_prev, pitch, yaw, geom, lims, W):
         good, bad = r_prev, rp
@@ -474,14 +473,7 @@ def connected_roll(pitch, yaw, r_prev, rp, geom, lims, W, out):
                 break
         if not found:
             return False
-    for _ in range(ROLL_EDGE_STEPS):
-        mid = 0.5 * (bad + good)
-        if pose_ok(mid, pitch, yaw, geom, lims, W):
-            good = mid
-        else:
-            bad = mid
-    inset = good + (ROLL_INSET if good > bad else -ROLL_INSET)
-    out[0] = inset if pose_ok(inset, pitch, yaw, geom, lims, W) else good
+    out[0] = _edge_inside(pitch, yaw, good, bad, geom, lims, W)
     return True
 
 

@@ -65,6 +65,7 @@ from .dynamics import (
     Geometry,
     Plant,
     accelerations,
+    euler_mass,
     new_dyn_work,
     omega_dynamics,
     omega_state,
@@ -295,14 +296,7 @@ def mass_matrix_one(q, pk, out):
     zero = np.zeros(3)
     omega_state(q, zero, ws)
     omega_dynamics(plant.geo, plant.bodies, ws.mat[R_], ws.vec[W_], ws)
-    M, E = ws.mat[M_], ws.mat[E_]
-    T = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            T[i, j] = M[i, 0] * E[0, j] + M[i, 1] * E[1, j] + M[i, 2] * E[2, j]
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = E[0, i] * T[0, j] + E[1, i] * T[1, j] + E[2, i] * T[2, j]
+    euler_mass(ws.mat[M_], ws.mat[E_], np.empty((3, 3)), out)
     return OK
 
 
