@@ -899,13 +899,19 @@ def _cell_angles(c, near, out):
     out[2] = near[2] + _wrap(y - near[2])
 
 
+@njit_inline
+def _cell_indices(q):
+    """The (roll, pitch, yaw) indices of the planning cell nearest the pose ``q`` (3,) rad (roll and yaw
+    not yet wrapped into the grid, pitch not clipped: the callers look at the cells around it)."""
+    return (int(round((_wrap(q[0]) + math.pi) / PLAN_CELL)), int(round((q[1] - PLAN_PITCH0) / PLAN_CELL)),
+            int(round((_wrap(q[2]) + math.pi) / PLAN_CELL)))
+
+
 @njit
 def _end_cell(q, grid, geom, lims, W, tmp):
     """The nearest feasible cell within two cells of ``q`` (3,) joined to it by a feasible straight
     segment, or -1."""
-    ir0 = int(round((_wrap(q[0]) + math.pi) / PLAN_CELL))
-    ip0 = int(round((q[1] - PLAN_PITCH0) / PLAN_CELL))
-    iy0 = int(round((_wrap(q[2]) + math.pi) / PLAN_CELL))
+    ir0, ip0, iy0 = _cell_indices(q)
     best, bd = -1, 1e300
     for dr in range(-2, 3):
         for dp in range(-2, 3):
@@ -1018,9 +1024,7 @@ def plan_extract(qa, qb, cb, parent, geom, lims, W, way):
 def _near_goal(q, g):
     """The reached cell (least path length in ``g``) among the 27 around the pose ``q`` (3,):
     ``(cell, length)``; ``(-1, inf)`` if none was reached."""
-    ir0 = int(round((_wrap(q[0]) + math.pi) / PLAN_CELL))
-    ip0 = int(round((q[1] - PLAN_PITCH0) / PLAN_CELL))
-    iy0 = int(round((_wrap(q[2]) + math.pi) / PLAN_CELL))
+    ir0, ip0, iy0 = _cell_indices(q)
     best, bg = -1, np.inf
     for dr in range(-1, 2):
         for dp in range(-1, 2):
@@ -1107,9 +1111,21 @@ def _project_stroke(qk, geo, cw, Jq, dl, dd, zero, lims):
                 and lo - PROJECT_INSET <= dl[2] <= hi + PROJECT_INSET)
 
 
+@njit_inline
+def _rate_of_step(q, qd, qdd, v, k, dt, rmax, amax):
+    """The shaped reference's rate and acceleration at sample ``k`` after its pose was set other than
+    by the tracker (a repair, a hold, a planned path): the step taken, capped at ``rmax`` and
+    ``amax``; the tracker's rate ``v`` (3,) follows."""
+    for m in range(3):
+        vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
+        qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
+        qd[k, m] = vm
+        v[m] = vm
+
+
 @njit
 def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, safe, geom, lims, nroll,
-               free_roll, q, qd, qdd, repaired):
+               free_roll, q, qd, qdd):
     """The rate- and acceleration-limited tracker of ``sentry.reference.shape_reference``, kept safe.
 
     The step of the second-order tracker (see there) toward ``q_target`` (N, 3) with the target
@@ -1120,12 +1136,13 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
     nearest feasible roll (:func:`safe_roll`) or moves along the segment to its (feasible) target to
     the first feasible point, whichever is nearer, unless that moves it more than ``REPAIR_MAX_STEPS``
     rate-limited steps: then the previous pose is held.  The rate becomes the step taken (capped at
-    ``rmax``).  ``repaired`` (N,) flags those samples.
+    ``rmax``).  With ``free_roll[k]`` the target's roll is free: where the straight roll to it over its
+    direction is blocked, the reference keeps its own roll (:func:`connected_roll`).
 
-    A reference that is repaired for ``PLAN_AFTER`` samples in a row while its target is farther than
-    ``PLAN_FAR`` is blocked (the straight way to the target leaves the safe set): it plans a feasible
-    path to the target where it can intercept it (:func:`plan_intercept`) and follows it segment by segment (straight, stopping at each
-    waypoint, at the rate, acceleration and leg-speed limits; ``repaired`` True), then tracks the target
+    A reference held for ``PLAN_AFTER`` samples in a row while its target is farther than ``PLAN_FAR``
+    is blocked (the straight way to the target leaves the safe set): it plans a feasible path to where
+    it can intercept the target (:func:`plan_intercept`) and follows it segment by segment (straight,
+    stopping at each waypoint, at the rate, acceleration and leg-speed limits), then tracks the target
     again, in the representation (roll and yaw up to whole turns) the path arrived in.  A failed plan is
     tried again ``PLAN_RETRY`` samples later.  Returns ``(plans, failed)``: the paths followed and the
     plans that found none.
@@ -1165,7 +1182,6 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
         q[0, m] = q0[m]
         qd[0, m] = 0.0
         qdd[0, m] = 0.0
-    repaired[0] = False
     for k in range(1, n):
         if n_way > 0:  # follow the planned path: straight along the segment way[wi - 1] -> way[wi]
             if s_along == 0.0 and v_along == 0.0:
@@ -1194,7 +1210,6 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
             s_along = min(s_along + v_along * dt, seg_len)
             for m in range(3):
                 q[k, m] = way[wi - 1, m] + s_along * useg[m]
-            repaired[k] = True
             if not pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):  # off the checked points: give up
                 n_way = 0
                 next_try = k + PLAN_RETRY
@@ -1216,11 +1231,7 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
                     for m in (0, 2):
                         off[m] = 2.0 * math.pi * round((tk[m] - q_target[k, m]) / (2.0 * math.pi))
                     n_way = 0
-            for m in range(3):
-                vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
-                qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
-                qd[k, m] = vm
-                v[m] = vm
+            _rate_of_step(q, qd, qdd, v, k, dt, rmax, amax)
             if n_way == 0 and wi > 0:
                 wi = 0
                 blocked = 0
@@ -1256,18 +1267,12 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
             q[k, m] = q[k - 1, m] + v[m] * dt
             qd[k, m] = v[m]
             qdd[k, m] = a
-        repaired[k] = False
         if not safe or pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
             blocked = 0
             continue
-        repaired[k] = True
         held = False
         if _project_stroke(q[k], geo, cw, Jq, dl, dd, zero, lims) and pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):
-            for m in range(3):
-                vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
-                qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
-                qd[k, m] = vm
-                v[m] = vm
+            _rate_of_step(q, qd, qdd, v, k, dt, rmax, amax)
         else:
             for m in range(3):
                 q[k, m] = q[k - 1, m] + v[m] * dt
@@ -1295,11 +1300,7 @@ def shape_safe(q_target, tgt_rate, q0, dt, rmax, amax, gain, geo, cw, leg_max, s
             if held:  # hold the previous pose
                 s0, s1, s2 = q[k - 1, 0], q[k - 1, 1], q[k - 1, 2]
             q[k, 0], q[k, 1], q[k, 2] = s0, s1, s2
-            for m in range(3):
-                vm = min(max((q[k, m] - q[k - 1, m]) / dt, -rmax[m]), rmax[m])
-                qdd[k, m] = min(max((vm - qd[k - 1, m]) / dt, -amax[m]), amax[m])
-                qd[k, m] = vm
-                v[m] = vm
+            _rate_of_step(q, qd, qdd, v, k, dt, rmax, amax)
         gap = max(abs(tk[0] - q[k, 0]), abs(tk[1] - q[k, 1]), abs(tk[2] - q[k, 2]))
         blocked = blocked + 1 if held and gap > PLAN_FAR else 0
         if blocked >= PLAN_AFTER and k >= next_try and pose_ok(q[k, 0], q[k, 1], q[k, 2], geom, lims, W):

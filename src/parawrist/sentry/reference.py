@@ -285,10 +285,9 @@ def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLi
         free = np.ascontiguousarray(free_roll, dtype=np.bool_)
         if free.shape != (n,):
             raise ValueError(f"free_roll: expected ({n},) flags, one per sample, got shape {free.shape}")
-    repaired = np.zeros(n, dtype=np.bool_)
     core_reach.shape_safe(q_target, np.ascontiguousarray(tgt_rate), start, float(dt), rmax, amax, float(gain), geo,
                           new_ctrl_work(), leg_max, bool(safe), geom_design.packed_geometry, lims, nroll, free,
-                          q, qd, qdd, repaired)
+                          q, qd, qdd)
     return q, qd, qdd
 
 
