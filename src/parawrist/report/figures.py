@@ -450,7 +450,7 @@ def study_figures(study: Any, out_dir: str | os.PathLike, *, variant: str = "wal
             ("fuzzy_smc", "fig11_fuzzy_smc.png", False, "Fig. 11 (fuzzy sliding mode, §9.3)"))
     for c, name, legs, fig_title in spec:
         if c in runs:
-            files += euler_error_figure(runs[c], os.path.join(out_dir, name), legs=legs,
+            files += euler_error_figure(runs[c], os.path.join(out_dir, name), legs=legs, design=study.design,
                                         title=f"{fig_title}: errors against the aim reference, {variant} intruder")
     files += ground_map_figure(runs, os.path.join(out_dir, "fig8_ground_map.png"), scenario=sc,
                                title=(f"Fig. 8: intruder's path (Tab. 2) at {sc.speed:g} m/s and the aim points "
