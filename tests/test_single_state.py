@@ -250,6 +250,7 @@ def test_other_inputs_take_the_checked_path_with_the_same_answer():
     ro.setflags(write=False)
     strided = np.repeat(q, 2)[::2]
     for x in (ro, strided, [np.float64(v) for v in q]):
-        np.testing.assert_array_equal(pw.forward_dynamics(d, x, qd, tau, limits=np.True_), ref)
+        np.testing.assert_array_equal(pw.forward_dynamics(d, x, qd, tau, limits=True), ref)  # the fast path
+        np.testing.assert_array_equal(pw.forward_dynamics(d, x, qd, tau, limits=np.True_), ref)  # the checked one
     assert np.array_equal(pw.ik(d, [0, 0, 0]), pw.ik(d, np.zeros(3)))
     assert np.array_equal(pw.jacobian(d, ro), pw.jacobian(d, q[None])[0])

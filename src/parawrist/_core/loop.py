@@ -68,7 +68,7 @@ from .fuzzy import FIS_WORK, fis_eval1, fis_eval2
 from .jit import njit
 from .legs import leg_jacobian
 from .sim import DIVERGED, LEFT_STROKE, OK, finite, record_state
-from .so3 import euler_rate, euler_rate_dot_times, euler_to_matrix, solve3
+from .so3 import det3, euler_rate, euler_rate_dot_times, euler_to_matrix, solve3
 
 
 def _unowned(context, builder, ty, val):
@@ -286,13 +286,6 @@ def speed_guard(tau, dd, fmax, vmax):
 
 
 @njit
-def det3(A):
-    """Determinant of a 3x3 matrix."""
-    return (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]) - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
-            + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]))
-
-
-@njit
 def orthogonality(J, det):
     """``|det J| / (|j_1| |j_2| |j_3|)`` in [0, 1] of the Jacobian rows ``j_i`` with determinant ``det``:
     0 on the singular set, 1 when the rows are orthogonal (a scale-free distance from singularity)."""
@@ -474,8 +467,9 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
     ``s`` with speed ``v`` towards it, the leg must be able to stop before it after one more control
     period, ``v dt + v^2 / (2 a_brake) <= s``; a leg faster than ``GUARD_WATCH_SPEED * vmax`` must not
     pass ``SPEED_CAP * vmax`` at the next sample.  A cheap test (:func:`guard_watch`, the design's
-    worst braking ``law.guard[G_ATRIG]``) leaves far and slow legs alone: then nothing more is done
-    (``controller_step`` calls this function only when it fails).  Otherwise the pose's leg-space dynamics
+    worst braking ``law.guard[G_ATRIG]``) leaves far and slow legs alone: the caller runs it first and
+    calls this function only when it flags a leg (its rows ``C_GS``, ``C_GA``, ``C_GT`` of ``cw`` are
+    read here; ``controller_step`` does so).  Then the pose's leg-space dynamics
     ``d_ddot = Lambda tau + b`` (:func:`leg_space_dynamics`, the controller's model) give the leg's
     braking ``a_brake`` (:func:`braking`, with the coupling of the legs moving with it) and the
     range of leg accelerations that keeps it inside both envelopes at the next sample.  Where the
@@ -489,8 +483,6 @@ def stroke_guard(law, plant, q, qd, d, dd, dt, tau, cw):
     g = law.guard
     fmax, vmax = plant.fmax, plant.vmax
     sg, lo, hi, gt = cw.vec[C_GS], cw.vec[C_GA], cw.vec[C_GB2], cw.vec[C_GT]
-    if not guard_watch(g, plant.dmin, plant.dmax, vmax, d, dd, dt, sg, lo, gt):
-        return False
     vw = GUARD_WATCH_SPEED * vmax
     leg_space_dynamics(plant.geo, law.model, q, qd, cw)
     L, b = cw.mat[C_LAM], cw.vec[C_GB]

@@ -19,7 +19,7 @@ from ..tolerances import MAX_GUESS, MAX_LEG
 from .jit import njit, njit_inline
 from .layout import MAX_ITER, MAX_STEP, MU0, SING_TOL, TOL, geometry
 from .legs import leg_jacobian, leg_lengths
-from .so3 import cayley_left, euler_to_matrix, matrix_to_euler
+from .so3 import cayley_left, det3, euler_to_matrix, matrix_to_euler
 
 #: Rows of the Newton work buffer ``(NEWTON_WORK_ROWS, 3)``: :func:`newton_so3` leaves the residual r
 #: in row 0, the last step in row 2 and the Jacobian J in rows 4-6; it neither reads nor writes the
@@ -243,13 +243,6 @@ def polish_batch(Rs, legs, geom, opt, conv, resid):
 
 
 @njit_inline
-def _det3(J):
-    return (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
-            - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
-            + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
-
-
-@njit_inline
 def mode_separation_bound(J, d, rp):
     """A lower bound (rad) on the rotation angle from a pose to any other pose with the same legs.
 
@@ -268,7 +261,7 @@ def mode_separation_bound(J, d, rp):
     den = fro * rp * (1.0 + rp / min(d[0], d[1], d[2])) * 1.7320508075688772
     if not den > 0.0:
         return 0.0
-    return 4.0 * abs(_det3(J)) / den
+    return 4.0 * abs(det3(J)) / den
 
 
 @njit

@@ -74,7 +74,7 @@ from .loop import (
 )
 from .newton import NEWTON_WORK_ROWS, _angle_bound, _mirror_guess, mode_separation_bound, newton_so3
 from .sim import DIVERGED, LEFT_STROKE, OK, finite, record_state
-from .so3 import euler_rate, euler_rate_dot_times, euler_to_matrix, matrix_to_euler, solve3, solve_euler_rate
+from .so3 import det3, euler_rate, euler_rate_dot_times, euler_to_matrix, matrix_to_euler, solve3, solve_euler_rate
 
 
 class Act(NamedTuple):
@@ -330,8 +330,7 @@ def estimator_update(act, geom, opt, opt_fine, reading, rw, W, W2, R, R2, Rp, dt
         for k in range(3):
             Jq[i, k] = J[i, 0] * E[0, k] + J[i, 1] * E[1, k] + J[i, 2] * E[2, k]
             fro += Jq[i, k] * Jq[i, k]
-    det = (Jq[0, 0] * (Jq[1, 1] * Jq[2, 2] - Jq[1, 2] * Jq[2, 1]) - Jq[0, 1] * (Jq[1, 0] * Jq[2, 2] - Jq[1, 2] * Jq[2, 0])
-           + Jq[0, 2] * (Jq[1, 0] * Jq[2, 1] - Jq[1, 1] * Jq[2, 0]))
+    det = det3(Jq)
     near_fold = 2.0 * abs(det) / fro < act.trust_sv
     mu2 = act.trust_sv * act.trust_sv
     for i in range(3):

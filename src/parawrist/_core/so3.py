@@ -48,6 +48,13 @@ def matrix_to_euler(R, near_roll, near_yaw, out):
     out[2] = yaw
 
 
+@njit_inline
+def det3(A):
+    """Determinant of a 3x3 matrix (expanded along the first row)."""
+    return (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]) - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
+            + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]))
+
+
 @njit
 def solve3(A, rhs, x):
     """Solve the 3x3 system ``A x = rhs`` by the adjugate; return ``det A``."""

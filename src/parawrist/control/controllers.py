@@ -157,12 +157,11 @@ def _law(kind: int, damping: float, design: Design, *, kp=_ZERO3, kd=_ZERO3, ki=
                    float(damping), fis, rec, guard_record(design), v(kd_eff))
 
 
-def _fis_slope(system: FuzzySystem, second: bool) -> float:
-    """The slope at zero of a normalised fuzzy system's output (per unit of its normalised input; the
-    second input of a 2-input system with ``second``): a central difference over +-FIS_SLOPE_STEP."""
-    h = FIS_SLOPE_STEP
+def _fis_slope(system: FuzzySystem, index: int, h: float = FIS_SLOPE_STEP) -> float:
+    """The slope at zero of a normalised fuzzy system's output along its input ``index`` (0 or 1), per
+    unit of that normalised input: a central difference over ``+-h``."""
     if system.n_inputs == 2:
-        a, b = ((0.0, h), (0.0, -h)) if second else ((h, 0.0), (-h, 0.0))
+        a, b = ((h, 0.0), (-h, 0.0)) if index == 0 else ((0.0, h), (0.0, -h))
         return float((system.evaluate(*a) - system.evaluate(*b)) / (2.0 * h))
     return float((system.evaluate(h) - system.evaluate(-h)) / (2.0 * h))
 
@@ -306,7 +305,7 @@ class FuzzyPD(Controller):
         if min(es + ds) <= 0:
             raise ValueError("FuzzyPD: e_scale and de_scale must be positive")
         sys = self.system()
-        kd_eff = np.asarray(g) * _fis_slope(sys, True) / np.asarray(ds)  # d u / d e_dot at zero error
+        kd_eff = np.asarray(g) * _fis_slope(sys, 1) / np.asarray(ds)  # d u / d e_dot at zero error
         return _law(_kl.FUZZY_PD, self.damping, design, x_scale=es, dx_scale=ds, out_gain=g, fis=_fis(sys),
                     kd_eff=kd_eff)
 
@@ -339,7 +338,7 @@ class FuzzySMC(Controller):
         if min(vs) <= 0 or min(lam) <= 0:
             raise ValueError("FuzzySMC: lam and v_scale must be positive")
         sys = self.system()
-        kd_eff = np.asarray(g) * _fis_slope(sys, False) / np.asarray(vs)  # d u / d e_dot (v = e_dot + lam e)
+        kd_eff = np.asarray(g) * _fis_slope(sys, 0) / np.asarray(vs)  # d u / d e_dot (v = e_dot + lam e)
         return _law(_kl.FUZZY_SMC, self.damping, design, lam=lam, x_scale=vs, out_gain=g, fis=_fis(sys),
                     kd_eff=kd_eff)
 
@@ -381,11 +380,8 @@ def _axis_inertia(design: Design, q_nom, bodies: MassModel | None):
 
 
 def _fis_slopes(sys2, sys1):
-    h = 1e-3
-    s_e = (sys2.evaluate(h, 0.0) - sys2.evaluate(-h, 0.0)) / (2 * h)
-    s_de = (sys2.evaluate(0.0, h) - sys2.evaluate(0.0, -h)) / (2 * h)
-    s_v = (sys1.evaluate(h) - sys1.evaluate(-h)) / (2 * h)
-    return float(s_e), float(s_de), float(s_v)
+    """The small-signal slopes the tuning matches (h = 1e-3): fuzzy PD's along e and e_dot, fuzzy SMC's."""
+    return _fis_slope(sys2, 0, 1e-3), _fis_slope(sys2, 1, 1e-3), _fis_slope(sys1, 0, 1e-3)
 
 
 def tuned(name: str, design: Design, omega: float, *, q_nom: npt.ArrayLike = NOMINAL_POSE,
