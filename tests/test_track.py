@@ -16,6 +16,7 @@ from parawrist.sentry.path import IntruderPath, tab2_path
 from parawrist.sentry.scenario import Scenario, build_reference, run_scenario, scenario_metrics, sentry_design
 from parawrist.sentry.study import VARIANTS, scenario_variants
 from parawrist.sentry.track import TURN_ANGLE_DEG, Track, read_track_csv
+from parawrist.tolerances import ACQUISITION_HOLD
 
 BASE = os.path.join(os.path.dirname(__file__), "data", "sentry_walking_metrics_base.json")  # before tracks existed
 #: Metrics added since that reference was taken (not in it).
@@ -253,21 +254,100 @@ def test_variants_on_a_track():
 
 
 # ---------------------------------------------------------------------------- the default scenario unchanged
-def test_default_scenario_metrics_unchanged(design):
-    """Tab. 2 is the default track: every metric bit-identical to before, but the two at the turns, which
-    now take the track's turns (heading changes above 20 deg: Tab. 2 points 2, 3, 4, 7, 8, 9) where they
-    took every waypoint (points 2-11); with every heading change (turn_angle_deg=0) those are identical too."""
-    with open(BASE, encoding="utf-8") as fh:
-        base = json.load(fh)["controllers"]
+#: Metrics that count samples, with their quantum in the units of the key: the times step by the
+#: control period, the fractions by one sample in the fewest samples counted (after acquisition).
+#: 1.5 quanta: a single sample crossing a threshold (the field of view, the force limit) by a last-bit
+#: difference matches; two do not.
+SAMPLE_TIMES = ("acquisition_time_s", "reacquisition_time_s", "out_of_reach_s")
+SAMPLE_FRACTIONS = ("fov_fraction", "fov_fraction_after_acquisition", "saturated_fraction")
+
+
+@pytest.fixture(scope="module")
+def default_runs(design):
+    """The default scenario (Tab. 2) for every controller: ``{name: (metrics, slack)}`` with the
+    JSON round trip of the metrics as stored (without :data:`NEW_KEYS`) and one sample of slack for
+    the metrics that count samples; names: each controller, ``"<c>@every_turn"`` (the metrics with
+    every heading change as a turn) and ``"pid@turn_angle_0"`` (``Scenario(turn_angle_deg=0)``)."""
     sc = Scenario()
     assert sc.target_track == tab2_path(1.4) and sc.fov == math.radians(1.1)
     ref = build_reference(design, sc)
+
+    def entry(run, metrics):
+        m = {k: v for k, v in json.loads(json.dumps(metrics)).items() if k not in NEW_KEYS}
+        dt = float(run.t[1] - run.t[0])
+        n_after = run.t.size - round(((m["acquisition_time_s"] or 0.0) + ACQUISITION_HOLD + m["out_of_reach_s"]) / dt)
+        return m, {**dict.fromkeys(SAMPLE_TIMES, 1.5 * dt), **dict.fromkeys(SAMPLE_FRACTIONS, 1.5 / n_after)}
+
+    out = {}
     for c in CONTROLLERS:
         run = run_scenario(c, sc, design=design, reference=ref)
-        m = {k: v for k, v in json.loads(json.dumps(run.metrics)).items() if k not in NEW_KEYS}
-        assert {k: v for k, v in m.items() if k not in TURN_KEYS} == \
-            {k: v for k, v in base[c].items() if k not in TURN_KEYS}, c
-        every = json.loads(json.dumps(scenario_metrics(design, run, turns=tab2_path().turns(0.0))))
-        assert {k: v for k, v in every.items() if k not in NEW_KEYS} == base[c], c
+        out[c] = entry(run, run.metrics)
+        out[f"{c}@every_turn"] = entry(run, scenario_metrics(design, run, turns=tab2_path().turns(0.0)))
     run = run_scenario("pid", Scenario(turn_angle_deg=0.0), design=design, reference=ref)
-    assert {k: v for k, v in json.loads(json.dumps(run.metrics)).items() if k not in NEW_KEYS} == base["pid"]
+    out["pid@turn_angle_0"] = entry(run, run.metrics)
+    return out
+
+
+def stored_base():
+    with open(BASE, encoding="utf-8") as fh:
+        return json.load(fh)["controllers"]
+
+
+def expected(base, name):
+    """What run ``name`` of :func:`default_runs` must give: the stored metrics, but the two at the
+    turns for the controllers' own runs (they now take the track's turns)."""
+    c, _, how = name.partition("@")
+    return base[c] if how else {k: v for k, v in base[c].items() if k not in TURN_KEYS}
+
+
+def got(runs, name):
+    m, slack = runs[name]
+    return (m if "@" in name else {k: v for k, v in m.items() if k not in TURN_KEYS}), slack
+
+
+@pytest.mark.stored_numbers
+def test_default_scenario_metrics_unchanged(default_runs, stored_mismatches):
+    """Tab. 2 is the default track: every metric as before (within the stored-number tolerance,
+    ``STORED_REL_TOL`` in conftest.py: it was stored on another machine), but the two at the turns,
+    which now take the track's turns (heading changes above 20 deg: Tab. 2 points 2, 3, 4, 7, 8, 9)
+    where they took every waypoint (points 2-11); with every heading change (turn_angle_deg=0) those
+    match too."""
+    base = stored_base()
+    assert set(base) == set(CONTROLLERS)
+    bad = []
+    for name in default_runs:
+        m, slack = got(default_runs, name)
+        bad += [name + line for line in stored_mismatches(m, expected(base, name), slack)]
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.stored_numbers
+def test_the_stored_comparison_catches_a_real_change(default_runs, stored_mismatches):
+    """The tolerance lets last-bit effects through, not a change: the same comparison on the stored
+    reference with one value moved (on the real metrics of the run)."""
+    base = stored_base()
+    m, slack = got(default_runs, "pid")
+
+    def moved(key, value, index=None):
+        b = json.loads(json.dumps(expected(base, "pid")))
+        if index is None:
+            b[key] = value(b[key])
+        else:
+            b[key][index] = value(b[key][index])
+        return stored_mismatches(m, b, slack)
+
+    assert not moved("rms_pointing_error_deg", lambda v: v)
+    for rel in (1e-4, -1e-4, 1e-5):  # a change 10x the tolerance fails, on any key
+        assert [x.split(":")[0] for x in moved("rms_pointing_error_deg", lambda v, r=rel: v * (1 + r))] == \
+            ["/rms_pointing_error_deg"]
+        assert [x.split(":")[0] for x in moved("rms_leg_error_mm", lambda v, r=rel: v * (1 + r), 2)] == \
+            ["/rms_leg_error_mm[2]"]
+    assert not moved("rms_pointing_error_deg", lambda v: v * (1 + 1e-7))  # within the tolerance
+    # a metric that counts samples: one sample matches, two do not
+    dt, n_after = 1e-3, 1.5 / slack["fov_fraction"]
+    assert not moved("acquisition_time_s", lambda v: v + dt) and moved("acquisition_time_s", lambda v: v + 2 * dt)
+    assert not moved("fov_fraction", lambda v: v - 1 / n_after) and moved("fov_fraction", lambda v: v - 2 / n_after)
+    # anything but a float: exactly
+    assert moved("status", lambda v: "failed") and moved("stroke_respected", lambda v: False)
+    assert moved("reacquisition_time_s", lambda v: 0.0) and moved("peak_command_N", lambda v: None)
+    assert moved("rms_euler_error_deg", lambda v: v[:2]) == ["/rms_euler_error_deg: 3 values, stored 2"]
