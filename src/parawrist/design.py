@@ -18,6 +18,9 @@ import dataclasses
 import json
 import math
 import os
+import re
+import reprlib
+import sys
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -45,6 +48,15 @@ _PRESETS: dict[str, dict[str, float]] = {
 
 #: The preset whose ``h``, ``rb``, ``rp`` a design file without them takes (the commands' default design).
 DEFAULT_GEOMETRY = "paper-optimized"
+
+#: The largest design file :meth:`Design.from_json` reads, bytes.  A design file is about 700 bytes (every
+#: field written by :meth:`Design.to_json`); 1 MiB leaves room for any formatting and bounds the memory and
+#: time spent on a wrong file (``--design /dev/zero``).  (Belongs with tolerances.py's limits.)
+MAX_DESIGN_FILE_BYTES = 1 << 20
+#: How deep arrays and objects may nest in a design file.  One needs 2 (arrays in an object); beyond 32
+#: the file is refused before it is parsed, so the recursion of the JSON parser is never the limit
+#: (Python's is 1000 by default, and a raised one could exhaust the C stack).
+MAX_DESIGN_NESTING = 32
 
 #: Leg lengths of the Fig. 2 forward-kinematics example, m.
 FIG2_LEGS = (0.29, 0.26, 0.22)
@@ -119,6 +131,9 @@ class Design:
                 if any(isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating)) for v in items):
                     raise TypeError
                 vals = tuple(float(v) for v in items)
+            except OverflowError:  # an int beyond the float range (10**400)
+                raise ValueError(f"{fname}: values must be finite, got {_short(raw)} (beyond the range of a "
+                                 "float)") from None
             except (TypeError, ValueError) as exc:
                 raise ValueError(f"{fname}: expected {n} real numbers, got {raw!r}") from exc
             if len(vals) != n:
@@ -134,7 +149,11 @@ class Design:
         )
         nonneg = ("cylinder_inner_radius", "piston_inner_radius", "payload_mass")
         for fname in positive + nonneg + ("delta",):
-            v = real_number(fname, getattr(self, fname), positive=fname in positive, nonnegative=fname in nonneg)
+            try:
+                v = real_number(fname, getattr(self, fname), positive=fname in positive, nonnegative=fname in nonneg)
+            except OverflowError:  # an int beyond the float range (10**400)
+                raise ValueError(f"{fname}: must be finite, got {_short(getattr(self, fname))} (beyond the range "
+                                 "of a float)") from None
             object.__setattr__(self, fname, v)
         if not isinstance(self.name, str):
             raise ValueError(f"name: expected a string, got {self.name!r}")
@@ -279,32 +298,40 @@ class Design:
         (default: the file's stem, or ``"custom"`` for text); missing fields take the defaults, and
         ``h``, ``rb``, ``rp`` (which have none) those of ``paper-optimized`` (:data:`DEFAULT_GEOMETRY`).
         ``stroke``, ``beta`` (2 numbers) and ``payload_com``, ``gravity`` (3) are JSON arrays, the
-        others numbers.  Raises :class:`~parawrist.errors.DesignFileError` (a ``ValueError``) naming
-        the file and, for a bad value, the field: unreadable or not JSON, not an object, an unknown
-        key, a wrong kind of value (a string, a bool, null), or a design that fails validation.
+        others numbers.  The file is UTF-8 text (a byte-order mark is ignored) of at most
+        :data:`MAX_DESIGN_FILE_BYTES`.  Raises :class:`~parawrist.errors.DesignFileError` (a ``ValueError``)
+        naming the file and, for a bad value, the field: unreadable, too large, not UTF-8, not JSON,
+        nested more than :data:`MAX_DESIGN_NESTING` levels, not an object, a key given twice, an unknown
+        key, a wrong kind of value (a string, a bool, null), a number beyond the float range or
+        ``NaN``/``Infinity``, or a design that fails validation.
         """
         text, label = _design_source(path_or_text)
-        try:
-            obj = json.loads(text, parse_constant=_refuse_constant)
-        except ValueError as exc:
-            raise DesignFileError(f"{label}: not valid JSON ({exc})") from None
+        obj = _parse_design_json(text, label)
         if not isinstance(obj, dict):
-            raise DesignFileError(f"{label}: expected a JSON object of Design fields, got {type(obj).__name__}")
+            raise DesignFileError(f"{label}: expected a JSON object of Design fields, got {_json_kind(obj)}")
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(obj) - known)
         if unknown:
-            raise DesignFileError(f"{label}: unknown key(s) {', '.join(map(repr, unknown))}; the keys are Design "
-                                  f"field names: {', '.join(sorted(known))}")
+            listed = ", ".join(_short(k) for k in unknown[:5]) + (f" and {len(unknown) - 5} more" if len(unknown) > 5
+                                                                   else "")
+            raise DesignFileError(f"{label}: unknown key(s) {listed}; the keys are Design field names: "
+                                  f"{', '.join(sorted(known))}")
         for k, v in obj.items():
             if k == "name":
-                if not isinstance(v, str):
-                    raise DesignFileError(f"{label}: name: expected a string, got {v!r}")
+                if not isinstance(v, str) or isinstance(v, _BadNumber):
+                    raise DesignFileError(f"{label}: name: expected a string, got {_short(v)}")
             elif k in ("stroke", "beta", "payload_com", "gravity"):
+                if isinstance(v, list):
+                    for x in v:
+                        if isinstance(x, _BadNumber):
+                            raise DesignFileError(f"{label}: {k}: {x.why}")
                 if not (isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool)
                                                     for x in v)):
-                    raise DesignFileError(f"{label}: {k}: expected an array of numbers, got {v!r}")
+                    raise DesignFileError(f"{label}: {k}: expected an array of numbers, got {_short(v)}")
+            elif isinstance(v, _BadNumber):
+                raise DesignFileError(f"{label}: {k}: {v.why}")
             elif isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise DesignFileError(f"{label}: {k}: expected a number, got {v!r}")
+                raise DesignFileError(f"{label}: {k}: expected a number, got {_short(v)}")
         for k, v in _PRESETS[DEFAULT_GEOMETRY].items():  # the fields without a dataclass default
             obj.setdefault(k, v)
         if "name" not in obj:
@@ -324,22 +351,139 @@ class Design:
         return out
 
 
-def _refuse_constant(name: str) -> float:
+class _BadNumber(str):
+    """A number of a design file that no design can hold (``NaN``, ``Infinity``, beyond the float range):
+    the JSON text, with ``why`` saying what is wrong, so that the field's check names the field."""
+
+    why: str
+
+
+def _bad_number(text: str, why: str) -> _BadNumber:
+    b = _BadNumber(text)
+    b.why = why
+    return b
+
+
+def _parse_constant(name: str) -> _BadNumber:
     """JSON's ``NaN``/``Infinity`` extensions are not numbers a design can hold."""
-    raise ValueError(f"{name} is not a finite number")
+    return _bad_number(name, f"{name} is not valid JSON (JSON has no NaN or Infinity; a design needs finite numbers)")
+
+
+def _parse_number(text: str) -> int | float | _BadNumber:
+    """A JSON number (``int`` for an integer literal, as :mod:`json` makes it), or a :class:`_BadNumber` for
+    one beyond the float range.  ``float`` of the text is never ``OverflowError`` (an integer literal of
+    400 digits is), and it has no digit limit (``int`` has ``sys.get_int_max_str_digits``, 4300)."""
+    x = float(text)
+    if not math.isfinite(x):
+        shown = text if len(text) <= 40 else f"{text[:12]}...{text[-6:]} (a number of {len(text)} characters)"
+        return _bad_number(text, f"must be finite, got {shown}: beyond the range of a float "
+                                 f"(+-{sys.float_info.max:.4g})")
+    if any(c in text for c in ".eE"):
+        return x
+    return int(text)  # finite, so at most 309 digits (JSON has no leading zeros): no digit limit
+
+
+def _unique_keys(pairs: list[tuple[str, object]]) -> dict:
+    """A JSON object as a dict; a key given twice is refused (JSON itself keeps the last silently)."""
+    obj = dict(pairs)
+    if len(obj) != len(pairs):
+        seen: set[str] = set()
+        for k, _ in pairs:
+            if k in seen:
+                raise _Refused(f"key {_short(k)} appears more than once (give each field once)")
+            seen.add(k)
+    return obj
+
+
+class _Refused(ValueError):
+    """A design file refused while it is parsed (its message says why; the caller names the file)."""
+
+
+#: Strings of a JSON text (skipped when its nesting is counted).
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+_BRACKET = re.compile(r"[\[\]{}]")
+
+
+def _nests_deeper(text: str, limit: int) -> bool:
+    """Whether the arrays and objects of a JSON text nest more than ``limit`` levels (a design file: 2,
+    arrays in an object).  Brackets in strings do not count; the scan stops at the first level too deep."""
+    depth = 0
+    for m in _BRACKET.finditer(_JSON_STRING.sub('""', text)):
+        depth += 1 if m.group() in "[{" else -1
+        if depth > limit:
+            return True
+    return False
+
+
+def _parse_design_json(text: str, label: str) -> object:
+    """The value of a design file's JSON text; :class:`DesignFileError` naming ``label`` if it is not JSON,
+    nests too deep, repeats a key.  Numbers beyond the float range and ``NaN``/``Infinity`` come back as
+    :class:`_BadNumber` (refused by the field's check, which names the field)."""
+    if _nests_deeper(text, MAX_DESIGN_NESTING):
+        raise DesignFileError(f"{label}: arrays or objects nested more than {MAX_DESIGN_NESTING} levels deep (a "
+                              "design file is one object of numbers and arrays of numbers)")
+    try:
+        return json.loads(text, parse_constant=_parse_constant, parse_int=_parse_number, parse_float=_parse_number,
+                          object_pairs_hook=_unique_keys)
+    except _Refused as exc:
+        raise DesignFileError(f"{label}: {exc}") from None
+    except RecursionError:  # not reached after the nesting check; kept so no RecursionError escapes
+        raise DesignFileError(f"{label}: arrays or objects nested too deep") from None
+    except ValueError as exc:
+        raise DesignFileError(f"{label}: not valid JSON ({exc})") from None
+
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = _REPR.maxlong = 60
+
+
+def _short(v: object) -> str:
+    """``repr(v)`` cut to a readable length (a message quotes a value of a file, which may be huge)."""
+    if isinstance(v, _BadNumber):
+        v = str(v)
+    return _REPR.repr(v)
+
+
+def _json_kind(v: object) -> str:
+    """What a JSON value is, in JSON's words."""
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, (int, float, _BadNumber)):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    return "an array" if isinstance(v, list) else "an object" if isinstance(v, dict) else type(v).__name__
 
 
 def _design_source(source: object) -> tuple[str, str]:
-    """``(text, label)`` of a design file's path or JSON text (``label`` names it in messages)."""
+    """``(text, label)`` of a design file's path or JSON text (``label`` names it in messages).
+
+    A file is read as UTF-8 (a byte-order mark is dropped, as in track files), at most
+    :data:`MAX_DESIGN_FILE_BYTES`; so is JSON text.
+    """
     if isinstance(source, (str, os.PathLike)) and not (isinstance(source, str) and source.lstrip()[:1] in ("{", "[")):
         path = os.fspath(source)
+        label = f"design file {path!r}"
         try:
-            with open(path, encoding="utf-8") as fh:
-                return fh.read(), f"design file {path!r}"
-        except (OSError, UnicodeDecodeError) as exc:
-            raise DesignFileError(f"design file {path!r}: cannot read it ({exc.__class__.__name__}: "
-                                  f"{getattr(exc, 'strerror', None) or exc})") from None
+            with open(path, "rb") as fh:
+                raw = fh.read(MAX_DESIGN_FILE_BYTES + 1)  # bounded: /dev/zero or a huge file is not read whole
+        except OSError as exc:
+            raise DesignFileError(f"{label}: cannot read it ({exc.__class__.__name__}: "
+                                  f"{exc.strerror or exc})") from None
+        if len(raw) > MAX_DESIGN_FILE_BYTES:
+            raise DesignFileError(f"{label}: larger than {MAX_DESIGN_FILE_BYTES} bytes (a design file is about "
+                                  "1 kB of JSON)")
+        try:
+            return raw.decode("utf-8-sig"), label
+        except UnicodeDecodeError as exc:  # exc.object: the bytes after a byte-order mark
+            at = exc.start + len(raw) - len(exc.object)
+            raise DesignFileError(f"{label}: not UTF-8 text (byte 0x{raw[at]:02x} at offset {at})") from None
     if isinstance(source, str):
+        if len(source) > MAX_DESIGN_FILE_BYTES:
+            raise DesignFileError(f"design JSON: longer than {MAX_DESIGN_FILE_BYTES} characters (a design is about "
+                                  "1 kB of JSON)")
         return source, "design JSON"
     raise TypeError(f"path_or_text: expected a path or JSON text, got {type(source).__name__}")
 

@@ -14,6 +14,7 @@ import dataclasses
 import json
 import math
 import os
+import pathlib
 import re
 import sys
 import threading
@@ -111,8 +112,10 @@ def load_design(value: str, option: str = "--design") -> Design:
     if value in Design.preset_names():
         return Design.preset(value)
     if os.path.exists(value) or value.lower().endswith(".json"):
+        # a path, also one that starts like JSON text ("[site].json"), which from_json reads as text
+        source: str | os.PathLike = pathlib.PurePath(value) if value.lstrip()[:1] in ("{", "[") else value
         try:
-            return Design.from_json(value)
+            return Design.from_json(source)
         except DesignFileError as exc:
             raise ValueError(f"{option}: {exc}") from None
     raise ValueError(f"{option}: {value!r} is neither a design preset ({', '.join(Design.preset_names())}) nor a "
