@@ -4,6 +4,76 @@ SI units and radians throughout; angle arrays are ``[roll, pitch, yaw]`` with
 ``R = Rz(yaw) Ry(pitch) Rx(roll)``.  See ``docs/conventions.md``.
 """
 
+# ruff: noqa: E402 - the Ctrl-C guard of the command is set before the (slow) imports below
+# Only modules Python has loaded before any code runs (``_signal``, not ``signal``, which imports ``enum``):
+# the guard is in place within a millisecond.
+import _signal
+import os as _os
+import sys as _sys
+
+
+def _module_after_m(orig_argv: list[str]) -> str | None:
+    """The module that ``python [options] -m MODULE ...`` runs (``sys.orig_argv``), or None."""
+    args = iter(orig_argv[1:])
+    for a in args:
+        if a == "-" or not a.startswith("-"):
+            return None  # a script, or stdin: no -m
+        if a.startswith("--"):
+            if a == "--check-hash-based-pycs":
+                next(args, None)
+            continue
+        for j, c in enumerate(a[1:], 1):
+            if c == "c":
+                return None
+            if c == "m":
+                return a[j + 1:] or next(args, None)
+            if c in "WX":  # takes a value: the rest of this argument, or the next one
+                if j == len(a) - 1:
+                    next(args, None)
+                break
+    return None
+
+
+def _starting_the_command() -> bool:
+    """Whether this import is the ``parawrist`` command starting (the console script ``parawrist``, or
+    ``python -m parawrist``): its ``main`` runs once the package is imported."""
+    argv = _sys.argv
+    if not argv:
+        return False
+    if argv[0] == "-m":  # python -m MODULE, while MODULE's packages are imported
+        return _module_after_m(list(getattr(_sys, "orig_argv", []))) == "parawrist"
+    return _os.path.basename(argv[0]) in ("parawrist", "parawrist.exe", "parawrist-script.py", "parawrist-script.pyw")
+
+
+def _interrupted_while_starting(signum: int, frame: object) -> None:
+    """SIGINT (Ctrl-C) while the command imports its modules (numba, NumPy, SciPy: about a second),
+    before its ``main`` handles one: exit 130 as ``main`` would, with its one line and no traceback.
+    ``os._exit``: nothing is written yet (an interrupted numba cache write leaves a temporary file, as
+    any interrupt there would)."""
+    line = '{"error": "parawrist: interrupted"}' if "--json" in _sys.argv[1:] else "parawrist: error: interrupted"
+    try:
+        _os.write(2, (line + "\n").encode())
+    except OSError:
+        pass
+    _os._exit(130)
+
+
+def _end_startup() -> None:
+    """Give Ctrl-C back to Python (a ``KeyboardInterrupt``) once the command's ``main`` handles it."""
+    try:
+        if _signal.getsignal(_signal.SIGINT) is _interrupted_while_starting:
+            _signal.signal(_signal.SIGINT, _signal.default_int_handler)
+    except (ValueError, OSError):  # pragma: no cover - not the main thread
+        pass
+
+
+if _starting_the_command():
+    try:
+        if _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:  # not an embedding program's
+            _signal.signal(_signal.SIGINT, _interrupted_while_starting)
+    except (ValueError, OSError):  # pragma: no cover - not the main thread
+        pass
+
 from . import optimize
 from .aiming import aim_angles, line_of_sight, pointing_error
 from .design import FIG2_LEGS, Design

@@ -10,12 +10,14 @@ Exit statuses (every failure prints one line on stderr -- a JSON object ``{"erro
 
 * 0: done.
 * 2: a bad argument (argparse error, unknown preset, wrong count of numbers, a non-finite number,
-  an ``--out`` that is not a directory or not writable, or a ``ValueError`` /
-  :class:`parawrist.ParawristError` from the library).
+  a bad ``--design`` file, an ``--out`` that is not a directory or cannot be made where it is named
+  -- a parent that is a file, a read-only file system, no permission, a name too long, ``/proc/x``;
+  refused before any work --, or a ``ValueError`` / :class:`parawrist.ParawristError` from the library).
 * 74 (``EX_IOERR``): an output could not be written -- a full disk or a write error on a file
   (the line names the file, as it would be in ``--out DIR``) or on stdout (the line says
   "stdout").  ``--out DIR`` is then left as it was (:class:`parawrist._io.OutputDir`).
-* 130: interrupted (Ctrl-C, SIGINT); ``--out DIR`` is left as it was and no staging remains.
+* 130: interrupted (Ctrl-C, SIGINT), also while the command starts (imports numba, NumPy, SciPy);
+  ``--out DIR`` is left as it was and no staging remains.
 * 141 (128 + SIGPIPE, as a shell reports ``yes | head``): the reader of stdout went away
   (``parawrist --json demo | head -c 10``); nothing more is printed.
 
@@ -43,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
+from .. import __version__, _end_startup
 from .._io import check_interrupt, is_output_failure, note_interrupt, plain
 from ..errors import ParawristError
 from . import kinematics, optimize, sentry, tools, workspace
@@ -82,15 +84,25 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Called without ``argv`` it is the program (``parawrist``, ``python -m parawrist``): it also
     catches a Ctrl-C that C code swallowed (:func:`_program_hooks`) and ignores Ctrl-C once it is
-    done (while Python exits).
+    done (while Python exits).  A Ctrl-C before it runs (while ``import parawrist`` loads numba,
+    NumPy, SciPy) also exits 130 with the one line: ``parawrist/__init__.py`` sets a handler for it when
+    the command starts, which :func:`_main` hands back to Python.
     """
     if argv is not None:
         return _main(list(argv))
-    with _program_hooks():
-        status = _main(sys.argv[1:])
-    with contextlib.suppress(ValueError, OSError):  # done: a Ctrl-C now must not turn into a signal death
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with _program_hooks():
+            status = _main(sys.argv[1:])
+            _ignore_sigint()  # done: a Ctrl-C now must not turn into a signal death
+    except KeyboardInterrupt:  # one that came between _main's return and the line above
+        _ignore_sigint()
+        status = fail(PROG, "interrupted", "--json" in sys.argv[1:], EXIT_INTERRUPTED)
     return status
+
+
+def _ignore_sigint() -> None:
+    with contextlib.suppress(ValueError, OSError):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @contextlib.contextmanager
@@ -118,6 +130,7 @@ def _main(argv: list[str]) -> int:
     want_json = "--json" in argv
     prog = PROG
     try:
+        _end_startup()  # Ctrl-C is a KeyboardInterrupt from here on (caught below)
         parser = build_parser()
         try:
             args = parser.parse_args(argv)
