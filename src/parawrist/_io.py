@@ -5,10 +5,14 @@ directory of a run, replaced whole (:class:`OutputDir`).
 
 How an output directory ``DIR`` is replaced (``parawrist sentry | workspace | optimize --out DIR``)
 -------------------------------------------------------------------------------------------------
-1. The command checks ``DIR``: it must be missing, empty, or hold a previous run (a
-   ``metrics.json`` or ``result.json``, or only names a run writes); a directory with other
-   content is refused (``ValueError`` naming ``--out``), because it is replaced as a whole. A
-   symbolic link ``DIR`` is followed (its target is replaced); a mount point is refused.
+1. The command checks ``DIR``: it must be missing, empty, or hold a previous run (one of
+   :data:`RUN_MARKERS` -- every command writes one: ``metrics.json`` (``sentry``, ``workspace``),
+   ``result.json`` (``optimize``), ``robustness.json`` (``sentry --study``), ``timings.json`` -- or only
+   names a run writes); a directory with other content is refused (``ValueError`` naming ``--out``),
+   because it is replaced as a whole. A symbolic link ``DIR`` is followed (its target is replaced); a
+   mount point is refused. So is a ``DIR`` that cannot be made because of the path itself (a parent
+   that is a file, a read-only file system, no permission, a name too long, a directory such as
+   ``/proc`` where nothing can be made): a ``ValueError`` naming ``--out``, before any work is done.
 2. It removes the staging left by killed runs of the same ``DIR`` (below) and makes its own
    staging directory next to ``DIR``: ``.DIR.parawrist-<pid>-<random>/``, in the same parent, so
    on the same file system. It holds an exclusive ``flock`` on it while it runs.
@@ -72,18 +76,39 @@ __all__ = ["OutputError", "OutputDir", "note_interrupt", "check_interrupt", "ato
 STALE_AFTER_S = 60.0
 #: Tag between ``.DIR`` and ``<pid>-<random>`` in the name of a staging directory.
 STAGE_TAG = ".parawrist-"
-#: Files whose presence marks a directory as the output of a parawrist run.
-RUN_MARKERS = ("metrics.json", "result.json")
+#: Files whose presence marks a directory as the output of a parawrist run: each command writes one
+#: (``sentry`` and ``workspace`` ``metrics.json``, ``optimize`` ``result.json``, ``sentry --study``
+#: ``robustness.json``; all but ``workspace`` also ``timings.json``).
+RUN_MARKERS = ("metrics.json", "result.json", "robustness.json", "timings.json")
 #: Names a parawrist run writes (or its older versions left behind): a directory holding only these
 #: may be replaced whole (a killed older version could leave some files without its ``metrics.json``).
 _RUN_ENTRY = re.compile(
-    r"^(\.(tmp|sentry|probe)-.+|trajectory_\w+\.csv|pareto\.(csv|png)|report\.html|(metrics|result|timings|design)"
-    r"\.json|(fig\d+_\w+|pointing_error|variants|workspace_3d|pointing|comparison)\.(png|svg))$")
+    r"^(\.(tmp|sentry|probe)-.+|trajectory_\w+\.csv|pareto\.(csv|png)|report\.html|animation\.gif"
+    r"|(metrics|result|timings|design|robustness)\.json"
+    r"|(fig\d+_\w+|pointing_error|variants|workspace_3d|pointing|comparison|robustness_tracks|convergence|chatter"
+    r"|forces|legs|leg_speed)\.(png|svg))$")
 #: errno values of an output that cannot be written because of the file system's state (not the
 #: argument): full disk, quota, I/O error, file too large.
 _OUTPUT_ERRNOS = frozenset(getattr(errno, n) for n in ("ENOSPC", "EDQUOT", "EIO", "EFBIG") if hasattr(errno, n))
 #: errno values of a directory the user may not write (a bad ``--out``).
 _DENIED_ERRNOS = frozenset((errno.EACCES, errno.EPERM, errno.EROFS))
+#: Characters of the random part of a staging directory's name (``tempfile.mkdtemp``'s).
+_RANDOM_CHARS = 8
+#: Bytes a path in the staging directory may add to it (the longest name a run writes, with its ``.tmp-``
+#: prefix and random part while it is written: about 40); an ``--out`` that leaves less is refused.
+_ROOM_FOR_FILES = 64
+
+
+def _name_limits(path: str) -> tuple[int, int]:
+    """``(NAME_MAX, PATH_MAX)``, bytes, of the file system of ``path`` (or its nearest existing parent);
+    Linux's ``(255, 4096)`` where the system does not say."""
+    p = path
+    while not os.path.isdir(p) and os.path.dirname(p) != p:
+        p = os.path.dirname(p)
+    try:
+        return int(os.pathconf(p, "PC_NAME_MAX")), int(os.pathconf(p, "PC_PATH_MAX"))
+    except (OSError, ValueError, AttributeError):  # pragma: no cover - no pathconf here
+        return 255, 4096
 
 
 class OutputError(OSError):
@@ -297,6 +322,11 @@ def remove_stale_staging(parent: str, prefix: str, restore_to: str | None = None
     return removed
 
 
+def _clip(text: str, n: int = 200) -> str:
+    """``text`` cut to about ``n`` characters for a message (the middle elided)."""
+    return text if len(text) <= n else f"{text[:n // 2]}...{text[-(n // 2):]}"
+
+
 def _holds_a_run(path: str) -> bool:
     names = os.listdir(path)
     return not names or any(n in RUN_MARKERS for n in names) or all(_RUN_ENTRY.match(n) for n in names)
@@ -323,7 +353,8 @@ class OutputDir:
     ------
     ValueError
         Naming ``flag``: no directory given, not a directory, a mount point, a non-empty directory
-        that holds no parawrist run, a parent that cannot be created or written.
+        that holds no parawrist run, a directory that cannot be made there (a parent that is a file
+        or cannot be created or written, a read-only file system, a name too long).
     OutputError
         The staging directory cannot be made because the disk is full (or an I/O error).
     """
@@ -340,22 +371,28 @@ class OutputDir:
         if os.path.lexists(self.real) and not os.path.isdir(self.real):
             raise ValueError(f"{flag}: {self.path!r} is not a directory")
         self._check_replaceable()
+        self.prefix = f".{name}{STAGE_TAG}"
+        self._check_length(parent, name)
         try:
             os.makedirs(parent, exist_ok=True)
         except OSError as exc:
-            raise ValueError(f"{flag}: cannot create directory {parent!r}: {exc.strerror or exc}") from None
+            if exc.errno not in _OUTPUT_ERRNOS:
+                raise ValueError(f"{flag}: cannot create directory {_clip(parent)!r}: {self._why(exc, parent)}") from None
+            raise output_error(exc, parent) from exc
         if not os.path.isdir(parent):
             raise ValueError(f"{flag}: {parent!r} is not a directory")
         self.parent = parent
-        self.prefix = f".{name}{STAGE_TAG}"
         remove_stale_staging(parent, self.prefix, restore_to=self.real)
         try:
             self.stage = tempfile.mkdtemp(prefix=f"{self.prefix}{os.getpid()}-", dir=parent)
         except OSError as exc:
-            if exc.errno in _DENIED_ERRNOS:
-                raise ValueError(f"{flag}: cannot write next to {self.path!r} (the run is staged in "
-                                 f"{parent!r}): {exc.strerror or exc}") from None
-            raise output_error(exc, self.path) from exc
+            # A full disk (or an I/O error) is the file system's state: exit 74.  Anything else is the path's
+            # fault (no permission, read-only, a name too long, a directory where nothing can be made such as
+            # /proc): a bad --out, refused before any work is done.
+            if exc.errno in _OUTPUT_ERRNOS:
+                raise output_error(exc, self.path) from exc
+            raise ValueError(f"{flag}: cannot create {_clip(self.path)!r} (the run is staged in {_clip(parent)!r} "
+                             f"and moved there): {self._why(exc, parent)}") from None
         self._fd: int | None = None
         try:
             self._fd = os.open(self.stage, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
@@ -364,6 +401,39 @@ class OutputDir:
         except OSError:  # pragma: no cover - a fresh directory nobody else has locked
             pass
         self.done = False
+
+    def _check_length(self, parent: str, name: str) -> None:
+        """Refuse (``ValueError`` naming the flag) a path with a name longer than its file system takes, or
+        too long for the staging directory (``.NAME.parawrist-<pid>-<random>``) and the files of a run in
+        it; checked before anything is made, so a refused ``--out`` leaves no directories behind."""
+        name_max, path_max = _name_limits(parent)
+        for part in self.real.split(os.sep):
+            if len(os.fsencode(part)) > name_max:
+                raise ValueError(f"{self.flag}: the name {_clip(part)!r} in {_clip(self.path)!r} is too long "
+                                 f"({len(os.fsencode(part))} bytes; the file system takes at most {name_max})")
+        stage = os.fsencode(f"{self.prefix}{os.getpid()}-{'x' * _RANDOM_CHARS}")
+        if len(stage) > name_max:
+            raise ValueError(f"{self.flag}: the name {_clip(name)!r} is too long ({len(os.fsencode(name))} bytes): "
+                             f"the run is staged next to it under a name {len(stage) - len(os.fsencode(name))} "
+                             f"bytes longer, and the file system takes names of at most {name_max} bytes")
+        if len(os.fsencode(parent)) + 1 + len(stage) + 1 + _ROOM_FOR_FILES >= path_max:
+            raise ValueError(f"{self.flag}: the path {_clip(self.path)!r} is too long "
+                             f"({len(os.fsencode(self.path))} bytes): the files of the run would pass the "
+                             f"system's limit of {path_max} bytes for a path")
+
+    @staticmethod
+    def _why(exc: OSError, parent: str) -> str:
+        """Why a directory cannot be made in ``parent``, in words (the system's, with the usual cause)."""
+        why = exc.strerror or str(exc)
+        if exc.errno == errno.EROFS:
+            return f"{why} (a read-only file system)"
+        if exc.errno in (errno.EACCES, errno.EPERM):
+            return f"{why} (no permission to create a directory there)"
+        if exc.errno in (errno.ENOTDIR, errno.EEXIST):
+            return f"{why} (a part of the path is a file, not a directory)"
+        if exc.errno == errno.ENOENT and os.path.isdir(parent):
+            return f"{why} (nothing can be created in {parent!r})"
+        return why
 
     # ------------------------------------------------------------------ names
     def _check_replaceable(self) -> None:
@@ -377,8 +447,8 @@ class OutputDir:
         except OSError as exc:
             raise ValueError(f"{self.flag}: cannot read directory {self.path!r}: {exc.strerror or exc}") from None
         if not ok:
-            raise ValueError(f"{self.flag}: {self.path!r} is not empty and holds no parawrist run (no "
-                             f"{' or '.join(RUN_MARKERS)}); the run replaces the directory whole, so give a "
+            raise ValueError(f"{self.flag}: {self.path!r} is not empty and holds no parawrist run (none of "
+                             f"{', '.join(RUN_MARKERS)}); the run replaces the directory whole, so give a "
                              "new or empty directory")
 
     def final(self, staged: str | os.PathLike) -> str:
