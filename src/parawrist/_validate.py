@@ -13,14 +13,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from .tolerances import MAX_LEG, RESCALE_MAGNITUDE
+from .tolerances import MAX_LEG, MAX_POSE_ANGLE, POSE_SECONDS, RESCALE_MAGNITUDE
+
+_F64 = np.dtype(np.float64)
+_SHAPE3 = (3,)
 
 
 def as_vectors(x: ArrayLike, name: str, last: int = 3) -> NDArray[np.float64]:
     """Return ``x`` as a float64 array of shape ``(..., last)``; raise ``ValueError`` otherwise.
 
-    Rejects non-numeric input, a wrong trailing dimension and non-finite values,
-    naming ``name`` in the message.
+    Rejects non-numeric input (booleans and masked arrays included, :func:`real_array`), a wrong
+    trailing dimension and non-finite values, naming ``name`` in the message.
     """
     arr = real_array(name, x)
     if arr.ndim == 0 or arr.shape[-1] != last:
@@ -31,30 +34,95 @@ def as_vectors(x: ArrayLike, name: str, last: int = 3) -> NDArray[np.float64]:
     return arr
 
 
+def as_angles(x: ArrayLike, name: str, last: int | None = 3) -> NDArray[np.float64]:
+    """Orientations (or other angles) ``x`` as a finite float64 ``(..., last)`` array, rad, with
+    ``|angle| <= MAX_POSE_ANGLE``; else ``ValueError`` naming ``name``.  ``last=None``: any shape
+    (a pitch, a roll per target).
+
+    The one check of every angle argument (``q``, guesses, track starts, unwrapping targets):
+    beyond :data:`~parawrist.tolerances.MAX_POSE_ANGLE` float64 no longer holds the angle meant
+    (at 1e15 rad neighbouring floats are 0.125 rad apart).  One reduction ``max |x|`` checks
+    finiteness and the bound at once (NaN fails the comparison), as cheap as the finiteness test
+    of :func:`as_vectors` it replaces.
+    """
+    arr = real_array(name, x)
+    if last is not None and (arr.ndim == 0 or arr.shape[-1] != last):
+        raise ValueError(f"{name}: expected an array of shape (..., {last}), got shape {arr.shape}")
+    if arr.size:
+        if arr.size <= 8:  # one pose or two: plain floats are ~5x cheaper than a NumPy reduction
+            ok = all(-MAX_POSE_ANGLE <= v <= MAX_POSE_ANGLE for v in arr.ravel().tolist())
+        else:
+            ok = bool(np.abs(arr).max() <= MAX_POSE_ANGLE)
+        if not ok:
+            _angle_error(arr, name)
+    return arr
+
+
+def _angle_error(arr: NDArray[np.float64], name: str) -> None:
+    """Raise the ``ValueError`` of an angle array that failed :func:`as_angles`'s test."""
+    def at(idx: Any) -> str:
+        return f" at index {tuple(int(i) for i in idx)}" if arr.ndim else ""
+
+    finite = np.isfinite(arr)
+    if not finite.all():
+        raise ValueError(f"{name}: contains a non-finite value{at(np.argwhere(~finite)[0] if arr.ndim else ())}")
+    bad = np.argwhere(np.abs(arr) > MAX_POSE_ANGLE)[0] if arr.ndim else ()
+    v = float(arr[tuple(bad)])
+    raise ValueError(
+        f"{name}: angle {v:g} rad{at(bad)} is beyond the +-{MAX_POSE_ANGLE:g} rad accepted (float64 angles there "
+        f"are {float(np.spacing(abs(v))):.3g} rad apart; the bound keeps that below "
+        f"{float(np.spacing(MAX_POSE_ANGLE)):.2g} rad); reduce the angles modulo 2 pi")
+
+
+def _has_bool(seq: Any) -> bool:
+    """Does a (nested) list or tuple hold a bool?  (NumPy reads ``[True, 0.5]`` as ``[1.0, 0.5]``.)"""
+    for v in seq:
+        tv = type(v)
+        if tv is float or tv is int:
+            continue
+        if tv is bool or tv is np.bool_:
+            return True
+        if (tv is list or tv is tuple) and _has_bool(v):
+            return True
+        if tv is np.ndarray and v.dtype.kind == "b":
+            return True
+    return False
+
+
 def real_array(name: str, x: Any) -> NDArray[np.float64]:
     """``x`` as a float64 array of any shape (not checked for finiteness); else ``ValueError`` naming ``name``.
 
-    Refuses complex values, strings, ragged nested lists and objects NumPy cannot read as numbers.
+    Refuses complex values, strings, booleans (a bool array or a list holding ``True``: NumPy would
+    read them as 1.0 and 0.0), ragged nested lists and objects NumPy cannot read as numbers, and,
+    with ``TypeError``, masked arrays with a masked element (the mask would be ignored; one with
+    nothing masked is read as its data).  Other ndarray subclasses (``np.matrix``, memory maps) are
+    read as the plain ndarray of their numbers.
     """
-    if isinstance(x, np.ndarray) and x.dtype == np.float64:
+    if type(x) is np.ndarray and x.dtype is _F64:  # the exact-type test first: the common case pays ~40 ns
         return x
     if isinstance(x, (str, bytes)):
         raise ValueError(f"{name}: expected numbers, got the string {x!r}")
     if x is None:
         raise ValueError(f"{name}: expected numbers, got None")
-    if not isinstance(x, np.ndarray):
-        try:  # the fast path of lists of floats; a failure is diagnosed below
-            return np.asarray(x, dtype=np.float64)
-        except (TypeError, ValueError):
-            pass
+    if isinstance(x, np.ma.MaskedArray):
+        if np.ma.getmaskarray(x).any():
+            raise TypeError(f"{name}: masked arrays are not supported (the mask would be ignored): "
+                            "fill or drop the masked values first")
+        x = np.ma.getdata(x)  # nothing masked: its numbers
     try:
-        raw = np.asarray(x)
+        raw = np.asarray(x)  # ndarray subclasses (np.matrix) become plain ndarrays
     except (TypeError, ValueError) as exc:  # ragged nested sequences
         raise ValueError(f"{name}: expected a regular array of numbers (not a ragged list), got {type(x).__name__}") from exc
-    if raw.dtype.kind == "c":
+    kind = raw.dtype.kind
+    if kind == "b" or (kind in "iuf" and isinstance(x, (list, tuple)) and _has_bool(x)):
+        raise ValueError(f"{name}: expected numbers, got booleans (True/False would be read as 1.0/0.0); "
+                         "pass floats")
+    if kind == "c":
         raise ValueError(f"{name}: expected real numbers, got complex values")
-    if raw.dtype.kind not in "biufO":
+    if kind not in "iufO":
         raise ValueError(f"{name}: expected numbers, got {type(x).__name__} of dtype {raw.dtype}")
+    if kind == "O" and any(isinstance(v, (bool, np.bool_, np.ma.MaskedArray)) for v in raw.ravel().tolist()):
+        raise ValueError(f"{name}: expected numbers, got booleans or masked values among them")
     try:
         return np.asarray(raw, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -211,18 +279,15 @@ def pow2_scale(big: NDArray[np.float64]) -> NDArray[np.float64] | None:
 
 
 # --- single-state fast paths (issue 12) --------------------------------------------------------
-_F64 = np.dtype(np.float64)
-_SHAPE3 = (3,)
-
-
 def vec3_or_none(x: Any) -> NDArray[np.float64] | None:
     """``x`` as a float64 ``(3,)`` array, cheaply, or None: the gate of the single-state fast paths.
 
     A float64 ndarray of shape (3,) is returned as it is; a list or tuple of exactly three Python
-    floats becomes a new array.  Anything else (other dtypes, shapes or containers, ints, NumPy
-    scalars, subclasses) gives None, and the caller takes its checked path (:func:`as_vectors`),
-    which converts or refuses it.  The values are not checked here: the compiled kernel that
-    receives the array checks them and sends anything the checked path must judge back to it.
+    floats becomes a new array.  Anything else (other dtypes, shapes or containers, ints, bools,
+    NumPy scalars, subclasses such as masked arrays) gives None, and the caller takes its checked
+    path (:func:`as_vectors`), which converts or refuses it.  The values are not checked here: the
+    compiled kernel that receives the array checks them and sends anything the checked path must
+    judge back to it.
     """
     t = type(x)
     if t is np.ndarray:
@@ -232,3 +297,60 @@ def vec3_or_none(x: Any) -> NDArray[np.float64] | None:
         if type(a) is float and type(b) is float and type(c) is float:
             return np.array(x)
     return None
+
+
+def angles3_or_none(x: Any) -> NDArray[np.float64] | None:
+    """:func:`vec3_or_none` for one orientation: also None unless every ``|angle| <= MAX_POSE_ANGLE``.
+
+    The compiled single-state kernels check finiteness but not the angle bound, so the gate does
+    (three float comparisons; a NaN fails them too and goes to the checked path, which names it).
+    """
+    t = type(x)
+    if t is np.ndarray:
+        if x.dtype is _F64 and x.shape == _SHAPE3:
+            a, b, c = x.tolist()
+            if -MAX_POSE_ANGLE <= a <= MAX_POSE_ANGLE and -MAX_POSE_ANGLE <= b <= MAX_POSE_ANGLE \
+                    and -MAX_POSE_ANGLE <= c <= MAX_POSE_ANGLE:
+                return x
+        return None
+    if (t is tuple or t is list) and len(x) == 3:
+        a, b, c = x
+        if (type(a) is float and type(b) is float and type(c) is float and -MAX_POSE_ANGLE <= a <= MAX_POSE_ANGLE
+                and -MAX_POSE_ANGLE <= b <= MAX_POSE_ANGLE and -MAX_POSE_ANGLE <= c <= MAX_POSE_ANGLE):
+            return np.array(x)
+    return None
+
+
+# --- work estimates (issue 17) -------------------------------------------------------------------
+def duration_text(seconds: float) -> str:
+    """``seconds`` in the largest unit that gives a number >= 1 (days and years from 2 on)."""
+    for unit, size, least in (("years", 3.15e7, 2.0), ("days", 86400.0, 2.0), ("h", 3600.0, 1.0), ("min", 60.0, 1.0)):
+        if seconds >= least * size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.2g} s"
+
+
+def size_text(nbytes: float) -> str:
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if nbytes >= size:
+            return f"{nbytes / size:.3g} {unit}"
+    return f"{nbytes:.3g} bytes"
+
+
+def work_limit(name: str, what: str, amount: float, cap: float, *, unit: str = "poses",
+               seconds: float | None = None, nbytes: float | None = None, hint: str = "") -> None:
+    """Refuse a call whose estimated work is beyond what it can finish: ``ValueError`` naming ``name``.
+
+    ``amount`` is the estimate (``unit``s, e.g. poses or nodes) of the work ``what`` describes and
+    ``cap`` the most a call may take (a bound of :mod:`parawrist.tolerances`); ``seconds`` (default
+    ``amount * POSE_SECONDS`` for poses and nodes) and ``nbytes`` say what it would have cost, ``hint``
+    what the caller can change.  The message: "step: a 0.286 deg grid of the whole box is 9.95e+08
+    nodes (about 14 GB, ~17 min on one core); at most 1e+08 nodes a call, i.e. step >= 0.0107 rad".
+    """
+    if amount <= cap:
+        return
+    if seconds is None and unit in ("poses", "nodes"):
+        seconds = amount * POSE_SECONDS
+    cost = ([f"about {size_text(nbytes)}"] if nbytes else []) + ([f"~{duration_text(seconds)} on one core"] if seconds else [])
+    raise ValueError(f"{name}: {what} is {amount:.3g} {unit}" + (f" ({', '.join(cost)})" if cost else "")
+                     + f"; at most {cap:.3g} {unit} a call" + (f", i.e. {hint}" if hint else ""))

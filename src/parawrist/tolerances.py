@@ -29,10 +29,17 @@ DET_ZERO = 1e-12
 #: pose a controller would use.
 SINGULAR_INVERSE_CONDITION = 1e-9
 
-#: Largest |angle| (rad) accepted as a starting guess: beyond it the float64 spacing of an
-#: angle exceeds ~1e-10 rad, so a solution cannot be unwrapped towards the guess to LEG_TOL's
-#: resolution.
-MAX_GUESS = 1e6
+#: Largest |angle| (rad) of an orientation ``q`` accepted anywhere (poses, starting guesses, the
+#: start of a track, an unwrapping target): float64 angles are spaced ``2^-33 = 1.2e-10`` rad at
+#: 1e6 rad, which moves a 0.25 m leg by ~3e-11 m; at 1e15 rad they are 0.125 rad apart and the
+#: pose is meaningless (trig of such a number is exact for the float, but the float is not the
+#: angle meant).  Far beyond any wrist's motion (a few rad), and the bound starting guesses
+#: already had, so every angle FK returns (unwrapped towards its guess) is accepted back.
+MAX_POSE_ANGLE = 1e6
+
+#: Largest |angle| (rad) accepted as a starting guess: the same bound as every orientation
+#: (beyond it a solution cannot be unwrapped towards the guess to LEG_TOL's resolution).
+MAX_GUESS = MAX_POSE_ANGLE
 
 #: ``fk_track`` flags a step *ambiguous* when another assembly mode may lie within this many
 #: step lengths of the solution (the step length: the larger of this and the previous step's
@@ -75,6 +82,28 @@ MAX_GRAVITY = 1e3
 MAX_FORCE = 1e7
 MAX_SPEED = 1e3
 
+#: What one pose costs (a feasibility check, a step of a D-range walk, a node of a map), s: ~0.8-1 us
+#: on one core of the reference 2-core machine for the compiled paths (a 2 deg map of 2.9e6 nodes in
+#: 2.3 s, a 1e-4 rad D-range walk of 7e4 poses in 0.07 s), ~2.5 us for the NumPy ones (the singular
+#: curve).  Only used to say how long a refused call would have run.
+POSE_SECONDS = 1e-6
+
+#: Most poses one call may evaluate in all (maps x nodes, designs x D-range walks, population x
+#: generations x one evaluation): 5e8 poses are ~8 min on one core of that machine for the compiled
+#: paths (~20 min for the NumPy ones), half that on two; a call set up for more would run for hours.
+#: The paper-sized runs are far below (the GA's 3 x 200 evaluations: ~6e5 poses; NSGA-II's 24 x 25
+#: designs on an 8 deg map: ~3e7; the 42-cell stroke sweep at 2 deg: ~2.5e8).
+MAX_POSE_CHECKS = 500_000_000
+
+#: Most nodes of one workspace map (an Euler grid held in memory): a map needs ~14 bytes a node at its
+#: peak (the feasible and reachable masks, the int32 component labels and their int64 roots) and its
+#: metrics ~22 more (the det J grid, the distance transform): 1e8 nodes are ~1.4 GB (+ 2.2 GB) and ~2
+#: min on one core, the whole box at a 0.62 deg step.  (It was 1e9: a 0.29 deg map of 14 GB and ~15
+#: min, with 22 GB more for its metrics, beyond the memory of the reference machine.)
+MAX_MAP_NODES = 100_000_000
+MAP_BYTES_PER_NODE = 14
+METRICS_BYTES_PER_NODE = 22
+
 #: Smallest and largest angular step of a workspace walk or a scan, rad: below 1e-6 rad (0.2 arc
 #: seconds) a D-range walk or a grid has more than 10^6 nodes per axis (the work is unbounded in
 #: practice); above 1 rad it no longer samples anything.
@@ -103,9 +132,18 @@ MAX_ANGLE = 1e3
 #: instead of the products overflowing into inf - inf = NaN.
 ANN_INPUT_CLIP = 1e6
 
-#: Largest ANN training grid per axis (200^3 = 8e6 samples: minutes of training) and hidden layer.
+#: Largest ANN training grid per axis (200^3 = 8e6 samples) and hidden layer.
 ANN_MAX_SAMPLES_PER_AXIS = 200
 ANN_MAX_LAYER = 10_000
+
+#: Most training work of one ANN fit, samples x network weights x ``max_iter``: scikit-learn's MLP
+#: costs ~2.5-10 ns per unit on one core here (1000 samples x 80 weights x 2000 L-BFGS iterations in
+#: 1.7 s; 8000 x 1248 x 200 in 5.3 s), so 1e11 is ~4-17 min.  (The per-axis bound alone let 8e6
+#: samples x 1e4-wide layers x 1e5 iterations through: years.)
+ANN_MAX_WORK = 1e11
+#: ... and at most this many activations, samples x hidden units: the fit keeps the activations and
+#: their gradients (~4 float64 each), so 1e8 is ~3 GB.
+ANN_MAX_ACTIVATIONS = 1e8
 
 #: Largest iteration count accepted by an iterative solver option (training, Newton): far above any
 #: convergent run, small enough that a call ends.
