@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import as_vectors, real_array
+from ._validate import as_angles, as_vectors, real_array
 from .errors import UnreachableError
 from .rotations import rotation_unchecked
 from .tolerances import GIMBAL_LOCK, MAX_AIM_HEIGHT, RESCALE_MAGNITUDE
@@ -128,7 +128,7 @@ def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_
     x, y : array_like, shape (...), m
     mount_height : float, m
     target_height : float or array_like broadcastable to ``x``, m
-    roll : float or array_like, shape (...), rad
+    roll : float or array_like, shape (...), rad (|roll| <= MAX_POSE_ANGLE, 1e6)
 
     Returns
     -------
@@ -142,9 +142,7 @@ def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_
             "target: straight below (or above) the mount, pitch = +-90 deg is the Euler-angle singularity; "
             "yaw is undefined there"
         )
-    roll = real_array("roll", roll)
-    if not np.all(np.isfinite(roll)):
-        raise ValueError("roll: must be finite")
+    roll = as_angles(roll, "roll", last=None)  # it becomes the roll of the orientations
     pitch = np.arctan2(-los[..., 2], rho)
     yaw = np.arctan2(los[..., 1], los[..., 0])
     try:
@@ -167,7 +165,7 @@ def pointing_error(q: ArrayLike, los: ArrayLike) -> NDArray[np.float64]:
     -------
     err : ndarray, shape (...), rad, in ``[0, pi]``
     """
-    u = rotation_unchecked(as_vectors(q, "q"))[..., :, 0]
+    u = rotation_unchecked(as_angles(q, "q"))[..., :, 0]
     los = as_vectors(los, "los")
     big = np.max(np.abs(los), axis=-1)
     if np.any(big == 0.0):

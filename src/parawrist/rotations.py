@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._core.so3 import euler_rate_batch, rotation_batch
-from ._validate import as_matrices, as_vectors
+from ._validate import as_angles, as_matrices, as_vectors
 from .tolerances import GIMBAL_LOCK, ROTATION_ORTHO_TOL
 
 __all__ = [
@@ -43,14 +43,14 @@ def rotation(q: ArrayLike) -> NDArray[np.float64]:
     Parameters
     ----------
     q : array_like, shape (..., 3)
-        ``[roll, pitch, yaw]`` in rad.
+        ``[roll, pitch, yaw]`` in rad, ``|angle| <= MAX_POSE_ANGLE`` (1e6).
 
     Returns
     -------
     R : ndarray, shape (..., 3, 3)
         ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
     """
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     return rotation_unchecked(q)
 
 
@@ -116,7 +116,7 @@ def euler_from_matrix(R: ArrayLike, near: ArrayLike | None = None) -> NDArray[np
         if np.any(np.linalg.det(R) < 0.0):
             raise ValueError("R: not a proper rotation (det R = -1: a reflection)")
     if near is not None:
-        near = as_vectors(near, "near")
+        near = as_angles(near, "near")
     return euler_from_matrix_unchecked(R, near)
 
 
@@ -156,7 +156,7 @@ def euler_rate_matrix(q: ArrayLike) -> NDArray[np.float64]:
         Columns ``Rz Ry x``, ``Rz y``, ``z`` (the axes of roll, pitch and yaw in
         the base frame).  ``det E = cos(pitch)``: singular at pitch = +-pi/2.
     """
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     return euler_rate_matrix_unchecked(q)
 
 
@@ -195,7 +195,7 @@ def euler_rate_matrix_dot(q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
     -------
     E_dot : ndarray, shape (..., 3, 3), 1/s
     """
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     qd = as_vectors(qd, "qd")
     q, qd = np.broadcast_arrays(q, qd)
     cp, cy = np.cos(q[..., 1]), np.cos(q[..., 2])

@@ -45,7 +45,7 @@ import numpy.typing as npt
 
 from .._core import dynamics as _kd
 from .._core import single as _single
-from .._validate import flag, vec3_or_none
+from .._validate import angles3_or_none, as_angles, flag, vec3_or_none
 from ..design import Design, as_design
 from ..errors import SingularPoseError, UnreachableError
 from ..kinematics.inverse import ik, leg_geometry
@@ -121,6 +121,9 @@ def check_state(design: Design, q: npt.ArrayLike, qd: Any = _NO_RATES, *, stroke
                 **more: npt.ArrayLike) -> npt.NDArray[np.float64] | tuple[npt.NDArray[np.float64], ...]:
     """Validate a state: finite ``(..., 3)`` arrays, away from gimbal lock, legs within the stroke.
 
+    Angles are bounded by :data:`~parawrist.tolerances.MAX_POSE_ANGLE` (1e6 rad, the bound of every
+    orientation: beyond it float64 does not hold the pose meant).
+
     Returns ``q``, or, when ``qd`` is passed (``None`` is refused), ``(q, qd, *more)`` broadcast
     together: ``more`` are further named ``(..., 3)`` arrays of the state (``qdd=...``,
     ``tau=...``), validated under their names.  ``names`` are the names of the ``q`` and ``qd``
@@ -138,7 +141,7 @@ def check_state(design: Design, q: npt.ArrayLike, qd: Any = _NO_RATES, *, stroke
         A leg outside ``design.stroke`` (when ``stroke`` is True).
     """
     qn, qdn = names
-    q = vectors(q, qn)
+    q = as_angles(q, qn)
     if (abs(math.cos(q[1])) < EULER_LOCK) if q.ndim == 1 else np.any(np.abs(np.cos(q[..., 1])) < EULER_LOCK):
         raise SingularPoseError(f"{qn}: pitch is at +-90 deg, where the ZYX Euler angles (and E(q)) are singular")
     if stroke:
@@ -244,7 +247,7 @@ def mass_matrix(design: Design, q: npt.ArrayLike, *, bodies: MassModel | None = 
     One state (``q`` of shape (3,)) takes one compiled call (``_core.single.mass_matrix_one``),
     which agrees with the batched NumPy path to rounding (``tests/test_single_state.py``).
     """
-    x = vec3_or_none(q)
+    x = angles3_or_none(q)
     if x is not None:
         pk = _dynamics_pack(design, bodies)
         if pk is not None:
@@ -462,7 +465,7 @@ def inverse_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: n
     (``_core.single.inverse_dynamics_one``: ``J^T tau = M_w w_dot + h_w``), which agrees with the
     batched NumPy path to rounding amplified by the Jacobian's condition (``tests/test_single_state.py``).
     """
-    x, v, a = vec3_or_none(q), vec3_or_none(qd), vec3_or_none(qdd)
+    x, v, a = angles3_or_none(q), vec3_or_none(qd), vec3_or_none(qdd)
     if x is not None and v is not None and a is not None:
         pk = _dynamics_pack(design, bodies)
         if pk is not None:
@@ -501,7 +504,7 @@ def forward_dynamics(design: Design, q: npt.ArrayLike, qd: npt.ArrayLike, tau: n
     (``_core.single.forward_dynamics_one``), bit-identical to the batched path.
     """
     if limits is False or limits is True:
-        x, v, t = vec3_or_none(q), vec3_or_none(qd), vec3_or_none(tau)
+        x, v, t = angles3_or_none(q), vec3_or_none(qd), vec3_or_none(tau)
         if x is not None and v is not None and t is not None:
             pk = _dynamics_pack(design, bodies)
             if pk is not None:

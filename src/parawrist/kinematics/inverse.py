@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._core import newton
 from .._core import single as _single
-from .._validate import as_vectors, vec3_or_none
+from .._validate import angles3_or_none, as_angles
 from ..design import Design, as_design
 from ..rotations import rotation_unchecked
 
@@ -57,7 +57,7 @@ def leg_geometry(design: Design, q: ArrayLike) -> LegGeometry:
         Arrays of shape (..., 3, 3) (row i = leg i) and (..., 3).
     """
     as_design(design)
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     R = rotation_unchecked(q)
     b = np.einsum("...jk,ik->...ij", R, design.b)
     L = design.p + b - design.a
@@ -75,7 +75,7 @@ def ik(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     ----------
     design : Design
     q : array_like, shape (..., 3)
-        ``[roll, pitch, yaw]``, rad.
+        ``[roll, pitch, yaw]``, rad, ``|angle| <= MAX_POSE_ANGLE`` (1e6; :func:`parawrist._validate.as_angles`).
 
     Returns
     -------
@@ -85,12 +85,12 @@ def ik(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     """
     if type(design) is not Design:  # the exact-type test first: the hot path pays ~30 ns
         as_design(design)
-    x = vec3_or_none(q)
+    x = angles3_or_none(q)
     if x is not None:  # one pose: one compiled call, bit-identical to the batch (docs/architecture.md)
         out = np.empty(3)
         if _single.ik_one(x, design.packed_geometry, out) == _single.OK:
             return out
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     flat = np.ascontiguousarray(q.reshape(-1, 3))
     out = np.empty_like(flat)
     newton.ik_batch(flat, design.packed_geometry, out)

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._core import measures
 from .._core import single as _single
-from .._validate import as_matrices, as_vectors, pow2_scale, vec3_or_none
+from .._validate import angles3_or_none, as_angles, as_matrices, pow2_scale
 from ..design import Design, as_design
 from ..rotations import euler_rate_matrix_unchecked
 from .inverse import leg_geometry
@@ -43,7 +43,7 @@ def jacobian(design: Design, q: ArrayLike) -> NDArray[np.float64]:
         base frame (rad/s) and ``d_dot`` the leg speeds (m/s).
     """
     if type(design) is Design:
-        x = vec3_or_none(q)
+        x = angles3_or_none(q)
         if x is not None:  # one pose: one compiled call, bit-identical to the batch (docs/architecture.md)
             out = np.empty((3, 3))
             if _single.jacobian_one(x, design.packed_geometry, out) == _single.OK:
@@ -65,7 +65,7 @@ def jacobian_euler(design: Design, q: ArrayLike) -> NDArray[np.float64]:
     J_q : ndarray, shape (..., 3, 3), m/rad
     """
     as_design(design)
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     return jacobian(design, q) @ euler_rate_matrix_unchecked(q)
 
 
@@ -135,7 +135,7 @@ def jacobian_measures(design: Design, q: ArrayLike) -> tuple[NDArray[np.float64]
     inverse_condition : ndarray, shape (...), in [0, 1]
     """
     as_design(design)
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     flat = np.ascontiguousarray(q.reshape(-1, 3))
     det = np.empty(flat.shape[0])
     ic = np.empty(flat.shape[0])

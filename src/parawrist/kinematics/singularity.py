@@ -31,10 +31,19 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import as_vectors, bounded, flag, freeze, integer, real_array, real_number
+from .._validate import as_angles, bounded, flag, freeze, integer, real_number, work_limit
 from ..design import Design, as_design
 from ..rotations import euler_from_matrix, rotation_unchecked
-from ..tolerances import DET_ZERO, MAX_ANGLE, MAX_SCAN_POINTS, MIN_ANGLE_STEP
+from ..tolerances import (
+    DET_ZERO,
+    MAX_ANGLE,
+    MAX_ITERATIONS,
+    MAX_MAP_NODES,
+    MAX_POSE_ANGLE,
+    MAX_POSE_CHECKS,
+    MAX_SCAN_POINTS,
+    MIN_ANGLE_STEP,
+)
 from .jacobian import inverse_condition, jacobian
 
 __all__ = [
@@ -65,10 +74,8 @@ def _det(design: Design, q: np.ndarray) -> np.ndarray:
     return np.linalg.det(jacobian(design, q)) / design.rp**3
 
 
-def _positive(name: str, v, *, integer: bool = False):
-    """A positive finite number (not a bool); with ``integer``, an int in ``[1, MAX_SCAN_POINTS]``."""
-    if integer:
-        return _int(name, v)
+def _positive(name: str, v) -> float:
+    """A positive finite number (not a bool)."""
     return real_number(name, v, positive=True)
 
 
@@ -96,7 +103,7 @@ def singularity_measure(design: Design, q: ArrayLike, *, kind: str = "det") -> N
     m : ndarray, shape (...)
     """
     _check_design(design)
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     if kind == "det":
         return _det(design, q)
     if kind == "inverse_condition":
@@ -146,6 +153,8 @@ def project_to_singular(design: Design, q: ArrayLike, *, tol: float = NEAR_ZERO,
     tol : float
         Stop when ``|D| <= tol``.
     max_iter : int
+        At most ``MAX_ITERATIONS``; with 7 determinants an iteration, ``n * 7 * max_iter`` poses at
+        most ``MAX_POSE_CHECKS``.
 
     Returns
     -------
@@ -155,9 +164,12 @@ def project_to_singular(design: Design, q: ArrayLike, *, tol: float = NEAR_ZERO,
         ``|D(q)| <= tol``.
     """
     _check_design(design)
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     tol = _positive("tol", tol)
-    max_iter = _positive("max_iter", max_iter, integer=True)
+    max_iter = _int("max_iter", max_iter, MAX_ITERATIONS)
+    n_q = q.size // 3
+    work_limit("max_iter", f"projecting {n_q} orientations for up to {max_iter} Newton steps (7 determinants each)",
+               7.0 * n_q * max_iter, MAX_POSE_CHECKS, hint="fewer orientations or iterations a call")
     shape = q.shape
     x = np.array(q.reshape(-1, 3), dtype=np.float64)
     D = _det(design, x)
@@ -321,7 +333,8 @@ def find_singularities(
     chunk : int
         Poses per vectorised evaluation (memory ~ ``chunk`` * 1 kB).
     max_grid_points : int
-        Refuse larger grids (they would take minutes).
+        Refuse larger grids (they would take minutes); at most ``MAX_MAP_NODES`` (1e8: ~40 bytes a
+        pose of work arrays, ~1.2 us a pose).
 
     Returns
     -------
@@ -336,6 +349,8 @@ def find_singularities(
     dedupe = bounded("dedupe", dedupe, 0.0, MAX_ANGLE, unit="rad", open_lo=True)
     chunk = integer("chunk", chunk, 1)
     max_grid_points = integer("max_grid_points", max_grid_points, 1)
+    work_limit("max_grid_points", "a grid of up to this many poses", max_grid_points, MAX_MAP_NODES,
+               nbytes=40.0 * max_grid_points, seconds=1.2e-6 * max_grid_points)
     tangent = flag("tangent", tangent)
     ranges = {n: _range(n, r) for n, r in (("roll_range", roll_range), ("pitch_range", pitch_range),
                                            ("yaw_range", yaw_range))}
@@ -432,10 +447,8 @@ def find_singularities(
 
 # ---------------------------------------------------------------------------- the paper's line
 def _pitch_values(pitch) -> np.ndarray:
-    pitch = real_array("pitch", pitch)
-    if not np.all(np.isfinite(pitch)):
-        raise ValueError("pitch: contains a non-finite value")
-    return pitch
+    """Pitch angles (any shape), rad: finite, ``|pitch| <= MAX_POSE_ANGLE`` (the bound of every orientation)."""
+    return as_angles(pitch, "pitch", last=None)
 
 
 def singular_line(design: Design, pitch: ArrayLike) -> NDArray[np.float64]:
@@ -531,7 +544,7 @@ def singular_line_check(design: Design, pitch: ArrayLike, *, offset: float = 1e-
     """
     _check_design(design)
     pitch = np.atleast_1d(_pitch_values(pitch)).ravel()
-    offset = _positive("offset", offset)
+    offset = bounded("offset", offset, 0.0, MAX_POSE_ANGLE, unit="rad", open_lo=True)
     near_zero = _positive("near_zero", near_zero)
     z = np.zeros_like(pitch)
     o = np.full_like(pitch, offset)
@@ -640,6 +653,8 @@ def singular_curve(
         Search radius in the ``(roll, yaw)`` plane; the default covers twists
         ``|delta|`` up to about 1 rad (the distance is about ``|delta|``).
     n_directions, n_radii : int
+        At most ``MAX_SCAN_POINTS`` poses a slice (``n_directions * (n_radii + 1)``) and
+        ``MAX_POSE_CHECKS`` in all (with the bisection and the refinements).
     near_zero : float
         ``|det J| / rp^3`` below this counts as singular (also at the line itself).
 
@@ -655,6 +670,11 @@ def singular_curve(
     if n_directions * (n_radii + 1) > MAX_SCAN_POINTS:
         raise ValueError(f"n_directions, n_radii: {n_directions} x {n_radii + 1} poses per slice exceed "
                          f"{MAX_SCAN_POINTS}; use fewer")
+    # per pitch: the ray scan, ~50 bisection steps per ray, three refinements of 33 rays x 129 radii
+    per_slice = n_directions * (n_radii + 51) + 3 * 33 * (129 + 50)
+    work_limit("pitch", f"{pitch.size} pitch slices of {per_slice} poses", float(pitch.size) * per_slice,
+               MAX_POSE_CHECKS, seconds=2.5e-6 * pitch.size * per_slice,
+               hint=f"at most {MAX_POSE_CHECKS // per_slice} pitches a call with these n_directions, n_radii")
     near_zero = _positive("near_zero", near_zero)
     n = pitch.size
     zeros = np.zeros(n)

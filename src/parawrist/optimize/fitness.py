@@ -27,7 +27,7 @@ import numpy as np
 from .._validate import as_vectors, real_array
 from ..design import Design, as_design
 from ..tolerances import DESIGN_LENGTH
-from ..workspace.maps import ranges_many, walk_options
+from ..workspace.maps import check_walks, ranges_many, walk_options
 
 __all__ = [
     "Weights", "Desired", "PAPER_WEIGHTS", "PAPER_DESIRED", "INVALID_FITNESS", "DEFAULT_STEP",
@@ -219,6 +219,8 @@ def ranges_array(X, *, base: Design | None = None, step: float = DEFAULT_STEP,
         Whether the row's design passed validation.
     """
     step, refine_tol = walk_options(step, refine_tol)
+    X = _as_rows(X)
+    check_walks(len(X), step, refine_tol, name="X, step")  # before building a design per row
     designs = designs_from_array(X, base)
     valid = np.array([d is not None for d in designs], dtype=bool)
     lim = np.zeros((len(designs), 3, 2))

@@ -33,7 +33,7 @@ import numpy as np
 from .._validate import callable_or_none, instance_of, integer, readonly, real_number, seed_value
 from ..design import Design, as_design
 from ..tolerances import MAX_GENERATIONS, MAX_POPULATION
-from ..workspace.maps import walk_options
+from ..workspace.maps import check_walks, walk_options
 from .bounds import Bounds
 from .distributed import Evaluator
 from .fitness import (
@@ -155,7 +155,9 @@ def paper_ga(*, seed: int = 0, pop_size: int = DEFAULT_POP_SIZE, generations: in
     pop_size : int >= 2
         Population size n (paper: 3).
     generations : int >= 1
-        Generations, the first being the random initial population.
+        Generations, the first being the random initial population.  ``pop_size * generations``
+        evaluations (each a D-range walk, ~1000 poses at the 1 deg default) may take at most
+        ``MAX_POSE_CHECKS`` (5e8) poses: 5e5 evaluations at the defaults.
     bounds : Bounds or mapping, optional
         Box of h, rb, rp (m); default :data:`~parawrist.optimize.bounds.GA_BOUNDS`.
     delta : float, rad
@@ -189,6 +191,10 @@ def paper_ga(*, seed: int = 0, pop_size: int = DEFAULT_POP_SIZE, generations: in
     weights = Weights.coerce(weights)
     desired = Desired.coerce(desired)
     step, refine_tol = walk_options(step, refine_tol)
+    # pymoo's GA evaluates pop_size designs a generation (the first the initial population), then
+    # the best and the two presets once more
+    check_walks(pop_size * generations + 3, step, refine_tol, name="pop_size, generations",
+                what=f"{pop_size} x {generations} evaluations at step {step:.3g} rad")
     base = default_base() if base is None else as_design(base, "base")
     if evaluator is not None:
         instance_of("evaluator", evaluator, Evaluator)

@@ -42,7 +42,7 @@ from ..errors import UnreachableError
 from ..kinematics import inverse_condition
 from ..tolerances import DESIGN_LENGTH, MAX_ANGLE, MAX_GENERATIONS, MAX_POPULATION, MAX_SCAN_POINTS
 from ..workspace import feasible
-from ..workspace.maps import EulerGrid, map_step, ranges_many, walk_options, workspace_map
+from ..workspace.maps import EulerGrid, check_walks, map_step, ranges_many, walk_options, workspace_map
 from .bounds import Bounds
 from .distributed import Evaluator
 from .fitness import (
@@ -77,6 +77,12 @@ OBJECTIVE_COLUMNS = (
 )
 
 
+def _map_poses(grid: EulerGrid) -> float:
+    """Poses one design's objectives cost beyond its D-range walks: the map and the dexterity of
+    its reachable nodes (at most the map again), two home checks."""
+    return 2.0 * grid.roll.size * grid.pitch.size * grid.yaw.size + 2.0
+
+
 def objectives_array(X, *, base: Design | None = None, grid_step: float = DEFAULT_GRID_STEP,
                      desired=PAPER_DESIRED, min_yaw_range: float = DEFAULT_MIN_YAW_RANGE,
                      step: float = DEFAULT_STEP, refine_tol: float = DEFAULT_REFINE_TOL) -> np.ndarray:
@@ -99,6 +105,8 @@ def objectives_array(X, *, base: Design | None = None, grid_step: float = DEFAUL
     min_yaw_range = real_number("min_yaw_range", min_yaw_range)
     step, refine_tol = walk_options(step, refine_tol)
     grid = EulerGrid.make(map_step(grid_step, "grid_step"))
+    check_walks(len(X), step, refine_tol, name="X, grid_step", extra=_map_poses(grid),
+                what=f"{len(X)} designs (a {grid_step:.3g} rad map and D-range walks each)")
     w_pitch = np.cos(grid.pitch)
     out = np.zeros((len(X), len(OBJECTIVE_COLUMNS)))
     h, rb, rp, de = X.T
@@ -266,6 +274,8 @@ def nsga2(*, seed: int = 0, pop_size: int = DEFAULT_NSGA2_POP_SIZE, generations:
     seed : int
         Seeds pymoo's generator; one seed, one Pareto set.
     pop_size : int >= 2 ; generations : int >= 1
+        ``pop_size * generations`` evaluations (each a ``grid_step`` map and D-range walks; ~5e4
+        poses at the defaults) may take at most ``MAX_POSE_CHECKS`` (5e8) poses.
     bounds : Bounds or mapping, optional
         Default :data:`~parawrist.optimize.bounds.NSGA2_BOUNDS` (delta in [-60, 60] deg).
     grid_step : float, rad
@@ -292,6 +302,10 @@ def nsga2(*, seed: int = 0, pop_size: int = DEFAULT_NSGA2_POP_SIZE, generations:
         raise ValueError(f"min_yaw_range: must lie in [0, 2 pi] rad, got {min_yaw_range!r}")
     desired = Desired.coerce(desired)
     step, refine_tol = walk_options(step, refine_tol)
+    # pop_size designs a generation, then the final front (at most pop_size) once more
+    check_walks(pop_size * (generations + 1), step, refine_tol, name="pop_size, generations",
+                extra=_map_poses(EulerGrid.make(grid_step)),
+                what=f"{pop_size} x {generations} evaluations (a {grid_step:.3g} rad map and D-range walks each)")
     base = default_base() if base is None else as_design(base, "base")
     if evaluator is not None:
         instance_of("evaluator", evaluator, Evaluator)
@@ -408,6 +422,10 @@ def delta_study(design: Design | None = None, deltas=None, *, grid_step: float =
     grid_step = map_step(grid_step, "grid_step")
     line_samples = integer("line_samples", line_samples, 2, MAX_SCAN_POINTS)
     grid = EulerGrid.make(grid_step)
+    # per twist: the D-range walks (1 deg, 1e-6 rad), the map and its dexterity, the line, the Tab. 2 path
+    check_walks(deltas.size, DEFAULT_STEP, DEFAULT_REFINE_TOL, name="deltas, grid_step, line_samples",
+                extra=_map_poses(grid) + line_samples + 2 * 441 + 2,
+                what=f"{deltas.size} twists (a {grid_step:.3g} rad map, {line_samples} line samples and walks each)")
     qpath = _path_angles()
     keys = ("home_inverse_condition", "pitch_line_min_inverse_condition", "untwist_inverse_condition", "D_deg",
             "pointing_coverage_sr", "haar_fraction", "mean_inverse_condition", "near_singular_fraction",

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._core import feasibility as core
 from .._core import single as _single
 from .._core.layout import pack_limits
-from .._validate import as_vectors, pow2_scale, vec3_or_none
+from .._validate import angles3_or_none, as_angles, as_vectors, pow2_scale
 from ..design import Design, as_design
 from ..kinematics.inverse import leg_geometry
 
@@ -126,12 +126,12 @@ def feasible(design: Design, q: ArrayLike) -> Feasibility:
     """
     if type(design) is not Design:
         as_design(design)
-    x = vec3_or_none(q)
+    x = angles3_or_none(q)
     if x is not None:  # one pose: one compiled call, bit-identical to the batch (docs/architecture.md)
         raw = np.empty(4)
         if _single.feasible_one(x, _KIN_PACKS.get(design, None, _kinematics_pack), raw) == _single.OK:
             return Feasibility._single(raw)
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     flat = np.ascontiguousarray(q.reshape(-1, 3))
     n = flat.shape[0]
     s = np.empty(n, dtype=np.bool_)

@@ -25,16 +25,26 @@ from scipy import ndimage
 
 from .._core import feasibility as core
 from .._core.layout import GEOMETRY_ROWS, LIMITS_SIZE
-from .._validate import bounded, callable_or_none, instance_of, integer, real_array, real_number
+from .._validate import callable_or_none, duration_text, instance_of, integer, real_array, real_number, work_limit
 from ..design import Design, as_design
 from ..errors import UnreachableError
-from ..tolerances import MAX_WORKERS, MIN_ANGLE_STEP, MIN_REFINE_TOL
+from ..tolerances import (
+    MAP_BYTES_PER_NODE,
+    MAX_MAP_NODES,
+    MAX_POSE_CHECKS,
+    MAX_WORKERS,
+    METRICS_BYTES_PER_NODE,
+    MIN_ANGLE_STEP,
+    MIN_REFINE_TOL,
+    POSE_SECONDS,
+)
 from .feasibility import limits_vector
 
-__all__ = ["EulerGrid", "WorkspaceMap", "workspace_map", "angle_ranges", "ranges_many", "run_chunks", "thread_count"]
+__all__ = ["EulerGrid", "WorkspaceMap", "workspace_map", "angle_ranges", "ranges_many", "run_chunks", "thread_count",
+           "grid_nodes", "walk_poses", "check_grid", "check_walks"]
 
-#: Largest grid a map may hold (bool map + labels + distance work, about 6 bytes a node: 6 GB).
-MAX_NODES = 1e9
+#: Largest grid a map may hold (:data:`parawrist.tolerances.MAX_MAP_NODES`, with the reason).
+MAX_NODES = MAX_MAP_NODES
 
 #: SO(3) volume in ZYX Euler coordinates: int cos(pitch) d(roll) d(pitch) d(yaw) = 8 pi^2.
 SO3_VOLUME = 8.0 * math.pi**2
@@ -48,26 +58,80 @@ def _axis(step: float, half: float, periodic: bool) -> np.ndarray:
     return v
 
 
+def grid_nodes(step: float, roll_max: float = math.pi, pitch_max: float = math.pi / 2,
+               yaw_max: float = math.pi) -> float:
+    """Nodes of the Euler grid of step ``step`` over the box ``+-roll_max x +-pitch_max x +-yaw_max`` (rad)
+    (an upper bound: the count of :meth:`EulerGrid.make` to within one node per axis)."""
+    return (2 * roll_max / step + 1) * (2 * pitch_max / step + 1) * (2 * yaw_max / step + 1)
+
+
+def _finest_step(cap: float, roll_max: float, pitch_max: float, yaw_max: float) -> float:
+    """The smallest step whose grid over the box has at most ``cap`` nodes, rad (bisection in log step)."""
+    lo, hi = 1e-12, math.pi
+    for _ in range(100):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if grid_nodes(mid, roll_max, pitch_max, yaw_max) > cap else (lo, mid)
+    return hi
+
+
 def map_step(step: Any, name: str = "step", *, roll_max: Any = math.pi, pitch_max: Any = math.pi / 2,
              yaw_max: Any = math.pi) -> float:
-    """A map's grid step, rad, checked: in (0, 30 deg] and a grid of at most :data:`MAX_NODES` nodes.
+    """A map's grid step, rad, checked: in (0, 30 deg] and a grid of at most ``MAX_MAP_NODES`` nodes.
 
-    ``ValueError`` naming ``name`` (or the box bound) otherwise.
+    ``ValueError`` naming ``name`` (or the box bound) otherwise; a grid too large says how many nodes,
+    how much memory and time it would take and the finest step the box allows.
     """
     step = real_number(name, step)
     if not 0.0 < step <= math.radians(30):
         raise ValueError(f"{name}: must lie in (0, 30 deg], got {step!r} rad")
+    box = []
     for bname, v, top in (("roll_max", roll_max, math.pi), ("pitch_max", pitch_max, math.pi / 2),
                           ("yaw_max", yaw_max, math.pi)):
         v = real_number(bname, v)
         if not 0.0 < v <= top + 1e-12:
             raise ValueError(f"{bname}: must lie in (0, {top:.6g}] rad, got {v!r}")
-    nodes = (2 * roll_max / step + 1) * (2 * pitch_max / step + 1) * (2 * yaw_max / step + 1)
-    if nodes > MAX_NODES:
-        raise ValueError(
-            f"{name}: a {math.degrees(step):.3g} deg grid has {nodes:.3g} nodes, more than the {MAX_NODES:.0e} "
-            "a map may hold (about 6 bytes per node); use a coarser step or a smaller box")
+        box.append(v)
+    nodes = grid_nodes(step, *box)
+    if nodes > MAX_MAP_NODES:
+        whole = all(v >= top - 1e-12 for v, top in zip(box, (math.pi, math.pi / 2, math.pi)))
+        where = "the whole box" if whole else "the box +-{:.4g} x +-{:.4g} x +-{:.4g} deg".format(*map(math.degrees, box))
+        finest = _finest_step(MAX_MAP_NODES, *box)
+        work_limit(name, f"a {step:.3g} rad ({math.degrees(step):.3g} deg) grid of {where}", nodes, MAX_MAP_NODES,
+                   unit="nodes", nbytes=nodes * MAP_BYTES_PER_NODE,
+                   hint=f"{name} >= {finest:.3g} rad ({math.degrees(finest):.3g} deg) on it, or a smaller box")
     return step
+
+
+def check_grid(grid: EulerGrid, name: str = "grid", *, metrics: bool = False) -> None:
+    """Refuse a grid of more than ``MAX_MAP_NODES`` nodes (one built directly, not by :meth:`EulerGrid.make`)."""
+    nodes = float(grid.roll.size) * grid.pitch.size * grid.yaw.size
+    work_limit(name, f"a grid of {grid.roll.size} x {grid.pitch.size} x {grid.yaw.size}", nodes, MAX_MAP_NODES,
+               unit="nodes", nbytes=nodes * (METRICS_BYTES_PER_NODE if metrics else MAP_BYTES_PER_NODE),
+               hint="a coarser step or a smaller box")
+
+
+def walk_poses(step: float, refine_tol: float = 0.0,
+               limits: Sequence[float] = (math.pi, math.pi / 2, math.pi)) -> float:
+    """Most poses the D-range walks of one design check (Eq. 3: each angle both ways to its limit).
+
+    ``2 sum(limits) / step`` steps, and with refinement ~``log2(step / refine_tol)`` bisection steps
+    for each of the six limits.  A walk stops at the first infeasible pose, so this bounds the work.
+    """
+    n = 2.0 * float(sum(limits)) / step + 6.0
+    if refine_tol > 0.0:
+        n += 6.0 * max(1.0, math.ceil(math.log2(max(step / refine_tol, 1.0))) + 1.0)
+    return n
+
+
+def check_walks(count: float, step: float, refine_tol: float, *, name: str = "designs", extra: float = 0.0,
+                what: str = "", limits: Sequence[float] = (math.pi, math.pi / 2, math.pi)) -> None:
+    """Refuse ``count`` evaluations of (D-range walks + ``extra`` poses each) beyond ``MAX_POSE_CHECKS`` poses."""
+    per = walk_poses(step, refine_tol, limits) + extra
+    total = float(count) * per
+    if total > MAX_POSE_CHECKS:
+        what = what or f"{count:.0f} D-range walks at step {step:.3g} rad"
+        work_limit(name, f"{what}, {per:.3g} poses each,", total, MAX_POSE_CHECKS,
+                   hint=f"at most {max(0, int(MAX_POSE_CHECKS // per)):,} such evaluations a call")
 
 
 @dataclass(frozen=True)
@@ -260,7 +324,9 @@ def workspace_map(design: Design, step: float = math.radians(2.0), *, grid: Eule
     design : Design
     step : float, rad
         Grid step on every axis (ignored when ``grid`` is given).  A 1 deg grid
-        of the whole box is 360 x 181 x 360 = 23.5 million poses.
+        of the whole box is 360 x 181 x 360 = 23.5 million poses; a grid may have at most
+        ``MAX_MAP_NODES`` (1e8: ~14 bytes a node, ~1 us a node on one core), so the whole box
+        takes steps of at least 0.0108 rad (0.617 deg).
     grid : EulerGrid, optional
         A custom grid (e.g. a smaller box).
     workers : int, optional
@@ -278,7 +344,10 @@ def workspace_map(design: Design, step: float = math.radians(2.0), *, grid: Eule
         If the home pose itself is infeasible (the workspace is empty).
     """
     as_design(design)
-    grid = EulerGrid.make(step) if grid is None else instance_of("grid", grid, EulerGrid)
+    if grid is None:
+        grid = EulerGrid.make(step)
+    else:
+        check_grid(instance_of("grid", grid, EulerGrid))
     workers = thread_count(workers)
     callable_or_none("progress", progress)
     ok = _evaluate_grid(design, grid, workers, progress)
@@ -317,6 +386,7 @@ def ranges_many(designs: Iterable[Design], *, step: float = math.radians(1.0), r
         raise TypeError(f"designs: expected a sequence of parawrist.Design, got {type(designs).__name__}") from exc
     for d in designs:
         as_design(d, "designs")
+    check_walks(len(designs), step, refine_tol, name="designs, step", limits=lim3.tolist())
     geoms = np.stack([d.packed_geometry for d in designs]) if designs else np.zeros((0, GEOMETRY_ROWS, 3))
     lims = np.stack([limits_vector(d) for d in designs]) if designs else np.zeros((0, LIMITS_SIZE))
     out = np.zeros((len(designs), 3, 2))
@@ -331,10 +401,17 @@ def walk_options(step: Any, refine_tol: Any) -> tuple[float, float]:
     ``refine_tol`` 0 (no refinement) or in ``[MIN_REFINE_TOL, pi]`` rad (a smaller tolerance is below
     the spacing of float64 angles, and the bisection never ends).  Else ``ValueError`` naming it.
     """
-    step = bounded("step", step, MIN_ANGLE_STEP, math.pi, unit="rad")
+    step = real_number("step", step)
+    if not MIN_ANGLE_STEP <= step <= math.pi:
+        why = (f" (a walk at {step:.3g} rad would check up to {walk_poses(step):.3g} poses a design, "
+               f"~{duration_text(walk_poses(step) * POSE_SECONDS)} on one core)" if 0.0 < step < MIN_ANGLE_STEP else "")
+        raise ValueError(f"step: must lie in [{MIN_ANGLE_STEP:g}, {math.pi:g}] rad{why}, got {step:g}")
     refine_tol = real_number("refine_tol", refine_tol, nonnegative=True)
-    if refine_tol != 0.0:
-        refine_tol = bounded("refine_tol", refine_tol, MIN_REFINE_TOL, math.pi, unit="rad (or 0: no refinement)")
+    if refine_tol != 0.0 and not MIN_REFINE_TOL <= refine_tol <= math.pi:
+        why = (" (below the float64 spacing of angles near pi the bisection never ends)"
+               if refine_tol < MIN_REFINE_TOL else "")
+        raise ValueError(f"refine_tol: must lie in [{MIN_REFINE_TOL:g}, {math.pi:g}] rad or be 0 (no refinement)"
+                         f"{why}, got {refine_tol:g}")
     return step, refine_tol
 
 

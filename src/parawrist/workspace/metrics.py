@@ -41,7 +41,7 @@ from .._validate import MetricsRecord, bounded, instance_of
 from ..design import Design
 from ..kinematics.jacobian import dexterity, jacobian_measures, singular_values3
 from ..tolerances import SINGULAR_DET
-from .maps import SO3_VOLUME, EulerGrid, WorkspaceMap, angle_ranges, run_chunks, thread_count
+from .maps import SO3_VOLUME, EulerGrid, WorkspaceMap, angle_ranges, check_grid, run_chunks, thread_count
 
 __all__ = [
     "workspace_metrics", "WorkspaceMetrics", "singular_values3", "jacobian_measures", "dexterity",
@@ -269,6 +269,7 @@ def workspace_metrics(wmap: WorkspaceMap, *, singular_tol: float = SINGULAR_TOL,
     ranges are still walked up to +-180 / +-90 deg.
     """
     instance_of("wmap", wmap, WorkspaceMap)
+    check_grid(wmap.grid, "wmap", metrics=True)  # a map built from a grid made by hand may be larger
     # |det J| / rp^3 lies in [0, 1] (Hadamard): a threshold above 1 marks every node singular
     singular_tol = bounded("singular_tol", singular_tol, 0.0, 1.0)
     clear_angle = bounded("clear_angle", clear_angle, 0.0, math.pi, unit="rad")

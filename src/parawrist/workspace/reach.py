@@ -41,7 +41,7 @@ from numpy.typing import ArrayLike
 
 from .._core import reach as core
 from .._core.layout import pack_limits
-from .._validate import as_vectors, bounded, flag, freeze, integer, real_array
+from .._validate import as_vectors, bounded, flag, freeze, integer, real_array, work_limit
 from ..design import Design, as_design
 from ..tolerances import (
     MAX_ANGLE,
@@ -241,7 +241,7 @@ def reach_track(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN,
     ----------
     design : Design
     los : array_like (n, 3)
-        Lines of sight in the base frame, in time order (nonzero vectors).
+        Lines of sight in the base frame, in time order (nonzero vectors); at most ``MAX_SIM_STEPS`` (1e8).
     margin : float, m
         Stroke margin at both ends (``[0, half the stroke)``).
     roll : float or array_like (n,), rad
@@ -264,10 +264,13 @@ def reach_track(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN,
     ReachTrack
     """
     as_design(design)
+    if isinstance(los, np.ndarray) and los.ndim == 2:  # refuse a runaway before reading the series
+        work_limit("los", "a track of this many samples", los.shape[0], MAX_SIM_STEPS, unit="samples")
     u = unit_lines_of_sight(los)
     if u.ndim != 2:
         raise ValueError(f"los: expected (n, 3) lines of sight in time order, got shape {u.shape}")
     n = u.shape[0]
+    work_limit("los", "a track of this many samples", n, MAX_SIM_STEPS, unit="samples")  # as the longest run
     m, lims = margin_limits(design, margin)
     rstep = bounded("roll_step", roll_step, REACH_MIN_STEP, MAX_ANGLE_STEP, unit="rad")
     sstep = bounded("search_step", search_step, REACH_MIN_SEARCH_STEP, MAX_ANGLE_STEP, unit="rad")

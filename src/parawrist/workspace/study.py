@@ -23,10 +23,10 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from .._validate import bounded, callable_or_none, flag
+from .._validate import bounded, callable_or_none, flag, work_limit
 from ..design import Design, as_design
-from ..tolerances import DESIGN_LENGTH
-from .maps import WorkspaceMap, angle_ranges, map_step, thread_count, workspace_map
+from ..tolerances import DESIGN_LENGTH, MAX_POSE_CHECKS
+from .maps import WorkspaceMap, angle_ranges, grid_nodes, map_step, thread_count, walk_poses, workspace_map
 from .metrics import VOLUME_METRICS, workspace_metrics
 
 __all__ = [
@@ -77,6 +77,13 @@ def _design_map(designs: Any) -> dict[str, Design]:
 def _map_step(step: Any) -> float:
     """A map's grid step, rad, in (0, 30 deg] (``EulerGrid.make`` refuses grids too large to hold)."""
     return map_step(step)
+
+
+def _check_maps(name: str, maps: int, step: float, what: str) -> None:
+    """Refuse a study of ``maps`` whole-box maps (each with its D-range walk) beyond ``MAX_POSE_CHECKS`` poses."""
+    per = grid_nodes(step) + walk_poses(step, 1e-6)
+    work_limit(name, f"{what}: {maps} maps of {grid_nodes(step):.3g} nodes at {step:.3g} rad", maps * per,
+               MAX_POSE_CHECKS, hint=f"at most {max(1, int(MAX_POSE_CHECKS // per))} such maps a call, or a coarser step")
 
 
 def _strokes(name: str, values: Any) -> list[float]:
@@ -153,6 +160,8 @@ def compare_designs(designs: Mapping[str, Design], step: float, *, workers: int 
     if not designs:
         raise ValueError("designs: need at least one design")
     step = _map_step(step)
+    # each design: its map and its metrics (the det J grid and the distance transform, ~one more pass)
+    _check_maps("designs, step", 2 * len(designs), step, f"comparing {len(designs)} designs")
     thread_count(workers)
     keep_maps = flag("keep_maps", keep_maps)
     callable_or_none("progress", progress)
@@ -256,6 +265,8 @@ def stroke_sensitivity(designs: Mapping[str, Design] | None = None, *, step: flo
     highs = _strokes("stroke_max", stroke_max)
     thread_count(workers)
     full_default = flag("full_default", full_default)
+    _check_maps("stroke_min, stroke_max, step", (4 if full_default else 2) + 2 * len(lows) * len(highs), step,
+                f"a sweep of {len(lows)} x {len(highs)} stroke cells")
     (bname, bdes), (cname, cdes) = designs.items()
 
     if full_default:

@@ -61,6 +61,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..._validate import (
     MetricsRecord,
+    as_angles,
     as_legs,
     as_vectors,
     bounded,
@@ -68,13 +69,16 @@ from ..._validate import (
     integer,
     readonly,
     seed_value,
+    work_limit,
 )
 from ...design import Design, as_design
 from ...rotations import rotation_angle, rotation_unchecked
 from ...tolerances import (
     ANN_INPUT_CLIP,
+    ANN_MAX_ACTIVATIONS,
     ANN_MAX_LAYER,
     ANN_MAX_SAMPLES_PER_AXIS,
+    ANN_MAX_WORK,
     MAX_ANGLE_STEP,
     MAX_ITERATIONS,
     MIN_ANGLE_STEP,
@@ -144,7 +148,7 @@ def joint_octants(design: Design, q: ArrayLike) -> NDArray[np.int64]:
         Column i is the octant (0 .. 7, see :func:`octant`) of ``B_i - P`` in the
         base frame.
     """
-    q = as_vectors(q, "q")
+    q = as_angles(q, "q")
     b = np.swapaxes(rotation_unchecked(q) @ design.b.T, -1, -2)  # row i: R b_i^P
     return _octant(b)
 
@@ -177,7 +181,7 @@ class AnnTrainingSet(NamedTuple):
 
 
 def _check_box(centre, step, n_per_axis) -> tuple[np.ndarray, float, int]:
-    centre = as_vectors(centre, "centre")
+    centre = as_angles(centre, "centre")
     if centre.shape != (3,):
         raise ValueError(f"centre: expected one pose of shape (3,), got shape {centre.shape}")
     if np.any(np.abs(centre) > 2.0 * np.pi):
@@ -340,7 +344,7 @@ class AnnFK:
             Estimated ``[roll, pitch, yaw]`` (broadcast shape of the inputs).
         """
         legs = as_legs(legs)
-        guess = np.asarray(self.centre) if guess is None else as_vectors(guess, "guess")
+        guess = np.asarray(self.centre) if guess is None else as_angles(guess, "guess")
         try:
             shape = np.broadcast_shapes(legs.shape, guess.shape)
         except ValueError:
@@ -408,7 +412,9 @@ def train_ann(
     seed : int
         ``random_state`` of the weights (and seed of ``sampling="random"``).
     max_iter : int
-        Optimiser iteration limit.
+        Optimiser iteration limit.  The fit's work, ``n_per_axis**3`` samples x the network's weights
+        x ``max_iter``, is at most ``ANN_MAX_WORK`` (1e11, ~4-17 min), and samples x hidden units at
+        most ``ANN_MAX_ACTIVATIONS`` (1e8, ~3 GB).
     tol : float
         Optimiser tolerance (for L-BFGS, the gradient tolerance of the loss on
         standardised outputs).
@@ -421,13 +427,6 @@ def train_ann(
         The fitted model with its training metadata.  Training takes well under
         a second for the defaults.
     """
-    from sklearn.compose import TransformedTargetRegressor
-    from sklearn.exceptions import ConvergenceWarning
-    from sklearn.neural_network import MLPRegressor
-    from sklearn.pipeline import Pipeline
-    from sklearn.preprocessing import StandardScaler
-    from threadpoolctl import threadpool_limits
-
     as_design(design)
     centre, step, n = _check_box(centre, step, n_per_axis)
     try:
@@ -447,6 +446,22 @@ def train_ann(
     max_iter = integer("max_iter", max_iter, 1, MAX_ITERATIONS)
     tol = bounded("tol", tol, 0.0, 1.0)
     alpha = bounded("alpha", alpha, 0.0, 1e6)
+    samples = n**3
+    widths = (6 if octant_encoding == "scaled" else 27, *hidden, 3)
+    n_weights = sum(a * b + b for a, b in zip(widths, widths[1:]))
+    work_limit("n_per_axis", f"training {samples} samples x {n_weights} weights (hidden {hidden}) x {max_iter} "
+               "iterations", float(samples) * n_weights * max_iter, ANN_MAX_WORK, unit="weight updates",
+               seconds=5e-9 * samples * n_weights * max_iter, hint="fewer samples, smaller layers or a lower max_iter")
+    work_limit("hidden", f"{samples} samples x {sum(hidden)} hidden units", float(samples) * sum(hidden),
+               ANN_MAX_ACTIVATIONS, unit="activations", nbytes=32.0 * samples * sum(hidden),
+               hint="fewer samples or smaller layers")
+
+    from sklearn.compose import TransformedTargetRegressor  # after the checks: a refusal is immediate
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.neural_network import MLPRegressor
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import StandardScaler
+    from threadpoolctl import threadpool_limits
 
     data = ann_training_set(design, centre=centre, step=step, n_per_axis=n, sampling=sampling, seed=int(seed))
     X = _encode(data.legs, data.octants, octant_encoding)

@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..._core import newton
-from ..._validate import as_legs, bounded, instance_of, integer
+from ..._validate import as_legs, instance_of, integer, real_number
 from ...design import Design, as_design
 from ...rotations import euler_from_matrix_unchecked, rotation_angle
 from ...tolerances import FK_SCAN_MIN_STEP
@@ -38,6 +38,7 @@ __all__ = ["GeometricResult", "fk_geometric"]
 
 _DEFAULT = NewtonOptions()
 _MIN_GATE = 5.0  # a local minimum of g below 5 * step (rad) is refined; Newton then verifies it
+_MAX_SCAN_STEP = float(np.radians(30.0))  # coarser: the scan misses modes (rad)
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,11 @@ def fk_geometric(
     if legs.shape != (3,):
         raise ValueError(f"legs: expected one leg set of shape (3,), got {legs.shape}")
     # the scan is O(step^-2): below FK_SCAN_MIN_STEP it would run for minutes
-    step = bounded("step", step, FK_SCAN_MIN_STEP, float(np.radians(30.0)), unit="rad")
+    step = real_number("step", step)
+    if not FK_SCAN_MIN_STEP <= step <= _MAX_SCAN_STEP:
+        why = (f" (a scan at {step:.3g} rad makes (2 pi / step)^2 = {(2 * np.pi / step) ** 2:.3g} distance checks, "
+               f"{(2 * np.pi / FK_SCAN_MIN_STEP) ** 2:.2g} at the bound)" if 0.0 < step < FK_SCAN_MIN_STEP else "")
+        raise ValueError(f"step: must lie in [{FK_SCAN_MIN_STEP:g}, {_MAX_SCAN_STEP:g}] rad{why}, got {step:g}")
     chunk = integer("chunk", chunk, 1)
     uh, kappa, rho, f, g = circles(design, legs[None])
     kappa, rho = kappa[0], rho[0]

@@ -17,11 +17,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..._core import newton
-from ..._validate import as_legs, as_vectors, vec3_or_none
+from ..._validate import as_angles, as_legs, vec3_or_none, work_limit
 from ...design import Design, as_design
 from ...errors import NoAssemblyError
 from ...rotations import rotation_angle, rotation_unchecked
-from ...tolerances import MAX_GUESS, TRACK_REACH, TRACK_REACH_FLOOR
+from ...tolerances import MAX_SIM_STEPS, TRACK_REACH, TRACK_REACH_FLOOR
 from .polynomial import fk_all_batch
 from .result import FKResult, NewtonOptions
 
@@ -56,8 +56,9 @@ _single = FKResult._single
 
 
 def _plain(x: Any) -> bool:
-    """A flat list/tuple of three real numbers (anything else takes the checked path)."""
-    return isinstance(x, (list, tuple)) and len(x) == 3 and all(isinstance(v, (int, float)) for v in x)
+    """A flat list/tuple of three real numbers, not bools (anything else takes the checked path)."""
+    return (isinstance(x, (list, tuple)) and len(x) == 3
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in x))
 
 
 def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
@@ -117,10 +118,7 @@ def fk(design: Design, legs: ArrayLike, guess: ArrayLike | None = None, *,
             if status == 0:
                 return _single(q, it, res)
     legs = as_legs(legs)
-    guess = np.zeros(3) if guess is None else as_vectors(guess, "guess")
-    if np.any(np.abs(guess) > MAX_GUESS):
-        raise ValueError(f"guess: angles beyond +-{MAX_GUESS:g} rad cannot be unwrapped to 1e-12 rad in float64; "
-                         "reduce them modulo 2 pi")
+    guess = np.zeros(3) if guess is None else as_angles(guess, "guess")  # MAX_GUESS = MAX_POSE_ANGLE
     legs, guess = np.broadcast_arrays(legs, guess)
     shape = legs.shape
     L = np.ascontiguousarray(legs.reshape(-1, 3))
@@ -183,13 +181,16 @@ def _check_options(options: Any) -> NewtonOptions:
 
 def _check_angles(x: Any, name: str) -> np.ndarray:
     """A (3,) float64 start orientation within the guess bound of :func:`fk`, else ``ValueError``."""
-    x = as_vectors(x, name)
+    x = as_angles(x, name)
     if x.shape != (3,):
         raise ValueError(f"{name}: expected one orientation of shape (3,), rad, got shape {x.shape}")
-    if np.any(np.abs(x) > MAX_GUESS):
-        raise ValueError(f"{name}: angles beyond +-{MAX_GUESS:g} rad cannot be unwrapped to 1e-12 rad in float64; "
-                         "reduce them modulo 2 pi")
     return x
+
+
+def _check_length(n: int) -> None:
+    """Refuse a track longer than ``MAX_SIM_STEPS`` samples (~0.25 us a step; the result holds ~42 bytes one)."""
+    work_limit("legs", "a track of this many samples", n, MAX_SIM_STEPS, unit="steps", seconds=2.5e-7 * n,
+               nbytes=42.0 * n)
 
 
 def fk_track(design: Design, legs: ArrayLike, q0: ArrayLike, *, q_prev: ArrayLike | None = None,
@@ -228,7 +229,8 @@ def fk_track(design: Design, legs: ArrayLike, q0: ArrayLike, *, q_prev: ArrayLik
     ----------
     design : Design
     legs : array_like, shape (n_steps, 3), m
-        Leg lengths at successive instants (uniform or slowly varying sampling).
+        Leg lengths at successive instants (uniform or slowly varying sampling); at most
+        ``MAX_SIM_STEPS`` (1e8) of them, as many as the longest simulation.
     q0 : array_like, shape (3,), rad
         Orientation at the first sample (its solve starts there; a pose just before works too).
         ``|angle| <= MAX_GUESS``, as for the guess of :func:`fk`.
@@ -254,9 +256,12 @@ def fk_track(design: Design, legs: ArrayLike, q0: ArrayLike, *, q_prev: ArrayLik
     """
     design = as_design(design)
     options = _check_options(options)
+    if isinstance(legs, np.ndarray) and legs.ndim == 2:  # refuse a runaway before reading the series
+        _check_length(legs.shape[0])
     legs = as_legs(legs)
     if legs.ndim != 2:
         raise ValueError(f"legs: expected a time series of shape (n_steps, 3), got {legs.shape}")
+    _check_length(legs.shape[0])
     q0 = _check_angles(q0, "q0")
     has_prev = q_prev is not None
     q_prev = _check_angles(q_prev, "q_prev") if has_prev else q0
