@@ -13,6 +13,10 @@ The rule (:func:`judge`), for one call with one bad argument and every other arg
   dict values, the text of strings such as MJCF XML),
 * within :data:`TIME_LIMIT` seconds.
 
+A value whose label is in :data:`MUST_REFUSE` has no finite answer that is right (an angle float64
+cannot hold, a bool read as 1.0, a masked array whose mask would be ignored): the call must raise
+(issue 17, "silently wrong").
+
 Generic errors fail whatever their message: ``IndexError``, ``AttributeError``, ``KeyError``,
 ``OverflowError``, ``ZeroDivisionError``, ``numpy.linalg.LinAlgError`` (a ``ValueError``
 subclass, so it is excluded by name), ``RecursionError``, ``MemoryError``, ...
@@ -49,6 +53,21 @@ def _one(good: list[float], x: Any) -> list[Any]:
     return [x, *good[1:]]
 
 
+#: Labels of bad values that must be refused: a finite result would be silently wrong (issue 17).
+MUST_REFUSE = frozenset({
+    "bool-array", "bool-list", "bool-in-list", "masked",              # numbers that are not numbers
+    "huge-1e15", "huge-1e15-array", "huge-1e15-one", "beyond-1e6",    # angles float64 cannot hold
+})
+
+
+def _masked(good: Any) -> np.ma.MaskedArray:
+    """``good`` as a masked array with its first element masked."""
+    g = np.asarray(good, dtype=float)
+    mask = np.zeros(g.shape, dtype=bool)
+    mask.flat[0] = True
+    return np.ma.masked_array(g, mask=mask)
+
+
 #: Bad values of a (..., 3) float argument (angles, rates, forces, legs, points).
 def vec3_bad(good: list[float]) -> list[tuple[str, Any]]:
     return [
@@ -69,9 +88,20 @@ def vec3_bad(good: list[float]) -> list[tuple[str, Any]]:
         ("None", None),
         ("bool", True),
         ("bool-list", [True, False, True]),
+        ("bool-array", np.array([True, False, True])),
+        ("bool-in-list", [True, *good[1:]]),
+        ("masked", _masked(good)),
         ("object", object()),
         ("dict", {"roll": 0.1}),
     ]
+
+
+#: Bad values of an orientation (..., 3), rad: those of any (..., 3) array and angles beyond
+#: ``tolerances.MAX_POSE_ANGLE`` (1e6 rad), as lists (the checked path) and float64 arrays (the
+#: single-state fast paths).
+def angles_bad(good: list[float]) -> list[tuple[str, Any]]:
+    return [*vec3_bad(good), ("huge-1e15", _vec(1e15)), ("huge-1e15-array", np.array(_vec(-1e15))),
+            ("huge-1e15-one", np.array(_one(good, 1e15))), ("beyond-1e6", np.array(_one(good, 2e6)))]
 
 
 def legs_bad(good: list[float]) -> list[tuple[str, Any]]:
@@ -101,6 +131,8 @@ def series_bad(good: np.ndarray) -> list[tuple[str, Any]]:
         ("string", "abc"),
         ("None", None),
         ("bool", True),
+        ("bool-array", np.ones(g.shape, dtype=bool)),
+        ("masked", _masked(g)),
         ("object", object()),
     ]
 
@@ -130,6 +162,10 @@ POS_BAD: list[tuple[str, Any]] = [
 
 #: A real number without a sign constraint (an angle, a gain offset).
 REAL_BAD: list[tuple[str, Any]] = [*_NUM_COMMON, ("huge-1e160", 1e160), ("-huge-1e308", -1e308)]
+
+#: A real angle that becomes part of an orientation (a pitch, a preferred roll, a twist), rad.
+ANGLE_REAL_BAD: list[tuple[str, Any]] = [*REAL_BAD, ("huge-1e15", 1e15), ("huge-1e15-array", np.array([1e15])),
+                                         ("masked", _masked([0.1, 0.2])), ("bool-array", np.array([True, False]))]
 
 #: An integer count >= 1 (sizes, iterations, chunks, workers).
 INT_BAD: list[tuple[str, Any]] = [
@@ -235,6 +271,8 @@ def matrix_bad(good: np.ndarray) -> list[tuple[str, Any]]:
         ("None", None),
         ("bool", True),
         ("empty", np.zeros((0,) + g.shape[1:])),
+        ("bool-array", np.ones(g.shape, dtype=bool)),
+        ("masked", _masked(g)),
     ]
 
 

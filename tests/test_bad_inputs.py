@@ -8,7 +8,10 @@ every parameter of the callable's signature, a kind (with the catalogue of bad v
 the others good and applies :func:`_bad_values.judge`: a named ``ValueError``/``TypeError`` /
 ``ParawristError``, or a finite result, within ``TIME_LIMIT`` seconds.
 
-The second half holds the specific cases of issue 9 (sections 1-9) with their expected answers.
+The second half holds the specific cases of issue 9 (sections 1-9) with their expected answers,
+and those of issue 17 ("silently wrong"): angles float64 cannot hold, booleans and masked arrays.
+A bad value labelled in :data:`_bad_values.MUST_REFUSE` must raise: no finite answer to it is right.
+The work limits of issue 17 ("runaways") are in ``tests/test_work_limits.py``.
 
 Run only these: ``pytest -m bad_inputs``.
 """
@@ -28,10 +31,12 @@ from typing import Any
 import numpy as np
 import pytest
 from _bad_values import (
+    ANGLE_REAL_BAD,
     BOOL_BAD,
     CALLABLE_BAD,
     DESIGN_BAD,
     INT_BAD,
+    MUST_REFUSE,
     OBJECT_BAD,
     POS_BAD,
     RANGE_BAD,
@@ -39,6 +44,7 @@ from _bad_values import (
     SEED_BAD,
     STR_BAD,
     TIME_LIMIT,
+    angles_bad,
     judge,
     legs_bad,
     matrix_bad,
@@ -148,6 +154,7 @@ DES = Arg("design", D, tuple(DESIGN_BAD), ("design",))
 DES_OPT = Arg("design|None", None, tuple(b for b in DESIGN_BAD if b[1] is not None), ("design", "base"))
 POS = _k("scalar>0", POS_BAD)
 REAL = _k("real", REAL_BAD)
+ANGR = _k("angle", ANGLE_REAL_BAD)  # a real angle that becomes part of an orientation
 INT = _k("int>=1", INT_BAD)
 SEED = _k("seed", SEED_BAD)
 BOOL = _k("bool", BOOL_BAD)
@@ -160,7 +167,7 @@ RNG = _k("range(lo,hi)", RANGE_BAD)
 
 
 def ANG(good=Q, *names) -> Arg:
-    return Arg("angles(...,3)", good, tuple(vec3_bad(list(good))), names)
+    return Arg("angles(...,3)", good, tuple(angles_bad(list(good))), names)
 
 
 def VEC(good, *names) -> Arg:
@@ -321,21 +328,21 @@ REGISTRY: dict[str, Entry] = {
                              step=POS(0.1, "step"), near_zero=POS(1e-12, "near_zero"), tangent=BOOL(True, "tangent"),
                              xtol=POS(1e-14, "xtol"), dedupe=POS(1e-9, "dedupe"), chunk=INT(65536, "chunk"),
                              max_grid_points=INT(20_000_000, "max_grid_points")),
-    "singular_curve": _e(pw.singular_curve, design=DES, pitch=REAL(0.1, "pitch"), radius=POS(1.2, "radius"),
+    "singular_curve": _e(pw.singular_curve, design=DES, pitch=ANGR(0.1, "pitch"), radius=POS(1.2, "radius"),
                          n_directions=INT(36, "n_directions"), n_radii=INT(30, "n_radii"),
                          near_zero=POS(1e-12, "near_zero")),
-    "singular_line": _e(pw.kinematics.singular_line, design=DES, pitch=REAL(0.1, "pitch")),
-    "singular_line_check": _e(pw.kinematics.singular_line_check, design=DES, pitch=REAL(0.1, "pitch"),
+    "singular_line": _e(pw.kinematics.singular_line, design=DES, pitch=ANGR(0.1, "pitch")),
+    "singular_line_check": _e(pw.kinematics.singular_line_check, design=DES, pitch=ANGR(0.1, "pitch"),
                               offset=POS(1e-3, "offset"), near_zero=POS(1e-12, "near_zero")),
     "mode_polynomial": _e(pw.kinematics.mode_polynomial, design=DES, legs=LEG()),
     # ---- workspace
     "feasible": _e(pw.feasible, design=DES, q=ANG(Q, "q")),
     "joint_angles": _e(pw.workspace.joint_angles, design=DES, q=ANG(Q, "q")),
     "reachable": _e(pw.workspace.reachable, design=DES, los=VEC([1.0, 0.2, 0.3], "los"), margin=POS(0.002, "margin"),
-                    roll=REAL(0.0, "roll"), nearest=BOOL(False, "nearest"), roll_step=POS(math.radians(1), "roll_step"),
+                    roll=ANGR(0.0, "roll"), nearest=BOOL(False, "nearest"), roll_step=POS(math.radians(1), "roll_step"),
                     search_step=POS(math.radians(1), "search_step"), workers=INT(1, "workers")),
     "nearest_feasible": _e(pw.workspace.nearest_feasible, design=DES, los=VEC([1.0, 0.2, 0.3], "los"),
-                           margin=POS(0.002, "margin"), roll=REAL(0.0, "roll"),
+                           margin=POS(0.002, "margin"), roll=ANGR(0.0, "roll"),
                            roll_step=POS(math.radians(1), "roll_step"), search_step=POS(math.radians(1), "search_step"),
                            workers=INT(1, "workers")),
     "dexterity": _e(pw.workspace.dexterity, design=DES, q=ANG(Q, "q")),
@@ -394,7 +401,7 @@ REGISTRY: dict[str, Entry] = {
                   integrator=STR("RK4", "integrator")),
     # ---- sentry
     "aim_angles": _e(pw.aim_angles, x=REAL(3.0, "x"), y=REAL(1.0, "y"), mount_height=POS(3.0, "mount_height"),
-                     target_height=POS(1.5, "target_height"), roll=REAL(0.01, "roll")),
+                     target_height=POS(1.5, "target_height"), roll=ANGR(0.01, "roll")),
     "line_of_sight": _e(pw.line_of_sight, x=REAL(3.0, "x"), y=REAL(1.0, "y"), mount_height=POS(3.0, "mount_height"),
                         target_height=POS(1.5, "target_height")),
     "pointing_error": _e(pw.pointing_error, q=ANG(Q, "q"), los=VEC([3.0, -1.0, 1.5], "los")),
@@ -512,7 +519,7 @@ REGISTRY: dict[str, Entry] = {
     "non_dominated": _e(pw.optimize.non_dominated, F=MAT([[1.0, 2.0], [2.0, 1.0], [3.0, 3.0]], "F")),
     "paper_ga": _e(pw.optimize.paper_ga, seed=SEED(0, "seed"), pop_size=INT(3, "pop_size"),
                    generations=INT(1, "generations"), bounds=Arg("Bounds|None", None, tuple(OBJECT_BAD), ("bounds",)),
-                   delta=REAL(0.0, "delta"), weights=OBJ(pw.optimize.Weights(), "weights"),
+                   delta=ANGR(0.0, "delta"), weights=OBJ(pw.optimize.Weights(), "weights"),
                    desired=OBJ(pw.optimize.Desired(), "desired"), step=POS(0.2, "step"), refine_tol=POS(1e-2, "refine_tol"),
                    base=DES_OPT, workers=Arg("int|None", None, tuple(INT_BAD[:-5] + INT_BAD[-4:]), ("workers",)),
                    scheduler=Arg("address|None", None, (("garbage", "no-such-address"), ("int", 3)), ("scheduler",)),
@@ -625,6 +632,8 @@ def test_bad_argument(name, arg, label, value):
         names = (*names, *(f.name for f in dataclasses.fields(pw.Design)))
     v = judge(_call(name, arg, value), names)
     assert v.ok, f"{name}({arg}={label}) [{a.kind}]: {v.kind}: {v.detail}"
+    if label in MUST_REFUSE:  # issue 17: no finite answer is right
+        assert v.detail != "finite result", f"{name}({arg}={label}) [{a.kind}]: accepted, must be refused"
 
 
 # --------------------------------------------------------------------------------------------
@@ -766,3 +775,82 @@ def test_issue9_no_silent_nonfinite(fn, names):
     """A named error (at the call or when the design is built) or a finite result, never NaN/inf."""
     v = judge(fn, names)
     assert v.ok, f"{v.kind}: {v.detail}"
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 17, "silently wrong": angles float64 cannot hold, booleans, masked arrays
+
+BOUND = pw.tolerances.MAX_POSE_ANGLE
+_ANGLE_FUNCS = [
+    ("ik", lambda q: pw.ik(D, q)), ("jacobian", lambda q: pw.jacobian(D, q)),
+    ("jacobian_det", lambda q: pw.jacobian_det(D, q)), ("feasible", lambda q: pw.feasible(D, q).clearance),
+    ("mass_matrix", lambda q: pw.mass_matrix(D, q)), ("rotation", lambda q: pw.rotation(q)),
+    ("euler_rate_matrix", lambda q: pw.euler_rate_matrix(q)), ("pointing_error", lambda q: pw.pointing_error(q, [1.0, 0, 0])),
+    ("leg_geometry", lambda q: pw.leg_geometry(D, q).d), ("jacobian_measures", lambda q: pw.workspace.jacobian_measures(D, q)[0]),
+]
+
+
+@pytest.mark.parametrize(("name", "fn"), _ANGLE_FUNCS, ids=[n for n, _ in _ANGLE_FUNCS])
+def test_issue17_angle_bound_is_one_bound(name, fn):
+    """Every path (one pose as an array or a list, a batch) accepts |angle| = MAX_POSE_ANGLE and refuses
+    the next float, naming the argument, the value and the bound."""
+    edge = [0.1, -0.05, BOUND]
+    one = np.asarray(fn(np.array(edge)))
+    assert np.all(np.isfinite(one))
+    # bit-identical, but for the mass matrix, whose single-state kernel agrees with the batch to rounding
+    rtol = 1e-12 if name == "mass_matrix" else 0.0
+    np.testing.assert_allclose(np.asarray(fn(edge)), one, rtol=rtol, atol=0.0)
+    np.testing.assert_allclose(np.asarray(fn(np.array([edge, edge])))[0], one, rtol=rtol, atol=0.0)
+    past = [0.1, -0.05, float(np.nextafter(BOUND, np.inf))]
+    for q in (np.array(past), past, np.array([Q, past]), np.array([-1e15, 0.0, 0.0])):
+        with pytest.raises(ValueError, match=r"^q: angle -?1\.?0*e\+(06|15) rad at index .* beyond the \+-1e\+06 rad"):
+            fn(q)
+
+
+def test_issue17_angle_bound_keeps_what_fk_returns():
+    """FK unwraps towards its guess, accepted up to the same bound: what it returns is accepted back."""
+    q_true = np.array([0.1, -0.05, 0.2])
+    guess = q_true + np.array([0.0, 0.0, 2 * np.pi * round((BOUND - 10.0) / (2 * np.pi))])
+    r = pw.fk(D, pw.ik(D, q_true), guess)
+    assert r.converged and abs(r.q[2]) <= BOUND
+    np.testing.assert_allclose(pw.ik(D, r.q), pw.ik(D, q_true), atol=1e-9)
+
+
+@pytest.mark.parametrize("value", [np.array([True, False, True]), [True, False, True], [True, -0.05, 0.2],
+                                   [[0.1, -0.05, 0.2], [False, 0.0, 0.0]], np.True_],
+                         ids=["bool-array", "bool-list", "bool-in-list", "bool-in-rows", "numpy-bool"])
+def test_issue17_booleans_are_not_numbers(value):
+    for fn in (lambda v: pw.ik(D, v), lambda v: pw.feasible(D, v), lambda v: pw.fk(D, v, Q)):
+        with pytest.raises(ValueError, match=r"^(q|legs): expected numbers, got booleans"):
+            fn(value)
+
+
+def test_issue17_masked_arrays():
+    """A masked element would be ignored: refused (TypeError); nothing masked: read as its numbers."""
+    masked = np.ma.masked_array(Q, mask=[False, True, False])
+    for fn, name in ((lambda v: pw.ik(D, v), "q"), (lambda v: pw.jacobian(D, v), "q"),
+                     (lambda v: pw.feasible(D, v), "q"), (lambda v: pw.fk(D, LEGS, v), "guess"),
+                     (lambda v: pw.inverse_dynamics(D, v, QD, QDD), "q")):
+        with pytest.raises(TypeError, match=rf"^{name}: masked arrays are not supported .* fill or drop"):
+            fn(masked)
+    with pytest.raises(TypeError, match="^legs: masked"):
+        pw.fk(D, np.ma.masked_array(LEGS, mask=[True, False, False]), Q)
+    clean = np.ma.masked_array(Q, mask=[False, False, False])
+    np.testing.assert_array_equal(pw.ik(D, clean), pw.ik(D, np.array(Q)))
+    assert type(pw.ik(D, clean)) is np.ndarray
+
+
+@pytest.mark.filterwarnings("ignore::PendingDeprecationWarning")  # np.matrix itself warns
+def test_issue17_matrix_and_subclasses_are_plain_arrays():
+    """np.matrix (always 2-D) is read as the plain (1, 3) array of its numbers: same answer, a plain ndarray."""
+    m = np.matrix(Q)
+    for fn in (lambda v: pw.ik(D, v), lambda v: pw.jacobian(D, v), lambda v: pw.rotation(v)):
+        out = fn(m)
+        assert type(out) is np.ndarray
+        np.testing.assert_array_equal(out, fn(np.array([Q])))
+
+    class Sub(np.ndarray):
+        pass
+
+    s = np.array(Q).view(Sub)
+    np.testing.assert_array_equal(pw.ik(D, s), pw.ik(D, np.array(Q)))
