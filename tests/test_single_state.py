@@ -196,7 +196,7 @@ def test_one_state_is_one_compiled_call(monkeypatch):
 
     d = DESIGNS["modified"]
     q, qd, qdd, tau = (x[0] for x in _states(d, 8, n=1))
-    for mod, name in ((model, "check_state"), (inverse, "as_vectors"), (feasibility, "as_vectors"),
+    for mod, name in ((model, "check_state"), (inverse, "as_angles"), (feasibility, "as_angles"),
                       (local, "as_legs"), (model, "inverse_dynamics_wrenches")):
         monkeypatch.setattr(mod, name, trap)
     pw.forward_dynamics(d, q, qd, tau)

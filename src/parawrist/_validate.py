@@ -299,26 +299,9 @@ def vec3_or_none(x: Any) -> NDArray[np.float64] | None:
     return None
 
 
-def angles3_or_none(x: Any) -> NDArray[np.float64] | None:
-    """:func:`vec3_or_none` for one orientation: also None unless every ``|angle| <= MAX_POSE_ANGLE``.
-
-    The compiled single-state kernels check finiteness but not the angle bound, so the gate does
-    (three float comparisons; a NaN fails them too and goes to the checked path, which names it).
-    """
-    t = type(x)
-    if t is np.ndarray:
-        if x.dtype is _F64 and x.shape == _SHAPE3:
-            a, b, c = x.tolist()
-            if -MAX_POSE_ANGLE <= a <= MAX_POSE_ANGLE and -MAX_POSE_ANGLE <= b <= MAX_POSE_ANGLE \
-                    and -MAX_POSE_ANGLE <= c <= MAX_POSE_ANGLE:
-                return x
-        return None
-    if (t is tuple or t is list) and len(x) == 3:
-        a, b, c = x
-        if (type(a) is float and type(b) is float and type(c) is float and -MAX_POSE_ANGLE <= a <= MAX_POSE_ANGLE
-                and -MAX_POSE_ANGLE <= b <= MAX_POSE_ANGLE and -MAX_POSE_ANGLE <= c <= MAX_POSE_ANGLE):
-            return np.array(x)
-    return None
+#: One orientation for the single-state kernels: they check finiteness and the angle bound
+#: (``MAX_POSE_ANGLE``) themselves (``_core.single._angles3``), so this is :func:`vec3_or_none`.
+angles3_or_none = vec3_or_none
 
 
 # --- work estimates (issue 17) -------------------------------------------------------------------

@@ -51,6 +51,7 @@ from ..tolerances import (
     MAX_ACCEL,
     MAX_LEG,
     MAX_LEG_FORCE,
+    MAX_POSE_ANGLE,
     MAX_RATE,
     STROKE_TOL,
 )
@@ -164,6 +165,12 @@ def _within(x, bound):
 
 
 @njit_inline
+def _angles3(q):
+    """A finite orientation (3,) within MAX_POSE_ANGLE (the checked path's ``as_angles``)."""
+    return _finite3(q) and _within(q, MAX_POSE_ANGLE)
+
+
+@njit_inline
 def _kin_geometry(pk):
     g = pk[GEO:GEO + _GEO_SIZE].reshape((GEOMETRY_ROWS, 3))
     return geometry(g)
@@ -197,7 +204,7 @@ def _state_ok(q, pk, stroke):
 @njit
 def ik_one(q, geom, out):
     """Leg lengths (Eq. 2) of one finite pose ``q`` (3,) rad into ``out`` (3,) m; FALLBACK if not finite."""
-    if not _finite3(q):
+    if not _angles3(q):
         return FALLBACK
     a, b, p = geometry(geom)
     leg_lengths(q[0], q[1], q[2], a, b, p, out)
@@ -207,7 +214,7 @@ def ik_one(q, geom, out):
 @njit
 def jacobian_one(q, geom, out):
     """The Jacobian of Eq. 5 (rows ``(R b_i) x s_i``, m) of one finite pose into ``out`` (3, 3)."""
-    if not _finite3(q):
+    if not _angles3(q):
         return FALLBACK
     a, b, p = geometry(geom)
     R = np.empty((3, 3))
@@ -221,7 +228,7 @@ def jacobian_one(q, geom, out):
 def feasible_one(q, pk, out):
     """The three conditions of §5 at one finite pose: ``out`` (4,) = stroke, joint angle, no
     collision (1.0 / 0.0) and the clearance (m), as :func:`parawrist._core.feasibility.feasible_batch`."""
-    if not _finite3(q):
+    if not _angles3(q):
         return FALLBACK
     W = new_pose_work()
     s_ok, a_ok, gap = pose_check(q[0], q[1], q[2], pk[GEO:GEO + _GEO_SIZE].reshape((GEOMETRY_ROWS, 3)),
@@ -240,7 +247,7 @@ def forward_dynamics_one(q, qd, tau, pk, limit, out):
     The checks of ``pw.forward_dynamics`` (finite, ``|qd| <= MAX_RATE``, ``|tau| <= MAX_LEG_FORCE``,
     away from gimbal lock, within the stroke), then :func:`parawrist._core.dynamics.accelerations`.
     """
-    if not (_finite3(q) and _finite3(qd) and _finite3(tau)):
+    if not (_angles3(q) and _finite3(qd) and _finite3(tau)):
         return FALLBACK
     if not (_within(qd, MAX_RATE) and _within(tau, MAX_LEG_FORCE) and _state_ok(q, pk, True)):
         return FALLBACK
@@ -258,7 +265,7 @@ def inverse_dynamics_one(q, qd, qdd, pk, stroke, out):
     from gimbal lock, within the stroke when ``stroke``); FALLBACK too near a singular Jacobian,
     where the checked path's SVD decides.
     """
-    if not (_finite3(q) and _finite3(qd) and _finite3(qdd)):
+    if not (_angles3(q) and _finite3(qd) and _finite3(qdd)):
         return FALLBACK
     if not (_within(qd, MAX_RATE) and _within(qdd, MAX_ACCEL) and _state_ok(q, pk, stroke)):
         return FALLBACK
@@ -289,7 +296,7 @@ def inverse_dynamics_one(q, qd, qdd, pk, stroke, out):
 @njit
 def mass_matrix_one(q, pk, out):
     """``M(q) = E^T M_w E`` of Eq. 18 (kg m^2) at one finite pose away from gimbal lock into ``out`` (3, 3)."""
-    if not _finite3(q) or abs(math.cos(q[1])) < EULER_LOCK:
+    if not _angles3(q) or abs(math.cos(q[1])) < EULER_LOCK:
         return FALLBACK
     plant = _plant(pk, False)
     ws = new_dyn_work()

@@ -23,6 +23,7 @@ from ..tolerances import (
     ESTIMATOR_MAX_JUMP,
     FRICTION_V_EPS,
     MAX_ACCEL,
+    MAX_POSE_ANGLE,
     MAX_RATE,
     MAX_SIM_STEPS,
     TRACK_REACH,
@@ -77,7 +78,7 @@ def closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd
                         f"got {type(controller).__name__}")
     n_sub = control_substeps(control_dt, physics_dt)
     q_ref, qd_ref, qdd_ref = (np.ascontiguousarray(vectors(x, nm, *bound)) for x, nm, bound in
-                              ((q_ref, "q_ref", (None, "")), (qd_ref, "qd_ref", (MAX_RATE, "rad/s")),
+                              ((q_ref, "q_ref", (MAX_POSE_ANGLE, "rad")), (qd_ref, "qd_ref", (MAX_RATE, "rad/s")),
                                (qdd_ref, "qdd_ref", (MAX_ACCEL, "rad/s^2"))))
     for x, nm in ((q_ref, "q_ref"), (qd_ref, "qd_ref"), (qdd_ref, "qdd_ref")):
         if x.ndim != 2 or x.shape[0] < 1:
