@@ -10,7 +10,8 @@ import numpy.typing as npt
 from .._io import atomic_write_text
 from ..sentry.scenario import ScenarioRun
 
-__all__ = ["TRAJECTORY_COLUMNS", "TRAJECTORY_UNITS", "CSV_FORMAT", "CSV_DEFAULT_RATE", "trajectory_table", "write_trajectory_csv"]
+__all__ = ["TRAJECTORY_COLUMNS", "TRAJECTORY_UNITS", "CSV_FORMAT", "CSV_EXACT_FORMAT", "CSV_DEFAULT_RATE",
+           "trajectory_table", "write_trajectory_csv", "column_formats"]
 
 #: Columns of a trajectory CSV, in order, and their SI units.
 TRAJECTORY_UNITS = {
@@ -32,6 +33,17 @@ CSV_DEFAULT_RATE = 100.0
 
 #: Number format of the CSVs (9 significant digits: below 1e-9 relative, under the integrator's error).
 CSV_FORMAT = "%.9g"
+#: The format of the time column where 9 digits would not keep its rows apart (:func:`column_formats`):
+#: 17 significant digits, which give back every float64 exactly (issue 17: a track of epoch times,
+#: t ~ 1.7e9 s, kept 3 distinct ``t`` in 1,601 rows with 9 digits).
+CSV_EXACT_FORMAT = "%.17g"
+#: How close to its value a time must read back, as a fraction of the smallest step between rows (issue 17):
+#: 1 %.  With 9 digits a 1 ms step is resolved to 5e-8 s at t ~ 55 s (Tab. 2) and 5e-6 s at t ~ 1 h, but not
+#: at all at t ~ 1.7e9 s (epoch times), which then take :data:`CSV_EXACT_FORMAT`.  The other columns need no
+#: such rule: angles (rad, within the reach), legs (m), forces (N), rates, the pointing error and the target's
+#: position in the mount's ground frame are all resolved by 9 digits to 1e-9 of their size, far below the
+#: simulation's error (a position's relative error is the same angle error at any range).
+TIME_RESOLUTION = 0.01
 
 
 def trajectory_table(run: ScenarioRun) -> npt.NDArray[np.float64]:
@@ -48,16 +60,31 @@ def trajectory_table(run: ScenarioRun) -> npt.NDArray[np.float64]:
                             ref.reachable[:run.t.size].astype(np.float64)])
 
 
+def column_formats(table: npt.NDArray[np.float64]) -> list[str]:
+    """The number format of each column of a trajectory table (n, 20): :data:`CSV_FORMAT` (9 significant
+    digits), but :data:`CSV_EXACT_FORMAT` (17, exact) for ``t`` when 9 digits would put a time further than
+    :data:`TIME_RESOLUTION` of the smallest step from its value (times far from 0, such as epoch times)."""
+    fmts = [CSV_FORMAT] * table.shape[1]
+    t = table[:, 0]
+    if t.size > 1:
+        back = np.array([float(CSV_FORMAT % v) for v in t.tolist()])
+        if not np.max(np.abs(back - t)) <= TIME_RESOLUTION * float(np.min(np.diff(t))):
+            fmts[0] = CSV_EXACT_FORMAT
+    return fmts
+
+
 def write_trajectory_csv(run: ScenarioRun, path: str | os.PathLike, *, every: int = 1) -> str:
     """Write :func:`trajectory_table` as CSV (header ``t,roll,...``, ``%.9g``) atomically; return the path.
 
     ``every`` keeps one row in ``every`` (1: every control period; the sentry command writes
     :data:`CSV_DEFAULT_RATE` Hz unless asked for the full rate), always starting at the first row.
+    The times are written with 17 digits where 9 would not resolve their step (:func:`column_formats`: e.g.
+    epoch times), so that every time reads back as it is, distinct from the others.
     """
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise ValueError(f"every: expected an integer >= 1, got {every!r}")
     table = trajectory_table(run)[::every]
-    row = ",".join([CSV_FORMAT] * table.shape[1])
+    row = ",".join(column_formats(table))
     body = "\n".join(row % tuple(r) for r in table.tolist())
     text = ",".join(TRAJECTORY_COLUMNS) + "\n" + (body + "\n" if body else "")
     return atomic_write_text(path, text)
