@@ -68,12 +68,22 @@ from typing import Any
 from .._io import OutputDir, check_interrupt, plain, write_json
 from ..assessment import assess, best_controller, judge_robustness, realism_costs
 from ..control.controllers import CONTROLLERS
+from ..errors import UnreachableError
 from ..report import csv as report_csv
 from ..report import html as report_html
 from ..report.csv import CSV_DEFAULT_RATE
 from ..report.text import findings_text, verdict_word
-from ..sentry.scenario import sentry_design
-from ..sentry.study import TAB2_ONLY_VARIANTS, VARIANTS, run_study, scenario_variants, tuned_controllers, variant_parts
+from ..sentry.reference import start_pose_problem
+from ..sentry.scenario import Scenario, sentry_design
+from ..sentry.study import (
+    TAB2_ONLY_VARIANTS,
+    VARIANTS,
+    check_study,
+    run_study,
+    scenario_variants,
+    tuned_controllers,
+    variant_parts,
+)
 from ..sentry.track import Track, read_track_csv
 from ..tolerances import MAX_LOCAL_WORKERS
 from ._common import (
@@ -231,6 +241,9 @@ def _scenarios(o: SentryOptions) -> tuple[dict, Track | None]:
         msg = str(e)
         if msg.startswith("variants:"):
             raise ValueError(f"--{msg}") from None
+        for field in ("track, control_dt:", "track:", "control_dt:"):  # too short or too long for the sentry
+            if track is not None and msg.startswith(field):
+                raise ValueError(f"--track {o.track}:{msg[len(field):]}") from None
         for field, option in _SCENARIO_OPTIONS.items():
             if msg.startswith(f"{field}:"):
                 raise ValueError(f"{option}{msg[len(field):]}") from None
@@ -313,6 +326,15 @@ def run(args: Any) -> dict:
             raise ValueError(f"--animate-controller: {o.animate_controller!r} is not among the controllers run "
                              f"({', '.join(controllers)})")
     design = sentry_design() if o.design is None else load_design(o.design)
+    try:  # the start pose and the memory, before any work (a design whose start is infeasible: at once)
+        check_study(scenarios, controllers, design)
+    except UnreachableError as e:
+        raise UnreachableError(f"--design {o.design}: {e}" if o.design is not None else str(e)) from None
+    except ValueError as e:
+        msg = str(e)
+        if msg.startswith("variants, controllers:"):
+            raise ValueError(f"--variants, --controllers:{msg[len('variants, controllers:'):]}") from None
+        raise
     show = show_progress(o.progress)
     with OutputDir(o.out) as out:  # swapped in as a whole on success; untouched on a failure
         printer = ProgressBar("sentry", unit="runs", describe=lambda label: f"done {label}") if show else None
@@ -503,6 +525,10 @@ def run_robustness_study(o: SentryOptions) -> dict:
     if not (isinstance(o.connect_timeout, (int, float)) and o.connect_timeout > 0):
         raise ValueError(f"--connect-timeout: must be a positive number of seconds, got {o.connect_timeout!r}")
     design = None if o.design is None else load_design(o.design)
+    if design is not None:  # the battery's scenarios start at the default q0: refuse an infeasible start at once
+        problem = start_pose_problem(design, Scenario().q0)
+        if problem is not None:
+            raise UnreachableError(f"--design {o.design}: {problem}")
     show = show_progress(o.progress)
     with OutputDir(o.out) as out:
         printer = ProgressBar(f"sentry --study {o.study}", unit="tasks") if show else None

@@ -28,16 +28,21 @@ is computed before the closed-loop simulation:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from .._core import reach as core_reach
 from .._core.loop import new_ctrl_work
+from .._validate import as_vectors, instance_of, real_array, real_number
 from ..aiming import aim_angles, line_of_sight
-from ..design import Design
+from ..design import Design, as_design
 from ..dynamics.model import plant_record
+from ..errors import UnreachableError
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
 from ..tolerances import (
@@ -50,12 +55,106 @@ from ..tolerances import (
     REACH_ROLL_STEP,
     REACH_TRACK_DT,
 )
-from ..workspace.feasibility import feasible
+from ..workspace.feasibility import feasible, joint_angles
 from ..workspace.reach import margin_limits, reach_track
 from .track import Track
 
 __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape_reference", "aim_reference",
-           "AimReference"]
+           "AimReference", "ReferenceSource", "reference_source", "check_start_pose", "start_pose_problem",
+           "control_samples", "MAX_CONTROL_SAMPLES", "CONTROL_SAMPLE_BYTES", "memory_words"]
+
+# (issue 17: these two belong in tolerances.py; defined here until the lead moves them)
+#: Most control samples of one aim reference (and so of one run), 1e7: 2.8 h at 1 kHz (a 1-hour track at 1 kHz
+#: is 3.6e6).  Measured (tracemalloc, 20-60 s tracks, 2 shared cores): building a reference peaks at 750 B a
+#: sample (930 B with noisy fixes) and takes 8 us a sample (0.22 ms with noisy fixes: the Kalman loop), a
+#: closed-loop run and its metrics peak at 690 B and 6-12 us a sample; at the cap that is about 10 GB and
+#: 1.5-40 min, finishable on the 23 GB, 2-core machine of the benchmarks; beyond it the work is refused.
+MAX_CONTROL_SAMPLES = 10_000_000
+#: Peak memory of one control sample of a reference or of a run, bytes (the measured 930 B, rounded up):
+#: the estimate the refusals of :data:`MAX_CONTROL_SAMPLES` quote.
+CONTROL_SAMPLE_BYTES = 1000
+
+
+def memory_words(nbytes: float) -> str:
+    """``nbytes`` in words: ``"12 MB"``, ``"5.5 GB"``, ``"4.1e+04 TB"`` (decimal units)."""
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if nbytes >= size:
+            return f"{nbytes / size:.2g} {unit}"
+    return f"{nbytes:.0f} B"
+
+
+def control_samples(duration: float, dt: float) -> float:
+    """The control samples of a reference every ``dt`` s over ``duration`` s, ``floor(duration / dt) + 1``, as
+    a float (``inf`` when the ratio overflows): the size of :func:`aim_reference`'s arrays."""
+    ratio = duration / dt
+    return math.floor(ratio) + 1.0 if math.isfinite(ratio) else math.inf
+
+
+def _sample_cap_words() -> str:
+    return (f"at most {MAX_CONTROL_SAMPLES:.3g} ({MAX_CONTROL_SAMPLES * 1e-3 / 3600:.2g} h at 1 kHz, about "
+            f"{memory_words(MAX_CONTROL_SAMPLES * CONTROL_SAMPLE_BYTES)})")
+
+
+def _angles_words(q: np.ndarray) -> str:
+    return "(" + ", ".join(f"{v:g}" for v in q) + ") rad"
+
+
+def start_pose_problem(design: Design, q0: npt.ArrayLike, *, margin: float = REACH_MARGIN) -> str | None:
+    """Why the sentry cannot start at ``q0`` (3,) rad on ``design``, in words naming the design, or None.
+
+    The conditions of §5 at ``q0`` (:func:`~parawrist.workspace.feasibility.feasible`, the check with which
+    :func:`~parawrist.workspace.workspace_map` refuses a design whose home pose violates one): each one that
+    fails, with the leg and its length against the stroke, the joint angle against ``beta``, or the smallest
+    gap of a collision; and the home pose's legs against the stroke shrunk by the safe set's ``margin`` m at
+    both ends (the aim reference keeps every leg that far inside; with none of its poses near home it
+    searches the whole reach at every sample).  Each problem says what to change.
+    """
+    as_design(design)
+    q = as_vectors(q0, "q0")
+    if q.shape != (3,):
+        raise ValueError(f"q0: expected three angles (roll, pitch, yaw) rad, got shape {q.shape}")
+    f = feasible(design, q)
+    name = f"design {design.name!r}"
+    lo, hi = design.stroke
+    why = []
+    if not f.stroke:
+        d = ik(design, q)
+        over = np.maximum(lo - d, d - hi)
+        i = int(np.argmax(over))
+        why.append(f"leg {i + 1} would be {d[i]:.5f} m long, outside the stroke [{lo:g}, {hi:g}] m (change the "
+                   f"stroke or q0)")
+    if not f.joint_angle:
+        alpha = joint_angles(design, q)
+        over = alpha - np.asarray(design.beta)[None, :]
+        i, j = (int(k) for k in np.unravel_index(int(np.argmax(over)), over.shape))
+        why.append(f"the joint angle of leg {i + 1} at the {('base', 'platform')[j]} is "
+                   f"{math.degrees(alpha[i, j]):.3g} deg, above its limit beta[{j}] = "
+                   f"{math.degrees(design.beta[j]):.3g} deg ({design.beta[j]:g} rad) (raise beta or change q0)")
+    if not f.collision:
+        why.append(f"two leg tubes, or a leg and the mast, collide (smallest gap {1e3 * float(f.clearance):.3g} mm; "
+                   f"mast_radius {design.mast_radius:g} m, cylinder_outer_radius {design.cylinder_outer_radius:g} m, "
+                   f"piston_outer_radius {design.piston_outer_radius:g} m) (shrink the mast or the tubes, or "
+                   f"change q0)")
+    if why:
+        return (f"{name}: the start pose q0 = {_angles_words(q)} is not feasible: " + "; ".join(why)
+                + "; the sentry cannot start there")
+    d0 = design.home_leg_length
+    if not lo + margin <= d0 <= hi - margin:
+        end, need = ("minimum", f"at most {d0 - margin:.5f}") if d0 < lo + margin else \
+            ("maximum", f"at least {d0 + margin:.5f}")
+        return (f"{name}: the home pose needs legs of {d0:.5f} m, within the safe set's {1e3 * margin:g} mm "
+                f"margin of the stroke [{lo:g}, {hi:g}] m: the aim reference keeps every leg in "
+                f"[{lo + margin:g}, {hi - margin:g}] m and has no safe pose near home (make the stroke's {end} "
+                f"{need} m)")
+    return None
+
+
+def check_start_pose(design: Design, q0: npt.ArrayLike, *, margin: float = REACH_MARGIN) -> None:
+    """Raise :class:`~parawrist.errors.UnreachableError` with :func:`start_pose_problem`'s words if the sentry
+    cannot start at ``q0`` (3,) rad on ``design``; the check of every sentry entry point, before any work."""
+    problem = start_pose_problem(design, q0, margin=margin)
+    if problem is not None:
+        raise UnreachableError(problem)
 
 
 def noisy_fixes(path: Track, *, rate: float = 25.0, sigma: float = 0.2,
@@ -291,6 +390,139 @@ def shape_reference(q_target: npt.ArrayLike, dt: float, *, rate_max: npt.ArrayLi
     return q, qd, qdd
 
 
+#: The inputs of a reference other than the design, track, period and fixes, in words (the order of the checks).
+_OPTION_WORDS = {"roll": "roll", "mount_height": "mount height", "target_height": "target height",
+                 "q0": "start pose q0", "kalman": "Kalman filter options", "rate_max": "rate limits", "accel_max": "acceleration limits",
+                 "leg_speed_fraction": "leg speed fraction", "safe": "safe setting", "margin": "stroke margin"}
+
+
+@dataclass(frozen=True, eq=False)
+class ReferenceSource:
+    """What an :class:`AimReference` was built from (:func:`aim_reference`'s inputs, SI), to tell whether a
+    reference handed to a run is that run's own (:func:`reference_source` makes one without building).
+
+    design : Design ; track : Track ; dt : s, the control period ; fixes : (times (m,) s, positions (m, 2) m)
+    or None ; options : the other inputs by name (``roll``, ``mount_height``, ``target_height`` (None with
+    the track's ``z``), ``q0``, ``kalman`` (None without fixes), ``rate_max``, ``accel_max``,
+    ``leg_speed_fraction``, ``safe``, ``margin``), as plain floats and tuples.
+    """
+
+    design: Design
+    track: Track
+    dt: float
+    fixes: tuple[np.ndarray, np.ndarray] | None
+    options: dict[str, Any]
+
+    def mismatch(self, wanted: ReferenceSource, label: str = "wanted") -> str | None:
+        """The first input in which this source differs from ``wanted``, in words (``"control period: 0.002 s,
+        wanted 0.001 s"``, ``label`` naming the wanted one), or None when they are the same: the design
+        compared field by field but its name, the track by its times, positions and heights (not its name)."""
+        if self.dt != wanted.dt:
+            return f"control period: {self.dt!r} s, {label} {wanted.dt!r} s"
+        a, b = self.track, wanted.track
+        for what, x, y, unit in (("times t", a.t, b.t, "s"), ("positions xy", a.xy, b.xy, "m"),
+                                 ("heights z", a.z, b.z, "m")):
+            if x is None or y is None:
+                if (x is None) != (y is None):
+                    return (f"track: {what} {'absent' if x is None else 'given'}, "
+                            f"{label} {'absent' if y is None else 'given'}")
+                continue
+            if x.shape != y.shape:
+                return f"track: {x.shape[0]} rows, {label} {y.shape[0]} ({a!r}, {label} {b!r})"
+            if not np.array_equal(x, y):
+                k = int(np.flatnonzero(np.any((x != y).reshape(x.shape[0], -1), axis=1))[0])
+                return (f"track: {what} differ from row {k}: {x[k].tolist()!r} {unit}, {label} "
+                        f"{y[k].tolist()!r} {unit}")
+        for f in fields(Design):
+            va, vb = getattr(self.design, f.name), getattr(wanted.design, f.name)
+            if f.name != "name" and va != vb:
+                return (f"design: {f.name} {va!r} (of {self.design.name!r}), {label} {vb!r} "
+                        f"(of {wanted.design.name!r})")
+        fa, fb = self.fixes, wanted.fixes
+        if (fa is None) != (fb is None) or (fa is not None and fb is not None and not (
+                np.array_equal(fa[0], fb[0]) and np.array_equal(fa[1], fb[1]))):
+            def words(f):
+                return "the true position" if f is None else f"{f[0].size} noisy fixes"
+            if fa is not None and fb is not None:
+                return (f"target fixes (noise, fix_rate, seed): other {words(fa)} than {label} "
+                        f"({fb[0].size})")
+            return f"target fixes (noise, fix_rate, seed): {words(fa)}, {label} {words(fb)}"
+        for key, words_of in _OPTION_WORDS.items():
+            if self.options.get(key) != wanted.options.get(key):
+                return f"{words_of} ({key}): {self.options.get(key)!r}, {label} {wanted.options.get(key)!r}"
+        return None
+
+
+def _real(name: str, v: Any, *, positive: bool = False) -> float:
+    """:func:`~parawrist._validate.real_number`, refusing a NumPy bool as it refuses a bool."""
+    if isinstance(v, np.bool_):
+        raise ValueError(f"{name}: expected a number, got {v!r}")
+    return real_number(name, v, positive=positive)
+
+
+def _triple(name: str, v: Any) -> tuple[float, float, float]:
+    a = real_array(name, v)
+    a = np.broadcast_to(a, (3,)) if a.ndim == 0 else a
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: expected one finite value or three (one per axis), got {v!r}")
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def reference_source(design: Design, path: Track, dt: float, *, roll: str | float = "schedule",
+                     fixes: tuple[npt.ArrayLike, npt.ArrayLike] | None = None, kalman: Mapping | None = None,
+                     mount_height: float = 3.0, target_height: float = 1.5,
+                     rate_max: npt.ArrayLike = (3.0, 3.0, 3.0), accel_max: npt.ArrayLike = (60.0, 60.0, 60.0),
+                     q0: npt.ArrayLike = (0.01, 0.0, 0.0), leg_speed_fraction: float = 0.5, safe: bool = True,
+                     margin: float = REACH_MARGIN) -> ReferenceSource:
+    """The :class:`ReferenceSource` :func:`aim_reference` records for these arguments (the same checks, no work).
+
+    Raises
+    ------
+    TypeError
+        ``design`` not a Design, ``path`` not a Track, ``fixes`` not None or a pair, ``kalman`` not a mapping.
+    ValueError
+        Naming the argument: ``dt`` not a finite positive number, ``roll``, ``q0``, ``margin`` ... bad.
+    """
+    as_design(design)
+    instance_of("path", path, Track)
+    dt = _real("dt", dt, positive=True)
+    if isinstance(roll, str):
+        if roll != "schedule":
+            raise ValueError(f"roll: expected 'schedule' or a number, got {roll!r}")
+        roll_v: str | float = roll
+    else:
+        roll_v = _real("roll", roll)
+    if fixes is not None:
+        if not isinstance(fixes, (tuple, list)) or len(fixes) != 2:
+            raise TypeError(f"fixes: expected None or a (times, positions) pair, got {type(fixes).__name__}")
+        fix = (np.array(fixes[0], dtype=np.float64), np.array(fixes[1], dtype=np.float64))
+        for a in fix:
+            a.setflags(write=False)
+    else:
+        fix = None
+    kal = None
+    if kalman is not None and not isinstance(kalman, Mapping):
+        raise TypeError(f"kalman: expected None or a mapping of kalman_track's options, got {type(kalman).__name__}")
+    if fix is not None:
+        opts = {"sigma": 0.2, "accel_psd": KALMAN_ACCEL_PSD, "lead": 0.0}
+        unknown = sorted(set(kalman or {}) - set(opts))
+        if unknown:
+            raise ValueError(f"kalman: unknown option(s) {unknown}; kalman_track takes {sorted(opts)}")
+        opts.update(kalman or {})
+        kal = tuple((k, _real(f"kalman[{k!r}]", v)) for k, v in sorted(opts.items()))
+    q = as_vectors(q0, "q0")
+    if q.shape != (3,):
+        raise ValueError(f"q0: expected three angles (roll, pitch, yaw) rad, got shape {q.shape}")
+    m, _ = margin_limits(design, margin)
+    options = {"roll": roll_v, "mount_height": _real("mount_height", mount_height),
+               "target_height": None if path.z is not None else _real("target_height", target_height),
+               "q0": (float(q[0]), float(q[1]), float(q[2])), "kalman": kal,
+               "rate_max": _triple("rate_max", rate_max), "accel_max": _triple("accel_max", accel_max),
+               "leg_speed_fraction": _real("leg_speed_fraction", leg_speed_fraction), "safe": bool(safe),
+               "margin": m}
+    return ReferenceSource(design, path, dt, fix, options)
+
+
 @dataclass(frozen=True)
 class AimReference:
     """The reference handed to every controller, sampled at the control rate.
@@ -307,6 +539,9 @@ class AimReference:
     line of sight where it is reachable, the nearest feasible orientation elsewhere); default ``q``
     aim_jump : (n,) bool, the nearest feasible aim jumped to another part of the reach boundary at that
     sample (a slew the reference and the controllers must make); default all False
+    source : ReferenceSource or None, what :func:`aim_reference` built it from (design, track, control
+    period, fixes and options), which :func:`~parawrist.sentry.scenario.run_scenario` compares with its
+    scenario's; None for a reference made by hand (then only its times are compared)
     """
 
     t: np.ndarray
@@ -320,6 +555,7 @@ class AimReference:
     reach_error: np.ndarray = None  # type: ignore[assignment]
     aim_q: np.ndarray = None  # type: ignore[assignment]
     aim_jump: np.ndarray = None  # type: ignore[assignment]
+    source: ReferenceSource | None = None
 
     def __post_init__(self) -> None:
         n = np.shape(self.t)[0]
@@ -339,7 +575,7 @@ class AimReference:
         """The first ``n`` samples."""
         return AimReference(self.t[:n], self.q[:n], self.qd[:n], self.qdd[:n], self.target_xy[:n], self.aim_xy[:n],
                             None if self.target_z is None else self.target_z[:n], self.reachable[:n],
-                            self.reach_error[:n], self.aim_q[:n], self.aim_jump[:n])
+                            self.reach_error[:n], self.aim_q[:n], self.aim_jump[:n], self.source)
 
 
 def _continuous_yaw(q: np.ndarray, jump: np.ndarray) -> None:
@@ -471,8 +707,33 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     -------
     AimReference
         Its ``reachable`` and ``reach_error`` are those of the true target (with noisy fixes the aim
-        follows the filtered one).
+        follows the filtered one); its ``source`` records these inputs (:class:`ReferenceSource`).
+
+    Raises
+    ------
+    TypeError
+        ``design`` not a Design, ``path`` not a Track, ``fixes`` or ``kalman`` of the wrong kind.
+    ValueError
+        Naming the argument, before any work: ``dt`` not a finite positive number (not a bool), or so
+        short that the reference would have more than :data:`MAX_CONTROL_SAMPLES` samples (the message
+        says how many and about how much memory), or longer than the track (fewer than two samples); a
+        bad ``roll``, ``q0``, ``margin``, ...
+    parawrist.errors.UnreachableError
+        The sentry cannot start at ``q0`` on ``design`` (:func:`check_start_pose`: a condition of §5 fails
+        there, or the home pose's legs are within ``margin`` of the stroke).
     """
+    source = reference_source(design, path, dt, roll=roll, fixes=fixes, kalman=kalman, mount_height=mount_height,
+                              target_height=target_height, rate_max=rate_max, accel_max=accel_max, q0=q0,
+                              leg_speed_fraction=leg_speed_fraction, safe=safe, margin=margin)
+    dt = source.dt
+    est = control_samples(path.duration, dt)
+    if est > MAX_CONTROL_SAMPLES:
+        raise ValueError(f"dt: {dt:g} s over the track's {path.duration:.6g} s is {est:.3g} control samples (about "
+                         f"{memory_words(est * CONTROL_SAMPLE_BYTES)} of memory); {_sample_cap_words()}")
+    if est < 2:
+        raise ValueError(f"dt: {dt:g} s is longer than the track ({path.duration:.3g} s, from {path.start:.17g} to "
+                         f"{path.end:.17g} s): a reference needs at least two control samples")
+    check_start_pose(design, source.options["q0"], margin=source.options["margin"])
     n = int(np.floor(path.duration / dt)) + 1
     t = path.start + np.arange(n) * dt
     true_xy = path.position(t)
@@ -524,4 +785,4 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
                                  leg_speed_max=leg_speed_fraction * design.max_speed, safe=safe, margin=margin,
                                  target_rate=rate, free_roll=np.ones(t.size, dtype=bool) if safe else None)
     return AimReference(t, q, qd, qdd, true_xy, xy, z, np.array(truth.ok), np.array(truth.error), q_target,
-                        np.array(aim.jump))
+                        np.array(aim.jump), source)

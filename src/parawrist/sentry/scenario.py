@@ -24,11 +24,11 @@ from typing import Any, cast
 import numpy as np
 import numpy.typing as npt
 
-from .._validate import seed_value
+from .._validate import instance_of, seed_value
 from ..aiming import line_of_sight, pointing_error
 from ..control.controllers import CONTROLLERS, Controller, tuned
 from ..control.loop import closed_loop
-from ..design import Design
+from ..design import Design, as_design
 from ..dynamics.bodies import mass_model
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import jacobian_euler
@@ -53,16 +53,35 @@ from ..tolerances import (
 )
 from ..workspace.metrics import jacobian_measures
 from .path import TAB2_PATH_LENGTH, tab2_path
-from .reference import AimReference, aim_reference, noisy_fixes
+from .reference import (
+    CONTROL_SAMPLE_BYTES,
+    MAX_CONTROL_SAMPLES,
+    AimReference,
+    aim_reference,
+    check_start_pose,
+    control_samples,
+    memory_words,
+    noisy_fixes,
+    reference_source,
+)
 from .track import TURN_ANGLE_DEG, Track
 
 __all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_scenario", "scenario_metrics", "chatter_fraction", "chatter_steps",
-           "sentry_design", "FOV_HALF_ANGLE", "FOV_HALF_ANGLE_DEG", "DEFAULT_BANDWIDTH"]
+           "sentry_design", "FOV_HALF_ANGLE", "FOV_HALF_ANGLE_DEG", "DEFAULT_BANDWIDTH", "build_reference",
+           "check_reference", "MIN_TRACK_PERIODS"]
 
 #: Half field of view of a 30x zoom camera, deg (the default of ``Scenario.fov_deg``).
 FOV_HALF_ANGLE_DEG = 1.1
 #: Half field of view of a 30x zoom camera, rad (+-1.1 deg).
 FOV_HALF_ANGLE = math.radians(FOV_HALF_ANGLE_DEG)
+#: Fewest control periods a scenario's track spans (issue 17; belongs in tolerances.py): with fewer there are
+#: no rates to difference and nothing to measure; the track must also last the acquisition hold
+#: (``ACQUISITION_HOLD``, 0.5 s), without which no run can acquire and every tracking metric is None.
+MIN_TRACK_PERIODS = 2
+#: Relative difference of a run's first time step from its mean step beyond which the metrics take the mean
+#: as the control period (issue 17; belongs in tolerances.py): times k dt from a start near 0 differ by
+#: ~1e-13 (kept as they were, bit for bit), epoch times (t ~ 1.7e9 s, rounded to 2.4e-7 s) by ~1e-4.
+TIME_STEP_ROUNDING = 1e-9
 #: Closed-loop bandwidth (rad/s) of each controller family, chosen by
 #: :func:`parawrist.sentry.tuning.tune_bandwidth` on the walking scenario over 10-120 rad/s
 #: (RMS pointing error after acquisition, mrad, at 10/20/30/40/60/80/100/120 rad/s; "-" = a limit
@@ -81,9 +100,10 @@ def _number(name: str, v: object, *, lo: float | None = None, hi: float | None =
     """``v`` as a finite float (not a bool), ``>= lo`` or ``> 0`` if asked, ``<= hi``; else ``ValueError``
     naming ``name``.
 
-    The shared check of the option records' number fields.
+    The shared check of the option records' number fields: Python and NumPy numbers alike
+    (:func:`_plain_numbers` first turns a record's NumPy scalars into Python numbers).
     """
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
         raise ValueError(f"{name}: expected a number, got {v!r}")
     if not math.isfinite(v):
         raise ValueError(f"{name}: must be finite, got {v!r}")
@@ -94,6 +114,40 @@ def _number(name: str, v: object, *, lo: float | None = None, hi: float | None =
     if hi is not None and not v <= hi:
         raise ValueError(f"{name}: must be <= {hi:g}, got {v!r} {unit}".rstrip())
     return float(v)
+
+
+def _plain_numbers(record: Any) -> None:
+    """Replace, in place, the NumPy scalars of a frozen record's fields (and of a sequence ``q0``) by Python
+    numbers (:func:`_plain`: ``np.int64(3)`` -> 3, ``np.float32(0.001)`` -> 0.001), so that they pass the
+    checks as Python numbers do, compare and hash like them and summarise as plain JSON.
+    A NumPy bool becomes a bool (refused by the checks, as a bool is); other values are left as they are."""
+    for f in fields(record):
+        v = getattr(record, f.name)
+        if isinstance(v, np.generic):
+            object.__setattr__(record, f.name, _plain(v))
+        elif f.name == "q0" and isinstance(v, (list, tuple, np.ndarray)) and _flat(v) and (
+                not isinstance(v, tuple) or any(isinstance(x, np.generic) for x in v)):
+            object.__setattr__(record, f.name, tuple(_plain(x) if isinstance(x, np.generic) else x for x in v))
+
+
+def _plain(v: np.generic) -> Any:
+    """A NumPy scalar as a Python one: a float narrower than float64 by its shortest decimal form (the number it
+    was typed as: ``np.float32(0.001)`` -> 0.001, not 0.0010000000474974513, so that it is a whole multiple of
+    the same period in float64), any other by its exact value (``.item()``)."""
+    if isinstance(v, np.floating):
+        if v.dtype.itemsize < 8 and np.isfinite(v):
+            return float(np.format_float_positional(v, unique=True, trim="-"))
+        return float(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    return v.item()
+
+
+def _flat(v: Any) -> bool:
+    try:
+        return np.ndim(v) == 1
+    except (TypeError, ValueError):  # ragged
+        return False
 
 
 def sentry_design() -> Design:
@@ -111,6 +165,7 @@ class KalmanOptions:
     lead: float = 0.0
 
     def __post_init__(self) -> None:
+        _plain_numbers(self)
         for name, hi, unit in (("sigma", SCENARIO_MAX_NOISE, "m"), ("accel_psd", KALMAN_MAX_ACCEL_PSD, "m^2/s^3"),
                                ("lead", KALMAN_MAX_LEAD, "s")):
             if not (name == "sigma" and self.sigma is None):
@@ -171,6 +226,7 @@ class Scenario:
         return math.radians(self.fov_deg)
 
     def __post_init__(self) -> None:
+        _plain_numbers(self)
         _number("control_dt", self.control_dt, positive=True, hi=SCENARIO_MAX_CONTROL_DT, unit="s")
         _number("physics_dt", self.physics_dt, positive=True, hi=SCENARIO_MAX_CONTROL_DT, unit="s")
         for name in ("mount_height", "target_height"):
@@ -188,7 +244,8 @@ class Scenario:
             q0 = np.asarray(self.q0, dtype=np.float64) if np.ndim(self.q0) == 1 else np.zeros(0)
         except (TypeError, ValueError):
             q0 = np.zeros(0)
-        if isinstance(self.q0, (str, bytes)) or q0.shape != (3,) or not np.all(np.abs(q0) <= math.pi):
+        if isinstance(self.q0, (str, bytes)) or q0.shape != (3,) or not np.all(np.abs(q0) <= math.pi) \
+                or any(isinstance(x, (bool, np.bool_)) for x in self.q0):
             raise ValueError(f"q0: expected three finite angles within [-pi, pi] rad, got {self.q0!r}")
         if not isinstance(self.kalman, KalmanOptions):
             raise ValueError(f"kalman: expected KalmanOptions, got {type(self.kalman).__name__}")
@@ -209,12 +266,29 @@ class Scenario:
                                  f"{self.target_height!r} as well")
         n_sub = control_substeps(self.control_dt, self.physics_dt)
         duration = TAB2_PATH_LENGTH / speed if self.track is None else self.track.duration
+        what = (f"path {TAB2_PATH_LENGTH:.1f} m at {speed:g} m/s" if self.track is None
+                else f"track of {duration:.6g} s")
+        names = "speed, control_dt" if self.track is None else "track, control_dt"
+        least = max(ACQUISITION_HOLD, MIN_TRACK_PERIODS * self.control_dt)
+        if not duration >= least:
+            short = ("control_dt" if duration >= ACQUISITION_HOLD else "track" if self.track is not None
+                     else "speed")
+            span = (f"the track spans only {duration:.3g} s" if self.track is not None else
+                    f"the {what} takes only {duration:.3g} s")
+            raise ValueError(f"{short}: {span} (from {self.target_track.start!r} to {self.target_track.end!r} s); "
+                             f"a sentry track must span at least {least:g} s (the longer of {MIN_TRACK_PERIODS} "
+                             f"control periods of {self.control_dt:g} s and the {ACQUISITION_HOLD:g} s the aim must "
+                             f"stay on the target to acquire it; the tracking metrics start after that)")
         steps = duration / self.control_dt * n_sub
         if steps > MAX_SIM_STEPS:
-            what = (f"path {TAB2_PATH_LENGTH:.1f} m at {speed:g} m/s" if self.track is None
-                    else f"track of {duration:.6g} s")
             raise ValueError(f"physics_dt: the run would take {steps:.3g} physics steps ({what}), "
                              f"more than {MAX_SIM_STEPS:g}")
+        samples = control_samples(duration, self.control_dt)
+        if samples > MAX_CONTROL_SAMPLES:
+            raise ValueError(f"{names}: the {what} at control_dt {self.control_dt:g} s is {samples:.3g} control "
+                             f"samples (about {memory_words(samples * CONTROL_SAMPLE_BYTES)} of memory); at most "
+                             f"{MAX_CONTROL_SAMPLES:.3g} ({MAX_CONTROL_SAMPLES * 1e-3 / 3600:.2g} h at 1 kHz, about "
+                             f"{memory_words(MAX_CONTROL_SAMPLES * CONTROL_SAMPLE_BYTES)})")
 
     def summary(self) -> dict[str, Any]:
         """The scenario's fields as plain JSON values (tuples as lists; ``track``: None for Tab. 2, else
@@ -315,8 +389,8 @@ class ScenarioRun:
     final_legs: npt.NDArray[np.float64] | None = None
 
 
-def build_reference(design: Design, scenario: Scenario) -> AimReference:
-    """The aim reference of a scenario (its track, target fixes, Kalman filter, roll, shaping)."""
+def _reference_call(scenario: Scenario) -> tuple[Track, float, dict[str, Any]]:
+    """The track, control period and options :func:`build_reference` hands :func:`aim_reference` for ``scenario``."""
     path = scenario.target_track
     fixes = None
     if scenario.noise > 0:
@@ -324,9 +398,60 @@ def build_reference(design: Design, scenario: Scenario) -> AimReference:
     k = scenario.kalman
     kal = {"sigma": max(scenario.noise, 1e-3) if k.sigma is None else k.sigma, "accel_psd": k.accel_psd,
            "lead": k.lead}
-    return aim_reference(design, path, scenario.control_dt, roll=scenario.roll, fixes=fixes, kalman=kal,
-                         mount_height=scenario.mount_height, target_height=scenario.target_height,
-                         q0=scenario.q0)
+    return path, scenario.control_dt, {"roll": scenario.roll, "fixes": fixes, "kalman": kal,
+                                       "mount_height": scenario.mount_height,
+                                       "target_height": scenario.target_height, "q0": scenario.q0}
+
+
+def build_reference(design: Design, scenario: Scenario) -> AimReference:
+    """The aim reference of a scenario (its track, target fixes, Kalman filter, roll, shaping).
+
+    Raises
+    ------
+    TypeError
+        ``design`` not a Design or ``scenario`` not a Scenario.
+    parawrist.errors.UnreachableError
+        The sentry cannot start at ``scenario.q0`` on ``design`` (:func:`~parawrist.sentry.reference.check_start_pose`).
+    """
+    as_design(design)
+    instance_of("scenario", scenario, Scenario)
+    path, dt, kw = _reference_call(scenario)
+    return aim_reference(design, path, dt, **kw)
+
+
+def _reference_type(reference: Any) -> None:
+    if not isinstance(reference, AimReference):
+        raise TypeError(f"reference: expected an AimReference (build_reference(design, scenario)), got "
+                        f"{type(reference).__name__}")
+
+
+def check_reference(design: Design, scenario: Scenario, reference: AimReference) -> None:
+    """Raise ``ValueError`` naming what differs if ``reference`` is not the reference of ``scenario`` on ``design``.
+
+    A reference built by :func:`aim_reference` carries its :class:`~parawrist.sentry.reference.ReferenceSource`:
+    its track (times, positions, heights), control period, design (but its name), target fixes and every
+    other option must be the scenario's (what :func:`build_reference` would use).  A reference made by hand
+    (no source) must have the scenario's control instants: as many samples, from the track's first time,
+    one control period apart.
+    """
+    _reference_type(reference)
+    path, dt, kw = _reference_call(scenario)
+    fix = ", ".join(f"{k}={getattr(scenario, k)!r}" for k in ("control_dt", "noise", "fix_rate", "seed"))
+    if reference.source is not None:
+        diff = reference.source.mismatch(reference_source(design, path, dt, **kw), "the scenario's")
+        if diff is not None:
+            raise ValueError(f"reference: built for another scenario: {diff}; build it with "
+                             f"build_reference(design, scenario) ({fix})")
+        return
+    t = np.asarray(reference.t, dtype=np.float64)
+    n = int(control_samples(path.duration, dt))
+    tol = 1e-3 * dt + 4.0 * float(np.spacing(abs(path.start) + path.duration))
+    if t.ndim != 1 or t.size != n or abs(t[0] - path.start) > tol or abs(t[-1] - (path.start + (n - 1) * dt)) > tol:
+        have = (f"{t.size} samples from {t[0]:.17g} to {t[-1]:.17g} s" if t.ndim == 1 and t.size
+                else f"times of shape {t.shape}")
+        raise ValueError(f"reference: {have}, not the scenario's {n} control instants every {dt:g} s from "
+                         f"{path.start:.17g} s (its track's first time); build the scenario's with "
+                         f"build_reference(design, scenario)")
 
 
 def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), *, design: Design | None = None,
@@ -341,12 +466,34 @@ def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), 
     design : Design, optional
         Default :func:`sentry_design`.
     reference : AimReference, optional
-        Reuse a precomputed reference (it depends on the scenario only).
+        Reuse a precomputed reference: the scenario's own (:func:`build_reference`; it depends on the
+        scenario's track, control period, fixes, roll, heights and start, not on the plant, the field of
+        view or the realism), checked by :func:`check_reference`.
+
+    Raises
+    ------
+    TypeError
+        ``controller``, ``scenario``, ``design`` or ``reference`` of the wrong kind, before any work.
+    ValueError
+        An unknown controller name; a reference of another track, design, control period, ... (naming what
+        differs).
+    parawrist.errors.UnreachableError
+        The sentry cannot start at ``scenario.q0`` on ``design``
+        (:func:`~parawrist.sentry.reference.check_start_pose`), before any work.
     """
-    design = sentry_design() if design is None else design
+    if not isinstance(controller, (str, Controller)):
+        raise TypeError(f"controller: expected a controller name ({', '.join(CONTROLLERS)}) or a controller of "
+                        f"parawrist.control, got {type(controller).__name__}")
+    instance_of("scenario", scenario, Scenario)
+    if reference is not None:
+        _reference_type(reference)
+    design = sentry_design() if design is None else as_design(design)
+    if isinstance(controller, str) and controller not in CONTROLLERS:
+        raise ValueError(f"controller: unknown {controller!r}; choose one of {CONTROLLERS}")
+    check_start_pose(design, scenario.q0)
+    if reference is not None:
+        check_reference(design, scenario, reference)
     if isinstance(controller, str):
-        if controller not in CONTROLLERS:
-            raise ValueError(f"controller: unknown {controller!r}; choose one of {CONTROLLERS}")
         controller = tuned(controller, design, DEFAULT_BANDWIDTH[controller])
     ref = build_reference(design, scenario) if reference is None else reference
     plant = mass_model(design).scaled(1.0 + scenario.mass_error)
@@ -421,7 +568,9 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
       RMS and maximum within ``turn_window`` s of each of the track's turns: ``turns`` (s), default
       ``run.track.turns()`` (the heading changes of more than 20 deg), none without a track;
     * reachability (``CONVENTIONS.md``, "Reachability and the safe set"): ``out_of_reach_s``, the time
-      the true target is out of the wrist's reach (samples not reachable times the control period);
+      the true target is out of the wrist's reach (the control periods that start at a sample not
+      reachable: every sample but the last, which ends the run, holds for one period; at most
+      ``duration_s``, as ``lost_lock_s`` and ``longest_lost_lock_s`` are);
       ``reacquisition_time_s``, the worst, over the target's returns into reach, of the time from the
       return to the start of the first window of ``hold`` s with the pointing error inside the field of
       view (as the acquisition time; a return the run ends before re-acquiring counts with the time to
@@ -454,6 +603,10 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
     """
     t, e = run.t, run.pointing_error
     dt = t[1] - t[0] if t.size > 1 else 1.0
+    if t.size > 2:  # times far from 0 (epoch times): their rounding distorts the first step, take the mean one
+        mean = (t[-1] - t[0]) / (t.size - 1)
+        if abs(dt - mean) > TIME_STEP_ROUNDING * mean:
+            dt = mean
     need = max(1, int(round(hold / dt)))
     inside = e < fov
     acq = _acquisition_index(e, fov, need)
@@ -485,7 +638,12 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
         for r in returns:
             j = np.searchsorted(good_in, r)
             lost[r:good_in[j] if j < good_in.size else e.size] = False
-    lost_runs = np.diff(np.concatenate([[0], lost.astype(np.int8), [0]]))
+    # the time metrics count sample-and-hold intervals: sample k stands for [t_k, t_k+1), the last sample
+    # (the run's end) for none, so that none exceeds the run's duration t[-1] - t[0] (which bounds them
+    # too: k dt may round above it when dt is t[1] - t[0] of times far from 0)
+    span = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    held = slice(0, max(t.size - 1, 0))
+    lost_runs = np.diff(np.concatenate([[0], lost[held].astype(np.int8), [0]]))
     run_len = np.flatnonzero(lost_runs < 0) - np.flatnonzero(lost_runs > 0)
     out = ~reach
     out[:start] = False
@@ -528,10 +686,10 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
         max_error_at_turns_deg=fl(np.degrees(et.max())) if et.size else None,
         fov_fraction=float(inside.mean()) if e.size else 0.0,
         fov_fraction_after_acquisition=float(np.mean(ea < fov)) if ea.size else 0.0,
-        out_of_reach_s=float(np.count_nonzero(~reach) * dt) if t.size > 1 else 0.0,
+        out_of_reach_s=min(float(np.count_nonzero(~reach[held]) * dt), span) if t.size > 1 else 0.0,
         out_of_reach_error_gap_deg=fl(np.degrees(gap.max())) if gap.size else None,
-        lost_lock_s=float(np.count_nonzero(lost) * dt) if t.size > 1 else 0.0,
-        longest_lost_lock_s=float(run_len.max() * dt) if run_len.size and t.size > 1 else 0.0,
+        lost_lock_s=min(float(np.count_nonzero(lost[held]) * dt), span) if t.size > 1 else 0.0,
+        longest_lost_lock_s=min(float(run_len.max() * dt), span) if run_len.size and t.size > 1 else 0.0,
         peak_leg_force_N=float(np.abs(run.tau).max()) if run.tau.size else 0.0,
         peak_command_N=float(np.abs(run.command).max()) if run.command.size else 0.0,
         peak_leg_speed_m_s=float(np.abs(run.leg_speed).max()) if run.leg_speed.size else 0.0,

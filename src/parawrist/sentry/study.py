@@ -10,9 +10,11 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from ..control.controllers import CONTROLLERS, tuned
+from .._validate import callable_or_none
+from ..control.controllers import CONTROLLERS, Controller, tuned
 from ..design import Design, as_design
 from ..sim.realism import REALISM_OPTIONS, Realism
+from .reference import CONTROL_SAMPLE_BYTES, check_start_pose, control_samples, memory_words
 from .scenario import (
     DEFAULT_BANDWIDTH,
     Scenario,
@@ -24,7 +26,7 @@ from .scenario import (
 from .track import Track
 
 __all__ = ["VARIANTS", "TAB2_ONLY_VARIANTS", "DEFAULT_BASE_VARIANT", "SentryStudy", "run_study", "scenario_variants",
-           "variant_parts", "tuned_controllers"]
+           "variant_parts", "tuned_controllers", "check_study", "MAX_STUDY_BYTES"]
 
 #: The scenario variants of the sentry study (name -> Scenario).
 VARIANTS = {
@@ -128,12 +130,80 @@ class SentryStudy:
     design: Design = field(default_factory=sentry_design)
 
 
+#: Memory a study keeps per control sample of a variant, bytes (issue 17; belongs in tolerances.py): each run
+#: keeps 153 B (q, qd, command, tau, legs, leg_speed, saturated, pointing_error), each reference 146 B, rounded up.
+STUDY_RUN_BYTES = 160
+STUDY_REFERENCE_BYTES = 150
+#: Most memory a study may keep, bytes (issue 17; belongs in tolerances.py): 16 GB of the benchmarks' 23 GB
+#: machine, with the peak of the run being made (CONTROL_SAMPLE_BYTES a sample).  A 1-hour track at 1 kHz
+#: (3.6e6 samples) fits with three variants of the five controllers (14 GB), not with five (20 GB).
+MAX_STUDY_BYTES = 16e9
+
+
+def check_study(variants: Any, controllers: Any, design: Design) -> tuple[dict[str, Scenario], list[Any]]:
+    """The checked variants (name -> Scenario) and controllers of :func:`run_study` on ``design``, before any
+    work: the types, the controller names, every variant's start pose
+    (:func:`~parawrist.sentry.reference.check_start_pose`) and the memory the study would keep (at most
+    :data:`MAX_STUDY_BYTES`); raises as :func:`run_study` does."""
+    if not isinstance(variants, Mapping):
+        raise TypeError(f"variants: expected a mapping of variant names to Scenario (e.g. scenario_variants()), "
+                        f"got {type(variants).__name__}")
+    for k, sc in variants.items():
+        if not isinstance(k, str):
+            raise TypeError(f"variants: expected variant names (str) as keys, got {type(k).__name__} {k!r}")
+        if not isinstance(sc, Scenario):
+            raise TypeError(f"variants[{k!r}]: expected a Scenario, got {type(sc).__name__}")
+    if isinstance(controllers, (str, Controller)):
+        controllers = [controllers]
+    if not isinstance(controllers, Sequence) or isinstance(controllers, bytes):
+        raise TypeError(f"controllers: expected a sequence of controller names, got {type(controllers).__name__}")
+    controllers = list(controllers)
+    if not controllers:
+        raise ValueError(f"controllers: name at least one controller, of {', '.join(CONTROLLERS)}")
+    for c in controllers:
+        if not isinstance(c, (str, Controller)):
+            raise TypeError(f"controllers: expected controller names ({', '.join(CONTROLLERS)}) or controllers of "
+                            f"parawrist.control, got {type(c).__name__} {c!r}")
+        if isinstance(c, str) and c not in CONTROLLERS:
+            raise ValueError(f"controllers: unknown {c!r}; choose from {', '.join(CONTROLLERS)}")
+    for q0 in dict.fromkeys(sc.q0 for sc in variants.values()):
+        check_start_pose(design, q0)
+    samples = {k: control_samples(sc.target_track.duration, sc.control_dt) for k, sc in variants.items()}
+    kept = sum(n * (len(controllers) * STUDY_RUN_BYTES + STUDY_REFERENCE_BYTES) for n in samples.values())
+    need = kept + max(samples.values(), default=0.0) * CONTROL_SAMPLE_BYTES
+    if need > MAX_STUDY_BYTES:
+        runs = len(variants) * len(controllers)
+        raise ValueError(f"variants, controllers: the study would keep {runs} runs of {len(variants)} variant(s) "
+                         f"x {len(controllers)} controller(s) of up to {max(samples.values()):.3g} control samples "
+                         f"(about {memory_words(need)} of memory); at most {memory_words(MAX_STUDY_BYTES)}: run "
+                         f"fewer variants or controllers, or a shorter track")
+    return dict(variants), controllers
+
+
 def run_study(variants: Mapping[str, Scenario] | None = None, controllers: Sequence[str] = CONTROLLERS, *,
               progress: Callable[[int, int, str], None] | None = None, design: Design | None = None) -> SentryStudy:
     """Run every controller on every variant of ``design`` (default :func:`sentry_design`);
-    ``progress(done, total, label)`` after each run."""
+    ``progress(done, total, label)`` after each run.
+
+    ``variants`` maps names to :class:`Scenario` (default :data:`VARIANTS`); ``controllers`` are names of
+    :data:`~parawrist.control.controllers.CONTROLLERS` (one name alone is one controller) or controllers.
+
+    Raises
+    ------
+    TypeError
+        ``variants`` not a mapping of names to Scenario, a controller of the wrong kind, ``design`` not a
+        Design, ``progress`` not callable; before any work.
+    ValueError
+        An unknown controller name; a study that would keep more than :data:`MAX_STUDY_BYTES` of runs
+        (saying how many samples and about how much memory); before any work.
+    parawrist.errors.UnreachableError
+        The sentry cannot start at a variant's ``q0`` on ``design``
+        (:func:`~parawrist.sentry.reference.check_start_pose`), before any work.
+    """
     variants = VARIANTS if variants is None else variants
     design = sentry_design() if design is None else as_design(design)
+    callable_or_none("progress", progress)
+    variants, controllers = check_study(variants, controllers, design)
     runs: dict[str, dict[str, ScenarioRun]] = {}
     wall: dict[str, dict[str, float]] = {}
     rwall: dict[str, float] = {}
