@@ -184,7 +184,9 @@ def test_every_controller_follows_the_boundary_and_reacquires(runs, refs, name):
     for c, run in runs[name].items():
         m = run.metrics
         assert run.status == "ok" and m["status"] == "ok", (c, run.status)
-        assert m["out_of_reach_s"] == pytest.approx((~ref.reachable).sum() * DT, abs=1e-12)
+        # the periods held from a sample out of reach (the last sample ends the run: issue 17)
+        assert m["out_of_reach_s"] == pytest.approx((~ref.reachable[:-1]).sum() * DT, abs=1e-12)
+        assert m["out_of_reach_s"] <= m["duration_s"]
         assert m["stroke_respected"] is True, c
         if m["acquisition_time_s"] is None or m["acquisition_time_s"] > 1.0:
             continue  # the kinematic leg servo on the close pass (it acquires late; its own issue)
@@ -243,7 +245,9 @@ def test_reachability_metrics_of_a_synthetic_run(design):
     reach2 = reach.copy()
     reach2[2000:] = False
     m2 = scenario_metrics(design, _synthetic_run(design, reach2, e, np.where(reach2, 0.0, 0.1)))
-    assert m2["reacquisition_time_s"] is None and m2["out_of_reach_s"] == pytest.approx(4.0)
+    # out of reach from 2 s to the end of the run at 5.999 s (the last sample holds for no period: issue 17)
+    assert m2["reacquisition_time_s"] is None and m2["out_of_reach_s"] == pytest.approx(3.999, abs=1e-12)
+    assert m2["out_of_reach_s"] <= m2["duration_s"]
     m3 = scenario_metrics(design, _synthetic_run(design, np.ones(n, bool), np.full(n, 1e-3), np.zeros(n)))
     assert m3["reacquisition_time_s"] is None and m3["out_of_reach_error_gap_deg"] is None and m3["out_of_reach_s"] == 0.0
     # a return the run ends before re-acquiring counts with the time to the end
