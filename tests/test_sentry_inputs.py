@@ -163,6 +163,20 @@ def test_a_dt_too_short_to_finish_is_refused_saying_how_much(design):
         aim_reference(design, SHORT, 3.0)
 
 
+def test_the_other_samplers_check_their_period_too():
+    from parawrist.sentry.path import reference_trajectory
+    from parawrist.sentry.reference import noisy_fixes
+
+    for dt in (1e-9, 0.0, True, np.bool_(True), None, math.nan):
+        with pytest.raises(ValueError, match="^dt: "):
+            reference_trajectory(tab2_path(), dt)
+    with pytest.raises(TypeError, match="^path: expected a Track"):
+        reference_trajectory(None, 1e-3)
+    with pytest.raises(ValueError, match=r"^rate: 1e\+09 Hz over the track's 55.3715 s is 5.54e\+10 fixes"):
+        noisy_fixes(tab2_path(), rate=1e9)
+    assert reference_trajectory(tab2_path(), 1e-3)[0].size == 55372 and noisy_fixes(tab2_path())[0].size == 1385
+
+
 def test_the_sample_cap_allows_a_one_hour_track_at_1khz(design):
     hour = Track(np.array([0.0, 3600.0]), np.array([[20.0, -10.0], [20.0, 10.0]]))
     assert Scenario(track=hour).target_track is hour  # 3.6e6 samples: allowed

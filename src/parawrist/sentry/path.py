@@ -8,7 +8,9 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from .._validate import instance_of, real_number
 from ..aiming import TAB2_POINTS, aim_angles
+from .reference import MAX_CONTROL_SAMPLES, control_samples, memory_words
 from .track import Track
 
 __all__ = ["IntruderPath", "tab2_path", "reference_trajectory", "TAB2_PATH_LENGTH"]
@@ -39,9 +41,18 @@ def reference_trajectory(path: Track, dt: float, *, roll: float = 0.01, mount_he
 
     Returns ``(t (n,), q (n, 3), qd (n, 3), qdd (n, 3))`` (s, rad, rad/s, rad/s^2); rates by
     central differences of the sampled angles (the path has corners, so ``qdd`` has spikes there).
+    ``dt`` must be a finite positive number giving at most
+    :data:`~parawrist.sentry.reference.MAX_CONTROL_SAMPLES` samples (``ValueError`` naming it); ``path``
+    a Track (``TypeError``).
     """
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt: must be positive, got {dt!r}")
+    instance_of("path", path, Track)
+    if isinstance(dt, np.bool_):
+        raise ValueError(f"dt: expected a number, got {dt!r}")
+    dt = real_number("dt", dt, positive=True)
+    est = control_samples(path.duration, dt)
+    if est > MAX_CONTROL_SAMPLES:
+        raise ValueError(f"dt: {dt:g} s over the track's {path.duration:.6g} s is {est:.3g} samples (about "
+                         f"{memory_words(est * 80)} of memory: t, q, qd, qdd); at most {MAX_CONTROL_SAMPLES:.3g}")
     n = int(np.floor(path.duration / dt)) + 1
     t = path.start + np.arange(n) * dt
     xy = path.position(t)

@@ -164,10 +164,14 @@ def noisy_fixes(path: Track, *, rate: float = 25.0, sigma: float = 0.2,
     ``sigma`` m standard deviation on each coordinate, ``rate`` Hz; ``seed`` is an int or a
     ``numpy.random.Generator``.
     """
-    if not (np.isfinite(rate) and rate > 0):
-        raise ValueError(f"rate: must be positive, got {rate!r} Hz")
+    instance_of("path", path, Track)
+    rate = _real("rate", rate, positive=True)
     if not (np.isfinite(sigma) and sigma >= 0):
         raise ValueError(f"sigma: must be >= 0, got {sigma!r} m")
+    est = control_samples(path.duration, 1.0 / rate)
+    if est > MAX_CONTROL_SAMPLES:
+        raise ValueError(f"rate: {rate:g} Hz over the track's {path.duration:.6g} s is {est:.3g} fixes; "
+                         f"{_sample_cap_words()}")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     t = np.arange(path.start, path.end + 1e-12, 1.0 / rate)
     return t, path.position(t) + sigma * rng.standard_normal((t.size, 2))
