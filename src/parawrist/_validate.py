@@ -158,7 +158,7 @@ def as_legs(legs: ArrayLike) -> NDArray[np.float64]:
 
 def real_number(name: str, v: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
     """``v`` as a finite float (not a bool or a string), optionally > 0 or >= 0; else ``ValueError``."""
-    if isinstance(v, (bool, str, bytes)):
+    if isinstance(v, (bool, np.bool_, str, bytes)):
         raise ValueError(f"{name}: expected a number, got {v!r}")
     try:
         x = float(v)

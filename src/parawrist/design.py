@@ -31,7 +31,16 @@ from ._core.layout import pack_geometry
 from ._io import atomic_open
 from ._validate import bounded, readonly, real_number
 from .errors import DesignFileError
-from .tolerances import DESIGN_LENGTH, MAX_DENSITY, MAX_FORCE, MAX_GRAVITY, MAX_PAYLOAD_MASS, MAX_SPEED
+from .tolerances import (
+    DESIGN_LENGTH,
+    MAX_DENSITY,
+    MAX_DESIGN_FILE_BYTES,
+    MAX_DESIGN_NESTING,
+    MAX_FORCE,
+    MAX_GRAVITY,
+    MAX_PAYLOAD_MASS,
+    MAX_SPEED,
+)
 
 #: Angular positions of the three joints on base and platform, rad.
 JOINT_ANGLES = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
@@ -49,14 +58,6 @@ _PRESETS: dict[str, dict[str, float]] = {
 #: The preset whose ``h``, ``rb``, ``rp`` a design file without them takes (the commands' default design).
 DEFAULT_GEOMETRY = "paper-optimized"
 
-#: The largest design file :meth:`Design.from_json` reads, bytes.  A design file is about 700 bytes (every
-#: field written by :meth:`Design.to_json`); 1 MiB leaves room for any formatting and bounds the memory and
-#: time spent on a wrong file (``--design /dev/zero``).  (Belongs with tolerances.py's limits.)
-MAX_DESIGN_FILE_BYTES = 1 << 20
-#: How deep arrays and objects may nest in a design file.  One needs 2 (arrays in an object); beyond 32
-#: the file is refused before it is parsed, so the recursion of the JSON parser is never the limit
-#: (Python's is 1000 by default, and a raised one could exhaust the C stack).
-MAX_DESIGN_NESTING = 32
 
 #: Leg lengths of the Fig. 2 forward-kinematics example, m.
 FIG2_LEGS = (0.29, 0.26, 0.22)

@@ -483,3 +483,39 @@ REACH_RATE_SMOOTH = 0.025
 #: return need not be fast; at 3 rad/s the close pass's return (0.75 rad of roll in 0.3 s, across the
 #: singular line roll = yaw = 0) asked the legs for 0.3 m/s and left the leg servo saturated for 5.7 s.
 REACH_ROLL_RETURN_RATE = 0.5
+# --- issue 17, the work a call may ask for and the inputs it refuses ---------------------------
+# (design.py: design files; sentry/reference.py, scenario.py, study.py: sentry runs and studies)
+#: The largest design file :meth:`Design.from_json` reads, bytes.  A design file is about 700 bytes (every
+#: field written by :meth:`Design.to_json`); 1 MiB leaves room for any formatting and bounds the memory and
+#: time spent on a wrong file (``--design /dev/zero``).
+MAX_DESIGN_FILE_BYTES = 1 << 20
+#: How deep arrays and objects may nest in a design file.  One needs 2 (arrays in an object); beyond 32
+#: the file is refused before it is parsed, so the recursion of the JSON parser is never the limit
+#: (Python's is 1000 by default, and a raised one could exhaust the C stack).
+MAX_DESIGN_NESTING = 32
+#: Most control samples of one aim reference (and so of one run), 1e7: 2.8 h at 1 kHz (a 1-hour track at 1 kHz
+#: is 3.6e6).  Measured (tracemalloc, 20-60 s tracks, 2 shared cores): building a reference peaks at 750 B a
+#: sample (930 B with noisy fixes) and takes 8 us a sample (0.22 ms with noisy fixes: the Kalman loop), a
+#: closed-loop run and its metrics peak at 690 B and 6-12 us a sample; at the cap that is about 10 GB and
+#: 1.5-40 min, finishable on the 23 GB, 2-core machine of the benchmarks; beyond it the work is refused.
+MAX_CONTROL_SAMPLES = 10_000_000
+#: Peak memory of one control sample of a reference or of a run, bytes (the measured 930 B, rounded up):
+#: the estimate the refusals of :data:`MAX_CONTROL_SAMPLES` quote.
+CONTROL_SAMPLE_BYTES = 1000
+#: Fewest control periods a scenario's track spans: with fewer there are
+#: no rates to difference and nothing to measure; the track must also last the acquisition hold
+#: (``ACQUISITION_HOLD``, 0.5 s), without which no run can acquire and every tracking metric is None.
+MIN_TRACK_PERIODS = 2
+#: Relative difference of a run's first time step from its mean step beyond which the metrics take the mean
+#: as the control period: times k dt from a start near 0 differ by
+#: ~1e-13 (kept as they were, bit for bit), epoch times (t ~ 1.7e9 s, rounded to 2.4e-7 s) by ~1e-4.
+TIME_STEP_ROUNDING = 1e-9
+#: Memory a study keeps per control sample of a variant, bytes: each run
+#: keeps 153 B (q, qd, command, tau, legs, leg_speed, saturated, pointing_error), each reference 146 B, rounded up.
+STUDY_RUN_BYTES = 160
+#: The same for each reference a study keeps, bytes (146 B measured, rounded up).
+STUDY_REFERENCE_BYTES = 150
+#: Most memory a study may keep, bytes: 16 GB of the benchmarks' 23 GB
+#: machine, with the peak of the run being made (CONTROL_SAMPLE_BYTES a sample).  A 1-hour track at 1 kHz
+#: (3.6e6 samples) fits with three variants of the five controllers (14 GB), not with five (20 GB).
+MAX_STUDY_BYTES = 16e9

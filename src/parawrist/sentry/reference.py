@@ -46,7 +46,9 @@ from ..errors import UnreachableError
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
 from ..tolerances import (
+    CONTROL_SAMPLE_BYTES,
     KALMAN_ACCEL_PSD,
+    MAX_CONTROL_SAMPLES,
     REACH_GLOBAL_EVERY,
     REACH_MARGIN,
     REACH_RATE_SMOOTH,
@@ -64,15 +66,6 @@ __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape
            "control_samples", "MAX_CONTROL_SAMPLES", "CONTROL_SAMPLE_BYTES", "memory_words"]
 
 # (issue 17: these two belong in tolerances.py; defined here until the lead moves them)
-#: Most control samples of one aim reference (and so of one run), 1e7: 2.8 h at 1 kHz (a 1-hour track at 1 kHz
-#: is 3.6e6).  Measured (tracemalloc, 20-60 s tracks, 2 shared cores): building a reference peaks at 750 B a
-#: sample (930 B with noisy fixes) and takes 8 us a sample (0.22 ms with noisy fixes: the Kalman loop), a
-#: closed-loop run and its metrics peak at 690 B and 6-12 us a sample; at the cap that is about 10 GB and
-#: 1.5-40 min, finishable on the 23 GB, 2-core machine of the benchmarks; beyond it the work is refused.
-MAX_CONTROL_SAMPLES = 10_000_000
-#: Peak memory of one control sample of a reference or of a run, bytes (the measured 930 B, rounded up):
-#: the estimate the refusals of :data:`MAX_CONTROL_SAMPLES` quote.
-CONTROL_SAMPLE_BYTES = 1000
 
 
 def memory_words(nbytes: float) -> str:
@@ -165,7 +158,7 @@ def noisy_fixes(path: Track, *, rate: float = 25.0, sigma: float = 0.2,
     ``numpy.random.Generator``.
     """
     instance_of("path", path, Track)
-    rate = _real("rate", rate, positive=True)
+    rate = real_number("rate", rate, positive=True)
     if not (np.isfinite(sigma) and sigma >= 0):
         raise ValueError(f"sigma: must be >= 0, got {sigma!r} m")
     est = control_samples(path.duration, 1.0 / rate)
@@ -457,13 +450,6 @@ class ReferenceSource:
         return None
 
 
-def _real(name: str, v: Any, *, positive: bool = False) -> float:
-    """:func:`~parawrist._validate.real_number`, refusing a NumPy bool as it refuses a bool."""
-    if isinstance(v, np.bool_):
-        raise ValueError(f"{name}: expected a number, got {v!r}")
-    return real_number(name, v, positive=positive)
-
-
 def _triple(name: str, v: Any) -> tuple[float, float, float]:
     a = real_array(name, v)
     a = np.broadcast_to(a, (3,)) if a.ndim == 0 else a
@@ -489,13 +475,13 @@ def reference_source(design: Design, path: Track, dt: float, *, roll: str | floa
     """
     as_design(design)
     instance_of("path", path, Track)
-    dt = _real("dt", dt, positive=True)
+    dt = real_number("dt", dt, positive=True)
     if isinstance(roll, str):
         if roll != "schedule":
             raise ValueError(f"roll: expected 'schedule' or a number, got {roll!r}")
         roll_v: str | float = roll
     else:
-        roll_v = _real("roll", roll)
+        roll_v = real_number("roll", roll)
     if fixes is not None:
         if not isinstance(fixes, (tuple, list)) or len(fixes) != 2:
             raise TypeError(f"fixes: expected None or a (times, positions) pair, got {type(fixes).__name__}")
@@ -513,16 +499,16 @@ def reference_source(design: Design, path: Track, dt: float, *, roll: str | floa
         if unknown:
             raise ValueError(f"kalman: unknown option(s) {unknown}; kalman_track takes {sorted(opts)}")
         opts.update(kalman or {})
-        kal = tuple((k, _real(f"kalman[{k!r}]", v)) for k, v in sorted(opts.items()))
+        kal = tuple((k, real_number(f"kalman[{k!r}]", v)) for k, v in sorted(opts.items()))
     q = as_vectors(q0, "q0")
     if q.shape != (3,):
         raise ValueError(f"q0: expected three angles (roll, pitch, yaw) rad, got shape {q.shape}")
     m, _ = margin_limits(design, margin)
-    options = {"roll": roll_v, "mount_height": _real("mount_height", mount_height),
-               "target_height": None if path.z is not None else _real("target_height", target_height),
+    options = {"roll": roll_v, "mount_height": real_number("mount_height", mount_height),
+               "target_height": None if path.z is not None else real_number("target_height", target_height),
                "q0": (float(q[0]), float(q[1]), float(q[2])), "kalman": kal,
                "rate_max": _triple("rate_max", rate_max), "accel_max": _triple("accel_max", accel_max),
-               "leg_speed_fraction": _real("leg_speed_fraction", leg_speed_fraction), "safe": bool(safe),
+               "leg_speed_fraction": real_number("leg_speed_fraction", leg_speed_fraction), "safe": bool(safe),
                "margin": m}
     return ReferenceSource(design, path, dt, fix, options)
 

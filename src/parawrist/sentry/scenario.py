@@ -42,6 +42,7 @@ from ..tolerances import (
     KALMAN_MAX_LEAD,
     LIMIT_TOL,
     MAX_SIM_STEPS,
+    MIN_TRACK_PERIODS,
     REACH_ARRIVED,
     REACH_SETTLE,
     SCENARIO_MAX_CONTROL_DT,
@@ -50,6 +51,7 @@ from ..tolerances import (
     SCENARIO_MAX_NOISE,
     SCENARIO_MAX_SPEED,
     STROKE_TOL,
+    TIME_STEP_ROUNDING,
 )
 from ..workspace.metrics import jacobian_measures
 from .path import TAB2_PATH_LENGTH, tab2_path
@@ -74,14 +76,6 @@ __all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_s
 FOV_HALF_ANGLE_DEG = 1.1
 #: Half field of view of a 30x zoom camera, rad (+-1.1 deg).
 FOV_HALF_ANGLE = math.radians(FOV_HALF_ANGLE_DEG)
-#: Fewest control periods a scenario's track spans (issue 17; belongs in tolerances.py): with fewer there are
-#: no rates to difference and nothing to measure; the track must also last the acquisition hold
-#: (``ACQUISITION_HOLD``, 0.5 s), without which no run can acquire and every tracking metric is None.
-MIN_TRACK_PERIODS = 2
-#: Relative difference of a run's first time step from its mean step beyond which the metrics take the mean
-#: as the control period (issue 17; belongs in tolerances.py): times k dt from a start near 0 differ by
-#: ~1e-13 (kept as they were, bit for bit), epoch times (t ~ 1.7e9 s, rounded to 2.4e-7 s) by ~1e-4.
-TIME_STEP_ROUNDING = 1e-9
 #: Closed-loop bandwidth (rad/s) of each controller family, chosen by
 #: :func:`parawrist.sentry.tuning.tune_bandwidth` on the walking scenario over 10-120 rad/s
 #: (RMS pointing error after acquisition, mrad, at 10/20/30/40/60/80/100/120 rad/s; "-" = a limit

@@ -14,6 +14,7 @@ from .._validate import callable_or_none
 from ..control.controllers import CONTROLLERS, Controller, tuned
 from ..design import Design, as_design
 from ..sim.realism import REALISM_OPTIONS, Realism
+from ..tolerances import MAX_STUDY_BYTES, STUDY_REFERENCE_BYTES, STUDY_RUN_BYTES
 from .reference import CONTROL_SAMPLE_BYTES, check_start_pose, control_samples, memory_words
 from .scenario import (
     DEFAULT_BANDWIDTH,
@@ -130,14 +131,6 @@ class SentryStudy:
     design: Design = field(default_factory=sentry_design)
 
 
-#: Memory a study keeps per control sample of a variant, bytes (issue 17; belongs in tolerances.py): each run
-#: keeps 153 B (q, qd, command, tau, legs, leg_speed, saturated, pointing_error), each reference 146 B, rounded up.
-STUDY_RUN_BYTES = 160
-STUDY_REFERENCE_BYTES = 150
-#: Most memory a study may keep, bytes (issue 17; belongs in tolerances.py): 16 GB of the benchmarks' 23 GB
-#: machine, with the peak of the run being made (CONTROL_SAMPLE_BYTES a sample).  A 1-hour track at 1 kHz
-#: (3.6e6 samples) fits with three variants of the five controllers (14 GB), not with five (20 GB).
-MAX_STUDY_BYTES = 16e9
 
 
 def check_study(variants: Any, controllers: Any, design: Design) -> tuple[dict[str, Scenario], list[Any]]:
