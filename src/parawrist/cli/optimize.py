@@ -1,6 +1,6 @@
 """``parawrist optimize``: the paper's GA on Eq. 3, or NSGA-II (:mod:`parawrist.optimize`).
 
-``parawrist optimize --method ga|nsga2 --seed N [--workers K] [--scheduler ADDR] [--pop-size N]
+``parawrist optimize --method ga|nsga2 --seed N [--workers K] [--scheduler ADDR [--connect-timeout S]] [--pop-size N]
 [--generations N] --out DIR [--json]``
 
 Writes into DIR, replacing it whole (:class:`parawrist._io.OutputDir`: staged next to it and
@@ -71,7 +71,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--scheduler", default=None, metavar="ADDR",
                    help="evaluate on a running Dask cluster, e.g. tcp://HOST:8786")
     p.add_argument("--connect-timeout", type=finite, default=10.0, metavar="S",
-                   help="with --scheduler: seconds to try to reach it (default 10)")
+                   help="with --scheduler: seconds for the whole connection, Dask's handshake included "
+                   "(default 10)")
     p.add_argument("--pop-size", type=int, default=None,
                    help="population size (default: ga 3 as in the paper, nsga2 24)")
     p.add_argument("--generations", type=int, default=None, help="generations (default: ga 200, nsga2 25)")
@@ -121,6 +122,18 @@ def _bounds(o: OptimizeOptions) -> Any:
 
 
 
+def _as_flag(fn: Any, *args: Any, **kwargs: Any) -> Any:
+    """``fn(*args, **kwargs)``, its ``ValueError`` about ``scheduler`` / ``workers`` naming the flag
+    (``--scheduler: ...``), as ``parawrist sentry`` does."""
+    try:
+        return fn(*args, **kwargs)
+    except ValueError as e:
+        msg = str(e)
+        if msg.startswith(("scheduler:", "workers:")):
+            raise ValueError(f"--{msg}") from None
+        raise
+
+
 def run(args: Any) -> dict:
     """Run ``parawrist optimize`` for parsed ``args`` (a namespace or :class:`OptimizeOptions`); write the
     files; return the JSON object.
@@ -128,7 +141,11 @@ def run(args: Any) -> dict:
     Raises
     ------
     ValueError
-        Unknown method, pop size < 2, generations < 1, bad bounds, an unreachable scheduler, ...
+        Unknown method, pop size < 2, generations < 1, bad bounds, a bad ``--scheduler`` address, one that
+        cannot be reached within ``--connect-timeout`` or that is not a Dask scheduler, ...
+    parawrist._cluster.ClusterError
+        The Dask cluster failed under the run (every worker lost, the scheduler gone): ``DIR`` is left as
+        it was.
     """
     o = args if isinstance(args, OptimizeOptions) else options(OptimizeOptions, args)
     method = o.method
@@ -165,6 +182,13 @@ def run(args: Any) -> dict:
         check_int("--workers", workers, 1)
     if workers is not None and scheduler is not None:
         raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
+    if (isinstance(o.connect_timeout, bool) or not isinstance(o.connect_timeout, (int, float))
+            or not math.isfinite(o.connect_timeout) or o.connect_timeout <= 0):
+        raise ValueError(f"--connect-timeout: must be a positive number of seconds, got {o.connect_timeout!r}")
+    if scheduler is not None:
+        from .._cluster import check_address
+
+        _as_flag(check_address, scheduler)  # a bad address is refused before anything starts
 
     try:
         with OutputDir(out_dir) as od:
@@ -183,7 +207,7 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
 
     out_dir = od.stage
     files: list[str] = []
-    with Evaluator(workers, scheduler, connect_timeout=o.connect_timeout) as ev:
+    with _as_flag(Evaluator, workers, scheduler, connect_timeout=o.connect_timeout) as ev:
         evaluation = {"mode": ev.mode, "workers": ev.n_workers, "scheduler": ev.address}
         if method == "ga":
             from ..optimize.ga import paper_ga

@@ -27,6 +27,10 @@ Three ways to run
       dask worker tcp://HOST:8786 --nworkers 4 --nthreads 1
 
   then ``parawrist optimize --method ga --scheduler tcp://HOST:8786 ...``.
+  The connection is bounded by ``connect_timeout`` in all (a port that is not a Dask scheduler, such as
+  the dashboard's, is refused in that time), and a map whose cluster has no worker left for
+  :data:`parawrist._cluster.WORKERS_LOST_GRACE_S` ends in a
+  :class:`~parawrist._cluster.ClusterError` (:mod:`parawrist._cluster`).
   The compiled kernels hold the GIL only briefly, but one thread per worker
   process keeps the numbers of tasks and cores equal.
 
@@ -94,14 +98,19 @@ class Evaluator:
     tasks_per_worker : int
         Tasks per worker a call aims at (default 4).
     connect_timeout : float, s
-        How long to try to reach ``scheduler`` (default 10 s).
+        The whole connection to ``scheduler``, Dask's handshake included (default 10 s).
     progress : callable(done_rows, total_rows), optional
         Called after each finished chunk.
 
     Raises
     ------
     ValueError
-        Bad options, or a scheduler address that cannot be reached.
+        Bad options, a scheduler address Dask does not accept, one that cannot be reached within
+        ``connect_timeout``, or a peer there that is not a Dask scheduler (:func:`parawrist._cluster.connect`).
+
+    :meth:`map` raises :class:`parawrist._cluster.ClusterError` when the cluster fails under it (every
+    worker lost, the scheduler gone, a task every worker running it died of); losing some workers only
+    reruns their tasks, with the same results.
 
     Use as a context manager (or call :meth:`close`) so that a local cluster is shut down.
     """

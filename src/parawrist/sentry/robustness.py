@@ -226,12 +226,17 @@ class TaskRunner:
     The three modes of :class:`parawrist._cluster.Cluster` (shared with the design evaluator): serial
     (default), ``workers=K`` (a ``distributed.LocalCluster`` of K single-threaded processes for the
     runner's lifetime) or ``scheduler="tcp://HOST:PORT"`` (a running cluster, reached within
-    ``connect_timeout`` s).  Use it as a context manager so that a local cluster is shut down.
+    ``connect_timeout`` s in all, Dask's handshake included).  Use it as a context manager so that a local
+    cluster is shut down.
 
     Raises
     ------
     ValueError
-        Both ``workers`` and ``scheduler``, a bad count or address, an unreachable scheduler.
+        Both ``workers`` and ``scheduler``, a bad count or address, a scheduler that cannot be reached or a
+        peer that is not a Dask scheduler.
+
+    :meth:`map` raises :class:`parawrist._cluster.ClusterError` when the cluster fails under it (every
+    worker lost, the scheduler gone, a task every worker running it died of).
     """
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None, *, connect_timeout: float = 10.0):
