@@ -209,7 +209,7 @@ def test_a_bad_address_is_refused_at_once(address, says):
     ("http", f"did not answer Dask's handshake (timed out after {CONNECT_TIMEOUT:g} s)"),
     ("silent", f"did not answer Dask's handshake (timed out after {CONNECT_TIMEOUT:g} s)"),
     ("banner", "its answer is not Dask's protocol"),
-    ("hangup", "closed it during Dask's handshake"),
+    ("hangup", "it accepted the connection, then closed it"),
 ], ids=["http", "silent", "banner", "hangup"])
 def test_a_peer_that_is_not_a_scheduler_is_refused_within_the_timeout(peers, name, says):
     msg, elapsed = _refused_in_time(peers[name], CONNECT_TIMEOUT)

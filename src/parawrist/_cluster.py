@@ -20,9 +20,13 @@ Every wait on the network is bounded:
 * running (:meth:`Cluster.map`): while no task finishes, the scheduler is asked every
   :data:`WATCH_INTERVAL_S` how many workers it has; none for :data:`WORKERS_LOST_GRACE_S` (a nanny's
   restart of a killed worker takes a few seconds, so that is not a loss), a scheduler that does not answer
-  for as long, or a task Dask gave up on because every worker that ran it died (``KilledWorker``: Dask's
-  ``distributed.scheduler.allowed-failures``) ends the map in a :class:`ClusterError` saying how many tasks
-  were done.  A worker that dies while others live costs only its tasks' rerun: the results are the same.
+  for as long, a task Dask gave up on because every worker that ran it died (``KilledWorker``: Dask's
+  ``distributed.scheduler.allowed-failures``), or tasks cancelled under it (the connection to the scheduler
+  lost) end the map in a :class:`ClusterError` saying how many tasks were done; the results of finished
+  tasks are fetched in tries of :data:`GATHER_TIMEOUT_S`, the workers counted between them.  A worker that
+  dies while others live costs only its tasks' rerun: the results are the same.  (A worker whose host
+  vanishes without closing its connections stays on the scheduler's list until Dask's
+  ``distributed.scheduler.worker-ttl``, 5 min by default; the grace starts after that.)
 """
 
 from __future__ import annotations
@@ -127,6 +131,10 @@ def _root_cause(exc: BaseException | None) -> BaseException | None:
     return exc
 
 
+#: A connection the peer ended (rather than refused): the peer is there, and is not a Dask server.
+_HUNG_UP = (ConnectionResetError, ConnectionAbortedError, BrokenPipeError)
+
+
 class _Found(Exception):
     """What the probe found at the address (the ``ValueError`` message after ``scheduler: ``)."""
 
@@ -134,8 +142,8 @@ class _Found(Exception):
 async def _probe(address: str, timeout: float, deadline: float, connection_args: dict) -> None:
     """Ask the peer at ``address`` who it is, over Dask's protocol, by ``deadline`` (``time.monotonic``);
     return if it is a Dask scheduler, raise :class:`_Found` saying what is there otherwise."""
+    from distributed.comm import CommClosedError, parse_address
     from distributed.comm import connect as dask_connect
-    from distributed.comm import parse_address
     from distributed.comm.registry import get_backend
     from distributed.core import send_recv
 
@@ -156,7 +164,11 @@ async def _probe(address: str, timeout: float, deadline: float, connection_args:
         except TimeoutError as exc:  # (an OSError too: first)
             last = exc
         except OSError as exc:
-            last = exc
+            last, root = exc, _root_cause(exc)
+            if root is exc and isinstance(exc, CommClosedError) or isinstance(root, _HUNG_UP):
+                # connected, then closed by the peer before a byte was sent: no Dask server does that
+                raise _Found(f"{address!r} is not a Dask scheduler: it accepted the connection, then closed it "
+                             "before Dask's handshake") from None
             await asyncio.sleep(max(0.0, min(0.05 * 2.0 ** min(attempt, 5), 1.0, left())))
     if comm is None:
         root = _root_cause(last)
