@@ -88,7 +88,7 @@ from .dynamics import (
     mass_model,
     to_mjcf,
 )
-from .errors import NoAssemblyError, ParawristError, SingularPoseError, UnreachableError
+from .errors import ClusterError, NoAssemblyError, ParawristError, SingularPoseError, UnreachableError
 from .kinematics import (
     AnnFK,
     AssemblyModes,
@@ -124,6 +124,7 @@ __all__ = [
     "Design",
     "NoAssemblyError",
     "ParawristError",
+    "ClusterError",
     "SingularPoseError",
     "UnreachableError",
     "AnnFK",

@@ -40,7 +40,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ._validate import integer, real_number
-from .errors import ParawristError
+from .errors import ClusterError
 from .tolerances import MAX_LOCAL_WORKERS
 
 __all__ = ["Cluster", "ClusterError", "check_address", "connect", "import_distributed",
@@ -68,11 +68,6 @@ GATHER_TRIES = 10
 #: Time (s) past the connect deadline that the caller waits for the connecting thread's own report (the
 #: probe stops at the deadline and says what it found; starting and ending a thread takes milliseconds).
 CONNECT_REPORT_SLACK_S = 0.5
-
-
-class ClusterError(ParawristError, RuntimeError):
-    """The Dask cluster failed under a running map: every worker lost, the scheduler gone, or a task
-    that killed every worker that ran it.  The message says which and how many tasks were done."""
 
 
 def import_distributed() -> Any:

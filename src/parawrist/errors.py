@@ -29,3 +29,8 @@ class SingularPoseError(ParawristError, ValueError):
 class DesignFileError(ParawristError, ValueError):
     """A design file (``docs/conventions.md``, "Design files") that cannot be read: not JSON, not an
     object, an unknown key, a field of the wrong kind, or values that make no valid design."""
+
+
+class ClusterError(ParawristError, RuntimeError):
+    """The Dask cluster failed under a running map: every worker lost, the scheduler gone, or a task
+    that killed every worker that ran it.  The message says which and how many tasks were done."""

@@ -143,7 +143,7 @@ def run(args: Any) -> dict:
     ValueError
         Unknown method, pop size < 2, generations < 1, bad bounds, a bad ``--scheduler`` address, one that
         cannot be reached within ``--connect-timeout`` or that is not a Dask scheduler, ...
-    parawrist._cluster.ClusterError
+    parawrist.errors.ClusterError
         The Dask cluster failed under the run (every worker lost, the scheduler gone): ``DIR`` is left as
         it was.
     """

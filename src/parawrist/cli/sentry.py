@@ -520,8 +520,12 @@ def run_robustness_study(o: SentryOptions) -> dict:
         check_int("--workers", o.workers, 1, MAX_LOCAL_WORKERS + 1)
     if o.workers is not None and o.scheduler is not None:
         raise ValueError("--workers, --scheduler: give one or the other (a scheduler brings its own workers)")
-    if o.scheduler is not None and (not isinstance(o.scheduler, str) or "://" not in o.scheduler):
-        raise ValueError(f"--scheduler: expected an address like tcp://HOST:PORT, got {o.scheduler!r}")
+    if o.scheduler is not None:
+        from .._cluster import check_address
+        try:  # a bad address is refused before the output directory is staged
+            check_address(o.scheduler)
+        except ValueError as exc:
+            raise ValueError(f"--{exc}") from None
     if not (isinstance(o.connect_timeout, (int, float)) and o.connect_timeout > 0):
         raise ValueError(f"--connect-timeout: must be a positive number of seconds, got {o.connect_timeout!r}")
     design = None if o.design is None else load_design(o.design)

@@ -30,7 +30,7 @@ Three ways to run
   The connection is bounded by ``connect_timeout`` in all (a port that is not a Dask scheduler, such as
   the dashboard's, is refused in that time), and a map whose cluster has no worker left for
   :data:`parawrist._cluster.WORKERS_LOST_GRACE_S` ends in a
-  :class:`~parawrist._cluster.ClusterError` (:mod:`parawrist._cluster`).
+  :class:`~parawrist.errors.ClusterError` (:mod:`parawrist._cluster`).
   The compiled kernels hold the GIL only briefly, but one thread per worker
   process keeps the numbers of tasks and cores equal.
 
@@ -108,7 +108,7 @@ class Evaluator:
         Bad options, a scheduler address Dask does not accept, one that cannot be reached within
         ``connect_timeout``, or a peer there that is not a Dask scheduler (:func:`parawrist._cluster.connect`).
 
-    :meth:`map` raises :class:`parawrist._cluster.ClusterError` when the cluster fails under it (every
+    :meth:`map` raises :class:`parawrist.errors.ClusterError` when the cluster fails under it (every
     worker lost, the scheduler gone, a task every worker running it died of); losing some workers only
     reruns their tasks, with the same results.
 

@@ -235,7 +235,7 @@ class TaskRunner:
         Both ``workers`` and ``scheduler``, a bad count or address, a scheduler that cannot be reached or a
         peer that is not a Dask scheduler.
 
-    :meth:`map` raises :class:`parawrist._cluster.ClusterError` when the cluster fails under it (every
+    :meth:`map` raises :class:`parawrist.errors.ClusterError` when the cluster fails under it (every
     worker lost, the scheduler gone, a task every worker running it died of).
     """
 
