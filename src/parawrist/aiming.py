@@ -22,7 +22,10 @@ from .errors import UnreachableError
 from .rotations import rotation_unchecked
 from .tolerances import GIMBAL_LOCK, MAX_AIM_HEIGHT, RESCALE_MAGNITUDE
 
-__all__ = ["TAB2_POINTS", "line_of_sight", "aim_angles", "pointing_error"]
+__all__ = ["TAB2_POINTS", "line_of_sight", "aim_angles", "vertical_aim", "pointing_error"]
+
+#: The ways :func:`aim_angles` treats a line of sight with no yaw (straight below or above the mount).
+VERTICAL_MODES = ("raise", "hold")
 
 #: Tab. 2 of the paper: (X, Y) m of the 12 path points, and the printed pitch, yaw (deg).
 TAB2_POINTS = np.array(
@@ -115,7 +118,7 @@ def line_of_sight(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0,
 
 
 def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_height: float | ArrayLike = 1.5,
-               roll: ArrayLike = 0.01) -> NDArray[np.float64]:
+               roll: ArrayLike = 0.01, vertical: str = "raise") -> NDArray[np.float64]:
     """Euler angles that point the barrel (platform ``u`` axis) at a ground target.
 
     ``u = R e_x = (cos yaw cos pitch, sin yaw cos pitch, -sin pitch)`` must equal
@@ -129,15 +132,30 @@ def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_
     mount_height : float, m
     target_height : float or array_like broadcastable to ``x``, m
     roll : float or array_like, shape (...), rad (|roll| <= MAX_POSE_ANGLE, 1e6)
+    vertical : ``"raise"`` (default) or ``"hold"``
+        What to do with a target straight below (or above) the mount (:func:`vertical_aim`), whose
+        yaw is undefined: ``"raise"`` refuses it (``UnreachableError``); ``"hold"`` gives it the pitch
+        of the vertical (-+pi/2, exactly) and holds the yaw of the nearest defined target before it in
+        the flattened order (after it if none is before; 0 if none is defined), the aim of a track
+        whose target walks under the mount (the sentry's reference: that instant is out of reach).
 
     Returns
     -------
     q : ndarray, shape (..., 3), rad
         ``[roll, pitch, yaw]``.
+
+    Raises
+    ------
+    UnreachableError
+        The target is at the rotation centre (:func:`line_of_sight`), or with ``vertical="raise"``
+        straight below or above it.
     """
+    if vertical not in VERTICAL_MODES:
+        raise ValueError(f"vertical: expected one of {VERTICAL_MODES}, got {vertical!r}")
     los = line_of_sight(x, y, mount_height=mount_height, target_height=target_height)
     rho = np.hypot(los[..., 0], los[..., 1])
-    if np.any(rho <= GIMBAL_LOCK):  # (nearly) vertical: yaw is not determined
+    up = rho <= GIMBAL_LOCK  # (nearly) vertical: yaw is not determined
+    if vertical == "raise" and np.any(up):
         raise UnreachableError(
             "target: straight below (or above) the mount, pitch = +-90 deg is the Euler-angle singularity; "
             "yaw is undefined there"
@@ -145,11 +163,34 @@ def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_
     roll = as_angles(roll, "roll", last=None)  # it becomes the roll of the orientations
     pitch = np.arctan2(-los[..., 2], rho)
     yaw = np.arctan2(los[..., 1], los[..., 0])
+    if np.any(up):  # "hold": the vertical's pitch, the nearest defined yaw (before, else after, else 0)
+        flat_up, flat_yaw = up.reshape(-1), yaw.reshape(-1).copy()
+        k = np.arange(flat_up.size)
+        defined = np.flatnonzero(~flat_up)
+        if defined.size:
+            j = np.searchsorted(defined, k, side="right") - 1  # the last defined sample at or before k
+            src = np.where(j >= 0, defined[np.maximum(j, 0)], defined[0])
+            flat_yaw = flat_yaw[src]
+        else:
+            flat_yaw[:] = 0.0
+        yaw = flat_yaw.reshape(yaw.shape)
+        pitch = np.where(up, np.copysign(np.pi / 2, -los[..., 2]), pitch)
     try:
         roll = np.broadcast_to(roll, pitch.shape)
     except ValueError:
         raise ValueError(f"roll: shape {roll.shape} does not match the targets' shape {pitch.shape}") from None
     return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def vertical_aim(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0,
+                 target_height: float | ArrayLike = 1.5) -> NDArray[np.bool_]:
+    """(...) bool: the targets straight below (or above) the mount, whose line of sight has no yaw
+    (``|cos pitch| <= GIMBAL_LOCK``): those :func:`aim_angles` refuses, or holds with ``vertical="hold"``.
+
+    ``x``, ``y`` (...) m and the heights as :func:`line_of_sight` (which raises for a target at P).
+    """
+    los = line_of_sight(x, y, mount_height=mount_height, target_height=target_height)
+    return np.asarray(np.hypot(los[..., 0], los[..., 1]) <= GIMBAL_LOCK)
 
 
 def pointing_error(q: ArrayLike, los: ArrayLike) -> NDArray[np.float64]:

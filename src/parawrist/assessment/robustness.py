@@ -23,8 +23,10 @@ __all__ = ["ROBUSTNESS_TARGETS", "judge_robustness", "RealismCost", "realism_cos
 
 #: The targets of the robustness study, key -> :class:`~parawrist.assessment.targets.Target`.
 ROBUSTNESS_TARGETS: dict[str, Target] = {t.key: t for t in (
-    Target("aborted_runs", "every track, controller and realism: runs that aborted (status not ok)", 0, "runs",
-           "<=", None, "status", "issue 10: 0 aborted runs over the whole battery, with and without realism"),
+    Target("aborted_runs", "every track, controller and realism: runs that aborted or failed to track (status not "
+           "ok: an abort, not_acquired, late_acquisition, lost_lock or branch_error)", 0, "runs",
+           "<=", None, "status", "issue 10: 0 aborted runs over the whole battery, with and without realism; "
+           "issue 18: none failing silently"),
     Target("limit_violations", "every run: stroke, actuator force (100 N) or speed (0.5 m/s) limit crossed", 0,
            "runs", "<=", None, "stroke_respected, force_limit_respected, speed_limit_respected",
            "issue 10: 0 stroke or actuator-limit violations"),

@@ -11,13 +11,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from ..sentry.scenario import ACQUIRE_WITHIN as SCENARIO_ACQUIRE_WITHIN
 from ..tolerances import CHATTER_LIMIT
 
 __all__ = ["Target", "TargetResult", "TARGETS", "ACQUIRE_WITHIN", "best_controller", "judge", "targets"]
 
 #: The best controller of a variant is chosen among those acquiring within this time, s (the
-#: acquisition target below).
-ACQUIRE_WITHIN = 1.0
+#: acquisition target below; the one value the runs' ``late_acquisition`` status uses too).
+ACQUIRE_WITHIN = SCENARIO_ACQUIRE_WITHIN
 
 
 @dataclass(frozen=True)
@@ -60,8 +61,9 @@ TARGETS: dict[str, Target] = {t.key: t for t in (
     Target("limits", "every controller in every variant: actuator force (100 N) and speed (0.5 m/s) limits never "
            "exceeded", None, "", "never", None, None,
            "the design's actuator limits (Design.max_force, Design.max_speed), checked by scenario_metrics"),
-    Target("no_aborts", "every controller in every variant: runs that aborted (status not ok)", 0, "runs", "<=",
-           None, "status", "issue 10: a run never aborts on a good track"),
+    Target("no_aborts", "every controller in every variant: runs that aborted or failed to track (status not ok: "
+           "an abort, not_acquired, late_acquisition, lost_lock or branch_error)", 0, "runs", "<=",
+           None, "status", "issue 10: a run never aborts on a good track; issue 18: nor fails silently"),
     Target("chatter", "every controller in every variant: chatter fraction after acquisition (a leg's command "
            "reversing its change by more than 5 N)", CHATTER_LIMIT, "", "<", None, "chatter_fraction",
            "issue 10 / CONVENTIONS.md: a controller chatters above 1 % of the control steps"),

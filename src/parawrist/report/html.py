@@ -20,7 +20,7 @@ import numpy as np
 from .._io import atomic_write_text
 from ..assessment import ACQUIRE_WITHIN, PaperClaim, RealismCost, TargetResult, best_controller
 from ..design import Design
-from ..sentry.scenario import FOV_HALF_ANGLE, ScenarioRun
+from ..sentry.scenario import FOV_HALF_ANGLE, ScenarioRun, is_abort
 from ..tolerances import CHATTER_LIMIT
 from .csv import TRAJECTORY_UNITS
 from .text import fmt, verdict_word
@@ -423,10 +423,14 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
         thr = tr.target.threshold if tr is not None else None
         v = m.get("rms_pointing_error_deg")
         ok = None if thr is None or v is None else v <= thr
+        oor = _out_of_reach_words(_longest(runs))
+        st = str(runs[c].status) if c else "; ".join(dict.fromkeys(str(r.status) for r in runs.values())) or "n/a"
         rows.append([vn, c or "none acquired", fmt(v), fmt(m.get("rms_pointing_error_mrad")),
-                     fmt(m.get("acquisition_time_s"), ".3f", "never"),
-                     "n/a" if thr is None else f"<= {thr:g} deg", "n/a" if ok is None else verdict_word(ok)])
-        cls.append([None] * 6 + ["na" if ok is None else ("pass" if ok else "fail")])
+                     fmt(m.get("acquisition_time_s"), ".3f", "never"), oor,
+                     "n/a" if thr is None else f"<= {thr:g} deg", "n/a" if ok is None else verdict_word(ok), st])
+        marks: list[str | None] = [None] * 7
+        cls.append(marks + ["na" if ok is None else ("pass" if ok else "fail"),
+                            None if st in ("ok", "n/a") else "fail"])
     passed = [r for r in targets.values() if r.passed is True]
     failed = [r for r in targets.values() if r.passed is False]
     b = best_controller(study.runs[variant]) if study.runs.get(variant) else None
@@ -438,6 +442,14 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
                     f"{fmt(m.get('rms_pointing_error_deg'))} deg ({fmt(m.get('rms_pointing_error_mrad'))} mrad)"
                     + (f" against the {tr.target.threshold:g} deg target" if tr is not None else "")
                     + f", acquired in {fmt(m.get('acquisition_time_s'), '.3f', 'never')} s.")
+    if study.runs.get(variant):
+        head.append(f"The target was out of reach for {_out_of_reach_words(_longest(study.runs[variant]))} of the "
+                    f"{_e(variant)} run.")
+    failing = [f"{_e(vn)}/{_e(c)}: {_e(r.status)}" for vn, runs in study.runs.items() for c, r in runs.items()
+               if r.status != "ok"]
+    head.append(f"Runs not ok ({len(failing)}): {'; '.join(failing)}." if failing else
+                "Every run is ok (ran to the end, acquired within "
+                f"{ACQUIRE_WITHIN:g} s of the target's first instant in reach, kept the lock).")
     pc = [f for f in claims if isinstance(f, PaperClaim)]
     claim_table = ""
     if pc:
@@ -470,8 +482,8 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
     return "\n".join([
         "<section id='summary'><h2>Summary</h2>",
         "<p>" + " ".join(head) + "</p>",
-        _table(["variant", "best controller", "RMS (deg)", "RMS (mrad)", "acquisition (s)", "RMS target",
-                "verdict"], rows, cls=cls, left=2, id="best"),
+        _table(["variant", "best controller", "RMS (deg)", "RMS (mrad)", "acquisition (s)", "out of reach",
+                "RMS target", "verdict", "status"], rows, cls=cls, left=2, id="best"),
         claim_table,
         f"<p>{tg}</p>" if tg else "",
         "<p class='small'>Best: the lowest RMS pointing error after acquisition among the controllers that "
@@ -479,6 +491,24 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
         "<a href='#targets'>targets</a>, <a href='#findings'>findings</a>, <a href='#model'>what is modelled</a>"
         ".</p>",
         "</section>"])
+
+
+def _longest(runs: Mapping[str, Any]) -> Mapping[str, Any]:
+    """The metrics of the longest of ``runs`` (controller -> ScenarioRun; {} if none has metrics): the time the
+    true target is out of reach is the track's, the same for every run that went to the end."""
+    ms = [r.metrics for r in runs.values() if r.metrics]
+    return max(ms, key=lambda m: m.get("duration_s") or 0.0) if ms else {}
+
+
+def _out_of_reach_words(m: Mapping[str, Any]) -> str:
+    """``"1.04 s (17 %)"``: a run's time with the target out of reach and its fraction of the run."""
+    s, d = m.get("out_of_reach_s"), m.get("duration_s")
+    if s is None:
+        return "n/a"
+    frac = m.get("out_of_reach_fraction")
+    if frac is None:
+        frac = s / d if d else 0.0
+    return f"{fmt(s, '.3g')} s ({100 * frac:.3g} %)"
 
 
 #: The parts of the paper's claim (§10) in words.
@@ -743,7 +773,8 @@ def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Map
                 oor = m.get("out_of_reach_s")
                 txt = (f"{fmt(v)} deg, chatter {fmt(None if cf is None else 100 * cf, '.2g')} %"
                        + ("" if oor is None else f", out of reach {oor:.1f} s")
-                       + ("" if lim else ", LIMIT") + ("" if st == "ok" else ", ABORTED (below)"))
+                       + ("" if lim else ", LIMIT")
+                       + ("" if st == "ok" else ", ABORTED (below)" if is_abort(st) else f", {st.upper()} (below)"))
                 bad = (st != "ok" or not lim or (cf is not None and cf >= CHATTER_LIMIT)
                        or (v is not None and t is not None and v > t))
                 row.append(txt)
@@ -753,7 +784,11 @@ def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Map
         out.append(_table(header, rows, cls=cls))
     ab = summary["aborted"]
     if ab:
-        out.append("<h2>Aborted runs</h2><ul class='small'>" +
+        out.append("<h2>Aborted or failed runs</h2><p class='small'>Status not ok: a simulation abort, or a run "
+                   "that ran to the end but did not acquire (<code>not_acquired</code>), acquired more than "
+                   f"{ACQUIRE_WITHIN:g} s after the target was first in reach (<code>late_acquisition</code>), lost "
+                   "the target while it was in reach (<code>lost_lock</code>) or tracked the wrong assembly mode "
+                   "(<code>branch_error</code>).</p><ul class='small'>" +
                    "".join(f"<li><code>{_e(k)}</code>: {_e(v)}</li>" for k, v in ab.items()) + "</ul>")
     out.append("<h2>Chatter per controller</h2>")
     out.append(_table(["controller", "largest chatter after acq. (%)", "largest over whole runs (%)"],

@@ -174,17 +174,42 @@ def noisy_fixes(path: Track, *, rate: float = 25.0, sigma: float = 0.2,
 class KalmanTrack:
     """Filtered target state at the requested times.
 
-    position, velocity : (n, 2) m, m/s ; covariance : (n, 4, 4) of (X, Y, Vx, Vy)
+    position, velocity : (n, 2) m, m/s ; covariance : (n, 4, 4) of (X, Y, Vx, Vy) ;
+    rejected : (m,) bool, the fixes the innovation gate refused (:func:`kalman_track`; the first fix,
+    which starts the filter, is never rejected), among the fixes received by the last output time
+    (the later ones are False) ; nis : (m,) the normalised innovation squared (Mahalanobis distance
+    squared, 2 dof) of each fix against the prediction (0 for the first and for those not received) ;
+    resets : the times the filter was re-initialised after ``KALMAN_GATE_RESET`` consecutive rejections.
     """
 
     t: np.ndarray
     position: np.ndarray
     velocity: np.ndarray
     covariance: np.ndarray
+    rejected: np.ndarray | None = None
+    nis: np.ndarray | None = None
+    resets: int = 0
+
+    @property
+    def rejected_fixes(self) -> int:
+        """How many fixes the innovation gate refused."""
+        return 0 if self.rejected is None else int(np.count_nonzero(self.rejected))
+
+
+#: The innovation gate of :func:`kalman_track`: a fix whose normalised innovation squared
+#: ``y^T S^-1 y`` (chi-square, 2 dof) exceeds this is refused as an outlier.  13.8 is the 99.9 %
+#: quantile (``-2 ln(1e-3)``): one good fix in a thousand refused, which costs nothing (the next fix
+#: comes 40-100 ms later), while a 1 m glitch of 0.2 m fixes scores ~400 and a 20 m one ~1e4.
+KALMAN_GATE = 13.8
+#: After this many consecutive refused fixes the filter re-initialises on the newest two (a track reset:
+#: the target really jumped or turned harder than the filter's model): 3 fixes are 0.12 s at 25 Hz,
+#: 0.3 s at 10 Hz, so a sudden turn is followed again within a third of a second.
+KALMAN_GATE_RESET = 3
 
 
 def kalman_track(fix_t: npt.ArrayLike, fix_xy: npt.ArrayLike, t: npt.ArrayLike, *, sigma: float = 0.2,
-                 accel_psd: float = KALMAN_ACCEL_PSD, lead: float = 0.0) -> KalmanTrack:
+                 accel_psd: float = KALMAN_ACCEL_PSD, lead: float = 0.0, gate: float | None = KALMAN_GATE,
+                 reset_after: int = KALMAN_GATE_RESET) -> KalmanTrack:
     """Constant-velocity Kalman filter of target fixes, evaluated (predicted) at times ``t``.
 
     State ``(X, Y, Vx, Vy)``; white-acceleration process noise of spectral density
@@ -192,10 +217,18 @@ def kalman_track(fix_t: npt.ArrayLike, fix_xy: npt.ArrayLike, t: npt.ArrayLike, 
     output time the estimate uses only the fixes received up to then (causal) and
     is predicted ``lead`` seconds ahead.
 
+    Outlier fixes are gated: a fix whose innovation ``y = z - H x`` has ``y^T S^-1 y > gate``
+    (``S = H P H^T + R``; chi-square with 2 dof, :data:`KALMAN_GATE` = 13.8, 99.9 %) is refused (the
+    filter only predicts through it) and counted in ``rejected``.  After ``reset_after`` consecutive
+    refusals the target really moved off the model (a jump, a hard turn): the filter re-initialises
+    on the newest two of them (position the newest fix, velocity their difference, the two-point
+    covariance), a track reset counted in ``resets``.  ``gate=None`` takes every fix.
+
     Parameters
     ----------
     fix_t : (m,) s, increasing ; fix_xy : (m, 2) m
     t : (n,) s, increasing
+    gate : float > 0 or None ; reset_after : int >= 1
     """
     fix_t = np.asarray(fix_t, dtype=np.float64)
     fix_xy = np.asarray(fix_xy, dtype=np.float64)
@@ -205,6 +238,10 @@ def kalman_track(fix_t: npt.ArrayLike, fix_xy: npt.ArrayLike, t: npt.ArrayLike, 
     for name, v in (("sigma", sigma), ("accel_psd", accel_psd), ("lead", lead)):
         if not (np.isfinite(v) and v >= 0):
             raise ValueError(f"{name}: must be finite and >= 0, got {v!r}")
+    if gate is not None and (isinstance(gate, bool) or not (np.isfinite(gate) and gate > 0)):
+        raise ValueError(f"gate: must be a positive chi-square threshold or None, got {gate!r}")
+    if isinstance(reset_after, bool) or not isinstance(reset_after, (int, np.integer)) or reset_after < 1:
+        raise ValueError(f"reset_after: must be an integer >= 1, got {reset_after!r}")
     if not (np.all(np.diff(fix_t) > 0) and np.all(np.diff(t) >= 0)):
         raise ValueError("fix_t, t: times must increase")
     H = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]])
@@ -227,6 +264,8 @@ def kalman_track(fix_t: npt.ArrayLike, fix_xy: npt.ArrayLike, t: npt.ArrayLike, 
     P = np.diag([Rm[0, 0], Rm[1, 1], 4.0, 4.0])  # 2 m/s prior on the speed
     tk = fix_t[0]
     pos, vel, cov = np.empty((t.size, 2)), np.empty((t.size, 2)), np.empty((t.size, 4, 4))
+    rejected, nis = np.zeros(fix_t.size, dtype=bool), np.zeros(fix_t.size)
+    run, resets = 0, 0  # consecutive refusals; track resets
     j = 1
     for i, ti in enumerate(t):
         while j < fix_t.size and fix_t[j] <= ti:
@@ -234,16 +273,31 @@ def kalman_track(fix_t: npt.ArrayLike, fix_xy: npt.ArrayLike, t: npt.ArrayLike, 
             x = F(dt) @ x
             P = F(dt) @ P @ F(dt).T + Q(dt)
             S = H @ P @ H.T + Rm
-            K = P @ H.T @ np.linalg.inv(S)
-            x = x + K @ (fix_xy[j] - H @ x)
-            P = (np.eye(4) - K @ H) @ P
+            Si = np.linalg.inv(S)
+            y = fix_xy[j] - H @ x
+            nis[j] = d2 = float(y @ Si @ y)
+            if gate is not None and d2 > gate:
+                rejected[j] = True
+                run += 1
+                if run >= reset_after:  # the target left the model: start again on the newest two fixes
+                    h = fix_t[j] - fix_t[j - 1]
+                    x = np.concatenate([fix_xy[j], (fix_xy[j] - fix_xy[j - 1]) / h])
+                    r = Rm[0, 0]
+                    P = np.zeros((4, 4))
+                    P[np.ix_([0, 2], [0, 2])] = P[np.ix_([1, 3], [1, 3])] = [[r, r / h], [r / h, 2 * r / h**2]]
+                    run, resets = 0, resets + 1
+            else:
+                K = P @ H.T @ Si
+                x = x + K @ y
+                P = (np.eye(4) - K @ H) @ P
+                run = 0
             tk = fix_t[j]
             j += 1
         dt = max(ti - tk, 0.0) + lead
         xp = F(dt) @ x
         pos[i], vel[i] = xp[:2], xp[2:]
         cov[i] = F(dt) @ P @ F(dt).T + Q(dt)
-    return KalmanTrack(t, pos, vel, cov)
+    return KalmanTrack(t, pos, vel, cov, rejected, nis, resets)
 
 
 def roll_schedule(design: Design, pitch: npt.ArrayLike, yaw: npt.ArrayLike, *, roll_max: float = 0.6,
@@ -736,7 +790,8 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     else:
         kt = kalman_track(fixes[0], fixes[1], t, **(kalman or {}))
         xy = _blend_fixes(t, kt.position, kt.velocity, np.asarray(fixes[0], dtype=np.float64))
-    q_aim = aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=height, roll=0.0)
+    q_aim = aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=height, roll=0.0,
+                       vertical="hold")
     if isinstance(roll, str):
         if roll != "schedule":
             raise ValueError(f"roll: expected 'schedule' or a number, got {roll!r}")
@@ -760,7 +815,8 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     if fixes is None:
         truth = aim
     else:  # the true target's reachability (the preferred rolls: the aim's, so most samples cost one check)
-        q_true = aim_angles(true_xy[:, 0], true_xy[:, 1], mount_height=mount_height, target_height=height, roll=0.0)
+        q_true = aim_angles(true_xy[:, 0], true_xy[:, 1], mount_height=mount_height, target_height=height, roll=0.0,
+                            vertical="hold")
         truth = reach_track(design, line_of_sight(true_xy[:, 0], true_xy[:, 1], mount_height=mount_height,
                                                   target_height=height),
                             margin=margin, roll=aim.q[:, 0], angles=q_true[:, 1:], **every)

@@ -62,6 +62,7 @@ from .reference import (
     aim_reference,
     check_start_pose,
     control_samples,
+    kalman_track,
     memory_words,
     noisy_fixes,
     reference_source,
@@ -70,7 +71,9 @@ from .track import TURN_ANGLE_DEG, Track
 
 __all__ = ["KalmanOptions", "Scenario", "ScenarioMetrics", "ScenarioRun", "run_scenario", "scenario_metrics", "chatter_fraction", "chatter_steps",
            "sentry_design", "FOV_HALF_ANGLE", "FOV_HALF_ANGLE_DEG", "DEFAULT_BANDWIDTH", "build_reference",
-           "check_reference", "MIN_TRACK_PERIODS"]
+           "check_reference", "MIN_TRACK_PERIODS", "STATUS_OK", "TRACKING_STATUSES", "NOT_ACQUIRED", "LATE_ACQUISITION",
+           "LOST_LOCK", "BRANCH_ERROR", "ACQUIRE_WITHIN", "LOST_LOCK_TOLERANCE", "tracking_status", "status_parts",
+           "is_abort"]
 
 #: Half field of view of a 30x zoom camera, deg (the default of ``Scenario.fov_deg``).
 FOV_HALF_ANGLE_DEG = 1.1
@@ -86,6 +89,73 @@ FOV_HALF_ANGLE = math.radians(FOV_HALF_ANGLE_DEG)
 #: 0.22 0.11 0.081 0.070 0.060 0.056 0.054 0.053 (150 rad/s: 0.052).  The fixed-gain leg PID it replaces
 #: acquired only after about 23 s at every bandwidth (the wrong assembly mode first) and limit-cycled at
 #: the Nyquist rate (19 % of the run's steps): 0.41 - 0.21 - 0.064 - 0.054 - (after 23 s only).
+# ---------------------------------------------------------------------------- the run's status (issue 18)
+#: A good run: it ran to the end, acquired within :data:`ACQUIRE_WITHIN` of the target's first instant in
+#: reach (or the target was never in reach long enough to judge), kept the lock while the target was in reach
+#: and no branch error was detected.  Every other status names what went wrong.
+STATUS_OK = "ok"
+#: The target was in reach from some instant on for at least ``ACQUIRE_WITHIN + hold`` s (time enough to
+#: acquire within the target), yet the aim never held it in view for the ``hold`` (0.5 s).
+NOT_ACQUIRED = "not_acquired"
+#: Acquired, but more than :data:`ACQUIRE_WITHIN` s after the target was first in reach.
+LATE_ACQUISITION = "late_acquisition"
+#: After acquisition, more than :data:`LOST_LOCK_TOLERANCE` s with the target in reach but out of view
+#: (``lost_lock_s``, which leaves out the re-acquisitions after returns into reach), or a re-acquisition after a
+#: return into reach slower than :data:`ACQUIRE_WITHIN` (``reacquisition_time_s``).
+LOST_LOCK = "lost_lock"
+#: The estimator's branch monitor detected that the controller's forward kinematics tracked the wrong
+#: assembly mode (the closed-loop result's ``branch_error_detected``, when the loop reports it).
+BRANCH_ERROR = "branch_error"
+#: The tracking failures a run that ran to the end can have, in the order they are joined by ``+`` in a
+#: status (``"late_acquisition+lost_lock"``).  A run the simulation aborted has the abort message as its
+#: status instead (as before issue 18: what the loop says failed, and when), which none of these is.
+TRACKING_STATUSES = (BRANCH_ERROR, NOT_ACQUIRED, LATE_ACQUISITION, LOST_LOCK)
+#: The acquisition target, s (``assessment.targets.ACQUIRE_WITHIN``, the project's 1 s requirement): an
+#: acquisition (or a re-acquisition after a return into reach) later than this is a failure of the run.
+ACQUIRE_WITHIN = 1.0
+#: Lost lock (``lost_lock_s``) up to this is not a failure, s: 40 ms, one frame of a 25 fps camera; a glitch of
+#: the aim that short is invisible in the video (a run with an exact track loses none).
+LOST_LOCK_TOLERANCE = 0.04
+
+
+def status_parts(status: str) -> tuple[str, ...]:
+    """The parts of a run's status: ``()`` for ``"ok"``, the tracking failures of a ``+``-joined status
+    (:data:`TRACKING_STATUSES`), or the abort message alone (``(message,)``)."""
+    if status == STATUS_OK:
+        return ()
+    parts = tuple(status.split("+"))
+    return parts if all(p in TRACKING_STATUSES for p in parts) else (status,)
+
+
+def is_abort(status: str) -> bool:
+    """Whether ``status`` is a simulation abort (the run stopped early), not ``"ok"`` nor tracking failures."""
+    return status != STATUS_OK and not all(p in TRACKING_STATUSES for p in status.split("+"))
+
+
+def tracking_status(metrics: Any, *, reach_start_s: float | None, end_s: float, hold: float = ACQUISITION_HOLD,
+                    branch_error: bool = False) -> str:
+    """The status of a run that ran to the end, from its metrics: ``"ok"`` or the tracking failures that hold,
+    joined by ``+`` in the order of :data:`TRACKING_STATUSES`.
+
+    ``metrics`` a mapping with ``acquisition_time_s`` (from the run's start), ``lost_lock_s`` and
+    ``reacquisition_time_s`` ; ``reach_start_s`` the time from the run's start at which the target is first in
+    reach (None: never; then nothing can be acquired and the run is ok: the time out of reach says so) ;
+    ``end_s`` the run's duration, s ; ``branch_error`` the branch monitor's verdict.
+    """
+    out = [BRANCH_ERROR] if branch_error else []
+    acq = metrics.get("acquisition_time_s")
+    if reach_start_s is not None:
+        if acq is None:
+            if end_s - reach_start_s >= ACQUIRE_WITHIN + hold:
+                out.append(NOT_ACQUIRED)
+        elif acq - reach_start_s > ACQUIRE_WITHIN + 1e-9:
+            out.append(LATE_ACQUISITION)
+    reacq = metrics.get("reacquisition_time_s")
+    if metrics.get("lost_lock_s", 0.0) > LOST_LOCK_TOLERANCE or (reacq is not None and reacq > ACQUIRE_WITHIN + 1e-9):
+        out.append(LOST_LOCK)
+    return "+".join(out) if out else STATUS_OK
+
+
 DEFAULT_BANDWIDTH = {"kinematic": 120.0, "pid": 100.0, "fuzzy_pd": 120.0, "fuzzy_smc": 120.0, "computed_torque": 120.0}
 
 
@@ -142,6 +212,42 @@ def _flat(v: Any) -> bool:
         return np.ndim(v) == 1
     except (TypeError, ValueError):  # ragged
         return False
+
+
+#: A track whose aim point comes closer than this to the rotation centre P is refused, m: there the line of
+#: sight has no direction (exactly at P) or one set by rounding; a nanometre is far below any position fix.
+CENTRE_CLEARANCE = 1e-9
+
+
+def _through_centre(track: Track, mount_height: float, target_height: float) -> str | None:
+    """Where the aim point of ``track`` passes through the rotation centre P (within :data:`CENTRE_CLEARANCE`),
+    in words naming the row (counted from 1 after the header, with its time) or the segment between two rows;
+    None if it never does.
+
+    The aim point is the row's ground position at its height ``z`` (the track's, else ``target_height``);
+    P is ``mount_height`` m above the ground's origin.  Only there is a target no direction at all: straight
+    below (or above) the mount it is merely out of reach (the reference holds the nearest feasible aim).
+    """
+    h = np.full(track.t.size, float(target_height)) if track.z is None else np.asarray(track.z, dtype=np.float64)
+    v = np.column_stack([np.asarray(track.points, dtype=np.float64), h - float(mount_height)])
+    at = np.flatnonzero(np.linalg.norm(v, axis=1) <= CENTRE_CLEARANCE)
+    where = None
+    if at.size:
+        k = int(at[0])
+        where = f"data row {k + 1} (t = {track.t[k]:.17g} s)"
+    else:
+        a, d = v[:-1], np.diff(v, axis=0)
+        dd = np.einsum("ij,ij->i", d, d)
+        u = np.clip(-np.einsum("ij,ij->i", a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        near = np.flatnonzero(np.linalg.norm(a + u[:, None] * d, axis=1) <= CENTRE_CLEARANCE)
+        if near.size:
+            k = int(near[0])
+            where = f"the segment from data row {k + 1} (t = {track.t[k]:.17g} s) to data row {k + 2}"
+    if where is None:
+        return None
+    return (f"{where} puts the aim point at the rotation centre P (ground position (0, 0), aim height = the mount "
+            f"height {mount_height:g} m): a line of sight needs a target away from P (data rows counted from 1 "
+            f"after the header)")
 
 
 def sentry_design() -> Design:
@@ -258,6 +364,9 @@ class Scenario:
             if self.track.z is not None and self.target_height != Scenario.target_height:
                 raise ValueError(f"target_height: the track gives the aim height (its z); got target_height="
                                  f"{self.target_height!r} as well")
+            at_p = _through_centre(self.track, self.mount_height, self.target_height)
+            if at_p is not None:
+                raise ValueError(f"track: {at_p}")
         n_sub = control_substeps(self.control_dt, self.physics_dt)
         duration = TAB2_PATH_LENGTH / speed if self.track is None else self.track.duration
         what = (f"path {TAB2_PATH_LENGTH:.1f} m at {speed:g} m/s" if self.track is None
@@ -330,6 +439,8 @@ class ScenarioMetrics(dict):
     rms_leg_error_mm: tuple[float, float, float]
     duration_s: float
     status: str = "ok"
+    out_of_reach_fraction: float = 0.0
+    rejected_fixes: int | None = None
 
     def __post_init__(self) -> None:
         dict.update(self, self.to_dict())
@@ -360,7 +471,8 @@ class ScenarioRun:
     rad/s, the state at each instant ; ``command`` (n, 3) N, the leg forces commanded from that instant
     to the next ; ``tau`` (n, 3) N, the mean applied force over that period ; ``legs`` (n, 3) m ;
     ``leg_speed`` (n, 3) m/s ; ``saturated`` (n,) ; ``reference`` : AimReference ;
-    ``pointing_error`` (n,) rad ; ``metrics`` : ScenarioMetrics ; ``status`` : ``"ok"`` or why it failed ;
+    ``pointing_error`` (n,) rad ; ``metrics`` : ScenarioMetrics ; ``status`` : ``"ok"`` or why it failed (the
+    simulation's abort message, or the tracking failures of :func:`tracking_status` joined by ``+``) ;
     ``track`` : the target's Track (its turns date the turn metrics), or None ;
     ``final_legs`` (3,) m : the leg lengths of the state where the run ended (after the last command;
     the state a failed run stopped at), or None.
@@ -464,6 +576,17 @@ def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), 
         scenario's track, control period, fixes, roll, heights and start, not on the plant, the field of
         view or the realism), checked by :func:`check_reference`.
 
+    Returns
+    -------
+    ScenarioRun
+        Its ``status`` (and its metrics' ``status``) is ``"ok"`` for a good run; else the simulation's abort
+        message (the run stopped early), or, for a run that ran to the end, the tracking failures of
+        :func:`tracking_status` joined by ``+`` in the order of :data:`TRACKING_STATUSES`: ``branch_error``
+        (the closed loop's ``branch_error_detected``), ``not_acquired``, ``late_acquisition`` (more than
+        :data:`ACQUIRE_WITHIN` s after the target was first in reach), ``lost_lock`` (more than
+        :data:`LOST_LOCK_TOLERANCE` s of lost lock, or a re-acquisition after a return into reach slower than
+        :data:`ACQUIRE_WITHIN`).  A target never in reach is no failure (``out_of_reach_s`` says so).
+
     Raises
     ------
     TypeError
@@ -496,7 +619,7 @@ def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), 
                       realism=scenario.loop_realism)
     n = res.n_periods  # the states at the reference's instants (the final state has no reference sample)
     q, qd, legs = res.q[:n], res.qd[:n], res.legs[:n]
-    status = "ok" if res.success else res.message
+    status = STATUS_OK if res.success else res.message
     if n < ref.t.size:  # keep the run up to the failure: the report shows it
         ref = ref.head(n)
     height = scenario.target_height if ref.target_z is None else ref.target_z
@@ -509,7 +632,19 @@ def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), 
                       status=status, track=scenario.target_track, final_legs=np.array(res.legs[-1]) if res.legs.size
                       else None)
     turns = run.track.turns(scenario.turn_angle_deg) if run.track is not None else None
-    return replace(run, metrics=scenario_metrics(design, run, fov=scenario.fov, turns=turns, status=status))
+    metrics = scenario_metrics(design, run, fov=scenario.fov, turns=turns, status=status)
+    if res.success:  # ran to the end: did it acquire, keep the lock, stay on its branch? (issue 18)
+        seen = np.flatnonzero(np.asarray(ref.reachable, dtype=bool))
+        status = tracking_status(metrics, reach_start_s=float(ref.t[seen[0]] - ref.t[0]) if seen.size else None,
+                                 end_s=metrics["duration_s"],
+                                 branch_error=bool(getattr(res, "branch_error_detected", False)))
+    _, _, kw = _reference_call(scenario)
+    rejected = None
+    if kw["fixes"] is not None:  # the fixes the target filter's innovation gate refused
+        fix_t, fix_xy = kw["fixes"]
+        rejected = kalman_track(fix_t, fix_xy, fix_t[-1:], **kw["kalman"]).rejected_fixes
+    metrics = replace(metrics, status=status, rejected_fixes=rejected)
+    return replace(run, metrics=metrics, status=status)
 
 
 def _acquisition_index(e: np.ndarray, threshold: float, need: int):
@@ -593,7 +728,11 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
       condition``), over the run and after acquisition;
     * the paper's plots: RMS Euler-angle errors (deg) and leg-length errors (mm)
       against the reference;
-    * ``status``: ``"ok"`` or why the run failed (passed through).
+    * ``status``: ``"ok"`` or why the run failed (passed through; :func:`run_scenario` replaces ``"ok"`` by
+      the tracking failures of :func:`tracking_status` where they hold);
+    * ``out_of_reach_fraction``: ``out_of_reach_s`` over the run's duration (0 for a run of one sample);
+    * ``rejected_fixes``: None here; :func:`run_scenario` sets the count of target fixes the Kalman filter's
+      innovation gate refused (:func:`~parawrist.sentry.reference.kalman_track`), None with exact fixes.
     """
     t, e = run.t, run.pointing_error
     dt = t[1] - t[0] if t.size > 1 else 1.0
@@ -703,5 +842,6 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
                               tuple(float(v) for v in 1e3 * np.sqrt(np.mean(leg_err**2, axis=0)))),
         duration_s=float(t[-1] - t[0]) if t.size else 0.0,
         status=status,
+        out_of_reach_fraction=min(float(np.count_nonzero(~reach[held]) * dt), span) / span if span > 0 else 0.0,
     )
 
