@@ -150,7 +150,7 @@ def aim_angles(x: ArrayLike, y: ArrayLike, *, mount_height: float = 3.0, target_
         The target is at the rotation centre (:func:`line_of_sight`), or with ``vertical="raise"``
         straight below or above it.
     """
-    if vertical not in VERTICAL_MODES:
+    if not isinstance(vertical, str) or vertical not in VERTICAL_MODES:
         raise ValueError(f"vertical: expected one of {VERTICAL_MODES}, got {vertical!r}")
     los = line_of_sight(x, y, mount_height=mount_height, target_height=target_height)
     rho = np.hypot(los[..., 0], los[..., 1])
