@@ -154,7 +154,7 @@ def test_the_reference_goes_round_instead_of_holding(design, ref):
 def test_every_controller_follows_it_and_the_lost_lock_is_reported(runs, controller):
     run = runs[controller]
     m = run.metrics
-    assert m["status"] == "ok" and m["stroke_respected"] and m["force_limit_respected"] and m["speed_limit_respected"]
+    assert m["status"] == "lost_lock" and m["stroke_respected"] and m["force_limit_respected"] and m["speed_limit_respected"]
     assert m["out_of_reach_s"] == pytest.approx(9.4, abs=0.2)
     assert m["reacquisition_time_s"] is not None and m["reacquisition_time_s"] < 1.0
     assert m["out_of_reach_error_gap_deg"] < 0.1

@@ -401,7 +401,7 @@ REGISTRY: dict[str, Entry] = {
                   integrator=STR("RK4", "integrator")),
     # ---- sentry
     "aim_angles": _e(pw.aim_angles, x=REAL(3.0, "x"), y=REAL(1.0, "y"), mount_height=POS(3.0, "mount_height"),
-                     target_height=POS(1.5, "target_height"), roll=ANGR(0.01, "roll")),
+                     target_height=POS(1.5, "target_height"), roll=ANGR(0.01, "roll"), vertical=STR("raise", "vertical")),
     "line_of_sight": _e(pw.line_of_sight, x=REAL(3.0, "x"), y=REAL(1.0, "y"), mount_height=POS(3.0, "mount_height"),
                         target_height=POS(1.5, "target_height")),
     "pointing_error": _e(pw.pointing_error, q=ANG(Q, "q"), los=VEC([3.0, -1.0, 1.5], "los")),

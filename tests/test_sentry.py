@@ -85,7 +85,7 @@ METRIC_KEYS = [
     "chatter_fraction_run",
     "force_limit_respected",
     "speed_limit_respected", "stroke_respected", "worst_condition_number", "worst_condition_number_after_acquisition",
-    "rms_euler_error_deg", "rms_leg_error_mm", "duration_s", "status",
+    "rms_euler_error_deg", "rms_leg_error_mm", "duration_s", "status", "out_of_reach_fraction", "rejected_fixes",
 ]
 
 

@@ -20,7 +20,8 @@ from parawrist.tolerances import ACQUISITION_HOLD
 
 BASE = os.path.join(os.path.dirname(__file__), "data", "sentry_walking_metrics_base.json")  # before tracks existed
 #: Metrics added since that reference was taken (not in it).
-NEW_KEYS = ("chatter_fraction", "chatter_fraction_run", "lost_lock_s", "longest_lost_lock_s")
+NEW_KEYS = ("chatter_fraction", "chatter_fraction_run", "lost_lock_s", "longest_lost_lock_s", "out_of_reach_fraction",
+            "rejected_fixes")
 TURN_KEYS = ("rms_error_at_turns_mrad", "max_error_at_turns_deg")
 
 
