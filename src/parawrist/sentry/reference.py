@@ -39,7 +39,7 @@ import numpy.typing as npt
 from .._core import reach as core_reach
 from .._core.loop import new_ctrl_work
 from .._validate import as_vectors, instance_of, real_array, real_number
-from ..aiming import aim_angles, line_of_sight
+from ..aiming import aim_angles, line_of_sight, pointing_error
 from ..design import Design, as_design
 from ..dynamics.model import plant_record
 from ..errors import UnreachableError
@@ -50,15 +50,17 @@ from ..tolerances import (
     KALMAN_ACCEL_PSD,
     MAX_CONTROL_SAMPLES,
     REACH_GLOBAL_EVERY,
+    REACH_ARRIVED,
     REACH_MARGIN,
     REACH_RATE_SMOOTH,
     REACH_REFINE_EVERY,
     REACH_ROLL_RETURN_RATE,
     REACH_ROLL_STEP,
+    REACH_SETTLE,
     REACH_TRACK_DT,
 )
 from ..workspace.feasibility import feasible, joint_angles
-from ..workspace.reach import margin_limits, reach_track
+from ..workspace.reach import margin_limits, reach_track, reachable
 from .track import Track
 
 __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape_reference", "aim_reference",
@@ -529,6 +531,9 @@ class AimReference:
     line of sight where it is reachable, the nearest feasible orientation elsewhere); default ``q``
     aim_jump : (n,) bool, the nearest feasible aim jumped to another part of the reach boundary at that
     sample (a slew the reference and the controllers must make); default all False
+    anticipating : (n,) bool, the aim waits at the point where the target's predicted path re-enters the reach
+    instead of following the boundary (``CONVENTIONS.md``'s one exception; :func:`anticipate`): left out of
+    the boundary-distance measures (the trajectory CSV's ``anticipating``); default all False
     source : ReferenceSource or None, what :func:`aim_reference` built it from (design, track, control
     period, fixes and options), which :func:`~parawrist.sentry.scenario.run_scenario` compares with its
     scenario's; None for a reference made by hand (then only its times are compared)
@@ -546,6 +551,7 @@ class AimReference:
     aim_q: np.ndarray = None  # type: ignore[assignment]
     aim_jump: np.ndarray = None  # type: ignore[assignment]
     source: ReferenceSource | None = None
+    anticipating: np.ndarray = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         n = np.shape(self.t)[0]
@@ -557,7 +563,10 @@ class AimReference:
             object.__setattr__(self, "aim_q", self.q)
         if self.aim_jump is None:
             object.__setattr__(self, "aim_jump", np.zeros(n, dtype=bool))
-        for name, shape in (("reachable", (n,)), ("reach_error", (n,)), ("aim_q", (n, 3)), ("aim_jump", (n,))):
+        if self.anticipating is None:
+            object.__setattr__(self, "anticipating", np.zeros(n, dtype=bool))
+        for name, shape in (("reachable", (n,)), ("reach_error", (n,)), ("aim_q", (n, 3)), ("aim_jump", (n,)),
+                            ("anticipating", (n,))):
             if np.shape(getattr(self, name)) != shape:
                 raise ValueError(f"{name}: expected shape {shape} (one per sample), got {np.shape(getattr(self, name))}")
 
@@ -565,7 +574,8 @@ class AimReference:
         """The first ``n`` samples."""
         return AimReference(self.t[:n], self.q[:n], self.qd[:n], self.qdd[:n], self.target_xy[:n], self.aim_xy[:n],
                             None if self.target_z is None else self.target_z[:n], self.reachable[:n],
-                            self.reach_error[:n], self.aim_q[:n], self.aim_jump[:n], self.source)
+                            self.reach_error[:n], self.aim_q[:n], self.aim_jump[:n], self.source,
+                            self.anticipating[:n])
 
 
 def _continuous_yaw(q: np.ndarray, jump: np.ndarray) -> None:
@@ -654,6 +664,192 @@ def _boundary_rate(q_target: np.ndarray, dt: float, along: np.ndarray, jump: np.
     return g
 
 
+#: The longest a predicted re-entry may be anticipated, s (``CONVENTIONS.md``, "Reachability and the safe
+#: set": "at most 2 s"); also the horizon of the constant-velocity prediction.
+ANTICIPATION_HORIZON = 2.0
+#: Spacing of the predicted path's points along the prediction, s (20 ms: the target moves 0.14 m at 7 m/s);
+#: the first reachable one is bisected in ``ANTICIPATION_BISECT`` steps (20 ms / 2^8 = 0.08 ms).
+ANTICIPATION_STEP = 0.02
+ANTICIPATION_BISECT = 8
+#: The prediction is made every this many s out of reach (10 ms), linearly interpolated between (the
+#: re-entry point moves smoothly with the target's state).
+ANTICIPATION_EVERY = 0.01
+
+
+def constant_velocity_paths(xy: npt.ArrayLike, velocity: npt.ArrayLike, *, horizon: float = ANTICIPATION_HORIZON,
+                            step: float = ANTICIPATION_STEP) -> tuple[np.ndarray, np.ndarray]:
+    """The target's predicted paths: from each position ``xy`` (n, 2) m on at its ``velocity`` (n, 2) m/s.
+
+    Returns the lead times ``s`` (m,) s (``step``, ``2 step``, ... up to ``horizon``) and the predicted
+    positions (n, m, 2) m, ``xy + s velocity``: what a causal aim knows (a target filter's state).
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    v = np.asarray(velocity, dtype=np.float64)
+    if xy.ndim != 2 or xy.shape[1] != 2 or v.shape != xy.shape:
+        raise ValueError(f"xy, velocity: expected two (n, 2) arrays, got shapes {xy.shape} and {v.shape}")
+    horizon = real_number("horizon", horizon, positive=True)
+    step = real_number("step", step, positive=True)
+    m = max(1, int(math.floor(horizon / step + 1e-9)))
+    s = step * np.arange(1, m + 1)
+    return s, xy[:, None, :] + s[None, :, None] * v[:, None, :]
+
+
+def slew_time(dq: npt.ArrayLike, rate_max: npt.ArrayLike, accel_max: npt.ArrayLike) -> np.ndarray:
+    """The time (...) s of a rest-to-rest slew by ``dq`` (..., 3) rad at the rate and acceleration limits (3,)
+    rad/s, rad/s^2 (accelerate, coast at the rate limit, brake), that of the slowest axis."""
+    d = np.abs(np.asarray(dq, dtype=np.float64))
+    r = np.broadcast_to(np.asarray(rate_max, dtype=np.float64), (3,))
+    a = np.broadcast_to(np.asarray(accel_max, dtype=np.float64), (3,))
+    tt = np.where(d >= r * r / a, d / r + r / a, 2.0 * np.sqrt(d / a))
+    return np.asarray(tt.max(axis=-1))
+
+
+def reentry_points(design: Design, s: np.ndarray, paths: np.ndarray, now: np.ndarray, height: np.ndarray,
+                   roll: np.ndarray, *, mount_height: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where each predicted path first enters the reach: its lead time (k,) s (``inf`` if it does not
+    within ``s[-1]``) and the feasible orientation (k, 3) rad pointing there (roll nearest ``roll`` (k,) rad).
+
+    ``s`` (m,) s, ``paths`` (k, m, 2) m (e.g. :func:`constant_velocity_paths`) from the positions ``now``
+    (k, 2) m (lead 0, out of reach), aimed at ``height`` (k,) m above the ground.  The first reachable point
+    of each path is bisected (``ANTICIPATION_BISECT`` steps) against the one before it, the path straight
+    in between.
+    """
+    k, m = paths.shape[0], s.size
+    lead = np.full(k, np.inf)
+    q = np.zeros((k, 3))
+    if k == 0 or m == 0:
+        return lead, q
+
+    def reach(p: np.ndarray, h: np.ndarray, r: np.ndarray) -> Any:
+        los = line_of_sight(p[..., 0].ravel(), p[..., 1].ravel(), mount_height=mount_height, target_height=h)
+        return reachable(design, los, margin=margin, roll=r)
+
+    ok = reach(paths, np.repeat(height, m), np.repeat(roll, m)).ok.reshape(k, m)
+    rows = np.flatnonzero(ok.any(axis=1))
+    if rows.size == 0:
+        return lead, q
+    j = np.argmax(ok[rows], axis=1)
+    s_hi, p_hi = s[j], paths[rows, j]
+    before = np.maximum(j - 1, 0)
+    s_lo = np.where(j > 0, s[before], 0.0)
+    p_lo = np.where((j > 0)[:, None], paths[rows, before], now[rows])
+    for _ in range(ANTICIPATION_BISECT):
+        s_mid, p_mid = 0.5 * (s_lo + s_hi), 0.5 * (p_lo + p_hi)
+        r = reach(p_mid, height[rows], roll[rows]).ok
+        s_hi, p_hi = np.where(r, s_mid, s_hi), np.where(r[:, None], p_mid, p_hi)
+        s_lo, p_lo = np.where(r, s_lo, s_mid), np.where(r[:, None], p_lo, p_mid)
+    lead[rows] = s_hi
+    q[rows] = reach(p_hi, height[rows], roll[rows]).q
+    return lead, q
+
+
+def anticipate(design: Design, t: np.ndarray, q_target: np.ndarray, ok: np.ndarray, s: np.ndarray,
+               paths: np.ndarray, now: np.ndarray, height: np.ndarray, *, rate_max: npt.ArrayLike,
+               accel_max: npt.ArrayLike, mount_height: float, margin: float = REACH_MARGIN,
+               every: float = ANTICIPATION_EVERY) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The aim out of reach with the conventions' one exception: waiting at the predicted re-entry point.
+
+    ``t`` (n,) s; ``q_target`` (n, 3) rad, the safe targets (the nearest feasible orientation out of reach,
+    yaw continuous); ``ok`` (n,) bool, the aimed line of sight reachable; ``s`` (m,) s and ``paths``
+    (n, m, 2) m, the target's predicted path from each sample's position ``now`` (n, 2) m (only the samples
+    out of reach are read; :func:`constant_velocity_paths` is causal); ``height`` (n,) m, the aim height.
+    Out of reach, every ``every`` s, the first point of the prediction in reach is found
+    (:func:`reentry_points`); the aim starts to anticipate when that re-entry is no further ahead than the
+    slew to it from the boundary point takes at ``rate_max``, ``accel_max`` (:func:`slew_time`), nor than
+    ``s[-1]`` (at most ``ANTICIPATION_HORIZON``), and keeps anticipating while the prediction still
+    re-enters within the horizon, until the target is back in reach (only the run of predictions that leads
+    into the return, or into the track's end, counts).  Between predictions the point is interpolated.
+
+    Returns the targets (n, 3) rad (the re-entry orientation where anticipating, its yaw the turn nearest
+    the aim's yaw at the return, its roll the turn nearest the boundary's), ``anticipating`` (n,) bool and
+    ``start`` (n,) bool (the first sample of each anticipation: the aim leaves the boundary there, a slew).
+    """
+    n = t.size
+    out = q_target.copy()
+    antic = np.zeros(n, dtype=bool)
+    start = np.zeros(n, dtype=bool)
+    if n < 2 or np.all(ok) or s.size == 0:
+        return out, antic, start
+    dt = float(t[1] - t[0])
+    stride = max(1, int(round(every / dt)))
+    flips = np.diff(np.concatenate([[1], ok.astype(np.int8), [1]]))
+    exits, returns = np.flatnonzero(flips < 0), np.flatnonzero(flips > 0)
+    for a, b in zip(exits, returns):  # the out-of-reach runs [a, b); b == n: the track ends out of reach
+        ks = np.arange(a, b, stride)
+        if ks[-1] != b - 1:
+            ks = np.append(ks, b - 1)
+        lead, q_re = reentry_points(design, s, paths[ks], now[ks], height[ks], q_target[ks, 0],
+                                    mount_height=mount_height, margin=margin)
+        ref_yaw = q_target[b, 2] if b < n else q_target[ks, 2]
+        q_re[:, 2] += 2.0 * np.pi * np.round((ref_yaw - q_re[:, 2]) / (2.0 * np.pi))
+        q_re[:, 0] += 2.0 * np.pi * np.round((q_target[ks, 0] - q_re[:, 0]) / (2.0 * np.pi))
+        need = slew_time(q_re - q_target[ks], rate_max, accel_max)
+        on = np.zeros(ks.size, dtype=bool)
+        going = False
+        for i in range(ks.size):
+            going = bool(np.isfinite(lead[i]) and lead[i] <= s[-1] and (going or lead[i] <= need[i]))
+            on[i] = going
+        if not on[-1]:
+            continue
+        first = ks.size - 1
+        while first > 0 and on[first - 1]:
+            first -= 1
+        k0 = int(ks[first])
+        seg = np.arange(k0, b)
+        kk, qq = ks[first:], q_re[first:]
+        for c in range(3):
+            out[seg, c] = np.interp(seg, kk, qq[:, c])
+        antic[seg] = True
+        start[k0] = True
+    return out, antic, start
+
+
+#: The shaped reference has departed from the boundary out of reach when its pointing error exceeds the
+#: distance to the boundary by this much, rad (0.05 deg: half the conventions' 0.1 deg, the rest for the
+#: controller; measured on the battery's tracks out of reach the reference stays within 0.02 deg, its
+#: barrel within 0.09 deg of the boundary point, the warm search's refinement steps, along the boundary).
+REACH_DEPART = math.radians(0.05)
+
+
+def departures(q: np.ndarray, q_target: np.ndarray, los: np.ndarray, distance: np.ndarray, along: np.ndarray, *,
+               tol: float = REACH_DEPART) -> np.ndarray:
+    """(n,) bool: the first sample of each run of samples ``along`` (n,) bool (out of reach, on the boundary)
+    at which the shaped reference ``q`` (n, 3) rad points at ``los`` (n, 3) more than ``tol`` rad farther than
+    the boundary's ``distance`` (n,) rad (that of its target ``q_target`` (n, 3) rad): the boundary point
+    moves faster than the reference's limits let it follow (e.g. a target walking under the mount: the
+    nearest point swings 40 deg of yaw in 0.3 s); not within a departure already flagged (until every Euler
+    angle of ``q`` is within ``REACH_ARRIVED`` of its target, the arrival of the metrics' jump window).
+    Flagged as jumps (``AimReference.aim_jump``): the reference slews after the point until it has arrived."""
+    out = np.zeros(q.shape[0], dtype=bool)
+    if not np.any(along):
+        return out
+    far = along & (pointing_error(q, los) - distance > tol)
+    arrived = np.flatnonzero(np.abs(q_target - q).max(axis=1) < REACH_ARRIVED)
+    pending = -1  # the sample until which the last departure lasts (the reference has not arrived yet)
+    for k in np.flatnonzero(far & ~np.concatenate([[False], far[:-1]])):
+        if k < pending:
+            continue
+        out[k] = True
+        a = np.searchsorted(arrived, k)
+        pending = int(arrived[a]) if a < arrived.size else q.shape[0]
+    return out
+
+
+def _anticipation(design: Design, path: Track, t: np.ndarray, xy: np.ndarray, vel: np.ndarray | None,
+                  out: np.ndarray, q_target: np.ndarray, height: Any, rate_max: npt.ArrayLike,
+                  accel_max: npt.ArrayLike, mount_height: float, margin: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`anticipate` on the constant-velocity prediction (:func:`constant_velocity_paths`) from the aimed
+    position ``xy`` (n, 2) m at the velocity ``vel`` (n, 2) m/s (the filter's; None: the track's own), at
+    the samples out of reach ``out`` (n,) bool: the targets (n, 3) rad, ``anticipating`` and the starts (n,)."""
+    v = np.zeros_like(xy)
+    v[out] = path.velocity(t[out]) if vel is None else vel[out]
+    s, paths = constant_velocity_paths(xy, v)
+    h = np.broadcast_to(np.asarray(height, dtype=np.float64), t.shape)
+    return anticipate(design, t, q_target, ~out, s, paths, xy, h, rate_max=rate_max, accel_max=accel_max,
+                      mount_height=mount_height, margin=margin)
+
+
 def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float = "schedule",
                   fixes: tuple[np.ndarray, np.ndarray] | None = None,
                   kalman: dict | None = None, mount_height: float = 3.0, target_height: float = 1.5,
@@ -731,11 +927,13 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     height = target_height if z is None else z
     # The aim angles' rates come from the shaping filter (differences of the aimed angles), so
     # with noisy fixes the filter's velocity estimate enters through the predicted positions.
+    vel = None
     if fixes is None:
         xy = true_xy
     else:
         kt = kalman_track(fixes[0], fixes[1], t, **(kalman or {}))
         xy = _blend_fixes(t, kt.position, kt.velocity, np.asarray(fixes[0], dtype=np.float64))
+        vel = kt.velocity
     q_aim = aim_angles(xy[:, 0], xy[:, 1], mount_height=mount_height, target_height=height, roll=0.0)
     if isinstance(roll, str):
         if roll != "schedule":
@@ -764,15 +962,29 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
         truth = reach_track(design, line_of_sight(true_xy[:, 0], true_xy[:, 1], mount_height=mount_height,
                                                   target_height=height),
                             margin=margin, roll=aim.q[:, 0], angles=q_true[:, 1:], **every)
+    jump = np.array(aim.jump)
+    slews = jump
+    antic = np.zeros(t.size, dtype=bool)
     if safe:
         q_target = np.array(aim.q)
         _continuous_yaw(q_target, aim.jump)
+        away = ~np.asarray(aim.ok)
+        if np.any(away):  # the conventions' exception: wait where the predicted path re-enters the reach
+            q_target, antic, leave = _anticipation(design, path, t, xy, vel, away, q_target, height, rate_max,
+                                                   accel_max, mount_height, margin)
+            slews = jump | leave  # the rates are not smoothed across the slew to the re-entry point
     else:
         q_target = q_aim
         q_target[:, 2] = np.unwrap(q_target[:, 2])
-    rate = _boundary_rate(q_target, dt, ~np.asarray(aim.ok), np.asarray(aim.jump)) if safe else None
+    rate = _boundary_rate(q_target, dt, ~np.asarray(aim.ok) & ~antic, slews) if safe else None
     q, qd, qdd = shape_reference(q_target, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
                                  leg_speed_max=leg_speed_fraction * design.max_speed, safe=safe, margin=margin,
                                  target_rate=rate, free_roll=np.ones(t.size, dtype=bool) if safe else None)
+    if safe:  # out of reach, where the boundary point moves faster than the reference can follow: a departure
+        along = ~np.asarray(aim.ok) & ~antic
+        n_settle = int(round(REACH_SETTLE / dt))  # the turn at an exit (the metrics' settling after it)
+        for k in np.flatnonzero(np.diff(np.asarray(aim.ok).astype(np.int8)) < 0) + 1:
+            along[k:k + n_settle] = False
+        jump |= departures(q, q_target, los, np.asarray(aim.error), along)
     return AimReference(t, q, qd, qdd, true_xy, xy, z, np.array(truth.ok), np.array(truth.error), q_target,
-                        np.array(aim.jump), source)
+                        jump, source, antic)
