@@ -850,6 +850,35 @@ def _anticipation(design: Design, path: Track, t: np.ndarray, xy: np.ndarray, ve
                       mount_height=mount_height, margin=margin)
 
 
+def _smooth_boundary(design: Design, q_target: np.ndarray, dt: float, along: np.ndarray, slews: np.ndarray,
+                     margin: float) -> np.ndarray:
+    """The targets (n, 3) rad the shaping follows: ``q_target`` (n, 3) rad, along the reach boundary (``along``
+    (n,) bool) its triangular moving average over ``2 REACH_RATE_SMOOTH`` s (as the rates of
+    :func:`_boundary_rate`) where the whole window lies along the boundary and away from the slews
+    (``slews`` (n,) bool) and the average is in the safe set (``margin`` m).
+
+    The warm boundary search moves the nearest point in steps: between two refinements (every 15-50
+    samples) it lags the nearest point by up to one sample's motion and then catches up, a doubled step
+    that the shaping's gain (50 1/s) turns into an acceleration spike of 10-25 rad/s^2 and the model-based
+    controllers into force reversals (1.8 % of the steps on a target circling just out of reach).  The
+    average is zero-phase; along a smooth boundary it differs from the boundary point by the curvature
+    of the path over the window (~1e-6 rad) and by the steps it spreads (~1e-4 rad).
+    """
+    w = max(1, int(round(REACH_RATE_SMOOTH / dt)))
+    use = along & ~_dilate(~along, 2 * w)
+    if np.any(slews):
+        use &= ~_dilate(slews, 2 * w)
+    if not np.any(use):
+        return q_target
+    sm = _box(_box(q_target, w), w)
+    lo, hi = design.stroke
+    ok = feasible(design.replace(stroke=(lo + margin, hi - margin)), sm[use]).ok
+    out = q_target.copy()
+    idx = np.flatnonzero(use)[ok]
+    out[idx] = sm[idx]
+    return out
+
+
 def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float = "schedule",
                   fixes: tuple[np.ndarray, np.ndarray] | None = None,
                   kalman: dict | None = None, mount_height: float = 3.0, target_height: float = 1.5,
@@ -976,8 +1005,11 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     else:
         q_target = q_aim
         q_target[:, 2] = np.unwrap(q_target[:, 2])
-    rate = _boundary_rate(q_target, dt, ~np.asarray(aim.ok) & ~antic, slews) if safe else None
-    q, qd, qdd = shape_reference(q_target, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
+    q_follow = q_target
+    if safe and not np.all(aim.ok):
+        q_follow = _smooth_boundary(design, q_target, dt, ~np.asarray(aim.ok) & ~antic, slews, margin)
+    rate = _boundary_rate(q_follow, dt, ~np.asarray(aim.ok) & ~antic, slews) if safe else None
+    q, qd, qdd = shape_reference(q_follow, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
                                  leg_speed_max=leg_speed_fraction * design.max_speed, safe=safe, margin=margin,
                                  target_rate=rate, free_roll=np.ones(t.size, dtype=bool) if safe else None)
     if safe:  # out of reach, where the boundary point moves faster than the reference can follow: a departure
