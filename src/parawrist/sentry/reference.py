@@ -850,12 +850,19 @@ def _anticipation(design: Design, path: Track, t: np.ndarray, xy: np.ndarray, ve
                       mount_height=mount_height, margin=margin)
 
 
+#: Bisection steps towards the average of the boundary targets where the average itself leaves the safe set
+#: (a target on the edge of its arc of rolls: the average of the roll steps is outside the arc); 1/256 of
+#: the way.
+SMOOTH_BISECT = 8
+
+
 def _smooth_boundary(design: Design, q_target: np.ndarray, dt: float, along: np.ndarray, slews: np.ndarray,
                      margin: float) -> np.ndarray:
     """The targets (n, 3) rad the shaping follows: ``q_target`` (n, 3) rad, along the reach boundary (``along``
     (n,) bool) its triangular moving average over ``2 REACH_RATE_SMOOTH`` s (as the rates of
     :func:`_boundary_rate`) where the whole window lies along the boundary and away from the slews
-    (``slews`` (n,) bool) and the average is in the safe set (``margin`` m).
+    (``slews`` (n,) bool); where the average leaves the safe set (``margin`` m), the safe point nearest it
+    on the way from the target (bisected, ``SMOOTH_BISECT`` steps).
 
     The warm boundary search moves the nearest point in steps: between two refinements (every 15-50
     samples) it lags the nearest point by up to one sample's motion and then catches up, a doubled step
@@ -872,10 +879,20 @@ def _smooth_boundary(design: Design, q_target: np.ndarray, dt: float, along: np.
         return q_target
     sm = _box(_box(q_target, w), w)
     lo, hi = design.stroke
-    ok = feasible(design.replace(stroke=(lo + margin, hi - margin)), sm[use]).ok
+    shrunk = design.replace(stroke=(lo + margin, hi - margin))
+    idx = np.flatnonzero(use)
+    raw, avg = q_target[idx], sm[idx]
+    ok = feasible(shrunk, avg).ok
+    good = np.where(ok, 1.0, 0.0)  # the fraction of the way to the average that is safe (the raw target is)
+    bad = np.where(ok, 1.0, 1.0)
+    todo = ~ok
+    for _ in range(SMOOTH_BISECT if np.any(todo) else 0):
+        f = 0.5 * (good[todo] + bad[todo])
+        r = feasible(shrunk, raw[todo] + f[:, None] * (avg[todo] - raw[todo])).ok
+        g, b = good[todo], bad[todo]
+        good[todo], bad[todo] = np.where(r, f, g), np.where(r, b, f)
     out = q_target.copy()
-    idx = np.flatnonzero(use)[ok]
-    out[idx] = sm[idx]
+    out[idx] = raw + good[:, None] * (avg - raw)
     return out
 
 
