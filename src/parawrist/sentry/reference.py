@@ -49,8 +49,8 @@ from ..tolerances import (
     CONTROL_SAMPLE_BYTES,
     KALMAN_ACCEL_PSD,
     MAX_CONTROL_SAMPLES,
-    REACH_GLOBAL_EVERY,
     REACH_ARRIVED,
+    REACH_GLOBAL_EVERY,
     REACH_MARGIN,
     REACH_RATE_SMOOTH,
     REACH_REFINE_EVERY,
@@ -64,6 +64,8 @@ from ..workspace.reach import margin_limits, reach_track, reachable
 from .track import Track
 
 __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape_reference", "aim_reference",
+           "anticipate", "constant_velocity_paths", "reentry_points", "slew_time", "departures",
+           "ANTICIPATION_HORIZON", "REACH_DEPART",
            "AimReference", "ReferenceSource", "reference_source", "check_start_pose", "start_pose_problem",
            "control_samples", "MAX_CONTROL_SAMPLES", "CONTROL_SAMPLE_BYTES", "memory_words"]
 
