@@ -24,6 +24,13 @@ is computed before the closed-loop simulation:
   (:func:`parawrist.workspace.reach_track`) and left as soon as the target is reachable again.  The
   shaping checks each step and repairs one that would leave the safe set.  The reference records,
   per sample, whether the *true* target is reachable and its nearest-feasible error.
+* **Out of reach** (the conventions' one exception): shortly before the target's predicted path
+  (constant velocity from the aimed position and velocity, at most 2 s ahead: what a causal aim knows)
+  re-enters the reach, no earlier than the slew there takes at the shaping's limits, the aim leaves the
+  boundary to wait at the re-entry point (:func:`anticipate`, ``AimReference.anticipating``).  Along the
+  boundary the shaping follows a zero-phase moving average of the boundary points (the warm search moves
+  them in steps); where the reference cannot keep within ``REACH_DEPART`` of the boundary distance (the
+  point moves faster than its limits) the departure is flagged as a jump (:func:`departures`).
 """
 
 from __future__ import annotations
@@ -530,7 +537,9 @@ class AimReference:
     reach_error : (n,) rad, the nearest-feasible pointing error of the true line of sight (0 where
     reachable): the least pointing error any safe aim can have; default 0
     aim_q : (n, 3) rad, the safe target the shaping follows (feasible at every sample: along the aimed
-    line of sight where it is reachable, the nearest feasible orientation elsewhere); default ``q``
+    line of sight where it is reachable, the nearest feasible orientation elsewhere, the re-entry point
+    where anticipating; along the boundary the shaping follows its moving average, within ~1e-4 rad);
+    default ``q``
     aim_jump : (n,) bool, the nearest feasible aim jumped to another part of the reach boundary at that
     sample (a slew the reference and the controllers must make); default all False
     anticipating : (n,) bool, the aim waits at the point where the target's predicted path re-enters the reach
