@@ -72,7 +72,7 @@ from .track import Track
 
 __all__ = ["KalmanTrack", "kalman_track", "noisy_fixes", "roll_schedule", "shape_reference", "aim_reference",
            "anticipate", "constant_velocity_paths", "reentry_points", "slew_time", "departures",
-           "ANTICIPATION_HORIZON", "REACH_DEPART",
+           "ANTICIPATION_HORIZON", "REACH_DEPART", "reach_error_follow",
            "AimReference", "ReferenceSource", "reference_source", "check_start_pose", "start_pose_problem",
            "control_samples", "MAX_CONTROL_SAMPLES", "CONTROL_SAMPLE_BYTES", "memory_words"]
 
@@ -685,6 +685,10 @@ ANTICIPATION_BISECT = 8
 #: The prediction is made every this many s out of reach (10 ms), linearly interpolated between (the
 #: re-entry point moves smoothly with the target's state).
 ANTICIPATION_EVERY = 0.01
+#: The aim anticipates only a re-entry whose slew from the boundary takes longer than this, s (0.1 s: a
+#: shorter one is made within the first 0.1 s of the re-acquisition; it leaves the boundary alone where
+#: the target comes back next to the aim, as on the battery's walks, 4-19 ms of anticipation otherwise).
+ANTICIPATION_MIN_SLEW = 0.1
 
 
 def constant_velocity_paths(xy: npt.ArrayLike, velocity: npt.ArrayLike, *, horizon: float = ANTICIPATION_HORIZON,
@@ -766,7 +770,8 @@ def anticipate(design: Design, t: np.ndarray, q_target: np.ndarray, ok: np.ndarr
     out of reach are read; :func:`constant_velocity_paths` is causal); ``height`` (n,) m, the aim height.
     Out of reach, every ``every`` s, the first point of the prediction in reach is found
     (:func:`reentry_points`); the aim starts to anticipate when that re-entry is no further ahead than the
-    slew to it from the boundary point takes at ``rate_max``, ``accel_max`` (:func:`slew_time`), nor than
+    slew to it from the boundary point takes at ``rate_max``, ``accel_max`` (:func:`slew_time`; a slew
+    longer than ``ANTICIPATION_MIN_SLEW``), nor than
     ``s[-1]`` (at most ``ANTICIPATION_HORIZON``), and keeps anticipating while the prediction still
     re-enters within the horizon, until the target is back in reach (only the run of predictions that leads
     into the return, or into the track's end, counts).  Between predictions the point is interpolated.
@@ -798,7 +803,8 @@ def anticipate(design: Design, t: np.ndarray, q_target: np.ndarray, ok: np.ndarr
         on = np.zeros(ks.size, dtype=bool)
         going = False
         for i in range(ks.size):
-            going = bool(np.isfinite(lead[i]) and lead[i] <= s[-1] and (going or lead[i] <= need[i]))
+            going = bool(np.isfinite(lead[i]) and lead[i] <= s[-1]
+                         and (going or ANTICIPATION_MIN_SLEW < need[i] and lead[i] <= need[i]))
             on[i] = going
         if not on[-1]:
             continue
@@ -865,6 +871,17 @@ def _anticipation(design: Design, path: Track, t: np.ndarray, xy: np.ndarray, ve
 #: (a target on the edge of its arc of rolls: the average of the roll steps is outside the arc); 1/256 of
 #: the way.
 SMOOTH_BISECT = 8
+
+
+def reach_error_follow(q_follow: np.ndarray, q_target: np.ndarray, los: np.ndarray, error: Any) -> np.ndarray:
+    """The boundary distance (n,) rad of the targets the shaping follows, ``q_follow`` (n, 3) rad: ``error``
+    (n,) rad (that of ``q_target``) but where the two differ, there the pointing error of ``q_follow`` at
+    ``los`` (n, 3)."""
+    out = np.array(error, dtype=np.float64)
+    moved = np.any(q_follow != q_target, axis=1)
+    if np.any(moved):
+        out[moved] = pointing_error(q_follow[moved], los[moved])
+    return out
 
 
 def _smooth_boundary(design: Design, q_target: np.ndarray, dt: float, along: np.ndarray, slews: np.ndarray,
@@ -1043,8 +1060,15 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     if safe:  # out of reach, where the boundary point moves faster than the reference can follow: a departure
         along = ~np.asarray(aim.ok) & ~antic
         n_settle = int(round(REACH_SETTLE / dt))  # the turn at an exit (the metrics' settling after it)
-        for k in np.flatnonzero(np.diff(np.asarray(aim.ok).astype(np.int8)) < 0) + 1:
+        flips = np.diff(np.asarray(aim.ok).astype(np.int8))
+        for k in np.flatnonzero(flips < 0) + 1:
             along[k:k + n_settle] = False
-        jump |= departures(q, q_target, los, np.asarray(aim.error), along)
-    return AimReference(t, q, qd, qdd, true_xy, xy, z, np.array(truth.ok), np.array(truth.error), q_target,
+        n_meet = int(round(ANTICIPATION_MIN_SLEW / dt))  # the target about to come back (not anticipated)
+        for k in np.flatnonzero(flips > 0) + 1:
+            along[max(0, k - n_meet):k] = False
+        jump |= departures(q, q_follow, los, reach_error_follow(q_follow, q_target, los, aim.error), along)
+    # the true target's boundary distance; with exact fixes that of the boundary point the wrist is led to
+    reach_error = np.array(truth.error) if fixes is not None else reach_error_follow(q_follow, q_target, los,
+                                                                                     truth.error)
+    return AimReference(t, q, qd, qdd, true_xy, xy, z, np.array(truth.ok), reach_error, q_follow,
                         jump, source, antic)
