@@ -639,7 +639,7 @@ def scenario_metrics(design: Design, run: ScenarioRun, *, fov: float = FOV_HALF_
     held = slice(0, max(t.size - 1, 0))
     lost_runs = np.diff(np.concatenate([[0], lost[held].astype(np.int8), [0]]))
     run_len = np.flatnonzero(lost_runs < 0) - np.flatnonzero(lost_runs > 0)
-    out = ~reach & ~np.asarray(ref.anticipating[:e.size], dtype=bool)  # waiting at a predicted re-entry
+    out = ~reach
     out[:start] = False
     n_settle = int(round(settle / dt))
     for k in exits:
