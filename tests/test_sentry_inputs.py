@@ -405,7 +405,7 @@ def test_an_ordinary_csv_is_byte_identical(design, tmp_path):
     for run in (run_scenario("pid", Scenario(track=tr), design=design),
                 run_scenario("pid", Scenario(track=SHORT), design=design)):
         table = trajectory_table(run)
-        old = ",".join(TRAJECTORY_COLUMNS) + "\n" + "\n".join(",".join([CSV_FORMAT] * 20) % tuple(r)
+        old = ",".join(TRAJECTORY_COLUMNS) + "\n" + "\n".join(",".join([CSV_FORMAT] * len(TRAJECTORY_COLUMNS)) % tuple(r)
                                                              for r in table.tolist()) + "\n"
         path = write_trajectory_csv(run, tmp_path / "run.csv")
         with open(path, encoding="utf-8") as fh:

@@ -24,6 +24,7 @@ TRAJECTORY_UNITS = {
     "target_x": "m", "target_y": "m",
     "pointing_error": "rad",
     "target_reachable": "1/0",
+    "anticipating": "1/0",
 }
 TRAJECTORY_COLUMNS = tuple(TRAJECTORY_UNITS)
 #: Rows per second of the sentry command's trajectory CSVs by default, Hz: a tenth of the 1 kHz control
@@ -47,21 +48,24 @@ TIME_RESOLUTION = 0.01
 
 
 def trajectory_table(run: ScenarioRun) -> npt.NDArray[np.float64]:
-    """The run as an ``(n, 20)`` array in the order of :data:`TRAJECTORY_COLUMNS` (SI units).
+    """The run as an ``(n, 21)`` array in the order of :data:`TRAJECTORY_COLUMNS` (SI units).
 
     ``tau_i`` is the commanded leg force ``run.command`` (N), held from this row's instant to the
     next; ``leg_i`` the leg lengths (m); ``ref_*`` the aim reference (rad); ``target_x``,
     ``target_y`` the true ground position of the intruder (m, X forward, Y left);
     ``target_reachable`` 1 where the true target is within the wrist's reach at that instant (some
-    feasible orientation, any roll, points at it; ``AimReference.reachable``), else 0.
+    feasible orientation, any roll, points at it; ``AimReference.reachable``), else 0; ``anticipating``
+    1 where the aim waits at the point where the target's predicted path re-enters the reach instead of
+    following the boundary (``AimReference.anticipating``; left out of the boundary-distance measures).
     """
     ref = run.reference
     return np.column_stack([run.t, run.q, run.qd, run.command, run.legs, ref.q, ref.target_xy, run.pointing_error,
-                            ref.reachable[:run.t.size].astype(np.float64)])
+                            ref.reachable[:run.t.size].astype(np.float64),
+                            ref.anticipating[:run.t.size].astype(np.float64)])
 
 
 def column_formats(table: npt.NDArray[np.float64]) -> list[str]:
-    """The number format of each column of a trajectory table (n, 20): :data:`CSV_FORMAT` (9 significant
+    """The number format of each column of a trajectory table (n, 21): :data:`CSV_FORMAT` (9 significant
     digits), but :data:`CSV_EXACT_FORMAT` (17, exact) for ``t`` when 9 digits would put a time further than
     :data:`TIME_RESOLUTION` of the smallest step from its value (times far from 0, such as epoch times)."""
     fmts = [CSV_FORMAT] * table.shape[1]
