@@ -6,6 +6,8 @@ has one constant here; modules import it rather than typing the number again.
 
 from __future__ import annotations
 
+import math
+
 # --- geometry, kinematics and workspace ------------------------------------------------------
 
 #: Forward kinematics has converged when every leg-length residual is below this, m: about
@@ -519,3 +521,45 @@ STUDY_REFERENCE_BYTES = 150
 #: machine, with the peak of the run being made (CONTROL_SAMPLE_BYTES a sample).  A 1-hour track at 1 kHz
 #: (3.6e6 samples) fits with three variants of the five controllers (14 GB), not with five (20 GB).
 MAX_STUDY_BYTES = 16e9
+# --- issue 18, honest status, gated fixes, anticipation (sentry/scenario.py, sentry/reference.py) ----
+#: The innovation gate of :func:`kalman_track`: a fix whose normalised innovation squared
+#: ``y^T S^-1 y`` (chi-square, 2 dof) exceeds this is refused as an outlier.  13.8 is the 99.9 %
+#: quantile (``-2 ln(1e-3)``): one good fix in a thousand refused, which costs nothing (the next fix
+#: comes 40-100 ms later), while a 1 m glitch of 0.2 m fixes scores ~400 and a 20 m one ~1e4.
+KALMAN_GATE = 13.8
+#: After this many consecutive refused fixes the filter re-initialises on the newest two (a track reset:
+#: the target really jumped or turned harder than the filter's model): 3 fixes are 0.12 s at 25 Hz,
+#: 0.3 s at 10 Hz, so a sudden turn is followed again within a third of a second.
+KALMAN_GATE_RESET = 3
+#: The longest a predicted re-entry may be anticipated, s (``CONVENTIONS.md``, "Reachability and the safe
+#: set": "at most 2 s"); also the horizon of the constant-velocity prediction.
+ANTICIPATION_HORIZON = 2.0
+#: Spacing of the predicted path's points along the prediction, s (20 ms: the target moves 0.14 m at 7 m/s);
+#: the first reachable one is bisected in ``ANTICIPATION_BISECT`` steps (20 ms / 2^8 = 0.08 ms).
+ANTICIPATION_STEP = 0.02
+ANTICIPATION_BISECT = 8
+#: The prediction is made every this many s out of reach (10 ms), linearly interpolated between (the
+#: re-entry point moves smoothly with the target's state).
+ANTICIPATION_EVERY = 0.01
+#: The aim anticipates only a re-entry whose slew from the boundary takes longer than this, s (0.1 s: a
+#: shorter one is made within the first 0.1 s of the re-acquisition; it leaves the boundary alone where
+#: the target comes back next to the aim, as on the battery's walks, 4-19 ms of anticipation otherwise).
+ANTICIPATION_MIN_SLEW = 0.1
+#: The shaped reference has departed from the boundary out of reach when its pointing error exceeds the
+#: distance to the boundary by this much, rad (0.05 deg: half the conventions' 0.1 deg, the rest for the
+#: controller; measured on the battery's tracks out of reach the reference stays within 0.02 deg, its
+#: barrel within 0.09 deg of the boundary point, the warm search's refinement steps, along the boundary).
+REACH_DEPART = math.radians(0.05)
+#: Bisection steps towards the average of the boundary targets where the average itself leaves the safe set
+#: (a target on the edge of its arc of rolls: the average of the roll steps is outside the arc); 1/256 of
+#: the way.
+SMOOTH_BISECT = 8
+#: The acquisition target, s (``assessment.targets.ACQUIRE_WITHIN``, the project's 1 s requirement): an
+#: acquisition (or a re-acquisition after a return into reach) later than this is a failure of the run.
+ACQUIRE_WITHIN = 1.0
+#: Lost lock (``lost_lock_s``) up to this is not a failure, s: 40 ms, one frame of a 25 fps camera; a glitch of
+#: the aim that short is invisible in the video (a run with an exact track loses none).
+LOST_LOCK_TOLERANCE = 0.04
+#: A track whose aim point comes closer than this to the rotation centre P is refused, m: there the line of
+#: sight has no direction (exactly at P) or one set by rounding; a nanometre is far below any position fix.
+CENTRE_CLEARANCE = 1e-9

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from ..sentry.scenario import ACQUIRE_WITHIN as SCENARIO_ACQUIRE_WITHIN
+from ..tolerances import ACQUIRE_WITHIN as SCENARIO_ACQUIRE_WITHIN
 from ..tolerances import CHATTER_LIMIT
 
 __all__ = ["Target", "TargetResult", "TARGETS", "ACQUIRE_WITHIN", "best_controller", "judge", "targets"]

@@ -53,10 +53,18 @@ from ..errors import UnreachableError
 from ..kinematics.inverse import ik
 from ..kinematics.jacobian import inverse_condition
 from ..tolerances import (
+    ANTICIPATION_BISECT,
+    ANTICIPATION_EVERY,
+    ANTICIPATION_HORIZON,
+    ANTICIPATION_MIN_SLEW,
+    ANTICIPATION_STEP,
     CONTROL_SAMPLE_BYTES,
     KALMAN_ACCEL_PSD,
+    KALMAN_GATE,
+    KALMAN_GATE_RESET,
     MAX_CONTROL_SAMPLES,
     REACH_ARRIVED,
+    REACH_DEPART,
     REACH_GLOBAL_EVERY,
     REACH_MARGIN,
     REACH_RATE_SMOOTH,
@@ -65,6 +73,7 @@ from ..tolerances import (
     REACH_ROLL_STEP,
     REACH_SETTLE,
     REACH_TRACK_DT,
+    SMOOTH_BISECT,
 )
 from ..workspace.feasibility import feasible, joint_angles
 from ..workspace.reach import margin_limits, reach_track, reachable
@@ -205,17 +214,6 @@ class KalmanTrack:
     def rejected_fixes(self) -> int:
         """How many fixes the innovation gate refused."""
         return 0 if self.rejected is None else int(np.count_nonzero(self.rejected))
-
-
-#: The innovation gate of :func:`kalman_track`: a fix whose normalised innovation squared
-#: ``y^T S^-1 y`` (chi-square, 2 dof) exceeds this is refused as an outlier.  13.8 is the 99.9 %
-#: quantile (``-2 ln(1e-3)``): one good fix in a thousand refused, which costs nothing (the next fix
-#: comes 40-100 ms later), while a 1 m glitch of 0.2 m fixes scores ~400 and a 20 m one ~1e4.
-KALMAN_GATE = 13.8
-#: After this many consecutive refused fixes the filter re-initialises on the newest two (a track reset:
-#: the target really jumped or turned harder than the filter's model): 3 fixes are 0.12 s at 25 Hz,
-#: 0.3 s at 10 Hz, so a sudden turn is followed again within a third of a second.
-KALMAN_GATE_RESET = 3
 
 
 def kalman_track(fix_t: npt.ArrayLike, fix_xy: npt.ArrayLike, t: npt.ArrayLike, *, sigma: float = 0.2,
@@ -729,22 +727,6 @@ def _boundary_rate(q_target: np.ndarray, dt: float, along: np.ndarray, jump: np.
     return g
 
 
-#: The longest a predicted re-entry may be anticipated, s (``CONVENTIONS.md``, "Reachability and the safe
-#: set": "at most 2 s"); also the horizon of the constant-velocity prediction.
-ANTICIPATION_HORIZON = 2.0
-#: Spacing of the predicted path's points along the prediction, s (20 ms: the target moves 0.14 m at 7 m/s);
-#: the first reachable one is bisected in ``ANTICIPATION_BISECT`` steps (20 ms / 2^8 = 0.08 ms).
-ANTICIPATION_STEP = 0.02
-ANTICIPATION_BISECT = 8
-#: The prediction is made every this many s out of reach (10 ms), linearly interpolated between (the
-#: re-entry point moves smoothly with the target's state).
-ANTICIPATION_EVERY = 0.01
-#: The aim anticipates only a re-entry whose slew from the boundary takes longer than this, s (0.1 s: a
-#: shorter one is made within the first 0.1 s of the re-acquisition; it leaves the boundary alone where
-#: the target comes back next to the aim, as on the battery's walks, 4-19 ms of anticipation otherwise).
-ANTICIPATION_MIN_SLEW = 0.1
-
-
 def constant_velocity_paths(xy: npt.ArrayLike, velocity: npt.ArrayLike, *, horizon: float = ANTICIPATION_HORIZON,
                             step: float = ANTICIPATION_STEP) -> tuple[np.ndarray, np.ndarray]:
     """The target's predicted paths: from each position ``xy`` (n, 2) m on at its ``velocity`` (n, 2) m/s.
@@ -875,13 +857,6 @@ def anticipate(design: Design, t: np.ndarray, q_target: np.ndarray, ok: np.ndarr
     return out, antic, start
 
 
-#: The shaped reference has departed from the boundary out of reach when its pointing error exceeds the
-#: distance to the boundary by this much, rad (0.05 deg: half the conventions' 0.1 deg, the rest for the
-#: controller; measured on the battery's tracks out of reach the reference stays within 0.02 deg, its
-#: barrel within 0.09 deg of the boundary point, the warm search's refinement steps, along the boundary).
-REACH_DEPART = math.radians(0.05)
-
-
 def departures(q: np.ndarray, q_target: np.ndarray, los: np.ndarray, distance: np.ndarray, along: np.ndarray, *,
                tol: float = REACH_DEPART) -> np.ndarray:
     """(n,) bool: the first sample of each run of samples ``along`` (n,) bool (out of reach, on the boundary)
@@ -919,12 +894,6 @@ def _anticipation(design: Design, path: Track, t: np.ndarray, xy: np.ndarray, ve
     h = np.broadcast_to(np.asarray(height, dtype=np.float64), t.shape)
     return anticipate(design, t, q_target, ~out, s, paths, xy, h, rate_max=rate_max, accel_max=accel_max,
                       mount_height=mount_height, margin=margin)
-
-
-#: Bisection steps towards the average of the boundary targets where the average itself leaves the safe set
-#: (a target on the edge of its arc of rolls: the average of the roll steps is outside the arc); 1/256 of
-#: the way.
-SMOOTH_BISECT = 8
 
 
 def reach_error_follow(q_follow: np.ndarray, q_target: np.ndarray, los: np.ndarray, error: Any) -> np.ndarray:

@@ -35,12 +35,15 @@ from ..kinematics.jacobian import jacobian_euler
 from ..sim.integrate import control_substeps
 from ..sim.realism import Realism
 from ..tolerances import (
+    ACQUIRE_WITHIN,
     ACQUISITION_HOLD,
+    CENTRE_CLEARANCE,
     CHATTER_FORCE,
     KALMAN_ACCEL_PSD,
     KALMAN_MAX_ACCEL_PSD,
     KALMAN_MAX_LEAD,
     LIMIT_TOL,
+    LOST_LOCK_TOLERANCE,
     MAX_SIM_STEPS,
     MIN_TRACK_PERIODS,
     REACH_ARRIVED,
@@ -110,12 +113,6 @@ BRANCH_ERROR = "branch_error"
 #: status (``"late_acquisition+lost_lock"``).  A run the simulation aborted has the abort message as its
 #: status instead (as before issue 18: what the loop says failed, and when), which none of these is.
 TRACKING_STATUSES = (BRANCH_ERROR, NOT_ACQUIRED, LATE_ACQUISITION, LOST_LOCK)
-#: The acquisition target, s (``assessment.targets.ACQUIRE_WITHIN``, the project's 1 s requirement): an
-#: acquisition (or a re-acquisition after a return into reach) later than this is a failure of the run.
-ACQUIRE_WITHIN = 1.0
-#: Lost lock (``lost_lock_s``) up to this is not a failure, s: 40 ms, one frame of a 25 fps camera; a glitch of
-#: the aim that short is invisible in the video (a run with an exact track loses none).
-LOST_LOCK_TOLERANCE = 0.04
 
 
 def status_parts(status: str) -> tuple[str, ...]:
@@ -212,11 +209,6 @@ def _flat(v: Any) -> bool:
         return np.ndim(v) == 1
     except (TypeError, ValueError):  # ragged
         return False
-
-
-#: A track whose aim point comes closer than this to the rotation centre P is refused, m: there the line of
-#: sight has no direction (exactly at P) or one set by rounding; a nanometre is far below any position fix.
-CENTRE_CLEARANCE = 1e-9
 
 
 def _through_centre(track: Track, mount_height: float, target_height: float) -> str | None:
