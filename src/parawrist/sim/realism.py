@@ -11,20 +11,52 @@ true state, the plant applying the command at once):
   leg has 5 N Coulomb plus 10 N s/m viscous friction opposing its speed.
 
 Options combine with ``+`` (:meth:`Realism.parse`: ``"encoders+friction+latency"``).
+
+The estimator keeps the device's assembly mode (docs/realism.md, "The branch is known and kept"): a
+branch monitor weighs the other mode against the estimate by their leg innovations under the known
+commands and switches when the estimate's mode does not explain the readings
+(:func:`parawrist._core.realism.branch_monitor`).  :func:`real_closed_loop` runs the realistic loop
+and reports it (:class:`RealRun`: ``branch_switches``, ``branch_error_detected``); it can start the
+estimator on another pose than the plant (``q0_estimate``: a forced wrong branch).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
 
+import numpy as np
+import numpy.typing as npt
+
+from .._core import realism as _kr
 from .._validate import flag, integer, real_number, seed_value
-from ..tolerances import ESTIMATOR_BANDWIDTH, ESTIMATOR_TRUST_SV
+from ..tolerances import (
+    ESTIMATOR_BANDWIDTH,
+    ESTIMATOR_MAX_JUMP,
+    ESTIMATOR_TRUST_SV,
+    FRICTION_V_EPS,
+    TRACK_REACH,
+    TRACK_REACH_FLOOR,
+)
 
-__all__ = ["Realism", "REALISM_OPTIONS"]
+if TYPE_CHECKING:
+    from ..control.controllers import Controller
+    from ..design import Design
+    from ..dynamics.bodies import MassModel
+    from .result import TimeResponse
+
+__all__ = ["Realism", "REALISM_OPTIONS", "GYRO_NOISE", "RealRun", "branch_summary", "encoder_noise", "loop_act",
+           "real_closed_loop"]
 
 #: The realism options, in their canonical order.
 REALISM_OPTIONS = ("encoders", "friction", "latency")
+
+#: rad/s, RMS white noise of one reading of the platform rate gyro (``Realism(gyro=True)``): a MEMS
+#: gyro of 0.01 deg/s/sqrt(Hz) noise density read at 1 kHz over a 500 Hz bandwidth, 0.22 deg/s; the
+#: two assembly modes of a slew turn the platform the opposite way about the fold's null direction,
+#: tens of deg/s apart, so the gyro tells them apart within a few readings.
+GYRO_NOISE = 4e-3
 
 
 @dataclass(frozen=True)
@@ -43,6 +75,10 @@ class Realism:
     trust_sv : m/rad, the estimator takes a reading in proportion ``sigma^2 / (sigma^2 + trust_sv^2)``
     along a direction of Euler-rate Jacobian singular value ``sigma`` (near a singular pose it trusts
     its model's prediction instead; default :data:`~parawrist.tolerances.ESTIMATOR_TRUST_SV`)
+    gyro : bool, a rate gyro on the platform (three axes, sampled with the encoders, through the same
+    latency) whose readings feed the estimator's branch monitor: the device's assembly mode where the
+    legs and their dynamics cannot tell it (a start on the wrong mode far from the fold); needs
+    ``estimate`` ; gyro_noise : rad/s, its RMS white noise per reading (default :data:`GYRO_NOISE`)
     compensate : bool, add a friction feedforward to the commands (the nominal ``coulomb`` with a
     smooth sign of the reference leg speed, plus ``viscous`` times it, re-saturated): it removes the
     Coulomb offset of the controllers without (enough) integral action, the fuzzy PD and sliding
@@ -61,10 +97,14 @@ class Realism:
     rate_bandwidth: float = ESTIMATOR_BANDWIDTH
     trust_sv: float = ESTIMATOR_TRUST_SV
     compensate: bool = True
+    gyro: bool = False
+    gyro_noise: float = GYRO_NOISE
 
     def __post_init__(self) -> None:
         for name in ("encoder_resolution", "encoder_noise", "force_lag", "coulomb", "viscous"):
             real_number(name, getattr(self, name), nonnegative=True)
+        real_number("gyro_noise", self.gyro_noise, positive=True)
+        flag("gyro", self.gyro)
         real_number("rate_bandwidth", self.rate_bandwidth, positive=True)
         real_number("trust_sv", self.trust_sv, nonnegative=True)
         flag("estimate", self.estimate)
@@ -74,12 +114,14 @@ class Realism:
         if (self.encoder_resolution > 0 or self.encoder_noise > 0 or self.latency_steps > 0) and not self.estimate:
             raise ValueError("estimate: encoder quantisation, noise or latency need estimate=True (the controller "
                              "reads the encoders)")
+        if self.gyro and not self.estimate:
+            raise ValueError("gyro: the rate gyro feeds the estimator; it needs estimate=True")
 
     @property
     def ideal(self) -> bool:
         """Nothing added: the controller reads the true state and the plant applies the command."""
         return self == Realism(seed=self.seed, rate_bandwidth=self.rate_bandwidth, trust_sv=self.trust_sv,
-                               compensate=self.compensate)
+                               compensate=self.compensate, gyro_noise=self.gyro_noise)
 
     def tracker_gains(self, dt: float) -> tuple[float, float]:
         """``(alpha, beta)`` of the estimator's alpha-beta tracker at the control period ``dt`` (s).
@@ -124,3 +166,120 @@ class Realism:
         Realism.parse(spec)
         names = set() if spec in ("", "ideal") else set(spec.split("+"))
         return "+".join(n for n in REALISM_OPTIONS if n in names)
+
+
+def loop_act(realism: Realism, control_dt: float, *, monitor: bool = True) -> _kr.Act:
+    """The compiled loop's constants (:class:`parawrist._core.realism.Act`) of ``realism`` at the control
+    period ``control_dt`` (s); ``monitor``: run the branch monitor (off only to measure without it)."""
+    if not isinstance(realism, Realism):
+        raise TypeError(f"realism: expected a parawrist.sim.realism.Realism, got {type(realism).__name__}")
+    alpha, beta = realism.tracker_gains(control_dt)
+    friction = realism.coulomb > 0 or realism.viscous > 0
+    return _kr.Act(estimate=bool(realism.estimate), resolution=float(realism.encoder_resolution),
+                   latency=int(realism.latency_steps), alpha=alpha, beta=beta, reach_k=TRACK_REACH,
+                   reach_floor=TRACK_REACH_FLOOR, max_jump=ESTIMATOR_MAX_JUMP,
+                   trust_sv=realism.trust_sv, lag=float(realism.force_lag),
+                   coulomb=float(realism.coulomb), viscous=float(realism.viscous), v_eps=FRICTION_V_EPS,
+                   ff=bool(realism.compensate and friction), monitor=flag("monitor", monitor),
+                   gyro=bool(realism.gyro), gyro_noise=float(realism.gyro_noise))
+
+
+def encoder_noise(realism: Realism, n: int) -> npt.NDArray[np.float64]:
+    """(n, 3) m: the encoder noise of ``n`` periods (seeded by ``realism.seed``; zeros without noise);
+    with the gyro (n, 6), its noise (rad/s) in columns 3-5, drawn after the encoders' from the same
+    generator (the encoder noise is the same with or without the gyro)."""
+    rng = np.random.default_rng(realism.seed)
+    enc = rng.standard_normal((n, 3)) * realism.encoder_noise if realism.encoder_noise > 0 else np.zeros((n, 3))
+    if not realism.gyro:
+        return enc
+    return np.hstack([enc, rng.standard_normal((n, 3)) * realism.gyro_noise])
+
+
+def branch_summary(flags: npt.ArrayLike, control_dt: float) -> tuple[int, bool, float | None]:
+    """``(branch_switches, branch_error_detected, first_branch_error_s)`` of a realistic run's flags
+    (:attr:`parawrist._core.realism.RealTrace.flags`, one per period of ``control_dt`` s): the periods
+    at which the estimate switched to the other assembly mode, whether the branch monitor ever found
+    the estimate on the wrong mode, and the time of the first such period (None: never)."""
+    f = np.asarray(flags, dtype=np.int64)
+    err = np.flatnonzero(f & _kr.BRANCH_ERROR)
+    return (int(np.count_nonzero(f & _kr.BRANCH_SWITCH)), bool(err.size),
+            float(err[0] * control_dt) if err.size else None)
+
+
+class RealRun(NamedTuple):
+    """A realistic closed loop (:func:`real_closed_loop`): the :class:`~parawrist.sim.result.TimeResponse`
+    (``response``), the estimator's ``flags`` and the branch monitor's ``branch_evidence`` per period
+    (:class:`parawrist._core.realism.RealTrace`), and the branch report of :func:`branch_summary`:
+    ``branch_switches`` (int), ``branch_error_detected`` (bool), ``first_branch_error_s`` (s or None)."""
+
+    response: TimeResponse
+    flags: npt.NDArray[np.int8]
+    branch_evidence: npt.NDArray[np.float64]
+    branch_switches: int
+    branch_error_detected: bool
+    first_branch_error_s: float | None
+
+
+def real_closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd_ref: npt.ArrayLike,
+                     qdd_ref: npt.ArrayLike, realism: Realism, *, q0: npt.ArrayLike | None = None,
+                     qd0: npt.ArrayLike | None = None, q0_estimate: npt.ArrayLike | None = None,
+                     control_dt: float = 1e-3, physics_dt: float = 1e-3, plant: MassModel | None = None,
+                     monitor: bool = True) -> RealRun:
+    """:func:`parawrist.control.closed_loop` with a realism, reporting the estimator's branch.
+
+    The same run, bit for bit, as ``closed_loop(..., realism=realism)`` (``response``), plus the
+    per-period flags and the branch report.  ``realism`` must not be ideal (the ideal loop has no
+    estimator).  ``q0_estimate`` (3,) rad: the estimator's initial orientation (at rest), default the
+    plant's ``q0`` -- another assembly mode of the same legs starts the estimate on the wrong branch.
+    ``monitor`` False runs without the branch monitor (to measure what it does).
+    """
+    from dataclasses import replace
+
+    from .._core import sim as _ks
+    from ..control.controllers import Controller
+    from ..design import as_design
+    from ..dynamics._checks import vectors
+    from ..dynamics.model import plant_record
+    from ..kinematics.forward.result import NewtonOptions
+    from ..tolerances import ESTIMATOR_FK_TOL, MAX_ACCEL, MAX_RATE, MAX_SIM_STEPS
+    from .integrate import control_substeps, start_state
+    from .result import from_trace
+
+    design = as_design(design)
+    if not isinstance(controller, Controller):
+        raise TypeError(f"controller: expected a controller of parawrist.control (PID, FuzzyPD, ...), "
+                        f"got {type(controller).__name__}")
+    if not isinstance(realism, Realism):
+        raise TypeError(f"realism: expected a parawrist.sim.realism.Realism, got {type(realism).__name__}")
+    if realism.ideal or not realism.estimate:
+        raise ValueError("realism: real_closed_loop needs an estimator (estimate=True); an ideal realism is "
+                         "closed_loop's ideal loop")
+    n_sub = control_substeps(control_dt, physics_dt)
+    q_ref, qd_ref, qdd_ref = (np.ascontiguousarray(vectors(x, nm, *bound)) for x, nm, bound in
+                              ((q_ref, "q_ref", (None, "")), (qd_ref, "qd_ref", (MAX_RATE, "rad/s")),
+                               (qdd_ref, "qdd_ref", (MAX_ACCEL, "rad/s^2"))))
+    for x, nm in ((q_ref, "q_ref"), (qd_ref, "qd_ref"), (qdd_ref, "qdd_ref")):
+        if x.ndim != 2 or x.shape[0] < 1:
+            raise ValueError(f"{nm}: expected an (n, 3) array with n >= 1, got shape {x.shape}")
+    if not (q_ref.shape == qd_ref.shape == qdd_ref.shape):
+        raise ValueError(f"q_ref, qd_ref, qdd_ref: expected three (n, 3) arrays of one length, got {q_ref.shape}, "
+                         f"{qd_ref.shape}, {qdd_ref.shape}")
+    n = q_ref.shape[0]
+    if n * n_sub > MAX_SIM_STEPS:
+        raise ValueError(f"q_ref: {n} periods of {n_sub} physics steps is more than {MAX_SIM_STEPS:g} steps")
+    q0, qd0 = start_state(design, q_ref[0] if q0 is None else q0, np.zeros(3) if qd0 is None else qd0)
+    qe0 = q0.copy() if q0_estimate is None else start_state(design, q0_estimate, np.zeros(3))[0]
+    act = loop_act(realism, float(control_dt), monitor=monitor)
+    trace, ext = _ks.new_trace(n), _kr.new_real_trace(n)
+    status, m = _kr.run_real_loop_from(controller.pack(design), plant_record(design, plant, name="plant"),
+                                       plant_record(design, None, name="plant"), act, design.packed_geometry,
+                                       NewtonOptions(tol=ESTIMATOR_FK_TOL).packed, q_ref, qd_ref, qdd_ref, q0, qd0,
+                                       qe0, float(control_dt), n_sub, encoder_noise(realism, n), trace, ext)
+    res = from_trace(trace, control_dt, status, m, f"{controller.name} closed loop", design.stroke)
+    flags = ext.flags[:m]
+    friction = realism.coulomb > 0 or realism.viscous > 0
+    res = replace(res, q_est=ext.q_est[:m], qd_est=ext.qd_est[:m], readings=ext.readings[:m],
+                  friction=ext.friction[:m] if friction else None,
+                  ambiguous_steps=int(np.count_nonzero(flags & _kr.AMBIGUOUS)),
+                  rejected_steps=int(np.count_nonzero(flags & _kr.REJECTED)))
+    return RealRun(res, flags, ext.branch_evidence[:m], *branch_summary(flags, control_dt))
