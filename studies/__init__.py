@@ -39,6 +39,8 @@ STUDIES: dict[str, tuple[str, str, str]] = {
     "nsga2_front": ("studies.nsga2_front", "best NSGA-II design by Eq. 3", "docs/optimize.md"),
     "dynamics_checks": ("studies.dynamics_checks", "body masses, §8 simplified model deviation, MuJoCo agreement",
                         "docs/dynamics.md"),
+    "static_battery": ("studies.static_battery", "static targets: acquisition and the assembly mode, every "
+                       "controller, ideal and with realism", "docs/realism.md"),
 }
 
 
