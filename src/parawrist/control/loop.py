@@ -16,19 +16,9 @@ from ..dynamics.bodies import MassModel
 from ..dynamics.model import plant_record
 from ..kinematics.forward.result import NewtonOptions
 from ..sim.integrate import control_substeps, start_state
-from ..sim.realism import Realism
+from ..sim.realism import Realism, branch_summary, encoder_noise, loop_act
 from ..sim.result import TimeResponse, from_trace
-from ..tolerances import (
-    ESTIMATOR_FK_TOL,
-    ESTIMATOR_MAX_JUMP,
-    FRICTION_V_EPS,
-    MAX_ACCEL,
-    MAX_POSE_ANGLE,
-    MAX_RATE,
-    MAX_SIM_STEPS,
-    TRACK_REACH,
-    TRACK_REACH_FLOOR,
-)
+from ..tolerances import ESTIMATOR_FK_TOL, MAX_ACCEL, MAX_POSE_ANGLE, MAX_RATE, MAX_SIM_STEPS
 from .controllers import Controller
 
 __all__ = ["closed_loop"]
@@ -70,7 +60,8 @@ def closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd
         ``n + 1`` states, ``n`` commands (``saturated``: the controller limited the command); a
         divergence or a leg out of the stroke ends it early with ``success`` False.  With a
         realism: ``tau`` the applied actuator force (after the lag), ``friction``, and with an
-        estimator ``q_est``, ``qd_est`` and the counts ``ambiguous_steps``, ``rejected_steps``.
+        estimator ``q_est``, ``qd_est``, the counts ``ambiguous_steps``, ``rejected_steps`` and the
+        branch monitor's ``branch_switches``, ``branch_error_detected``.
     """
     design = as_design(design)
     if not isinstance(controller, Controller):
@@ -108,26 +99,19 @@ def _real_loop(design: Design, name: str, law, pl, realism: Realism, q_ref, qd_r
                control_dt: float, n_sub: int, trace) -> TimeResponse:
     """The compiled loop of a real device (:func:`parawrist._core.realism.run_real_loop`) and its result."""
     n = q_ref.shape[0]
-    alpha, beta = realism.tracker_gains(control_dt)
     friction = realism.coulomb > 0 or realism.viscous > 0
-    act = _kr.Act(estimate=bool(realism.estimate), resolution=float(realism.encoder_resolution),
-                  latency=int(realism.latency_steps), alpha=alpha, beta=beta, reach_k=TRACK_REACH,
-                  reach_floor=TRACK_REACH_FLOOR, max_jump=ESTIMATOR_MAX_JUMP,
-                  trust_sv=realism.trust_sv, lag=float(realism.force_lag),
-                  coulomb=float(realism.coulomb), viscous=float(realism.viscous), v_eps=FRICTION_V_EPS,
-                  ff=bool(realism.compensate and friction))
-    if realism.encoder_noise > 0:
-        noise = np.random.default_rng(realism.seed).standard_normal((n, 3)) * realism.encoder_noise
-    else:
-        noise = np.zeros((n, 3))
+    act = loop_act(realism, control_dt)
+    noise = encoder_noise(realism, n)
     ext = _kr.new_real_trace(n)
     status, m = _kr.run_real_loop(law, pl, plant_record(design, None, name="plant"), act, design.packed_geometry, NewtonOptions(tol=ESTIMATOR_FK_TOL).packed, q_ref, qd_ref,
                                   qdd_ref, q0, qd0, control_dt, n_sub, noise, trace, ext)
     res = from_trace(trace, control_dt, status, m, f"{name} closed loop", design.stroke)
     flags = ext.flags[:m]
+    switches, detected, _ = branch_summary(flags, control_dt)
     est = realism.estimate
     return replace(res, q_est=ext.q_est[:m] if est else None, qd_est=ext.qd_est[:m] if est else None,
                    readings=ext.readings[:m] if est else None,
                    friction=ext.friction[:m] if friction else None,
                    ambiguous_steps=int(np.count_nonzero(flags & _kr.AMBIGUOUS)),
-                   rejected_steps=int(np.count_nonzero(flags & _kr.REJECTED)))
+                   rejected_steps=int(np.count_nonzero(flags & _kr.REJECTED)),
+                   branch_switches=switches, branch_error_detected=detected)

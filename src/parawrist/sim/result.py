@@ -53,6 +53,11 @@ class TimeResponse:
         Estimator periods whose forward kinematics was ambiguous (another assembly mode within
         reach: the branch was chosen by the prediction) and whose solution was rejected (not
         converged or a jump; the estimate coasted); 0 without an estimator.
+    branch_switches : int
+        Periods at which the estimator's branch monitor switched the estimate to the other
+        assembly mode (:func:`parawrist._core.realism.branch_monitor`); 0 without an estimator.
+    branch_error_detected : bool
+        The branch monitor found the estimate on the wrong assembly mode at least once.
     """
 
     t: npt.NDArray[np.float64]
@@ -70,6 +75,8 @@ class TimeResponse:
     friction: npt.NDArray[np.float64] | None = None
     ambiguous_steps: int = 0
     rejected_steps: int = 0
+    branch_switches: int = 0
+    branch_error_detected: bool = False
 
     @property
     def n_periods(self) -> int:
