@@ -50,7 +50,9 @@ __all__ = ["Realism", "REALISM_OPTIONS", "GYRO_NOISE", "RealRun", "branch_summar
            "real_closed_loop"]
 
 #: The realism options, in their canonical order.
-REALISM_OPTIONS = ("encoders", "friction", "latency")
+#: ``gyro`` (issue 18) adds a platform rate gyro to the estimator (:data:`GYRO_NOISE`): the sensor a
+#: device needs so that the branch monitor tells the assembly modes apart far from the fold as well.
+REALISM_OPTIONS = ("encoders", "friction", "latency", "gyro")
 
 #: rad/s, RMS white noise of one reading of the platform rate gyro (``Realism(gyro=True)``): a MEMS
 #: gyro of 0.01 deg/s/sqrt(Hz) noise density read at 1 kHz over a 500 Hz bandwidth, 0.22 deg/s; the
@@ -158,6 +160,8 @@ class Realism:
             kw["latency_steps"] = 1
         if "friction" in names:
             kw.update(force_lag=2e-3, coulomb=5.0, viscous=10.0)
+        if "gyro" in names:
+            kw.update(gyro=True, estimate=True)
         return cls(**kw)
 
     @staticmethod
