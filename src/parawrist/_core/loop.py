@@ -563,6 +563,36 @@ def _integrate(st, x, dt, limit, hold):
 
 
 @njit
+def task_accel(law, E, Jq, vlim, q, qd, qr, qdr, qddr, out, c, lv):
+    """The task-space angular acceleration demand of the scheduled leg servo (rad/s^2, base frame) into
+    ``out`` (3,): computed torque on the Euler-angle errors ``e = q_r - q``, ``e_dot = q_dot_r - q_dot``
+    with the law's gains, without the integral, its proportional part limited by the leg speeds:
+    ``q_ddot = q_ddot_r + kd e_dot + s kp e`` and ``w_dot = E(q) q_ddot + E_dot(q, q_dot) q_dot``.
+
+    As a rate loop, ``q_ddot = q_ddot_r + kd (q_dot_r + s c - q_dot)``: ``c = kp e / kd`` is the rate
+    correction (rad/s) the law asks for and ``s`` in [0, 1] the largest share of it at which no leg
+    would move faster than ``vlim`` (m/s, at the leg speeds ``J_q (q_dot_r + s c)``; 0 for a leg that
+    is that fast already at ``q_dot_r``): a large error is a slew at ``vlim``, as in the leg space
+    (1 without a derivative gain).  ``E`` = E(q), ``Jq`` = J_q(q) (3, 3) m/rad; ``c``, ``lv`` (3,) scratch.
+    """
+    for i in range(3):
+        c[i] = law.kp[i] * (qr[i] - q[i])
+    s = 1.0
+    if law.kd[0] > 0.0 and law.kd[1] > 0.0 and law.kd[2] > 0.0:
+        for i in range(3):
+            a = Jq[i, 0] * qdr[0] + Jq[i, 1] * qdr[1] + Jq[i, 2] * qdr[2]  # leg i's speed at q_dot_r + s c: a + s b
+            b = Jq[i, 0] * c[0] / law.kd[0] + Jq[i, 1] * c[1] / law.kd[1] + Jq[i, 2] * c[2] / law.kd[2]
+            if abs(a + s * b) > vlim:
+                lim = vlim if b > 0.0 else -vlim
+                s = min(s, max((lim - a) / b, 0.0))
+    euler_rate_dot_times(q, qd, out)
+    for i in range(3):
+        lv[i] = qddr[i] + law.kd[i] * (qdr[i] - qd[i]) + s * c[i]
+    for i in range(3):
+        out[i] += E[i, 0] * lv[0] + E[i, 1] * lv[1] + E[i, 2] * lv[2]
+
+
+@njit
 def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, tau):
     """The leg servo with gains scheduled on the pose's reflected inertia (``KINEMATIC_SCHEDULED``).
 
@@ -575,8 +605,21 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
     ``e_ddot + kd e_dot + kp e + ki int e = 0`` at every pose, so one set of gains is stable at the
     sampling everywhere.  A leg whose PID asks for a speed ``d_dot_r + (kp e + ki int e) / kd`` above
     ``vlim`` (m/s) slews at ``vlim`` instead (``a = kd (+-vlim - d_dot)``, no feed-forward): the
-    slews stay below the speed guard.  Writes the leg forces ``tau`` (3,) N; ``hold``: the
-    integrator holds.
+    slews stay below the speed guard.
+
+    Leg lengths do not steer well everywhere: far from the reference they do not identify the
+    assembly mode, and near the singular surface (for the sentry's design ``roll = yaw = 0`` and, badly
+    conditioned, yaw ~ 0 at any roll) a leg error says next to nothing about the orientation's error
+    along the weakly actuated direction, so the leg-space law stalls there (a first slew of 40 deg in
+    yaw from the start pose (0.01, 0, 0) rad never began: the roll went to 0 first) or fights itself at
+    full force (issue 18).  There the angular acceleration is blended with the task-space one,
+    ``w_dot = (1 - beta) w_dot_legs + beta w_dot_task`` (:func:`task_accel`: computed torque on the
+    Euler-angle error with the same gains, slewing at ``vlim`` too), ``beta`` from 0 below
+    ``MODE_BLEND_FROM`` of Euler-angle error to 1 above ``MODE_BLEND_TO``, 1 across the singular surface
+    from the reference, and from 0 to 1 as the Jacobian's orthogonality (:func:`orthogonality`, of the
+    pose or of the reference) falls from ``MODE_SINGULAR_TO`` to ``MODE_SINGULAR_FROM``; with ``beta > 0``
+    the integrator holds.  With ``beta = 0`` (tracking, away from the singular surface) the law is the
+    leg servo alone.  Writes the leg forces ``tau`` (3,) N; ``hold``: the integrator holds.
     """
     d, dd, dr, ddr = cw.vec[C_D], cw.vec[C_DD], cw.vec[C_DR], cw.vec[C_DDR]
     v, al, wr, wdr, ddd, f, y = cw.vec[C_V], cw.vec[C_AL], cw.vec[C_WR], cw.vec[C_WDR], cw.vec[C_DDD], \
@@ -599,9 +642,10 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
     omega_dynamics(geo, law.model, ws.mat[R_], ws.vec[W_], ws)
     M, h, Jm = ws.mat[M_], ws.vec[H_], ws.mat[J_]
     # Far from the reference, near the singular surface or across it from the reference (another
-    # assembly mode) the leg lengths do not tell the platform where to go: the error is then the
-    # linearised leg error of the orientation, J_q (q_r - q), blended in (MODE_* bounds; the two agree
-    # to first order near the reference).
+    # assembly mode) the leg lengths do not tell the platform where to go, and near the singular
+    # surface a leg error says little about the orientation's along the weakly actuated direction:
+    # the task-space demand (:func:`task_accel`) is blended in there at the acceleration level,
+    # fully by beta = 1 (MODE_* bounds).
     e = cw.vec[C_E]
     big = max(abs(e[0]), abs(e[1]), abs(e[2]))
     beta = min(max((big - MODE_BLEND_FROM) / (MODE_BLEND_TO - MODE_BLEND_FROM), 0.0), 1.0)
@@ -611,35 +655,36 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
     else:  # near the singular surface too: there the modes meet
         near = min(orthogonality(J, det_r), orthogonality(Jm, det_q))
         beta = max(beta, min(max((MODE_SINGULAR_TO - near) / (MODE_SINGULAR_TO - MODE_SINGULAR_FROM), 0.0), 1.0))
-    if beta > 0.0:
-        Jq = cw.mat[C_JQ]
-        for i in range(3):
-            lin = Jq[i, 0] * e[0] + Jq[i, 1] * e[1] + Jq[i, 2] * e[2]
-            lin_d = Jq[i, 0] * qdr[0] + Jq[i, 1] * qdr[1] + Jq[i, 2] * qdr[2] - dd[i]
-            v[i] += beta * (lin - v[i])
-            ed[i] += beta * (lin_d - ed[i])
     _integrate(st, v, dt, law.i_limit, 1 if beta > 0.0 else hold)
-    y[0], y[1], y[2] = ws.vec[JDW_, 0], ws.vec[JDW_, 1], ws.vec[JDW_, 2]  # J_dot w at the state (omega_dynamics)
-    for i in range(3):  # the leg accelerations asked of the plant beyond those of w_dot_r
-        jw = Jm[i, 0] * wdr[0] + Jm[i, 1] * wdr[1] + Jm[i, 2] * wdr[2]
-        pid = law.kd[i] * ed[i] + law.kp[i] * v[i] + law.ki[i] * st[i]
-        if law.kd[i] > 0.0:  # the leg speed the PID asks for, d_dot_r + (kp e + ki int e) / kd, within vlim
-            vd = ddr[i] + (law.kp[i] * v[i] + law.ki[i] * st[i]) / law.kd[i]
-            if abs(vd) > vlim:  # a slew: at vlim, without the reference's feed-forward
-                al[i] = law.kd[i] * ((vlim if vd > 0.0 else -vlim) - dd[i]) - y[i] - jw
-                continue
-        al[i] = ddd[i] + pid - y[i] - jw
-    # w_dot = w_dot_r + (J^T J + damping^2 I)^-1 J^T al, then f = M_w w_dot + h_w
     A = cw.mat[C_A]
-    for i in range(3):
-        for j in range(3):
-            A[i, j] = Jm[0, i] * Jm[0, j] + Jm[1, i] * Jm[1, j] + Jm[2, i] * Jm[2, j]
-        A[i, i] += (LEG_ACCEL_DAMPING * law.damping) ** 2
-        f[i] = Jm[0, i] * al[0] + Jm[1, i] * al[1] + Jm[2, i] * al[2]
-    solve3(A, f, y)
-    for i in range(3):
-        y[i] += wdr[i]
-    for i in range(3):
+    if beta < 1.0:  # the leg-space demand
+        y[0], y[1], y[2] = ws.vec[JDW_, 0], ws.vec[JDW_, 1], ws.vec[JDW_, 2]  # J_dot w at the state
+        for i in range(3):  # the leg accelerations asked of the plant beyond those of w_dot_r
+            jw = Jm[i, 0] * wdr[0] + Jm[i, 1] * wdr[1] + Jm[i, 2] * wdr[2]
+            pid = law.kd[i] * ed[i] + law.kp[i] * v[i] + law.ki[i] * st[i]
+            if law.kd[i] > 0.0:  # the leg speed the PID asks for, d_dot_r + (kp e + ki int e) / kd, within vlim
+                vd = ddr[i] + (law.kp[i] * v[i] + law.ki[i] * st[i]) / law.kd[i]
+                if abs(vd) > vlim:  # a slew: at vlim, without the reference's feed-forward
+                    al[i] = law.kd[i] * ((vlim if vd > 0.0 else -vlim) - dd[i]) - y[i] - jw
+                    continue
+            al[i] = ddd[i] + pid - y[i] - jw
+        # w_dot = w_dot_r + (J^T J + damping^2 I)^-1 J^T al
+        for i in range(3):
+            for j in range(3):
+                A[i, j] = Jm[0, i] * Jm[0, j] + Jm[1, i] * Jm[1, j] + Jm[2, i] * Jm[2, j]
+            A[i, i] += (LEG_ACCEL_DAMPING * law.damping) ** 2
+            f[i] = Jm[0, i] * al[0] + Jm[1, i] * al[1] + Jm[2, i] * al[2]
+        solve3(A, f, y)
+        for i in range(3):
+            y[i] += wdr[i]
+    else:
+        y[0] = y[1] = y[2] = 0.0
+    if beta > 0.0:  # the task-space demand, blended in
+        wt = cw.vec[C_U]
+        task_accel(law, ws.mat[E_], cw.mat[C_JQ], vlim, q, qd, qr, qdr, qddr, wt, cw.vec[C_EV], cw.vec[C_V])
+        for i in range(3):
+            y[i] += beta * (wt[i] - y[i])
+    for i in range(3):  # f = M_w w_dot + h_w
         f[i] = M[i, 0] * y[0] + M[i, 1] * y[1] + M[i, 2] * y[2] + h[i]
     map_to_legs(Jm, f, law.damping, tau, A, y)
 

@@ -223,10 +223,15 @@ class LegServo(Controller):
       + J^-T h_w`` (leg-space computed torque, damped near singular poses), so every leg's error
       follows ``e_ddot + kd e_dot + kp e + ki int e = 0`` at every pose; kp 1/s^2, kd 1/s, ki 1/s^3.
       Large errors slew each leg at no more than ``LEG_SERVO_SPEED * max_speed``.  Leg lengths do not
-      identify the assembly mode: far from the reference (1-2 deg), near the singular surface or
-      across it from the reference, the leg error is the orientation's linearised one
-      ``J_q (q_r - q)`` (equal to first order near the reference; tracking is by the legs alone).
-      This is what brings the sentry from its singular home pose into the reference's mode.
+      identify the assembly mode, and near the singular surface they hardly see the orientation's
+      error along the weakly actuated direction: far from the reference (1-2 deg), near the singular
+      surface or across it from the reference, the platform's angular acceleration is blended with
+      the task-space one, computed torque on the Euler-angle error with the same gains (no integral;
+      its slews too at ``LEG_SERVO_SPEED * max_speed``), fully beyond 2 deg, across the surface or
+      close to it (:func:`parawrist._core.loop.leg_servo_scheduled`).  Tracking (errors below 1 deg,
+      away from the singular surface) is by the legs alone.  This is what brings the sentry from its
+      near-singular start pose onto any static target in reach within 0.75 s (issue 18: before, a
+      first slew mostly in yaw took 2.5-10 s or never began).
 
     i_limit m s (the integrator's clamp).
     """
@@ -398,7 +403,8 @@ def tuned(name: str, design: Design, omega: float, *, q_nom: npt.ArrayLike = NOM
     * ``kinematic``: the leg servo scheduled on the pose's reflected inertia
       (``LegServo(scheduled=True)``), ``(s + omega)^3`` error dynamics of every leg length:
       ``kp = 3 omega^2``, ``kd = 3 omega``, ``ki = omega^3``, at every pose (``q_nom`` is only checked
-      to be away from singularities).  (It used to be the fixed-gain leg PID with the mean reflected
+      to be away from singularities); the same ``kp``, ``kd`` on the Euler angles where its task-space
+      demand is blended in (far from the reference, near the singular surface: :class:`LegServo`).  (It used to be the fixed-gain leg PID with the mean reflected
       inertia at ``q_nom``, which limit-cycles at the Nyquist rate where that inertia is smaller.)
     """
     if not isinstance(name, str) or name not in CONTROLLERS:
