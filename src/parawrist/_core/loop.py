@@ -582,9 +582,8 @@ def task_accel(law, E, Jq, vlim, q, qd, qr, qdr, qddr, out, c, lv):
         for i in range(3):
             a = Jq[i, 0] * qdr[0] + Jq[i, 1] * qdr[1] + Jq[i, 2] * qdr[2]  # leg i's speed at q_dot_r + s c: a + s b
             b = Jq[i, 0] * c[0] / law.kd[0] + Jq[i, 1] * c[1] / law.kd[1] + Jq[i, 2] * c[2] / law.kd[2]
-            if abs(a + s * b) > vlim:
-                lim = vlim if b > 0.0 else -vlim
-                s = min(s, max((lim - a) / b, 0.0))
+            if abs(a + s * b) > vlim:  # (then b != 0 unless |a| > vlim)
+                s = 0.0 if abs(a) >= vlim else min(s, ((vlim if b > 0.0 else -vlim) - a) / b)
     euler_rate_dot_times(q, qd, out)
     for i in range(3):
         lv[i] = qddr[i] + law.kd[i] * (qdr[i] - qd[i]) + s * c[i]
