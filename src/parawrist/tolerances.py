@@ -430,9 +430,10 @@ GUARD_BIAS_WEIGHT = 0.5
 #: references (0.6: 27 instead of 36 of 270 random beyond-the-stroke runs over the speed limit), but it
 #: then also trims the default run's first slew (acquisition 0.577 -> 0.576 s for computed torque).
 GUARD_WATCH_SPEED = 0.7
-#: The scheduled leg servo steers by the linearised leg error of the orientation, ``J_q (q_r - q)``,
-#: once some Euler-angle error exceeds MODE_BLEND_TO (rad, 2 deg), by the exact leg error below
-#: MODE_BLEND_FROM (1 deg), blended in between: the two agree to first order (0.3 % apart at 1 deg),
+#: The scheduled leg servo blends in its task-space demand (computed torque on the Euler-angle error,
+#: ``_core.loop.task_accel``) at the acceleration level once some Euler-angle error exceeds MODE_BLEND_TO (rad, 2 deg), by the exact leg error below
+#: MODE_BLEND_FROM (1 deg), blended in between: it also drives the weakly actuated direction near the singular surface, which the leg error does
+#: not see (issue 18: first slews that stalled or hunted),
 #: but far from the reference the leg lengths do not identify the assembly mode (the sentry's first
 #: slew from the singular home pose ended in a mirror mode with the same legs, 23 s lost); tracking
 #: after acquisition (errors below 0.1 deg) is by the legs alone.

@@ -88,8 +88,9 @@ FOV_HALF_ANGLE = math.radians(FOV_HALF_ANGLE_DEG)
 #: exceeded, or acquisition later than 1 s):
 #: pid - 0.12 0.089 0.076 0.065 0.060 0.058 0.060; computed_torque - 0.12 0.088 0.076 0.065 0.060 0.058 0.057;
 #: fuzzy_pd 7.4 1.8 0.79 0.44 0.19 0.11 0.077 0.061; fuzzy_smc 7.6 1.8 0.78 0.44 0.19 0.11 0.076 0.061;
-#: kinematic (the leg servo scheduled on the pose's reflected inertia, issue 10; acquires in 0.51-0.71 s)
-#: 0.22 0.11 0.081 0.070 0.060 0.056 0.054 0.053 (150 rad/s: 0.052).  The fixed-gain leg PID it replaces
+#: kinematic (the leg servo scheduled on the pose's reflected inertia, issue 10, with the task-space blend
+#: of issue 18; acquires in 0.50-0.59 s) 0.20 0.10 0.078 0.067 0.058 0.054 0.053 0.052 (150 rad/s: 0.051;
+#: 10 rad/s misses 1.5 s on a static target at 60 m / 40 deg).  The fixed-gain leg PID it replaces
 #: acquired only after about 23 s at every bandwidth (the wrong assembly mode first) and limit-cycled at
 #: the Nyquist rate (19 % of the run's steps): 0.41 - 0.21 - 0.064 - 0.054 - (after 23 s only).
 # ---------------------------------------------------------------------------- the run's status (issue 18)
