@@ -36,6 +36,7 @@ import numpy as np
 from parawrist.aiming import line_of_sight, pointing_error
 from parawrist.control import closed_loop, tuned
 from parawrist.control.controllers import CONTROLLERS
+from parawrist.control.loop import real_closed_loop
 from parawrist.kinematics.jacobian import jacobian_euler
 from parawrist.rotations import rotation
 from parawrist.sentry.scenario import (
@@ -47,7 +48,7 @@ from parawrist.sentry.scenario import (
     sentry_design,
 )
 from parawrist.sentry.track import Track
-from parawrist.sim.realism import Realism, real_closed_loop
+from parawrist.sim.realism import Realism
 
 from . import Result, Table, study_main
 

@@ -16,6 +16,7 @@ import pytest
 import parawrist as pw
 from parawrist._core import realism as kr
 from parawrist.control import closed_loop, tuned
+from parawrist.control.loop import real_closed_loop
 from parawrist.kinematics.inverse import ik
 from parawrist.rotations import rotation
 from parawrist.sentry.scenario import DEFAULT_BANDWIDTH, Scenario, build_reference, run_scenario, sentry_design
@@ -26,7 +27,6 @@ from parawrist.sim.realism import (
     branch_summary,
     encoder_noise,
     loop_act,
-    real_closed_loop,
 )
 
 DESIGN = sentry_design()

@@ -53,7 +53,7 @@ def test_the_realistic_loop_with_nothing_added_is_the_ideal_loop(name):
     ideal = _run(None, name)
     law, pl = ctrl.pack(DESIGN), plant_record(DESIGN, None, name="plant")
     real = _real_loop(DESIGN, ctrl.name, law, pl, Realism(), Q_REF, QD_REF, QDD_REF, Q_REF[0].copy(), np.zeros(3),
-                      1e-3, 1, ks.new_trace(Q_REF.shape[0]))
+                      1e-3, 1, ks.new_trace(Q_REF.shape[0]))[0]
     assert real.success and ideal.success
     for f in ("q", "qd", "legs", "command", "tau", "saturated"):
         np.testing.assert_array_equal(getattr(real, f), getattr(ideal, f), err_msg=f)

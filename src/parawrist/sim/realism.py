@@ -15,7 +15,7 @@ Options combine with ``+`` (:meth:`Realism.parse`: ``"encoders+friction+latency"
 The estimator keeps the device's assembly mode (docs/realism.md, "The branch is known and kept"): a
 branch monitor weighs the other mode against the estimate by their leg innovations under the known
 commands and switches when the estimate's mode does not explain the readings
-(:func:`parawrist._core.realism.branch_monitor`).  :func:`real_closed_loop` runs the realistic loop
+(:func:`parawrist._core.realism.branch_monitor`).  :func:`parawrist.control.loop.real_closed_loop` runs the realistic loop
 and reports it (:class:`RealRun`: ``branch_switches``, ``branch_error_detected``); it can start the
 estimator on another pose than the plant (``q0_estimate``: a forced wrong branch).
 """
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -41,13 +41,9 @@ from ..tolerances import (
 )
 
 if TYPE_CHECKING:
-    from ..control.controllers import Controller
-    from ..design import Design
-    from ..dynamics.bodies import MassModel
-    from .result import TimeResponse
+    pass
 
-__all__ = ["Realism", "REALISM_OPTIONS", "GYRO_NOISE", "RealRun", "branch_summary", "encoder_noise", "loop_act",
-           "real_closed_loop"]
+__all__ = ["Realism", "REALISM_OPTIONS", "GYRO_NOISE", "branch_summary", "encoder_noise", "loop_act"]
 
 #: The realism options, in their canonical order.
 #: ``gyro`` (issue 18) adds a platform rate gyro to the estimator (:data:`GYRO_NOISE`): the sensor a
@@ -208,82 +204,3 @@ def branch_summary(flags: npt.ArrayLike, control_dt: float) -> tuple[int, bool, 
     err = np.flatnonzero(f & _kr.BRANCH_ERROR)
     return (int(np.count_nonzero(f & _kr.BRANCH_SWITCH)), bool(err.size),
             float(err[0] * control_dt) if err.size else None)
-
-
-class RealRun(NamedTuple):
-    """A realistic closed loop (:func:`real_closed_loop`): the :class:`~parawrist.sim.result.TimeResponse`
-    (``response``), the estimator's ``flags`` and the branch monitor's ``branch_evidence`` per period
-    (:class:`parawrist._core.realism.RealTrace`), and the branch report of :func:`branch_summary`:
-    ``branch_switches`` (int), ``branch_error_detected`` (bool), ``first_branch_error_s`` (s or None)."""
-
-    response: TimeResponse
-    flags: npt.NDArray[np.int8]
-    branch_evidence: npt.NDArray[np.float64]
-    branch_switches: int
-    branch_error_detected: bool
-    first_branch_error_s: float | None
-
-
-def real_closed_loop(design: Design, controller: Controller, q_ref: npt.ArrayLike, qd_ref: npt.ArrayLike,
-                     qdd_ref: npt.ArrayLike, realism: Realism, *, q0: npt.ArrayLike | None = None,
-                     qd0: npt.ArrayLike | None = None, q0_estimate: npt.ArrayLike | None = None,
-                     control_dt: float = 1e-3, physics_dt: float = 1e-3, plant: MassModel | None = None,
-                     monitor: bool = True) -> RealRun:
-    """:func:`parawrist.control.closed_loop` with a realism, reporting the estimator's branch.
-
-    The same run, bit for bit, as ``closed_loop(..., realism=realism)`` (``response``), plus the
-    per-period flags and the branch report.  ``realism`` must not be ideal (the ideal loop has no
-    estimator).  ``q0_estimate`` (3,) rad: the estimator's initial orientation (at rest), default the
-    plant's ``q0`` -- another assembly mode of the same legs starts the estimate on the wrong branch.
-    ``monitor`` False runs without the branch monitor (to measure what it does).
-    """
-    from dataclasses import replace
-
-    from .._core import sim as _ks
-    from ..control.controllers import Controller
-    from ..design import as_design
-    from ..dynamics._checks import vectors
-    from ..dynamics.model import plant_record
-    from ..kinematics.forward.result import NewtonOptions
-    from ..tolerances import ESTIMATOR_FK_TOL, MAX_ACCEL, MAX_RATE, MAX_SIM_STEPS
-    from .integrate import control_substeps, start_state
-    from .result import from_trace
-
-    design = as_design(design)
-    if not isinstance(controller, Controller):
-        raise TypeError(f"controller: expected a controller of parawrist.control (PID, FuzzyPD, ...), "
-                        f"got {type(controller).__name__}")
-    if not isinstance(realism, Realism):
-        raise TypeError(f"realism: expected a parawrist.sim.realism.Realism, got {type(realism).__name__}")
-    if realism.ideal or not realism.estimate:
-        raise ValueError("realism: real_closed_loop needs an estimator (estimate=True); an ideal realism is "
-                         "closed_loop's ideal loop")
-    n_sub = control_substeps(control_dt, physics_dt)
-    q_ref, qd_ref, qdd_ref = (np.ascontiguousarray(vectors(x, nm, *bound)) for x, nm, bound in
-                              ((q_ref, "q_ref", (None, "")), (qd_ref, "qd_ref", (MAX_RATE, "rad/s")),
-                               (qdd_ref, "qdd_ref", (MAX_ACCEL, "rad/s^2"))))
-    for x, nm in ((q_ref, "q_ref"), (qd_ref, "qd_ref"), (qdd_ref, "qdd_ref")):
-        if x.ndim != 2 or x.shape[0] < 1:
-            raise ValueError(f"{nm}: expected an (n, 3) array with n >= 1, got shape {x.shape}")
-    if not (q_ref.shape == qd_ref.shape == qdd_ref.shape):
-        raise ValueError(f"q_ref, qd_ref, qdd_ref: expected three (n, 3) arrays of one length, got {q_ref.shape}, "
-                         f"{qd_ref.shape}, {qdd_ref.shape}")
-    n = q_ref.shape[0]
-    if n * n_sub > MAX_SIM_STEPS:
-        raise ValueError(f"q_ref: {n} periods of {n_sub} physics steps is more than {MAX_SIM_STEPS:g} steps")
-    q0, qd0 = start_state(design, q_ref[0] if q0 is None else q0, np.zeros(3) if qd0 is None else qd0)
-    qe0 = q0.copy() if q0_estimate is None else start_state(design, q0_estimate, np.zeros(3))[0]
-    act = loop_act(realism, float(control_dt), monitor=monitor)
-    trace, ext = _ks.new_trace(n), _kr.new_real_trace(n)
-    status, m = _kr.run_real_loop_from(controller.pack(design), plant_record(design, plant, name="plant"),
-                                       plant_record(design, None, name="plant"), act, design.packed_geometry,
-                                       NewtonOptions(tol=ESTIMATOR_FK_TOL).packed, q_ref, qd_ref, qdd_ref, q0, qd0,
-                                       qe0, float(control_dt), n_sub, encoder_noise(realism, n), trace, ext)
-    res = from_trace(trace, control_dt, status, m, f"{controller.name} closed loop", design.stroke)
-    flags = ext.flags[:m]
-    friction = realism.coulomb > 0 or realism.viscous > 0
-    res = replace(res, q_est=ext.q_est[:m], qd_est=ext.qd_est[:m], readings=ext.readings[:m],
-                  friction=ext.friction[:m] if friction else None,
-                  ambiguous_steps=int(np.count_nonzero(flags & _kr.AMBIGUOUS)),
-                  rejected_steps=int(np.count_nonzero(flags & _kr.REJECTED)))
-    return RealRun(res, flags, ext.branch_evidence[:m], *branch_summary(flags, control_dt))
