@@ -452,7 +452,7 @@ _TARGET_WORDS = {
     "running_rms": "running intruder, best controller's RMS pointing error",
     "acquisition": "walking intruder, best controller's acquisition time",
     "limits": "actuator force and speed limits (and the stroke), every run",
-    "no_aborts": "no aborted run, every run",
+    "no_aborts": "every run ok (no abort, no tracking failure), every run",
     "chatter": "chatter below 1 % of the control steps, every run",
 }
 

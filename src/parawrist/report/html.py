@@ -519,7 +519,7 @@ _CLAIM_WINNER = {"pid_poorest": "poorest", "fuzzy_pd_fastest": "fastest",
                  "fuzzy_smc_most_accurate_at_turns": "most accurate"}
 #: Short names of the targets in the summary.
 _TARGET_NAMES = {"walking_rms": "walking RMS", "running_rms": "running RMS", "acquisition": "acquisition",
-                 "limits": "actuator limits (all runs)", "no_aborts": "no aborted run (all runs)",
+                 "limits": "actuator limits (all runs)", "no_aborts": "every run ok: no abort, no tracking failure (all runs)",
                  "chatter": "chatter (all runs)"}
 
 
