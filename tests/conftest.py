@@ -1,4 +1,7 @@
+import contextlib
 import math
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
@@ -19,6 +22,39 @@ def optimized():
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261213)
+
+
+@contextlib.contextmanager
+def tmpfs(disk, options="size=64k"):
+    """Mount a small tmpfs (mount ``options``) on the existing directory ``disk`` for the ``with``
+    block and unmount it after (lazily if it is busy); skip the test where mounting is impossible
+    (no ``mount`` command, no privilege)."""
+    if shutil.which("mount") is None:
+        pytest.skip("no mount command")
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(disk)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs: {r.stderr.decode().strip()}")
+    try:
+        yield disk
+    finally:
+        if subprocess.run(["umount", str(disk)], capture_output=True).returncode != 0:
+            subprocess.run(["umount", "-l", str(disk)], capture_output=True)
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 64 KiB tmpfs mounted at ``tmp_path/disk`` (skipped where mounting is impossible)."""
+    (tmp_path / "disk").mkdir()
+    with tmpfs(tmp_path / "disk") as disk:
+        yield disk
+
+
+@pytest.fixture
+def read_only_disk(tmp_path):
+    """A read-only tmpfs mounted at ``tmp_path/ro`` (skipped where mounting is impossible)."""
+    (tmp_path / "ro").mkdir()
+    with tmpfs(tmp_path / "ro", "ro,size=64k") as disk:
+        yield disk
 
 
 # ---------------------------------------------------------------------------- numbers stored on disk

@@ -299,23 +299,6 @@ def test_ctrl_c_exits_130_and_leaves_nothing_half_made(tmp_path, when):
     assert snapshot(d) == old and os.listdir(tmp_path) == ["out"]  # DIR untouched, staging removed
 
 
-@pytest.fixture
-def small_disk(tmp_path):
-    """A 64 KiB tmpfs mounted at ``tmp_path/disk`` (skipped where mounting is impossible)."""
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    if shutil.which("mount") is None:
-        pytest.skip("no mount command")
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(disk)], capture_output=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs: {r.stderr.decode().strip()}")
-    try:
-        yield disk
-    finally:
-        if subprocess.run(["umount", str(disk)], capture_output=True).returncode != 0:
-            subprocess.run(["umount", "-l", str(disk)], capture_output=True)
-
-
 @pytest.mark.parametrize("args, first", [
     (SENTRY, "trajectory_running_pid.csv"),
     (["workspace", "--step-deg", "10"], "workspace_3d.png"),

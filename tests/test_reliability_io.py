@@ -21,7 +21,6 @@ import json
 import os
 import pathlib
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -458,23 +457,6 @@ def test_out_names_too_long_exit_2_and_make_nothing(tmp_path):
     line = _refused_out(str(deep))
     assert "--out: the path" in line and "is too long" in line, line
     assert os.listdir(tmp_path) == []  # none of the parents was made
-
-
-@pytest.fixture
-def read_only_disk(tmp_path):
-    """A read-only tmpfs mounted at ``tmp_path/ro`` (skipped where mounting is impossible)."""
-    disk = tmp_path / "ro"
-    disk.mkdir()
-    if shutil.which("mount") is None:
-        pytest.skip("no mount command")
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(disk)], capture_output=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs: {r.stderr.decode().strip()}")
-    try:
-        yield disk
-    finally:
-        if subprocess.run(["umount", str(disk)], capture_output=True).returncode != 0:
-            subprocess.run(["umount", "-l", str(disk)], capture_output=True)
 
 
 def test_out_on_a_read_only_file_system_exits_2(read_only_disk):
