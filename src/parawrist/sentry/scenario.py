@@ -283,7 +283,11 @@ class Scenario:
     turn_angle_deg : deg, a heading change above this is a turn of the track (the turn metrics;
     ``CONVENTIONS.md``: 20; 0 takes every heading change, which on Tab. 2 is its points 2-11) ;
     realism : sensing and actuation options joined by ``+`` (:class:`~parawrist.sim.realism.Realism`:
-    ``"encoders"``, ``"friction"``, ``"latency"``; ``""`` the ideal loop), the encoder noise seeded by ``seed``.
+    ``"encoders"``, ``"friction"``, ``"latency"``, ``"gyro"``; ``""`` the ideal loop), the encoder noise
+    seeded by ``seed``; or a :class:`~parawrist.sim.realism.Realism` itself (a stronger device, e.g.
+    ``Realism.parse("encoders+friction+latency", noise_scale=10, friction_scale=3)``), used as it
+    is: its encoder noise is seeded by its own ``Realism.seed``, not by ``seed`` (which still seeds
+    the target fixes' noise).
     """
 
     speed: float = 1.4
@@ -301,11 +305,14 @@ class Scenario:
     track: Track | None = None
     fov_deg: float = FOV_HALF_ANGLE_DEG
     turn_angle_deg: float = TURN_ANGLE_DEG
-    realism: str = ""
+    realism: str | Realism = ""
 
     @property
     def loop_realism(self) -> Realism:
-        """The closed loop's :class:`~parawrist.sim.realism.Realism` of ``realism`` (seeded by ``seed``)."""
+        """The closed loop's :class:`~parawrist.sim.realism.Realism`: of the spec ``realism``, seeded by
+        ``seed``, or ``realism`` itself when it is one (with its own seed)."""
+        if isinstance(self.realism, Realism):
+            return self.realism
         return Realism.parse(self.realism, seed=self.seed)
 
     @property
@@ -343,7 +350,11 @@ class Scenario:
         if not isinstance(self.kalman, KalmanOptions):
             raise ValueError(f"kalman: expected KalmanOptions, got {type(self.kalman).__name__}")
         seed_value(self.seed)
-        Realism.parse(self.realism)
+        if not isinstance(self.realism, (str, Realism)):
+            raise ValueError(f"realism: expected options joined by '+' or a parawrist.sim.realism.Realism, got "
+                             f"{type(self.realism).__name__}")
+        if isinstance(self.realism, str):
+            Realism.parse(self.realism)
         if not 0 < _number("fov_deg", self.fov_deg) <= 90:
             raise ValueError(f"fov_deg: the half field of view must lie in (0, 90] deg, got {self.fov_deg!r}")
         if not 0 <= _number("turn_angle_deg", self.turn_angle_deg) < 180:

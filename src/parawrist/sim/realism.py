@@ -43,7 +43,7 @@ from ..tolerances import (
 if TYPE_CHECKING:
     pass
 
-__all__ = ["Realism", "REALISM_OPTIONS", "GYRO_NOISE", "branch_summary", "encoder_noise", "loop_act"]
+__all__ = ["Realism", "REALISM_OPTIONS", "GYRO_NOISE", "MAX_REALISM_SCALE", "NOMINAL_READING_ERROR", "branch_summary", "encoder_noise", "loop_act"]
 
 #: The realism options, in their canonical order.
 #: ``gyro`` (issue 18) adds a platform rate gyro to the estimator (:data:`GYRO_NOISE`): the sensor a
@@ -55,6 +55,16 @@ REALISM_OPTIONS = ("encoders", "friction", "latency", "gyro")
 #: two assembly modes of a slew turn the platform the opposite way about the fold's null direction,
 #: tens of deg/s apart, so the gyro tells them apart within a few readings.
 GYRO_NOISE = 4e-3
+
+#: m, the RMS error of one reading of the conventions' encoders (1 um quantum, 0.3 um RMS noise:
+#: ``sqrt(1e-12 / 12 + 0.09e-12)`` = 0.42 um), at which :data:`~parawrist.tolerances.ESTIMATOR_BANDWIDTH`
+#: was tuned (:attr:`Realism.tracker_bandwidth` lowers it for noisier encoders).
+NOMINAL_READING_ERROR = math.sqrt((1e-6) ** 2 / 12.0 + (0.3e-6) ** 2)
+
+#: Largest scale factor of :meth:`Realism.parse` (``noise_scale``, ``friction_scale``): issue 18 asks
+#: for 10x the encoder noise and 3x the friction; 100x (30 um RMS of noise, 500 N of Coulomb friction
+#: against the sentry's 100 N leg force limit, ``Design.max_force``) is past any device that could move.
+MAX_REALISM_SCALE = 100.0
 
 
 @dataclass(frozen=True)
@@ -69,7 +79,9 @@ class Realism:
     coulomb : N, Coulomb friction of each leg ; viscous : N s/m, viscous friction of each leg
     seed : int, of the encoder noise
     rate_bandwidth : rad/s, of the estimator's alpha-beta rate tracker (double pole at
-    ``exp(-rate_bandwidth dt)``; default :data:`~parawrist.tolerances.ESTIMATOR_BANDWIDTH`)
+    ``exp(-rate_bandwidth dt)``); None (the default): noise-aware, :attr:`tracker_bandwidth`
+    (:data:`~parawrist.tolerances.ESTIMATOR_BANDWIDTH` at the conventions' encoders and less noisy
+    ones, lower for noisier encoders)
     trust_sv : m/rad, the estimator takes a reading in proportion ``sigma^2 / (sigma^2 + trust_sv^2)``
     along a direction of Euler-rate Jacobian singular value ``sigma`` (near a singular pose it trusts
     its model's prediction instead; default :data:`~parawrist.tolerances.ESTIMATOR_TRUST_SV`)
@@ -92,7 +104,7 @@ class Realism:
     coulomb: float = 0.0
     viscous: float = 0.0
     seed: int = 0
-    rate_bandwidth: float = ESTIMATOR_BANDWIDTH
+    rate_bandwidth: float | None = None
     trust_sv: float = ESTIMATOR_TRUST_SV
     compensate: bool = True
     gyro: bool = False
@@ -103,7 +115,8 @@ class Realism:
             real_number(name, getattr(self, name), nonnegative=True)
         real_number("gyro_noise", self.gyro_noise, positive=True)
         flag("gyro", self.gyro)
-        real_number("rate_bandwidth", self.rate_bandwidth, positive=True)
+        if self.rate_bandwidth is not None:
+            real_number("rate_bandwidth", self.rate_bandwidth, positive=True)
         real_number("trust_sv", self.trust_sv, nonnegative=True)
         flag("estimate", self.estimate)
         flag("compensate", self.compensate)
@@ -121,23 +134,66 @@ class Realism:
         return self == Realism(seed=self.seed, rate_bandwidth=self.rate_bandwidth, trust_sv=self.trust_sv,
                                compensate=self.compensate, gyro_noise=self.gyro_noise)
 
+    @property
+    def reading_error(self) -> float:
+        """m, the RMS error of one encoder reading: the quantum's uniform error and the white noise,
+        ``sqrt(encoder_resolution^2 / 12 + encoder_noise^2)`` (0.42 um for the conventions' encoders)."""
+        return math.sqrt(self.encoder_resolution ** 2 / 12.0 + self.encoder_noise ** 2)
+
+    @property
+    def tracker_bandwidth(self) -> float:
+        """rad/s, the bandwidth of the estimator's alpha-beta tracker: ``rate_bandwidth`` if given,
+        else noise-aware, ``ESTIMATOR_BANDWIDTH sqrt(e_nom / e)`` for a reading error ``e``
+        (:attr:`reading_error`) above the conventions' ``e_nom`` (:data:`NOMINAL_READING_ERROR`),
+        and ``ESTIMATOR_BANDWIDTH`` at or below it.
+
+        The steady-state Kalman filter of a constant-velocity model driven by white acceleration of
+        PSD ``q`` (the model's errors) and read with white noise of variance ``e^2`` has its
+        (critically damped) poles at ``w ~ (q / (e^2 dt))^(1/4)``: ``w`` goes as ``e^(-1/2)``.
+        Measured on Tab. 2 walking with 10x the encoder noise (3 um RMS, ``e`` = 3.0 um, ``w`` = 111
+        rad/s): chatter 1.5-2.3 % -> about 0.1 %, the RMS pointing error lower too (issue 18); the
+        tuned 300 rad/s is not raised for better encoders (800 lets the noise into the rates).
+        """
+        if self.rate_bandwidth is not None:
+            return float(self.rate_bandwidth)
+        e = self.reading_error
+        if not self.estimate or e <= NOMINAL_READING_ERROR:
+            return ESTIMATOR_BANDWIDTH
+        return ESTIMATOR_BANDWIDTH * math.sqrt(NOMINAL_READING_ERROR / e)
+
     def tracker_gains(self, dt: float) -> tuple[float, float]:
         """``(alpha, beta)`` of the estimator's alpha-beta tracker at the control period ``dt`` (s).
 
         The tracker ``x = g + alpha r``, ``v = v + beta r / dt`` (``g`` the constant-velocity
         prediction, ``r`` the innovation) has the characteristic polynomial
         ``z^2 - (2 - alpha - beta) z + (1 - alpha)``; a double pole at ``p = exp(-w dt)``
-        (critically damped, ``w = rate_bandwidth``) gives ``alpha = 1 - p^2``, ``beta = (1 - p)^2``.
+        (critically damped, ``w`` = :attr:`tracker_bandwidth`) gives ``alpha = 1 - p^2``,
+        ``beta = (1 - p)^2``.
         """
-        p = math.exp(-self.rate_bandwidth * real_number("dt", dt, positive=True))
+        p = math.exp(-self.tracker_bandwidth * real_number("dt", dt, positive=True))
         return 1.0 - p * p, (1.0 - p) ** 2
 
     @classmethod
-    def parse(cls, spec: str, *, seed: int = 0) -> Realism:
+    def parse(cls, spec: str, *, seed: int = 0, noise_scale: float = 1.0, friction_scale: float = 1.0) -> Realism:
         """The realism of options joined by ``+`` (``""`` or ``"ideal"``: none), e.g. ``"encoders+latency"``.
 
-        ``ValueError`` naming an unknown or repeated option.
+        ``noise_scale`` and ``friction_scale`` (dimensionless, positive, at most
+        :data:`MAX_REALISM_SCALE`) make a device with stronger (or weaker) sensing and actuation
+        imperfections than the conventions' nominal one: ``encoders`` with ``noise_scale`` times the
+        0.3 um RMS encoder noise (the 1 um quantum unchanged), ``friction`` with ``friction_scale``
+        times the 5 N Coulomb and 10 N s/m viscous friction (the 2 ms force lag unchanged), e.g.
+        ``Realism.parse("encoders+friction+latency", noise_scale=10, friction_scale=3)`` (issue 18:
+        3 um RMS, 15 N + 30 N s/m).  A scale other than 1 needs its option in ``spec``.  At 1 (the
+        default) the record is the nominal one, field for field.
+
+        ``ValueError`` naming an unknown or repeated option, or a bad scale (``noise_scale``,
+        ``friction_scale``).
         """
+        ns = real_number("noise_scale", noise_scale, positive=True)
+        fs = real_number("friction_scale", friction_scale, positive=True)
+        for name, x in (("noise_scale", ns), ("friction_scale", fs)):
+            if x > MAX_REALISM_SCALE:
+                raise ValueError(f"{name}: must be at most {MAX_REALISM_SCALE:g}, got {x:g}")
         if not isinstance(spec, str):
             raise ValueError(f"realism: expected options joined by '+', got {spec!r}")
         names = [] if spec in ("", "ideal") else spec.split("+")
@@ -150,12 +206,16 @@ class Realism:
         kw: dict = {"seed": seed}
         if "encoders" in names or "latency" in names:
             kw["estimate"] = True
+        if ns != 1.0 and "encoders" not in names:
+            raise ValueError(f"noise_scale: scales the encoder noise; {spec!r} has no 'encoders' (got {ns:g})")
+        if fs != 1.0 and "friction" not in names:
+            raise ValueError(f"friction_scale: scales the legs' friction; {spec!r} has no 'friction' (got {fs:g})")
         if "encoders" in names:
-            kw.update(encoder_resolution=1e-6, encoder_noise=0.3e-6)
+            kw.update(encoder_resolution=1e-6, encoder_noise=0.3e-6 * ns)
         if "latency" in names:
             kw["latency_steps"] = 1
         if "friction" in names:
-            kw.update(force_lag=2e-3, coulomb=5.0, viscous=10.0)
+            kw.update(force_lag=2e-3, coulomb=5.0 * fs, viscous=10.0 * fs)
         if "gyro" in names:
             kw.update(gyro=True, estimate=True)
         return cls(**kw)
