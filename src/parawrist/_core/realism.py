@@ -445,24 +445,39 @@ def estimator_update(act, geom, opt, opt_fine, reading, rw, W, W2, R, R2, Rp, dt
         for i in range(3):
             for j in range(3):
                 Rp[i, j] = R[i, j]
-    if ok and not near_fold and not flags & AMBIGUOUS:
-        # the FK solution's innovation, weighted by what the legs observe
+    alpha_beta_correct(act, ok and not near_fold and not flags & AMBIGUOUS, qm, g, vg, reading, dg, Jq, A, B, r, y,
+                       rwt, dt, xh, vh)
+    return flags
+
+
+@njit
+def alpha_beta_correct(act, use_fk, qm, g, vg, reading, dg, Jq, A, B, r, y, rwt, dt, xo, vo):
+    """The alpha-beta correction of a filter from its prediction ``(g, vg)`` (rad, rad/s) into
+    ``(xo, vo)``: ``xo = g + alpha r_w``, ``vo = vg + beta r_w / dt`` (``act.alpha``, ``act.beta``,
+    the control period ``dt`` s), the innovation weighted by what the legs observe,
+    ``r_w = B^-1 y`` with ``B = J_q^T J_q + trust_sv^2 I`` (3, 3).
+
+    ``use_fk`` (a good FK solution ``qm`` (3,) rad away from the fold): ``y = A (qm - g)``, ``A =
+    J_q^T J_q`` (3, 3); else (near the fold, or a doubtful solve) the damped Newton step of the legs
+    from the prediction, ``y = J_q^T (reading - dg)`` (``reading``, ``dg`` the predicted legs (3,) m,
+    ``Jq`` (3, 3) m/rad), which keeps the prediction's branch.  The one correction of the estimate
+    (:func:`estimator_update`) and of the branch monitor's other hypothesis (:func:`_shadow_update`);
+    ``r``, ``y``, ``rwt`` (3,) scratch (``rwt`` ends as ``r_w``).
+    """
+    if use_fk:
         for i in range(3):
             r[i] = qm[i] - g[i]
         for i in range(3):
             y[i] = A[i, 0] * r[0] + A[i, 1] * r[1] + A[i, 2] * r[2]
     else:
-        # near the fold (or a doubtful solve): the damped Newton step of the legs from the prediction,
-        # J_q^T (reading - d(g)), which keeps the prediction's branch
         for i in range(3):
             r[i] = reading[i] - dg[i]
         for i in range(3):
             y[i] = Jq[0, i] * r[0] + Jq[1, i] * r[1] + Jq[2, i] * r[2]
     solve3(B, y, rwt)
     for j in range(3):
-        xh[j] = g[j] + act.alpha * rwt[j]
-        vh[j] = vg[j] + act.beta * rwt[j] / dt
-    return flags
+        xo[j] = g[j] + act.alpha * rwt[j]
+        vo[j] = vg[j] + act.beta * rwt[j] / dt
 
 
 #: Rows of the branch monitor's scratch ``(SH_ROWS, 3)``: the other hypothesis' filter state xs, vs,
@@ -664,20 +679,7 @@ def _shadow_update(act, geom, opt, reading, flags, rw, Rp, sh, Rs, R3, W3, V, dt
                 for j in range(3):
                     Rs[i, j] = R3[i, j]
         use_fk = ok and not near_fold
-    if use_fk:
-        for i in range(3):
-            r[i] = qs[i] - gs[i]
-        for i in range(3):
-            y[i] = A[i, 0] * r[0] + A[i, 1] * r[1] + A[i, 2] * r[2]
-    else:
-        for i in range(3):
-            r[i] = reading[i] - dgs[i]
-        for i in range(3):
-            y[i] = Jq[0, i] * r[0] + Jq[1, i] * r[1] + Jq[2, i] * r[2]
-    solve3(B, y, rwt)
-    for j in range(3):
-        xs[j] = gs[j] + act.alpha * rwt[j]
-        vs[j] = vgs[j] + act.beta * rwt[j] / dt
+    alpha_beta_correct(act, use_fk, qs, gs, vgs, reading, dgs, Jq, A, B, r, y, rwt, dt, xs, vs)
     return cost
 
 
