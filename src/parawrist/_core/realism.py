@@ -487,9 +487,11 @@ SH_ROWS = 7
 #: Entries of the monitor's scalars ``(BS_SIZE,)``: another hypothesis is held (1.0); the discounted
 #: sums of the estimate's and the other hypothesis' leg-innovation costs; periods since the last
 #: ambiguous step; the running mean of the estimate's cost; periods since the last reflection seed;
-#: the costs of the period; the recent mean of the other's cost; the period's evidence (RealTrace).
-B_ACTIVE, B_SUM_EST, B_SUM_OTHER, B_QUIET, B_NIS, B_SEEDED, B_COST_EST, B_COST_OTHER, B_MEAN_OTHER, B_EVIDENCE = range(10)
-BS_SIZE = 10
+#: the costs of the period; the recent mean of the other's cost; the period's evidence (RealTrace);
+#: periods the other hypothesis has been held since its seed (or the last switch).
+(B_ACTIVE, B_SUM_EST, B_SUM_OTHER, B_QUIET, B_NIS, B_SEEDED, B_COST_EST, B_COST_OTHER, B_MEAN_OTHER, B_EVIDENCE,
+ B_HELD) = range(11)
+BS_SIZE = 11
 
 #: m, the scale of a leg innovation (reading - predicted legs) in the monitor's costs
 #: ``c = |e|^2 / BRANCH_SCALE^2``: about five times the encoders' 0.42 um RMS error, so a period on
@@ -517,6 +519,14 @@ BRANCH_MARGIN = 50.0
 #: neither hypothesis there, and the right one no better than the mirror.
 BRANCH_RECENT = 0.9
 BRANCH_CONSISTENT = 0.5
+#: Fewest periods the other hypothesis is held (since its seed, or since a switch) before it may win:
+#: seeded from the readings, it fits them by construction for its first periods, so its evidence is
+#: not yet the dynamics'.  The wrong branch is found after 233-263 periods of evidence (test_branch's
+#: plants started on the mirror near the fold, pid and computed torque); the false switch of issue 18
+#: (computed torque on Tab. 2 with a 20 % heavier plant, seed 2: the estimate 0.9 deg behind the plant
+#: next to the fold, its cost clipped) came 1 period after a seed by reflection, and sent the run 110
+#: deg off, never acquiring.
+BRANCH_MIN_HOLD = 20
 #: The other hypothesis is dropped once it explains the legs no better than the estimate and no
 #: step has been ambiguous for this many periods (it is seeded again at the next ambiguous step).
 BRANCH_QUIET = 200
@@ -724,7 +734,9 @@ def branch_monitor(act, geom, opt, reading, gyro, flags, rw, W2, Rp, sh, bs, Rs,
     gyro_noise)^2`` (the modes turn the platform the opposite way), each clipped per period.  When
     the estimate's discounted cost sum exceeds ``BRANCH_RATIO`` times the other's plus
     ``BRANCH_MARGIN`` -- and, without a gyro, the other's recent mean cost is at the encoders' noise
-    (below ``BRANCH_CONSISTENT``: a model error leaves neither there) -- the estimate is on the
+    (below ``BRANCH_CONSISTENT``: a model error leaves neither there), and the other has been held
+    for more than ``BRANCH_MIN_HOLD`` periods since its seed or the last switch (seeded from the
+    readings, it fits them at first by construction) -- the estimate is on the
     wrong mode: it swaps with the other hypothesis (``BRANCH_ERROR | BRANCH_SWITCH``).  The other
     hypothesis is dropped when it merges with the estimate, or when it explains the readings no
     better and no step has been ambiguous for ``BRANCH_QUIET`` periods.  With none held, a running
@@ -772,8 +784,9 @@ def branch_monitor(act, geom, opt, reading, gyro, flags, rw, W2, Rp, sh, bs, Rs,
             bs[B_SUM_OTHER] = BRANCH_FORGET * bs[B_SUM_OTHER] + cs
             bs[B_MEAN_OTHER] = BRANCH_RECENT * bs[B_MEAN_OTHER] + (1.0 - BRANCH_RECENT) * cs
             bs[B_EVIDENCE] = bs[B_SUM_EST] / (BRANCH_RATIO * bs[B_SUM_OTHER] + BRANCH_MARGIN)
+            bs[B_HELD] += 1.0
             if (bs[B_SUM_EST] > BRANCH_RATIO * bs[B_SUM_OTHER] + BRANCH_MARGIN
-                    and (act.gyro or bs[B_MEAN_OTHER] < BRANCH_CONSISTENT)):
+                    and (act.gyro or bs[B_MEAN_OTHER] < BRANCH_CONSISTENT) and bs[B_HELD] > BRANCH_MIN_HOLD):
                 xh, vh = rw[XH], rw[VH]
                 xs, vs = sh[XS], sh[VS]
                 for i in range(3):
@@ -783,12 +796,13 @@ def branch_monitor(act, geom, opt, reading, gyro, flags, rw, W2, Rp, sh, bs, Rs,
                         Rp[i, j], Rs[i, j] = Rs[i, j], Rp[i, j]
                 bs[B_SUM_EST], bs[B_SUM_OTHER] = bs[B_SUM_OTHER], bs[B_SUM_EST]
                 bs[B_NIS] = 0.0
+                bs[B_HELD] = 0.0
                 out |= BRANCH_ERROR | BRANCH_SWITCH
             elif bs[B_SUM_OTHER] >= bs[B_SUM_EST] and bs[B_QUIET] > BRANCH_QUIET:
                 active = False
     if not active and flags & OTHER_MODE:
         active = _seed_mirror(rw, W2, sh, Rs)
-        bs[B_SUM_EST] = bs[B_SUM_OTHER] = 0.0
+        bs[B_SUM_EST] = bs[B_SUM_OTHER] = bs[B_HELD] = 0.0
         bs[B_MEAN_OTHER] = BRANCH_CONSISTENT
     if (not active and bs[B_NIS] > BRANCH_NIS_ALARM and bs[B_SEEDED] > BRANCH_QUIET
             and not flags & (AMBIGUOUS | REJECTED)):
@@ -796,7 +810,7 @@ def branch_monitor(act, geom, opt, reading, gyro, flags, rw, W2, Rp, sh, bs, Rs,
         active = _seed_reflection(act, geom, opt, reading, rw, W2, Rp, sh, Rs, R3, W3, V)
         if active and not act.gyro and _angle_bound(Rs, Rp) > BRANCH_SEED_NEAR:
             active = False  # without a gyro, a mode far from the estimate's cannot be told apart
-        bs[B_SUM_EST] = bs[B_SUM_OTHER] = 0.0
+        bs[B_SUM_EST] = bs[B_SUM_OTHER] = bs[B_HELD] = 0.0
         bs[B_MEAN_OTHER] = BRANCH_CONSISTENT
     bs[B_ACTIVE] = 1.0 if active else 0.0
     return out
