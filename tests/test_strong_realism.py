@@ -2,7 +2,9 @@
 3x the friction.  Before, every controller chattered on Tab. 2 walking with 10x the noise (1.5-2.7 % of
 the steps, the limit 1 %): the estimator's rate tracker kept the bandwidth tuned for the nominal
 encoders (300 rad/s) and passed the noise into the rates the controllers feed back.  Its default
-bandwidth is now noise-aware (``Realism.tracker_bandwidth``)."""
+bandwidth is now noise-aware (``Realism.tracker_bandwidth``).  With 3x the friction the regularised
+Coulomb slope was next to RK4's stability limit (``friction_speed_scale``), and a heavier plant let the
+branch monitor switch falsely (``BRANCH_MIN_HOLD``)."""
 
 from __future__ import annotations
 
@@ -14,8 +16,8 @@ import pytest
 
 from parawrist._core import realism as kr
 from parawrist.sentry.scenario import Scenario, run_scenario
-from parawrist.sim.realism import MAX_REALISM_SCALE, NOMINAL_READING_ERROR, Realism
-from parawrist.tolerances import ESTIMATOR_BANDWIDTH
+from parawrist.sim.realism import MAX_REALISM_SCALE, NOMINAL_READING_ERROR, Realism, friction_speed_scale, loop_act
+from parawrist.tolerances import ESTIMATOR_BANDWIDTH, FRICTION_V_EPS
 
 SPEC = "encoders+friction+latency"
 #: CONVENTIONS.md, "Chatter": a controller chatters above 1 % of the control steps after acquisition.
@@ -119,3 +121,24 @@ def test_a_heavier_plant_does_not_switch_the_branch():
     run = run_scenario("computed_torque", Scenario(realism=SPEC, mass_error=0.2, seed=2))
     assert run.status == "ok"
     assert run.metrics["acquisition_time_s"] is not None
+
+
+def test_the_coulomb_slope_keeps_its_step_ratio():
+    """The regularised Coulomb friction's speed scale grows with the friction above the nominal 5 N, so
+    that its slope at rest keeps the RK4 step ratio FRICTION_V_EPS was chosen for (0.86)."""
+    assert friction_speed_scale(Realism.parse(SPEC)) == FRICTION_V_EPS
+    assert loop_act(Realism.parse(SPEC), 1e-3).v_eps == FRICTION_V_EPS  # the nominal loop, unchanged
+    assert friction_speed_scale(Realism(coulomb=2.0)) == FRICTION_V_EPS
+    strong = Realism.parse(SPEC, friction_scale=3)
+    assert friction_speed_scale(strong) == pytest.approx(3 * FRICTION_V_EPS, rel=1e-15)
+    assert loop_act(strong, 1e-3).v_eps == friction_speed_scale(strong)
+
+
+def test_three_times_the_friction_leaves_the_fuzzy_pd_on_its_aim():
+    """Tab. 2 walking with 3x the friction, seed 0: the fuzzy PD (no integral action) stuck 0.57 mrad off
+    its aim with the nominal speed scale (RMS 0.70 mrad, the step ratio 2.6, next to RK4's stability
+    limit); with the scaled one it tracks as with the nominal friction (measured 0.063 mrad)."""
+    run = run_scenario("fuzzy_pd", Scenario(realism=Realism.parse(SPEC, friction_scale=3)))
+    assert run.status == "ok"
+    assert run.metrics["rms_pointing_error_mrad"] < 0.15
+    assert run.metrics["chatter_fraction"] < CHATTER_LIMIT

@@ -43,7 +43,8 @@ from ..tolerances import (
 if TYPE_CHECKING:
     pass
 
-__all__ = ["Realism", "REALISM_OPTIONS", "GYRO_NOISE", "MAX_REALISM_SCALE", "NOMINAL_READING_ERROR", "branch_summary", "encoder_noise", "loop_act"]
+__all__ = ["Realism", "REALISM_OPTIONS", "GYRO_NOISE", "MAX_REALISM_SCALE", "NOMINAL_COULOMB", "NOMINAL_READING_ERROR",
+           "branch_summary", "encoder_noise", "friction_speed_scale", "loop_act"]
 
 #: The realism options, in their canonical order.
 #: ``gyro`` (issue 18) adds a platform rate gyro to the estimator (:data:`GYRO_NOISE`): the sensor a
@@ -60,6 +61,10 @@ GYRO_NOISE = 4e-3
 #: ``sqrt(1e-12 / 12 + 0.09e-12)`` = 0.42 um), at which :data:`~parawrist.tolerances.ESTIMATOR_BANDWIDTH`
 #: was tuned (:attr:`Realism.tracker_bandwidth` lowers it for noisier encoders).
 NOMINAL_READING_ERROR = math.sqrt((1e-6) ** 2 / 12.0 + (0.3e-6) ** 2)
+
+#: N, the conventions' Coulomb friction of a leg (``friction``), at which
+#: :data:`~parawrist.tolerances.FRICTION_V_EPS` was chosen (:func:`friction_speed_scale`).
+NOMINAL_COULOMB = 5.0
 
 #: Largest scale factor of :meth:`Realism.parse` (``noise_scale``, ``friction_scale``): issue 18 asks
 #: for 10x the encoder noise and 3x the friction; 100x (30 um RMS of noise, 500 N of Coulomb friction
@@ -215,7 +220,7 @@ class Realism:
         if "latency" in names:
             kw["latency_steps"] = 1
         if "friction" in names:
-            kw.update(force_lag=2e-3, coulomb=5.0 * fs, viscous=10.0 * fs)
+            kw.update(force_lag=2e-3, coulomb=NOMINAL_COULOMB * fs, viscous=10.0 * fs)
         if "gyro" in names:
             kw.update(gyro=True, estimate=True)
         return cls(**kw)
@@ -239,9 +244,22 @@ def loop_act(realism: Realism, control_dt: float, *, monitor: bool = True) -> _k
                    latency=int(realism.latency_steps), alpha=alpha, beta=beta, reach_k=TRACK_REACH,
                    reach_floor=TRACK_REACH_FLOOR, max_jump=ESTIMATOR_MAX_JUMP,
                    trust_sv=realism.trust_sv, lag=float(realism.force_lag),
-                   coulomb=float(realism.coulomb), viscous=float(realism.viscous), v_eps=FRICTION_V_EPS,
+                   coulomb=float(realism.coulomb), viscous=float(realism.viscous), v_eps=friction_speed_scale(realism),
                    ff=bool(realism.compensate and friction), monitor=flag("monitor", monitor),
                    gyro=bool(realism.gyro), gyro_noise=float(realism.gyro_noise))
+
+
+def friction_speed_scale(realism: Realism) -> float:
+    """m/s, the speed scale ``v_eps`` of the regularised Coulomb friction of ``realism``
+    (:func:`parawrist._core.realism.leg_friction`, ``coulomb tanh(v / v_eps)``):
+    :data:`~parawrist.tolerances.FRICTION_V_EPS` up to the conventions' 5 N (:data:`NOMINAL_COULOMB`),
+    and in proportion to ``coulomb`` above it, so that the slope at rest, ``coulomb / v_eps``, keeps
+    the step ratio ``h coulomb / (v_eps m)`` at the 0.86 for which ``FRICTION_V_EPS`` was chosen
+    (explicit RK4 accurate below 1, stable below 2.78).  At 3x the friction (15 N) the fixed scale
+    gave 2.6, next to the stability limit: the fuzzy PD and sliding mode, without integral action,
+    stuck 0.57 mrad off their aim (RMS pointing error 0.70 mrad, against 0.063 with the scaled one;
+    issue 18)."""
+    return FRICTION_V_EPS if realism.coulomb <= NOMINAL_COULOMB else FRICTION_V_EPS * (realism.coulomb / NOMINAL_COULOMB)
 
 
 def encoder_noise(realism: Realism, n: int) -> npt.NDArray[np.float64]:
