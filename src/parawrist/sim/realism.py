@@ -10,7 +10,13 @@ true state, the plant applying the command at once):
 * ``friction``: the actuators' force follows the command through a first-order lag of 2 ms, and each
   leg has 5 N Coulomb plus 10 N s/m viscous friction opposing its speed.
 
-Options combine with ``+`` (:meth:`Realism.parse`: ``"encoders+friction+latency"``).
+Options combine with ``+`` (:meth:`Realism.parse`: ``"encoders+friction+latency"``).  A stronger
+(or weaker) device scales them: ``Realism.parse("encoders+friction+latency", noise_scale=10,
+friction_scale=3)`` (3 um RMS of encoder noise, 15 N + 30 N s/m of friction); a
+:class:`~parawrist.sentry.scenario.Scenario` takes such a record as its ``realism``.  The estimator's
+rate tracker lowers its bandwidth for noisier encoders (:attr:`Realism.tracker_bandwidth`) and the
+regularised Coulomb friction widens its speed scale for a stronger one (:func:`friction_speed_scale`);
+at the conventions' values both are as tuned, so those runs are unchanged bit for bit.
 
 The estimator keeps the device's assembly mode (docs/realism.md, "The branch is known and kept"): a
 branch monitor weighs the other mode against the estimate by their leg innovations under the known
