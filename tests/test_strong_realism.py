@@ -142,3 +142,42 @@ def test_three_times_the_friction_leaves_the_fuzzy_pd_on_its_aim():
     assert run.status == "ok"
     assert run.metrics["rms_pointing_error_mrad"] < 0.15
     assert run.metrics["chatter_fraction"] < CHATTER_LIMIT
+
+
+def test_a_record_says_its_options_and_what_differs_from_nominal():
+    assert Realism().label == "ideal" and Realism().options == ()
+    assert Realism.parse(SPEC, seed=4).label == SPEC
+    strong = Realism.parse(SPEC, noise_scale=10, friction_scale=3)
+    assert strong.options == ("encoders", "friction", "latency")
+    assert strong.label == f"{SPEC} (encoder_noise 3e-06, coulomb 15, viscous 30)"
+    assert Realism.parse("gyro+encoders").label == "encoders+gyro"
+
+
+def test_variants_take_the_scales_only_where_their_option_is():
+    from parawrist.sentry.study import scenario_variants
+    v = scenario_variants(["walking", SPEC, "encoders"], noise_scale=10, friction_scale=3)
+    assert v["walking"].realism == ""
+    assert v[SPEC].loop_realism == Realism.parse(SPEC, seed=v[SPEC].seed, noise_scale=10, friction_scale=3)
+    assert v["encoders"].loop_realism == Realism.parse("encoders", seed=v["encoders"].seed, noise_scale=10)
+    assert scenario_variants([SPEC])[SPEC].realism == SPEC  # at 1: the spec string, as before
+    with pytest.raises(ValueError, match="friction_scale: scales 'friction'.*'walking', 'encoders'"):
+        scenario_variants(["walking", "encoders"], friction_scale=3)
+    with pytest.raises(ValueError, match="noise_scale: must be positive"):
+        scenario_variants([SPEC], noise_scale=-1)
+
+
+def test_the_sentry_command_takes_the_scales(tmp_path):
+    import json
+
+    from parawrist.cli import main
+    track = tmp_path / "t.csv"
+    track.write_text("t,x,y\n0,10,-17.320508\n2,10,-17.320508\n")
+    out = tmp_path / "o"
+    assert main(["sentry", "--track", str(track), "--variants", SPEC, "--noise-scale", "10", "--controllers", "pid",
+                 "--out", str(out), "--no-figures"]) == 0
+    rec = json.loads((out / "metrics.json").read_text())["scenario"][SPEC]["realism"]
+    assert rec["encoder_noise"] == pytest.approx(3e-6) and rec["coulomb"] == 5.0
+    assert f"{SPEC} (encoder_noise 3e-06)" in (out / "report.html").read_text()
+    assert main(["sentry", "--track", str(track), "--variants", "walking", "--friction-scale", "3",
+                 "--out", str(tmp_path / "p")]) == 2
+    assert not (tmp_path / "p").exists()

@@ -129,6 +129,8 @@ class SentryOptions:
     animate_controller: str | None = None
     design: str | None = None
     full_rate: bool = False
+    noise_scale: float = 1.0
+    friction_scale: float = 1.0
 
 
 #: The studies of ``--study``.
@@ -155,6 +157,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help=f"scenario variants to run, of {', '.join(VARIANTS)}, or realism options encoders, friction, "
                         "latency joined by '+' (on walking, or joined to one variant: running+encoders) (default: "
                         "the variants above)")
+    p.add_argument("--noise-scale", type=finite, default=1.0, metavar="K",
+                   help="K times the encoder noise (0.3 um RMS) in every variant with 'encoders' (default 1)")
+    p.add_argument("--friction-scale", type=finite, default=1.0, metavar="K",
+                   help="K times the legs' friction (5 N Coulomb, 10 N s/m viscous) in every variant with "
+                        "'friction' (default 1)")
     p.add_argument("--controllers", nargs="+", default=None, metavar="NAME",
                    help=f"controllers to run, of {', '.join(CONTROLLERS)} (default: all)")
     add_design(p, default=None,
@@ -236,7 +243,8 @@ def _scenarios(o: SentryOptions) -> tuple[dict, Track | None]:
                              f"{', '.join(known)}")
     opts = {k: getattr(o, k) for k in _SCENARIO_OPTIONS}
     try:
-        return scenario_variants(variants, track=track, **opts), track
+        return scenario_variants(variants, track=track, noise_scale=o.noise_scale, friction_scale=o.friction_scale,
+                                 **opts), track
     except ValueError as e:
         msg = str(e)
         if msg.startswith("variants:"):
@@ -244,7 +252,8 @@ def _scenarios(o: SentryOptions) -> tuple[dict, Track | None]:
         for field in ("track, control_dt:", "track:", "control_dt:"):  # too short or too long for the sentry
             if track is not None and msg.startswith(field):
                 raise ValueError(f"--track {o.track}:{msg[len(field):]}") from None
-        for field, option in _SCENARIO_OPTIONS.items():
+        for field, option in {**_SCENARIO_OPTIONS, "noise_scale": "--noise-scale",
+                              "friction_scale": "--friction-scale"}.items():
             if msg.startswith(f"{field}:"):
                 raise ValueError(f"{option}{msg[len(field):]}") from None
         raise
@@ -481,7 +490,8 @@ _STUDY_ONLY = {"workers": None, "scheduler": None, "seed": 0, "quick": False}
 #: Options that ``--study robustness`` does not take (the battery sets the tracks and variants).
 _NOT_WITH_STUDY = {"track": "--track", "variants": "--variants", "all_trajectories": "--all-trajectories",
                    "animate": "--animate", "animate_controller": "--animate-controller",
-                   "mount_height": "--mount-height", "target_height": "--target-height", "fov_deg": "--fov-deg", "full_rate": "--full-rate"}
+                   "mount_height": "--mount-height", "target_height": "--target-height", "fov_deg": "--fov-deg",
+                   "full_rate": "--full-rate"}
 
 
 def _no_study_options(o: SentryOptions) -> None:
@@ -514,6 +524,9 @@ def run_robustness_study(o: SentryOptions) -> dict:
     for k, flag in _NOT_WITH_STUDY.items():
         if getattr(o, k) not in (None, False):
             raise ValueError(f"{flag}: not with --study {o.study} (the battery sets the tracks and variants)")
+    for k, flag in (("noise_scale", "--noise-scale"), ("friction_scale", "--friction-scale")):
+        if getattr(o, k) != 1.0:
+            raise ValueError(f"{flag}: not with --study {o.study} (the battery runs the conventions' realism)")
     controllers = _names(o.controllers, CONTROLLERS, "--controllers", "controller")
     check_int("--seed", o.seed, 0, 2**32)
     if o.workers is not None:

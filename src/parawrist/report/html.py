@@ -319,7 +319,7 @@ def _scenario_html(study: Any, design: Design) -> str:
         _table(["variant", "speed (m/s)", "fix noise (m)", "fix rate (Hz)", "mass error", "roll", "realism", "seed"],
                [[n, f"{s.speed:g}" if s.track is None else "the track's", f"{s.noise:g}",
                  f"{s.fix_rate:g}" if s.noise > 0 else "every step", f"{s.mass_error:+g}",
-                 s.roll if isinstance(s.roll, str) else f"{s.roll:g} rad", s.realism or "ideal", s.seed]
+                 s.roll if isinstance(s.roll, str) else f"{s.roll:g} rad", s.loop_realism.label, s.seed]
                 for n, s in study.variants.items()]),
         "<p class='small'>Noisy fixes are filtered by a constant-velocity Kalman filter; the mass error scales "
         "the plant's masses and inertias against the controllers' model.</p>",
@@ -525,7 +525,7 @@ _TARGET_NAMES = {"walking_rms": "walking RMS", "running_rms": "running RMS", "ac
 
 def _model_html(study: Any) -> str:
     """What is modelled and what is not: the plant, the realism options used, the idealisations left."""
-    used = sorted({p for s in study.variants.values() for p in (s.realism.split("+") if s.realism else [])})
+    used = sorted({p for s in study.variants.values() for p in s.loop_realism.options})
     opts = {"encoders": "encoders: leg lengths quantised to 1 µm with 0.3 µm RMS noise; the controller's orientation "
                         "from forward-kinematics tracking, its rates from a filter",
             "latency": "latency: the encoder readings reach the controller one control period late",

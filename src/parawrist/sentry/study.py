@@ -83,11 +83,14 @@ def variant_parts(name: str) -> tuple[str, str]:
     return (DEFAULT_BASE_VARIANT if base is None else base), Realism.canonical("+".join(opts))
 
 
-def scenario_variants(names: Sequence[str] | None = None, *, track: Track | None = None,
-                      **options: Any) -> dict[str, Scenario]:
+def scenario_variants(names: Sequence[str] | None = None, *, track: Track | None = None, noise_scale: float = 1.0,
+                      friction_scale: float = 1.0, **options: Any) -> dict[str, Scenario]:
     """The named variants (default: all of :data:`VARIANTS`; on a ``track``, all but
     :data:`TAB2_ONLY_VARIANTS`), on ``track`` (None: Tab. 2) with the Scenario ``options`` (e.g.
     ``mount_height``, ``target_height``, ``fov_deg``; ``None`` values are left at the variant's).
+    ``noise_scale`` and ``friction_scale`` (dimensionless) scale the encoder noise and the legs'
+    friction of every variant with ``encoders`` or ``friction`` (:meth:`Realism.parse`; its
+    ``Scenario.realism`` is then that :class:`Realism`, seeded by the variant's ``seed``).
 
     A name is a variant of :data:`VARIANTS`, realism options joined by ``+`` (on the walking
     scenario: ``"encoders+friction+latency"``) or one base variant with options
@@ -112,9 +115,20 @@ def scenario_variants(names: Sequence[str] | None = None, *, track: Track | None
     opts = {k: v for k, v in options.items() if v is not None}
     if track is not None:
         opts["track"] = track
+    scales = {"noise_scale": noise_scale, "friction_scale": friction_scale}
+    for name, option in (("noise_scale", "encoders"), ("friction_scale", "friction")):
+        Realism.parse(option, **{name: scales[name]})  # a bad scale named
+        if scales[name] != 1.0 and not any(option in realism.split("+") for _, realism in parts.values()):
+            raise ValueError(f"{name}: scales '{option}' of the realism, but none of the variants "
+                             f"{', '.join(map(repr, parts))} has it")
     out = {}
     for v, (base, realism) in parts.items():
-        kw = dict(opts, realism=realism) if realism else opts
+        kw = dict(opts, realism=realism) if realism else dict(opts)
+        if realism:
+            own = {n: x for n, x in scales.items()
+                   if x != 1.0 and {"noise_scale": "encoders", "friction_scale": "friction"}[n] in realism.split("+")}
+            if own:
+                kw["realism"] = Realism.parse(realism, seed=kw.get("seed", VARIANTS[base].seed), **own)
         out[v] = replace(VARIANTS[base], **kw) if kw else VARIANTS[base]
     return out
 

@@ -29,7 +29,7 @@ estimator on another pose than the plant (``q0_estimate``: a forced wrong branch
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -144,6 +144,27 @@ class Realism:
         """Nothing added: the controller reads the true state and the plant applies the command."""
         return self == Realism(seed=self.seed, rate_bandwidth=self.rate_bandwidth, trust_sv=self.trust_sv,
                                compensate=self.compensate, gyro_noise=self.gyro_noise)
+
+    @property
+    def options(self) -> tuple[str, ...]:
+        """The realism options this record has, in the canonical order (:data:`REALISM_OPTIONS`):
+        ``encoders`` (a quantum or noise), ``friction`` (friction or a force lag), ``latency``, ``gyro``."""
+        has = {"encoders": self.encoder_resolution > 0 or self.encoder_noise > 0,
+               "friction": self.coulomb > 0 or self.viscous > 0 or self.force_lag > 0,
+               "latency": self.latency_steps > 0, "gyro": self.gyro}
+        return tuple(n for n in REALISM_OPTIONS if has[n])
+
+    @property
+    def label(self) -> str:
+        """What a report prints for this record: its options joined by ``+`` (``"ideal"`` for none),
+        followed by what differs from the nominal record of those options, if anything, e.g.
+        ``"encoders+friction (encoder_noise 3e-06, coulomb 15, viscous 30)"`` (SI units)."""
+        spec = "+".join(self.options)
+        nominal = Realism.parse(spec, seed=self.seed)
+        diff = [f"{f.name} {getattr(self, f.name):g}" if isinstance(getattr(self, f.name), float)
+                else f"{f.name} {getattr(self, f.name)}" for f in fields(self)
+                if f.name != "seed" and getattr(self, f.name) != getattr(nominal, f.name)]
+        return (spec or "ideal") + (f" ({', '.join(diff)})" if diff else "")
 
     @property
     def reading_error(self) -> float:
