@@ -117,7 +117,8 @@ def scenario_variants(names: Sequence[str] | None = None, *, track: Track | None
         opts["track"] = track
     scales = {"noise_scale": noise_scale, "friction_scale": friction_scale}
     for name, option in (("noise_scale", "encoders"), ("friction_scale", "friction")):
-        Realism.parse(option, **{name: scales[name]})  # a bad scale named
+        Realism.parse(option, noise_scale=scales["noise_scale"] if name == "noise_scale" else 1.0,
+                      friction_scale=scales["friction_scale"] if name == "friction_scale" else 1.0)  # a bad scale named
         if scales[name] != 1.0 and not any(option in realism.split("+") for _, realism in parts.values()):
             raise ValueError(f"{name}: scales '{option}' of the realism, but none of the variants "
                              f"{', '.join(map(repr, parts))} has it")
@@ -128,7 +129,9 @@ def scenario_variants(names: Sequence[str] | None = None, *, track: Track | None
             own = {n: x for n, x in scales.items()
                    if x != 1.0 and {"noise_scale": "encoders", "friction_scale": "friction"}[n] in realism.split("+")}
             if own:
-                kw["realism"] = Realism.parse(realism, seed=kw.get("seed", VARIANTS[base].seed), **own)
+                kw["realism"] = Realism.parse(realism, seed=kw.get("seed", VARIANTS[base].seed),
+                                              noise_scale=own.get("noise_scale", 1.0),
+                                              friction_scale=own.get("friction_scale", 1.0))
         out[v] = replace(VARIANTS[base], **kw) if kw else VARIANTS[base]
     return out
 
