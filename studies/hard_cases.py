@@ -58,8 +58,8 @@ from unittest import mock
 
 import numpy as np
 
-from parawrist.control.controllers import CONTROLLERS
 from parawrist.aiming import line_of_sight
+from parawrist.control.controllers import CONTROLLERS
 from parawrist.design import Design
 from parawrist.errors import UnreachableError
 from parawrist.sentry import scenario as scenario_module
