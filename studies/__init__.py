@@ -41,6 +41,8 @@ STUDIES: dict[str, tuple[str, str, str]] = {
                         "docs/dynamics.md"),
     "static_battery": ("studies.static_battery", "static targets: acquisition and the assembly mode, every "
                        "controller, ideal and with realism", "docs/realism.md"),
+    "hard_cases": ("studies.hard_cases", "circling, under the mount, a glitch, a tall design: every controller, "
+                   "ideal and with realism", "docs/sentry.md"),
 }
 
 
