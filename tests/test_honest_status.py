@@ -28,6 +28,7 @@ from parawrist.sentry.scenario import (
     STATUS_OK,
     TRACKING_STATUSES,
     Scenario,
+    acquirable_from,
     is_abort,
     run_scenario,
     sentry_design,
@@ -70,6 +71,24 @@ def test_tracking_status_vocabulary():
 
 
 # ---------------------------------------------------------------------------- runs forced to fail
+def test_acquisition_is_judged_from_the_first_stretch_long_enough_to_acquire_in():
+    t = np.arange(100) * 0.01  # 10 ms samples; the hold is 0.5 s
+    r = np.zeros(100, dtype=bool)
+    assert acquirable_from(t, r) is None
+    r[5:45] = True  # 0.40 s in reach: too short to acquire
+    r[60:] = True  # to the end (0.40 s left: the run ends, nothing more can be said)
+    assert acquirable_from(t, r) == pytest.approx(0.60)
+    r[60:] = False
+    r[60:95] = True  # 0.35 s: too short as well
+    assert acquirable_from(t, r) is None
+    r[10:60] = True  # 0.05..0.60: 0.55 s
+    assert acquirable_from(t, r) == pytest.approx(0.05)
+    # and tracking_status then judges from there: 1.4 s after 0.05 is late, 1.4 s after 0.6 is not
+    good = {"acquisition_time_s": 1.4, "lost_lock_s": 0.0, "reacquisition_time_s": None}
+    assert tracking_status(good, reach_start_s=0.05, end_s=10.0) == LATE_ACQUISITION
+    assert tracking_status(good, reach_start_s=0.60, end_s=10.0) == STATUS_OK
+
+
 def test_good_run_is_ok_and_reports_reach():
     run = run_scenario("kinematic", Scenario(track=FRONT))
     m = run.metrics

@@ -137,7 +137,8 @@ def tracking_status(metrics: Any, *, reach_start_s: float | None, end_s: float, 
 
     ``metrics`` a mapping with ``acquisition_time_s`` (from the run's start), ``lost_lock_s`` and
     ``reacquisition_time_s`` ; ``reach_start_s`` the time from the run's start at which the target is first in
-    reach (None: never; then nothing can be acquired and the run is ok: the time out of reach says so) ;
+    reach long enough to be acquired (:func:`acquirable_from`; None: never; then nothing can be acquired and
+    the run is ok: the time out of reach says so) ;
     ``end_s`` the run's duration, s ; ``branch_error`` the branch monitor's verdict.
     """
     out = [BRANCH_ERROR] if branch_error else []
@@ -152,6 +153,23 @@ def tracking_status(metrics: Any, *, reach_start_s: float | None, end_s: float, 
     if metrics.get("lost_lock_s", 0.0) > LOST_LOCK_TOLERANCE or (reacq is not None and reacq > ACQUIRE_WITHIN + 1e-9):
         out.append(LOST_LOCK)
     return "+".join(out) if out else STATUS_OK
+
+
+def acquirable_from(t: npt.ArrayLike, reachable: npt.ArrayLike, hold: float = ACQUISITION_HOLD) -> float | None:
+    """s, the time (of ``t`` (n,), s) at which the target first enters a stretch in reach (``reachable``
+    (n,) bool) in which it can be acquired: one that lasts at least ``hold`` s (the acquisition's time
+    in view), or runs to the end; None if there is none.  A target in reach for less (a circling target
+    crossing the reach's edge) cannot be acquired there, so acquisition is judged from the next stretch."""
+    t = np.asarray(t, dtype=float)
+    r = np.asarray(reachable, dtype=bool)
+    if not r.any():
+        return None
+    edges = np.flatnonzero(np.diff(np.r_[False, r, False].astype(np.int8)))
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    for a, b in zip(edges[::2], edges[1::2]):  # stretches r[a:b]
+        if b == r.size or t[b - 1] - t[a] + dt >= hold - 1e-9:
+            return float(t[a])
+    return None
 
 
 DEFAULT_BANDWIDTH = {"kinematic": 120.0, "pid": 100.0, "fuzzy_pd": 120.0, "fuzzy_smc": 120.0, "computed_torque": 120.0}
@@ -638,8 +656,8 @@ def run_scenario(controller: Controller | str, scenario: Scenario = Scenario(), 
     turns = run.track.turns(scenario.turn_angle_deg) if run.track is not None else None
     metrics = scenario_metrics(design, run, fov=scenario.fov, turns=turns, status=status)
     if res.success:  # ran to the end: did it acquire, keep the lock, stay on its branch? (issue 18)
-        seen = np.flatnonzero(np.asarray(ref.reachable, dtype=bool))
-        status = tracking_status(metrics, reach_start_s=float(ref.t[seen[0]] - ref.t[0]) if seen.size else None,
+        start = acquirable_from(ref.t, ref.reachable)
+        status = tracking_status(metrics, reach_start_s=None if start is None else float(start - ref.t[0]),
                                  end_s=metrics["duration_s"],
                                  branch_error=bool(getattr(res, "branch_error_detected", False)))
     _, _, kw = _reference_call(scenario)
