@@ -386,6 +386,17 @@ PATH_STEP = 0.004363323129985824
 ROLL_CONNECT = 0.08726646259971647
 #: Step (rad, 0.25 deg) of that local search, outwards from the previous roll on both sides.
 ROLL_CONNECT_STEP = 0.004363323129985824
+#: Step (rad, 0.25 deg, as ``ROLL_CONNECT_STEP``) at which :func:`arc_roll` looks for the edges of the arc of
+#: feasible rolls at a boundary point before bisecting them: an arc's hole narrower than this is not seen
+#: (the clipped roll is checked, and the feasible seed kept if it falls in one).
+ROLL_ARC_STEP = 0.004363323129985824
+#: The warm boundary search's point is taken this far (rad, 0.0057 deg) into the reach along its azimuth from
+#: the line of sight: on the boundary itself the arc of feasible rolls shrinks to one roll (the point is the
+#: tip of a thin ridge of the safe set), so the reference's 50 ms moving average of the points
+#: (``sentry.reference._smooth_boundary``) left the safe set and was pulled back to the raw points, whose
+#: steps along the boundary (~1e-4 rad: the azimuth refinement's resolution) the controllers turned into
+#: force reversals.  1e-4 rad is ~6 % of the conventions' 0.1 deg boundary gap.
+BOUNDARY_INSET = 1e-4
 
 
 @njit
@@ -432,6 +443,60 @@ def safe_roll(pitch, yaw, r_pref, nroll, geom, lims, W, F, C, E, out):
         return False
     out[0] = _edge_inside(pitch, yaw, out[0], r_pref, geom, lims, W)
     return True
+
+
+@njit
+def _arc_edge(pitch, yaw, good, sgn, reach, geom, lims, W):
+    """The edge on the side ``sgn`` (+-1) of the arc of feasible rolls over ``(pitch, yaw)`` that holds the
+    feasible roll ``good``: stepped outwards by ``ROLL_ARC_STEP`` up to ``reach`` rad beyond ``good``, then
+    bisected (``ROLL_EDGE_STEPS``).  Returns ``(edge, found)``: the feasible side of the bracket, rad;
+    ``found`` False when the arc reaches beyond ``reach`` (``edge`` is then meaningless)."""
+    r = good
+    while True:
+        nxt = r + sgn * ROLL_ARC_STEP
+        if sgn * (nxt - good) > reach:
+            return r, False
+        if not pose_ok(nxt, pitch, yaw, geom, lims, W):
+            bad = nxt
+            for _ in range(ROLL_EDGE_STEPS):
+                mid = 0.5 * (r + bad)
+                if pose_ok(mid, pitch, yaw, geom, lims, W):
+                    r = mid
+                else:
+                    bad = mid
+            return r, True
+        r = nxt
+
+
+@njit
+def arc_roll(pitch, yaw, seed, r_pref, geom, lims, W):
+    """The roll (rad) of the boundary point over the barrel direction ``(pitch, yaw)``, a continuous
+    function of the edges ``lo < hi`` of its arc of feasible rolls (the one holding the feasible roll
+    ``seed``, or ``r_pref`` when that is feasible) and of the preference ``r_pref``:
+    ``clip(r_pref, lo + m, hi - m)``, ``m = min(ROLL_INSET, (hi - lo) / 2)``.
+
+    In a wide arc that is ``r_pref``, or ``ROLL_INSET`` inside the edge it lies beyond; in an arc
+    narrower than ``2 ROLL_INSET`` (at the reach boundary the arc shrinks to the one roll at which the
+    direction is reachable) its midpoint, which moves continuously with the direction.  (:func:`safe_roll`
+    kept ``r_pref`` while it was feasible, then stepped ``ROLL_INSET`` in from the edge: along the
+    boundary the roll moved in steps of ~0.5 deg, which the controllers' feed-forward turned into force
+    reversals.)  The edges are searched only as far as they matter (``2 ROLL_INSET`` beyond ``seed`` and
+    ``r_pref``); ``seed`` is returned if the clipped roll is not feasible (a hole in the arc finer than
+    ``ROLL_ARC_STEP``)."""
+    if pose_ok(r_pref, pitch, yaw, geom, lims, W):
+        if pose_ok(r_pref + ROLL_INSET, pitch, yaw, geom, lims, W) and pose_ok(r_pref - ROLL_INSET, pitch, yaw,
+                                                                              geom, lims, W):
+            return r_pref
+        seed = r_pref
+    hi, f_hi = _arc_edge(pitch, yaw, seed, 1.0, max(r_pref - seed, 0.0) + 2.0 * ROLL_INSET, geom, lims, W)
+    lo, f_lo = _arc_edge(pitch, yaw, seed, -1.0, max(seed - r_pref, 0.0) + 2.0 * ROLL_INSET, geom, lims, W)
+    if not f_hi:
+        hi = 1e300
+    if not f_lo:
+        lo = -1e300
+    m = min(ROLL_INSET, 0.5 * (hi - lo))
+    r = min(max(r_pref, lo + m), hi - m)
+    return r if pose_ok(r, pitch, yaw, geom, lims, W) else seed
 
 
 @njit
@@ -557,8 +622,8 @@ def nearest_warm(u, qprev, w, delta, refine, h, nroll, geom, lims, W, F, C, E, S
     direction ``w`` (3,) from the line of sight to its point, transported to the plane normal to ``u``
     (right on a smooth part of the boundary, whose normal barely turns: the point moves with the line
     of sight).  Along each the boundary distance is bracketed (``+- delta``) and bisected, the better
-    is kept; with ``refine`` a golden-section search over the azimuth (``+-h`` rad) refines it.  The roll is kept as near ``qprev[0]`` as feasible
-    (:func:`safe_roll`).  ``S`` (4, 3) scratch.  Returns the pointing error of ``out`` (rad), or ``pi``
+    is kept; with ``refine`` a golden-section search over the azimuth (``+-h`` rad) refines it.  The roll is kept as near ``qprev[0]`` as its arc of
+    feasible rolls allows, continuously (:func:`arc_roll`: the arc's midpoint where it is narrow).  ``S`` (4, 3) scratch.  Returns the pointing error of ``out`` (rad), or ``pi``
     if nothing was found (the caller then searches cold).
     """
     e1, e2, d, qo = S[0], S[1], S[2], S[3]
@@ -587,6 +652,7 @@ def nearest_warm(u, qprev, w, delta, refine, h, nroll, geom, lims, W, F, C, E, S
             best = ft
             alpha = alpha_t
             out[0], out[1], out[2] = qo[0], qo[1], qo[2]
+    ba = alpha  # the azimuth of the best boundary point
     if refine:  # golden section over the azimuth in +-h (a kink of the boundary, e.g. at a corner, is fine)
         side = best + h * h + TRACK_WIDEN_SLACK
         g = 0.5 * (math.sqrt(5.0) - 1.0)
@@ -599,12 +665,14 @@ def nearest_warm(u, qprev, w, delta, refine, h, nroll, geom, lims, W, F, C, E, S
             f1 = side
         elif f1 < best:
             best = f1
+            ba = x1
             out[0], out[1], out[2] = qo[0], qo[1], qo[2]
         f2, ok2 = _bracketed(u, e1, e2, x2, f0, delta, side, r0, nroll, geom, lims, W, F, C, E, d, qo)
         if not ok2:
             f2 = side
         elif f2 < best:
             best = f2
+            ba = x2
             out[0], out[1], out[2] = qo[0], qo[1], qo[2]
         for _ in range(TRACK_GOLDEN_STEPS):
             if f1 < f2:
@@ -615,6 +683,7 @@ def nearest_warm(u, qprev, w, delta, refine, h, nroll, geom, lims, W, F, C, E, S
                     f1 = side
                 elif f1 < best:
                     best = f1
+                    ba = x1
                     out[0], out[1], out[2] = qo[0], qo[1], qo[2]
             else:
                 x0, x1, f1 = x1, x2, f2
@@ -624,9 +693,16 @@ def nearest_warm(u, qprev, w, delta, refine, h, nroll, geom, lims, W, F, C, E, S
                     f2 = side
                 elif f2 < best:
                     best = f2
+                    ba = x2
                     out[0], out[1], out[2] = qo[0], qo[1], qo[2]
-    if safe_roll(out[1], out[2], r0, nroll, geom, lims, W, F, C, E, qo):
-        out[0] = qo[0]
+    # BOUNDARY_INSET into the reach along that azimuth, where the arc of feasible rolls has a width
+    _ray(u, e1, e2, best + BOUNDARY_INSET, ba, d)
+    pitch, yaw = _frame(d[0], d[1], d[2], F)
+    if pose_ok(out[0], pitch, yaw, geom, lims, W):
+        out[1], out[2] = pitch, yaw
+    elif reach_dir(d[0], d[1], d[2], out[0], nroll, geom, lims, W, F, C, E, qo):
+        out[0], out[1], out[2] = qo[0], qo[1], qo[2]
+    out[0] = arc_roll(out[1], out[2], out[0], r0, geom, lims, W)
     return barrel_angle(u, out[0], out[1], out[2], F)
 
 

@@ -850,8 +850,12 @@ def anticipate(design: Design, t: np.ndarray, q_target: np.ndarray, ok: np.ndarr
         k0 = int(ks[first])
         seg = np.arange(k0, b)
         kk, qq = ks[first:], q_re[first:]
-        for c in range(3):
-            out[seg, c] = np.interp(seg, kk, qq[:, c])
+        if kk.size >= 2:  # C2 between the predictions: a kink of linear interpolation is a rate step
+            from scipy.interpolate import CubicSpline
+
+            out[seg] = CubicSpline(kk, qq, axis=0)(np.clip(seg, kk[0], kk[-1]))
+        else:
+            out[seg] = qq[0]
         antic[seg] = True
         start[k0] = True
     return out, antic, start
