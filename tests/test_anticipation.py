@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from parawrist.aiming import line_of_sight
 from parawrist.control.controllers import CONTROLLERS
 from parawrist.sentry.reference import (
     ANTICIPATION_HORIZON,
@@ -17,6 +18,9 @@ from parawrist.sentry.reference import (
 )
 from parawrist.sentry.scenario import Scenario, build_reference, run_scenario, scenario_metrics, sentry_design
 from parawrist.sentry.track import Track
+from parawrist.tolerances import REACH_MARGIN
+from parawrist.workspace import feasible
+from parawrist.workspace.reach import reach_track
 
 DT = 1e-3
 
@@ -102,6 +106,38 @@ def test_a_track_in_reach_is_not_anticipated(design):
     assert ref.reachable.all() and not ref.anticipating.any() and not ref.aim_jump.any()
 
 
+def test_the_boundary_point_s_roll_moves_continuously_with_the_line_of_sight(design):
+    # 0.4 s of the first lap's boundary (the target out of reach from 0.45 s to 1.74 s); the line of sight
+    # turns 1.8e-3 rad a sample and the boundary point's roll ~1.1e-3 rad (0.066 deg).  Measured: before,
+    # the roll stood still for ~10 samples and then stepped by 0.50-0.81 deg (the 1 deg roll grid of the
+    # boundary search and the 0.5 deg inset of safe_roll); now the largest step is ~0.07 deg.
+    t = np.arange(0.8, 1.2, DT)
+    xy = TRACKS["circle_6"].position(t)
+    rt = reach_track(design, line_of_sight(xy[:, 0], xy[:, 1], mount_height=3.0, target_height=1.5))
+    assert not rt.ok.any() and not rt.jump.any()
+    step = np.abs(np.diff(rt.q[:, 0]))[5:]  # after the cold start
+    assert np.median(step) > math.radians(0.03)  # it moves: the test sees the motion
+    assert step.max() < math.radians(0.1), math.degrees(step.max())
+    assert np.abs(np.diff(step)).max() < math.radians(0.02)  # and smoothly
+    lo, hi = design.stroke
+    assert feasible(design.replace(stroke=(lo + REACH_MARGIN, hi - REACH_MARGIN)), rt.q).ok.all()  # in the safe set
+    assert np.degrees(rt.error).max() - np.degrees(rt.error).min() < 5.0  # following the boundary (sanity)
+
+
+def test_the_reference_s_target_along_the_boundary_has_no_roll_steps(refs):
+    # the target the shaping follows, 60 samples (60 ms) away from any exit, return, anticipation or jump:
+    # before, its roll stepped by up to 0.81 deg (64 steps above 0.2 deg at 6 m/s); now at most 0.15 deg
+    for name in ("circle_6", "circle_2"):
+        ref = refs[name]
+        off = ref.reachable | ref.anticipating | ref.aim_jump
+        c = np.concatenate([[0], np.cumsum(off)])
+        k = np.arange(off.size)
+        inner = (c[np.clip(k + 61, 0, off.size)] - c[np.clip(k - 60, 0, off.size)]) == 0
+        m = inner[:-1] & inner[1:]
+        assert m.sum() > 500
+        assert np.abs(np.diff(ref.aim_q[:, 0]))[m].max() < math.radians(0.25), name
+
+
 # ---------------------------------------------------------------------------- every controller
 @pytest.mark.parametrize("controller", CONTROLLERS)
 @pytest.mark.parametrize("name", ["circle_6", "circle_2"])
@@ -118,8 +154,10 @@ def test_the_boundary_is_followed_within_0_1_deg_or_the_departure_flagged(design
     assert _gap(design, runs[name][controller]) <= 0.1
 
 
-#: Known: at 6 m/s the nearest boundary point's roll moves in steps of the boundary search's roll grid (it
-#: sits on a narrow arc of rolls), which the model-based controllers' feed-forward turns into reversals.
+#: Known: at 6 m/s the model-based controllers still reverse their force at 1.1 % of the steps (3.4 % before the
+#: boundary point's roll was made continuous): ~40 of the 73 reversals are where the boundary point stops at a
+#: corner of the reach (roll 0, yaw -117.7 deg, t = 4.29-4.33 s and 7.43-7.47 s), the shaped reference being
+#: repaired there at every other step; the rest are exits, the in-reach track's 20 ms kinks and the anticipation.
 _CHATTER_KNOWN = {("circle_6", "kinematic"), ("circle_6", "computed_torque")}
 
 
@@ -127,7 +165,7 @@ _CHATTER_KNOWN = {("circle_6", "kinematic"), ("circle_6", "computed_torque")}
 @pytest.mark.parametrize("name", list(TRACKS))
 def test_no_controller_chatters(runs, name, controller, request):
     if (name, controller) in _CHATTER_KNOWN:
-        request.applymarker(pytest.mark.xfail(strict=True, reason="roll steps of the boundary search at 6 m/s"))
+        request.applymarker(pytest.mark.xfail(strict=True, reason="the shaped reference repaired at a corner of the reach at 6 m/s"))
     assert runs[name][controller].metrics.chatter_fraction < 0.01
 
 

@@ -1083,6 +1083,12 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     if safe and not np.all(aim.ok):
         q_follow = _smooth_boundary(design, q_target, dt, ~np.asarray(aim.ok) & ~antic, slews, margin)
     rate = _boundary_rate(q_follow, dt, ~np.asarray(aim.ok) & ~antic, slews) if safe else None
+    if rate is not None and q_follow is not q_target:
+        # where the targets are the moving average, their own rate (already as smooth): averaged once more it
+        # ran on for 50 ms after the target stopped (at a corner of the reach), pushing the reference past it
+        # onto the stroke limits, repaired every other step
+        smoothed = np.any(q_follow != q_target, axis=1)
+        rate[smoothed] = np.gradient(q_follow, dt, axis=0)[smoothed]
     q, qd, qdd = shape_reference(q_follow, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
                                  leg_speed_max=leg_speed_fraction * design.max_speed, safe=safe, margin=margin,
                                  target_rate=rate, free_roll=np.ones(t.size, dtype=bool) if safe else None)
