@@ -154,19 +154,23 @@ def test_the_boundary_is_followed_within_0_1_deg_or_the_departure_flagged(design
     assert _gap(design, runs[name][controller]) <= 0.1
 
 
-#: Known: at 6 m/s the model-based controllers still reverse their force at 1.1 % of the steps (3.4 % before the
-#: boundary point's roll was made continuous): ~40 of the 73 reversals are where the boundary point stops at a
-#: corner of the reach (roll 0, yaw -117.7 deg, t = 4.29-4.33 s and 7.43-7.47 s), the shaped reference being
-#: repaired there at every other step; the rest are exits, the in-reach track's 20 ms kinks and the anticipation.
-_CHATTER_KNOWN = {("circle_6", "kinematic"), ("circle_6", "computed_torque")}
+@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("name", list(TRACKS))
+def test_no_controller_chatters(runs, name, controller):
+    # at 6 m/s the model-based controllers chattered 3.4 % (the boundary point's roll stepping by 0.5 deg);
+    # measured now: 0.76 % (kinematic, computed_torque), 0.11-0.15 % (the others); 2 m/s: 0.09 % at most
+    assert runs[name][controller].metrics.chatter_fraction < 0.01
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
-@pytest.mark.parametrize("name", list(TRACKS))
-def test_no_controller_chatters(runs, name, controller, request):
-    if (name, controller) in _CHATTER_KNOWN:
-        request.applymarker(pytest.mark.xfail(strict=True, reason="the shaped reference repaired at a corner of the reach at 6 m/s"))
-    assert runs[name][controller].metrics.chatter_fraction < 0.01
+@pytest.mark.parametrize("name", ["circle_6", "circle_2"])
+def test_no_controller_chatters_with_encoders_friction_and_latency(design, refs, name, controller):
+    # measured at 6 m/s: 1.0-3.2 % before, 0.5 % at most now (kinematic, computed_torque)
+    run = run_scenario(controller, Scenario(track=TRACKS[name], realism="encoders+friction+latency"), design=design,
+                       reference=refs[name])
+    assert run.metrics.chatter_fraction < 0.01
+    assert run.metrics.reacquisition_time_s is not None and run.metrics.reacquisition_time_s <= 1.0
+    assert _gap(design, run) <= 0.1
 
 
 # ---------------------------------------------------------------------------- the pieces

@@ -794,6 +794,12 @@ def reentry_points(design: Design, s: np.ndarray, paths: np.ndarray, now: np.nda
     return lead, q
 
 
+#: Standard deviation of the Gaussian average of the anticipation's successive re-entry predictions, in
+#: predictions (ANTICIPATION_EVERY, 10 ms, each: 20 ms, as the boundary's 2 x 25 ms moving average); source:
+#: issue 18 item 8, the 6 m/s circle, whose predictions step at each 20 ms row of the track.
+ANTICIPATION_SMOOTH = 2.0
+
+
 def anticipate(design: Design, t: np.ndarray, q_target: np.ndarray, ok: np.ndarray, s: np.ndarray,
                paths: np.ndarray, now: np.ndarray, height: np.ndarray, *, rate_max: npt.ArrayLike,
                accel_max: npt.ArrayLike, mount_height: float, margin: float = REACH_MARGIN,
@@ -852,7 +858,11 @@ def anticipate(design: Design, t: np.ndarray, q_target: np.ndarray, ok: np.ndarr
         kk, qq = ks[first:], q_re[first:]
         if kk.size >= 2:  # C2 between the predictions: a kink of linear interpolation is a rate step
             from scipy.interpolate import CubicSpline
+            from scipy.ndimage import gaussian_filter1d
 
+            # the predictions step with the track's velocity (a CSV track: every row, 20 ms): averaged over
+            # ANTICIPATION_SMOOTH predictions (as the boundary's 50 ms average) those steps are not rate steps
+            qq = gaussian_filter1d(qq, sigma=ANTICIPATION_SMOOTH, axis=0, mode="nearest")
             out[seg] = CubicSpline(kk, qq, axis=0)(np.clip(seg, kk[0], kk[-1]))
         else:
             out[seg] = qq[0]
