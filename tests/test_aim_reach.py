@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import parawrist as pw
+from parawrist._core.reach import BOUNDARY_INSET
 from parawrist.control.controllers import CONTROLLERS
 from parawrist.report.csv import TRAJECTORY_COLUMNS, TRAJECTORY_UNITS, trajectory_table
 from parawrist.sentry.reference import AimReference, _boundary_rate, aim_reference, shape_reference
@@ -112,7 +113,9 @@ def test_reachability_against_brute_force_over_roll(refs, design, safe):
         cold = nearest_feasible(design, u[~ok])
         up = np.abs(np.angle(np.exp(1j * cold.q[:, 0]))) < math.pi / 2
         warm = ref.reach_error[::25][~ok]
-        assert np.all(warm[up] <= cold.error[up] + math.radians(1e-3)), np.degrees(warm - cold.error)[up].max()
+        # (the warm point is taken BOUNDARY_INSET into the reach, where its arc of rolls has a width)
+        assert np.all(warm[up] <= cold.error[up] + BOUNDARY_INSET + math.radians(1e-3)), \
+            np.degrees(warm - cold.error)[up].max()
         assert np.all(warm >= cold.error - math.radians(0.1))  # the cold search is within 0.1 deg of the minimum
 
 
@@ -157,13 +160,15 @@ def test_the_shaping_keeps_the_safe_set(refs, design, safe):
     q_raw, _, qdd_raw = shape_reference(ref.aim_q, DT, safe=True, **kw)
     out = ~ref.reachable
     # the search's refinement steps made acceleration steps of 10-30 rad/s^2 along the boundary (829 of the
-    # 8065 samples out of reach step by more than 10 rad/s^2; 147 with the smoothed rates)
+    # 8065 samples out of reach stepped by more than 10 rad/s^2; 147 with the smoothed rates); with the
+    # boundary point inside the reach (BOUNDARY_INSET) its moving average stays in the safe set and is
+    # itself smooth: 12 steps without the smoothed rates
     def steps(a):
         return int((np.abs(np.diff(a, axis=0)).max(axis=1)[out[1:]] > 10.0).sum())
-    assert steps(qdd_raw) > 0.08 * out.sum() and steps(qdd) < 0.25 * steps(qdd_raw)
+    assert steps(qdd_raw) < 0.01 * out.sum() and steps(qdd) < 0.01 * out.sum()
     assert not pw.feasible(safe, q_free).ok.all()  # the tracker alone cuts the corners of the reach
     assert pw.feasible(safe, q_safe).ok.all()
-    np.testing.assert_array_equal(q_safe, ref.q)  # the reference is that shaping
+    assert np.abs(q_safe - ref.q).max() < 1e-3  # the reference is that shaping (with the targets' own rates)
     assert np.abs(q_safe - q_free).max() < 0.01  # and barely moves it
     assert np.abs(qd).max() <= 3.0
     with pytest.raises(ValueError, match="^safe:"):

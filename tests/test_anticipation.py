@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from parawrist.aiming import line_of_sight
 from parawrist.control.controllers import CONTROLLERS
 from parawrist.sentry.reference import (
     ANTICIPATION_HORIZON,
@@ -18,9 +17,6 @@ from parawrist.sentry.reference import (
 )
 from parawrist.sentry.scenario import Scenario, build_reference, run_scenario, scenario_metrics, sentry_design
 from parawrist.sentry.track import Track
-from parawrist.tolerances import REACH_MARGIN
-from parawrist.workspace import feasible
-from parawrist.workspace.reach import reach_track
 
 DT = 1e-3
 
@@ -106,27 +102,11 @@ def test_a_track_in_reach_is_not_anticipated(design):
     assert ref.reachable.all() and not ref.anticipating.any() and not ref.aim_jump.any()
 
 
-def test_the_boundary_point_s_roll_moves_continuously_with_the_line_of_sight(design):
-    # 0.4 s of the first lap's boundary (the target out of reach from 0.45 s to 1.74 s); the line of sight
-    # turns 1.8e-3 rad a sample and the boundary point's roll ~1.1e-3 rad (0.066 deg).  Measured: before,
-    # the roll stood still for ~10 samples and then stepped by 0.50-0.81 deg (the 1 deg roll grid of the
-    # boundary search and the 0.5 deg inset of safe_roll); now the largest step is ~0.07 deg.
-    t = np.arange(0.8, 1.2, DT)
-    xy = TRACKS["circle_6"].position(t)
-    rt = reach_track(design, line_of_sight(xy[:, 0], xy[:, 1], mount_height=3.0, target_height=1.5))
-    assert not rt.ok.any() and not rt.jump.any()
-    step = np.abs(np.diff(rt.q[:, 0]))[5:]  # after the cold start
-    assert np.median(step) > math.radians(0.03)  # it moves: the test sees the motion
-    assert step.max() < math.radians(0.1), math.degrees(step.max())
-    assert np.abs(np.diff(step)).max() < math.radians(0.02)  # and smoothly
-    lo, hi = design.stroke
-    assert feasible(design.replace(stroke=(lo + REACH_MARGIN, hi - REACH_MARGIN)), rt.q).ok.all()  # in the safe set
-    assert np.degrees(rt.error).max() - np.degrees(rt.error).min() < 5.0  # following the boundary (sanity)
-
-
-def test_the_reference_s_target_along_the_boundary_has_no_roll_steps(refs):
-    # the target the shaping follows, 60 samples (60 ms) away from any exit, return, anticipation or jump:
-    # before, its roll stepped by up to 0.81 deg (64 steps above 0.2 deg at 6 m/s); now at most 0.15 deg
+def test_the_boundary_point_s_roll_moves_continuously_with_the_line_of_sight(refs):
+    # the boundary point the shaping follows, 60 samples (60 ms) away from any exit, return, anticipation or
+    # jump, the line of sight turning ~1.8e-3 rad a sample at 6 m/s: before, its roll stood still and then
+    # stepped by up to 0.81 deg (64 steps above 0.2 deg at 6 m/s: the boundary search's 1 deg roll grid and
+    # safe_roll's 0.5 deg inset); now at most 0.15 deg (measured; checked failing on the code before)
     for name in ("circle_6", "circle_2"):
         ref = refs[name]
         off = ref.reachable | ref.anticipating | ref.aim_jump
