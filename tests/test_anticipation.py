@@ -102,6 +102,22 @@ def test_a_track_in_reach_is_not_anticipated(design):
     assert ref.reachable.all() and not ref.anticipating.any() and not ref.aim_jump.any()
 
 
+def test_the_boundary_point_s_roll_moves_continuously_with_the_line_of_sight(refs):
+    # the boundary point the shaping follows, 60 samples (60 ms) away from any exit, return, anticipation or
+    # jump, the line of sight turning ~1.8e-3 rad a sample at 6 m/s: before, its roll stood still and then
+    # stepped by up to 0.81 deg (64 steps above 0.2 deg at 6 m/s: the boundary search's 1 deg roll grid and
+    # safe_roll's 0.5 deg inset); now at most 0.15 deg (measured; checked failing on the code before)
+    for name in ("circle_6", "circle_2"):
+        ref = refs[name]
+        off = ref.reachable | ref.anticipating | ref.aim_jump
+        c = np.concatenate([[0], np.cumsum(off)])
+        k = np.arange(off.size)
+        inner = (c[np.clip(k + 61, 0, off.size)] - c[np.clip(k - 60, 0, off.size)]) == 0
+        m = inner[:-1] & inner[1:]
+        assert m.sum() > 500
+        assert np.abs(np.diff(ref.aim_q[:, 0]))[m].max() < math.radians(0.25), name
+
+
 # ---------------------------------------------------------------------------- every controller
 @pytest.mark.parametrize("controller", CONTROLLERS)
 @pytest.mark.parametrize("name", ["circle_6", "circle_2"])
@@ -118,17 +134,23 @@ def test_the_boundary_is_followed_within_0_1_deg_or_the_departure_flagged(design
     assert _gap(design, runs[name][controller]) <= 0.1
 
 
-#: Known: at 6 m/s the nearest boundary point's roll moves in steps of the boundary search's roll grid (it
-#: sits on a narrow arc of rolls), which the model-based controllers' feed-forward turns into reversals.
-_CHATTER_KNOWN = {("circle_6", "kinematic"), ("circle_6", "computed_torque")}
+@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("name", list(TRACKS))
+def test_no_controller_chatters(runs, name, controller):
+    # at 6 m/s the model-based controllers chattered 3.4 % (the boundary point's roll stepping by 0.5 deg);
+    # measured now: 0.76 % (kinematic, computed_torque), 0.11-0.15 % (the others); 2 m/s: 0.09 % at most
+    assert runs[name][controller].metrics.chatter_fraction < 0.01
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
-@pytest.mark.parametrize("name", list(TRACKS))
-def test_no_controller_chatters(runs, name, controller, request):
-    if (name, controller) in _CHATTER_KNOWN:
-        request.applymarker(pytest.mark.xfail(strict=True, reason="roll steps of the boundary search at 6 m/s"))
-    assert runs[name][controller].metrics.chatter_fraction < 0.01
+@pytest.mark.parametrize("name", ["circle_6", "circle_2"])
+def test_no_controller_chatters_with_encoders_friction_and_latency(design, refs, name, controller):
+    # measured at 6 m/s: 1.0-3.2 % before, 0.5 % at most now (kinematic, computed_torque)
+    run = run_scenario(controller, Scenario(track=TRACKS[name], realism="encoders+friction+latency"), design=design,
+                       reference=refs[name])
+    assert run.metrics.chatter_fraction < 0.01
+    assert run.metrics.reacquisition_time_s is not None and run.metrics.reacquisition_time_s <= 1.0
+    assert _gap(design, run) <= 0.1
 
 
 # ---------------------------------------------------------------------------- the pieces

@@ -794,6 +794,12 @@ def reentry_points(design: Design, s: np.ndarray, paths: np.ndarray, now: np.nda
     return lead, q
 
 
+#: Standard deviation of the Gaussian average of the anticipation's successive re-entry predictions, in
+#: predictions (ANTICIPATION_EVERY, 10 ms, each: 20 ms, as the boundary's 2 x 25 ms moving average); source:
+#: issue 18 item 8, the 6 m/s circle, whose predictions step at each 20 ms row of the track.
+ANTICIPATION_SMOOTH = 2.0
+
+
 def anticipate(design: Design, t: np.ndarray, q_target: np.ndarray, ok: np.ndarray, s: np.ndarray,
                paths: np.ndarray, now: np.ndarray, height: np.ndarray, *, rate_max: npt.ArrayLike,
                accel_max: npt.ArrayLike, mount_height: float, margin: float = REACH_MARGIN,
@@ -850,8 +856,16 @@ def anticipate(design: Design, t: np.ndarray, q_target: np.ndarray, ok: np.ndarr
         k0 = int(ks[first])
         seg = np.arange(k0, b)
         kk, qq = ks[first:], q_re[first:]
-        for c in range(3):
-            out[seg, c] = np.interp(seg, kk, qq[:, c])
+        if kk.size >= 2:  # C2 between the predictions: a kink of linear interpolation is a rate step
+            from scipy.interpolate import CubicSpline
+            from scipy.ndimage import gaussian_filter1d
+
+            # the predictions step with the track's velocity (a CSV track: every row, 20 ms): averaged over
+            # ANTICIPATION_SMOOTH predictions (as the boundary's 50 ms average) those steps are not rate steps
+            qq = gaussian_filter1d(qq, sigma=ANTICIPATION_SMOOTH, axis=0, mode="nearest")
+            out[seg] = CubicSpline(kk, qq, axis=0)(np.clip(seg, kk[0], kk[-1]))
+        else:
+            out[seg] = qq[0]
         antic[seg] = True
         start[k0] = True
     return out, antic, start
@@ -1079,6 +1093,12 @@ def aim_reference(design: Design, path: Track, dt: float, *, roll: str | float =
     if safe and not np.all(aim.ok):
         q_follow = _smooth_boundary(design, q_target, dt, ~np.asarray(aim.ok) & ~antic, slews, margin)
     rate = _boundary_rate(q_follow, dt, ~np.asarray(aim.ok) & ~antic, slews) if safe else None
+    if rate is not None and q_follow is not q_target:
+        # where the targets are the moving average, their own rate (already as smooth): averaged once more it
+        # ran on for 50 ms after the target stopped (at a corner of the reach), pushing the reference past it
+        # onto the stroke limits, repaired every other step
+        smoothed = np.any(q_follow != q_target, axis=1)
+        rate[smoothed] = np.gradient(q_follow, dt, axis=0)[smoothed]
     q, qd, qdd = shape_reference(q_follow, dt, rate_max=rate_max, accel_max=accel_max, q0=q0, design=design,
                                  leg_speed_max=leg_speed_fraction * design.max_speed, safe=safe, margin=margin,
                                  target_rate=rate, free_roll=np.ones(t.size, dtype=bool) if safe else None)
