@@ -127,10 +127,11 @@ def test_static_targets_with_realism(design, distance, azimuth, seed):
 
 
 # ---------------------------------------------------------------------------- the law
-def _task_expected(design, kp, kd, q, qd, qr, qdr, qddr):
+def _task_expected(design, kp, kd, q, qd, qr, qdr, qddr, integral=None):
     """The task-space demand of the servo (:func:`parawrist._core.loop.task_accel`) in NumPy: the share
     ``s`` of the rate correction ``kp e / kd`` that keeps every leg within the slew speed, and the forces
-    of the Euler acceleration ``q_ddot_r + kd e_dot + s kp e`` (inverse dynamics, no damping)."""
+    of the Euler acceleration ``q_ddot_r + kd e_dot + s kp e + J_q^-1 integral`` (inverse dynamics, no
+    damping; ``integral`` (3,) m/s^2 the held integral's leg accelerations ``ki int e``)."""
     e, ed = qr - q, qdr - qd
     Jq = pw.jacobian_euler(design, q)
     vlim = LEG_SERVO_SPEED * design.max_speed
@@ -139,15 +140,18 @@ def _task_expected(design, kp, kd, q, qd, qr, qdr, qddr):
     for ai, bi in zip(a, b):
         if abs(ai + s * bi) > vlim:
             s = min(s, max(((vlim if bi > 0 else -vlim) - ai) / bi, 0.0))
-    return pw.inverse_dynamics(design, q, qd, qddr + kd * ed + s * kp * e), s, Jq @ (qdr + s * kp * e / kd)
+    qdd = qddr + kd * ed + s * kp * e + (0.0 if integral is None else np.linalg.solve(Jq, integral))
+    return pw.inverse_dynamics(design, q, qd, qdd), s, Jq @ (qdr + s * kp * e / kd)
 
 
 @pytest.mark.parametrize("kp,slew", [(200.0, False), (2.0e4, True)])
 def test_far_from_the_reference_the_step_is_task_space_computed_torque(design, kp, slew):
     """A 3 deg error (beyond MODE_BLEND_TO, at a well-conditioned pose): the forces are the inverse
     dynamics of the Euler-angle computed torque with the law's gains, its proportional part cut to the
-    share at which the fastest leg moves at LEG_SERVO_SPEED * max_speed when the error asks for more;
-    the integrator holds."""
+    share at which the fastest leg moves at LEG_SERVO_SPEED * max_speed when the error asks for more,
+    plus the held integral's share (its leg accelerations ``ki int e`` as an Euler acceleration: without
+    it the blend dropped the integral during tracking near the singular surface,
+    tests/test_robustness_regress.py); the integrator holds."""
     kd = 40.0
     ctrl = LegServo(kp=kp, kd=kd, ki=1e5, damping=0.0, scheduled=True)
     q, qd = np.array([0.3, -0.05, 0.5]), np.array([0.02, -0.01, 0.03])
@@ -156,7 +160,9 @@ def test_far_from_the_reference_the_step_is_task_space_computed_torque(design, k
     st0 = ctrl.init_state()
     st0[:3] = [1e-5, -2e-5, 3e-6]
     tau, st = ctrl.step(design, st0, q, qd, (qr, qdr, qddr), DT)
-    expected, s, legs = _task_expected(design, kp, kd, q, qd, qr, qdr, qddr)
+    expected, s, legs = _task_expected(design, kp, kd, q, qd, qr, qdr, qddr, 1e5 * st0[:3])
+    without, _, _ = _task_expected(design, kp, kd, q, qd, qr, qdr, qddr)
+    assert np.abs(expected - without).max() > 1.0  # N: the integral's share is not negligible here
     assert (s < 0.5) if slew else (s == 1.0)
     if slew:
         np.testing.assert_allclose(np.abs(legs).max(), LEG_SERVO_SPEED * design.max_speed, rtol=1e-12)

@@ -681,6 +681,21 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
     if beta > 0.0:  # the task-space demand, blended in
         wt = cw.vec[C_U]
         task_accel(law, ws.mat[E_], cw.mat[C_JQ], vlim, q, qd, qr, qdr, qddr, wt, cw.vec[C_EV], cw.vec[C_V])
+        # ... with the held integral's part, J^+ (ki int e) (damped as the leg-space demand's): the integrator
+        # holds while beta > 0, and without its share a model error (the gravity of +20 % mass) pulls the
+        # platform off whenever the blend comes in during tracking (the roll flip of Tab. 2 near 19 s).
+        # Nothing on a first slew from rest (the integral is 0 there).
+        if st[0] != 0.0 or st[1] != 0.0 or st[2] != 0.0:
+            for i in range(3):
+                al[i] = law.ki[i] * st[i]
+            for i in range(3):
+                for j in range(3):
+                    A[i, j] = Jm[0, i] * Jm[0, j] + Jm[1, i] * Jm[1, j] + Jm[2, i] * Jm[2, j]
+                A[i, i] += (LEG_ACCEL_DAMPING * law.damping) ** 2
+                f[i] = Jm[0, i] * al[0] + Jm[1, i] * al[1] + Jm[2, i] * al[2]
+            solve3(A, f, al)
+            for i in range(3):
+                wt[i] += al[i]
         for i in range(3):
             y[i] += beta * (wt[i] - y[i])
     for i in range(3):  # f = M_w w_dot + h_w
