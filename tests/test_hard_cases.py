@@ -32,11 +32,6 @@ BOUNDARY_GAP_DEG = 0.1
 #: s, the re-acquisition after a return into reach (issue 18, item 4).
 REACQUIRE_WITHIN = 1.0
 
-#: Known chatter (measured on this branch): at 6 m/s the nearest boundary point's roll moves in steps of the
-#: boundary search's roll grid, which the model-based feed-forward turns into force reversals.
-_CHATTER_KNOWN = {("circle_6", "ideal", "kinematic"), ("circle_6", "ideal", "computed_torque"),
-                  ("circle_6", "encoders+friction+latency", "kinematic"),
-                  ("circle_6", "encoders+friction+latency", "computed_torque")}
 #: Known (measured on this branch): straight under the mount the error exceeds the distance to the boundary by
 #: 0.17-0.20 deg outside the flagged departures, every controller and variant (0.5 m beside the foot,
 #: tests/test_anticipation.py, it is within 0.1 deg).
@@ -96,8 +91,7 @@ def test_circling_acquires_and_re_acquires_within_1_s_of_each_return(cases, name
 @pytest.mark.parametrize("controller", CONTROLLERS)
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("name", ["circle_6", "circle_2", "under"])
-def test_no_chatter(cases, name, variant, controller, request):
-    _xfail_if(request, (name, variant, controller), _CHATTER_KNOWN, "boundary roll steps: fixed in wt-reach")
+def test_no_chatter(cases, name, variant, controller):
     assert cases[name].rows[variant][controller]["chatter_fraction"] < CHATTER_LIMIT
 
 
