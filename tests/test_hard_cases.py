@@ -32,16 +32,6 @@ BOUNDARY_GAP_DEG = 0.1
 #: s, the re-acquisition after a return into reach (issue 18, item 4).
 REACQUIRE_WITHIN = 1.0
 
-#: Known (measured on this branch): straight under the mount the error exceeds the distance to the boundary by
-#: 0.17-0.20 deg outside the flagged departures, every controller and variant (0.5 m beside the foot,
-#: tests/test_anticipation.py, it is within 0.1 deg).
-_GAP_KNOWN = {("under", v, c) for v in ("ideal", "encoders+friction+latency") for c in CONTROLLERS}
-
-
-def _xfail_if(request, key, known, reason):
-    if key in known:
-        request.applymarker(pytest.mark.xfail(strict=True, reason=reason))
-
 
 @pytest.fixture(scope="module")
 def cases():
@@ -98,11 +88,9 @@ def test_no_chatter(cases, name, variant, controller):
 @pytest.mark.parametrize("controller", CONTROLLERS)
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("name", ["circle_6", "circle_2", "under"])
-def test_the_boundary_is_followed_within_0_1_deg_or_the_departure_flagged(cases, name, variant, controller,
-                                                                          request):
+def test_the_boundary_is_followed_within_0_1_deg_or_the_departure_flagged(cases, name, variant, controller):
     """The metrics' gap leaves out the flagged departures (``aim_jump``) and the settling after each exit: what
     remains must be within 0.1 deg of the distance to the boundary."""
-    _xfail_if(request, (name, variant, controller), _GAP_KNOWN, "boundary gap 0.17-0.20 deg straight under the mount, not flagged")
     r = cases[name].rows[variant][controller]
     assert r["boundary_gap_deg"] is not None and r["boundary_gap_deg"] <= BOUNDARY_GAP_DEG, r
 

@@ -875,15 +875,17 @@ def departures(q: np.ndarray, q_target: np.ndarray, los: np.ndarray, distance: n
                tol: float = REACH_DEPART) -> np.ndarray:
     """(n,) bool: the first sample of each run of samples ``along`` (n,) bool (out of reach, on the boundary)
     at which the shaped reference ``q`` (n, 3) rad points at ``los`` (n, 3) more than ``tol`` rad farther than
-    the boundary's ``distance`` (n,) rad (that of its target ``q_target`` (n, 3) rad): the boundary point
-    moves faster than the reference's limits let it follow (e.g. a target walking under the mount: the
-    nearest point swings 40 deg of yaw in 0.3 s); not within a departure already flagged (until every Euler
+    the boundary's ``distance`` (n,) rad (that of its target ``q_target`` (n, 3) rad), or nearer: the boundary
+    point moves faster than the reference's limits let it follow (e.g. a target walking under the mount: the
+    nearest point swings 40 deg of yaw in 0.3 s), or jumps away to another part of the boundary while the
+    reference still points from the old one (there the reference's error is below the boundary distance, by
+    0.16 deg straight under the mount, 20 ms before it falls behind); not within a departure already flagged (until every Euler
     angle of ``q`` is within ``REACH_ARRIVED`` of its target, the arrival of the metrics' jump window).
     Flagged as jumps (``AimReference.aim_jump``): the reference slews after the point until it has arrived."""
     out = np.zeros(q.shape[0], dtype=bool)
     if not np.any(along):
         return out
-    far = along & (pointing_error(q, los) - distance > tol)
+    far = along & (np.abs(pointing_error(q, los) - distance) > tol)
     arrived = np.flatnonzero(np.abs(q_target - q).max(axis=1) < REACH_ARRIVED)
     pending = -1  # the sample until which the last departure lasts (the reference has not arrived yet)
     for k in np.flatnonzero(far & ~np.concatenate([[False], far[:-1]])):
