@@ -99,6 +99,8 @@ SUMMARY = "summary.json"
 DEFAULT_OUT = os.path.join("out", "hard_cases")
 #: The message's instruction: which end of the stroke to move, and to where (``start_pose_problem``).
 _STROKE_ADVICE = re.compile(r"make the stroke's (minimum|maximum) (?:at most|at least) ([0-9.]+) m")
+_TRACK_ADVICE = re.compile(r"stroke \[([0-9.]+), ([0-9.]+)\] m, with cylinder_length ([0-9.]+) m and "
+                           r"piston_length ([0-9.]+) m")
 
 
 # ---------------------------------------------------------------------------- the tracks
@@ -186,6 +188,16 @@ def as_advised(design: Design, message: str) -> Design:
     lo, hi = design.stroke
     end, value = m.group(1), float(m.group(2))
     return design.replace(stroke=(lo, value) if end == "maximum" else (value, hi))
+
+
+def as_advised_to_track(design: Design, message: str) -> Design:
+    """``design`` changed as the refusal ``message`` advises for tracking ("stroke [a, b] m, with
+    cylinder_length c m and piston_length p m"); ``ValueError`` if the message gives no such advice."""
+    m = _TRACK_ADVICE.search(message)
+    if m is None:
+        raise ValueError(f"message: no advice on tracking in {message!r}")
+    lo, hi, cyl, pis = (float(x) for x in m.groups())
+    return design.replace(stroke=(lo, hi), cylinder_length=cyl, piston_length=pis)
 
 
 def moved_with_home(design: Design, base: Design) -> Design:
@@ -298,8 +310,9 @@ def glitch(seed: int = 0, *, progress: Progress = _quiet, **kw: Any) -> tuple[Ca
 
 def tall(*, quick: bool, progress: Progress = _quiet, **kw: Any) -> Case:
     """The tall design: its refusal; the design with the stroke's end set exactly as the refusal says (accepted,
-    and how much of Tab. 2 it can reach); then the design with the stroke moved up with the home pose's legs
-    (:func:`moved_with_home`) on Tab. 2 walking."""
+    and how much of Tab. 2 it can reach); then the design changed as the refusal advises for tracking (the
+    stroke moved up with the home pose's legs, :func:`as_advised_to_track`, :func:`moved_with_home`) on Tab. 2
+    walking.""" 
     design = tall_design()
     track = tab2_head(QUICK_TAB2 if quick else None)
     message = refusal(design, Scenario(track=track))
@@ -311,7 +324,9 @@ def tall(*, quick: bool, progress: Progress = _quiet, **kw: Any) -> Case:
     minimal_reach = reachable_fraction(minimal, track, every=2.0 if quick else 0.5)
     progress(f"tall: the stroke {minimal.stroke} m as advised: "
              f"{'accepted' if minimal_refusal is None else 'refused'}, {100 * minimal_reach:.0f} % of the track in reach")
-    changed = moved_with_home(design, sentry_design())
+    changed = as_advised_to_track(design, message)
+    if changed != moved_with_home(design, sentry_design()):
+        raise RuntimeError("the refusal's advice for tracking is not the preset's travel moved with the home legs")
     case = run_case("tall", f"The tall design (h = {TALL_OVERRIDE['h']:g} m), the stroke moved up with the home legs to "
                     f"[{changed.stroke[0]:g}, {changed.stroke[1]:g}] m, Tab. 2 walking ({track.duration:.1f} s)",
                     Scenario(track=track), design=changed, progress=progress, **kw)

@@ -139,12 +139,16 @@ def test_a_tall_design_is_refused_with_a_message_that_says_what_to_change(tall):
     assert tall.extra["minimal"].stroke == (lo, round(design.home_leg_length + 0.002, 5))
     assert tall.extra["minimal_refusal"] is None
     assert tall.extra["minimal_reachable_fraction"] < 0.5
+    # and what to change to track: the preset's travel about home, and the tubes that hold that stroke
+    assert "to track as far as the paper-optimized preset" in msg
+    assert "stroke [0.24521, 0.40521] m, with cylinder_length 0.2071 m and piston_length 0.2071 m" in msg
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_the_tall_design_with_its_stroke_moved_up_tracks_tab2(tall, variant):
     changed = tall.extra["changed"]
-    assert changed.stroke[1] >= round(hc.tall_design().home_leg_length + 0.002, 5)  # as the message asks
+    assert changed == hc.as_advised_to_track(hc.tall_design(), tall.extra["refusal"])  # as the message says
+    assert changed.stroke[1] >= round(hc.tall_design().home_leg_length + 0.002, 5)
     for c, r in tall.rows[variant].items():
         assert r["status"] == STATUS_OK and r["limits_respected"], (c, r)
         assert r["acquisition_time_s"] is not None and r["acquisition_time_s"] <= ACQUIRE_WITHIN, (c, r)

@@ -158,8 +158,23 @@ def start_pose_problem(design: Design, q0: npt.ArrayLike, *, margin: float = REA
         return (f"{name}: the home pose needs legs of {d0:.5f} m, within the safe set's {1e3 * margin:g} mm "
                 f"margin of the stroke [{lo:g}, {hi:g}] m: the aim reference keeps every leg in "
                 f"[{lo + margin:g}, {hi - margin:g}] m and has no safe pose near home (make the stroke's {end} "
-                f"{need} m)")
+                f"{need} m to start; {_travel_advice(design)})")
     return None
+
+
+def _travel_advice(design: Design) -> str:
+    """Words: the stroke (and the cylinder and piston lengths that hold it) that keeps the travel of the
+    ``paper-optimized`` preset about the home pose on ``design``: a stroke that only just contains the home
+    legs lets the sentry start but reaches almost nothing (a design 1.3 times taller: 0 % of Tab. 2)."""
+    base = Design.preset("paper-optimized")
+    d0, b0 = design.home_leg_length, base.home_leg_length
+    below, above = b0 - base.stroke[0], base.stroke[1] - b0
+    lo, hi = round(d0 - below, 5), round(d0 + above, 5)
+    scale = hi / base.stroke[1]  # cylinder + piston hold the maximum, the piston fits in the minimum
+    cyl, pis = round(base.cylinder_length * scale, 5), round(base.piston_length * scale, 5)
+    return (f"to track as far as the paper-optimized preset, keep its travel of {below:.5f} m below and "
+            f"{above:.5f} m above home: stroke [{lo:g}, {hi:g}] m, with cylinder_length {cyl:g} m and "
+            f"piston_length {pis:g} m")
 
 
 def check_start_pose(design: Design, q0: npt.ArrayLike, *, margin: float = REACH_MARGIN) -> None:
