@@ -546,6 +546,10 @@ ANTICIPATION_EVERY = 0.01
 #: shorter one is made within the first 0.1 s of the re-acquisition; it leaves the boundary alone where
 #: the target comes back next to the aim, as on the battery's walks, 4-19 ms of anticipation otherwise).
 ANTICIPATION_MIN_SLEW = 0.1
+#: Standard deviation of the Gaussian average of the anticipation's successive re-entry predictions, in
+#: predictions (ANTICIPATION_EVERY, 10 ms, each: 20 ms, as the boundary's 2 x 25 ms moving average); source:
+#: issue 18 item 8, the 6 m/s circle, whose predictions step at each 20 ms row of the track.
+ANTICIPATION_SMOOTH = 2.0
 #: The shaped reference has departed from the boundary out of reach when its pointing error exceeds the
 #: distance to the boundary by this much, rad (0.05 deg: half the conventions' 0.1 deg, the rest for the
 #: controller; measured on the battery's tracks out of reach the reference stays within 0.02 deg, its

@@ -57,6 +57,7 @@ from ..tolerances import (
     ANTICIPATION_EVERY,
     ANTICIPATION_HORIZON,
     ANTICIPATION_MIN_SLEW,
+    ANTICIPATION_SMOOTH,
     ANTICIPATION_STEP,
     CONTROL_SAMPLE_BYTES,
     KALMAN_ACCEL_PSD,
@@ -809,10 +810,6 @@ def reentry_points(design: Design, s: np.ndarray, paths: np.ndarray, now: np.nda
     return lead, q
 
 
-#: Standard deviation of the Gaussian average of the anticipation's successive re-entry predictions, in
-#: predictions (ANTICIPATION_EVERY, 10 ms, each: 20 ms, as the boundary's 2 x 25 ms moving average); source:
-#: issue 18 item 8, the 6 m/s circle, whose predictions step at each 20 ms row of the track.
-ANTICIPATION_SMOOTH = 2.0
 
 
 def anticipate(design: Design, t: np.ndarray, q_target: np.ndarray, ok: np.ndarray, s: np.ndarray,

@@ -234,8 +234,10 @@ def reach_track(design: Design, los: ArrayLike, *, margin: float = REACH_MARGIN,
     bracketed bisection along the azimuth of the previous boundary point (~10 checks a sample),
     refined over the azimuth every ``refine_every`` samples and compared with a cold search every
     ``global_every`` samples (it switches when another part of the boundary became nearer by more
-    than 1e-4 rad; ``jump`` flags the switch).  Accuracy as :func:`nearest_feasible` (to the
-    bisection's 4e-6 rad along the azimuth found).
+    than 1e-4 rad; ``jump`` flags the switch).  Accuracy as :func:`nearest_feasible` plus
+    ``BOUNDARY_INSET`` (1e-4 rad: the warm point is taken that far into the reach, where its arc of
+    feasible rolls has a width, with its roll in that arc, so that it moves continuously), to the
+    bisection's 4e-6 rad along the azimuth found.
 
     Parameters
     ----------
