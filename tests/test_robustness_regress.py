@@ -40,12 +40,10 @@ def test_leg_servo_heavy_plant_keeps_its_integral_through_the_roll_flip(heavy_ru
     assert float(np.mean(rms)) < 0.060, rms
 
 
-@pytest.mark.xfail(strict=True, reason="known (issue 18, _core/realism.py, not fixed here): the branch monitor "
-                                       "switches the estimate to the mirror mode under +20 % mass (encoder seed 6); "
-                                       "without the monitor the run acquires at 0.515 s, at 708b319 at 0.653 s")
 def test_heavy_plant_seed_6_stays_on_its_branch(design):
     """The kinematic leg servo, Tab. 2 walking, +20 % mass, every realism option, encoder seed 6: on af93e70
-    ``branch_error+not_acquired`` (the plant driven onto the mirror mode, yaw +34 deg for -34 deg); it must
-    acquire (strict xfail: this fails loudly once the monitor is fixed)."""
+    ``branch_error+not_acquired`` (the plant driven onto the mirror mode, yaw +34 deg for -34 deg): the monitor
+    switched 20 periods after a reseed next to the fold; without a gyro it now holds the other hypothesis
+    ``BRANCH_MIN_HOLD_LEGS`` periods first, and the run must acquire."""
     run = run_scenario("kinematic", Scenario(mass_error=0.2, realism=REAL, seed=6), design=design)
     assert run.status == "ok" and run.metrics["acquisition_time_s"] <= 1.0

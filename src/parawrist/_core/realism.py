@@ -527,6 +527,12 @@ BRANCH_CONSISTENT = 0.5
 #: next to the fold, its cost clipped) came 1 period after a seed by reflection, and sent the run 110
 #: deg off, never acquiring.
 BRANCH_MIN_HOLD = 20
+#: The same without a gyro, where the legs alone judge: next to the fold both hypotheses fit the legs
+#: to noise, and a model error (a 20 % heavier plant) drifts the estimate along the fold's null
+#: direction; Tab. 2 walking, kinematic, +20 % mass, seed 6 (issue 18): the estimate 0.35 deg off in
+#: yaw, its evidence rose 0.22 -> 0.62 in 20 periods after a reseed and it switched at 0.357 s onto
+#: the mirror (never acquired).  100 periods: the true detections without a gyro come after 233-263.
+BRANCH_MIN_HOLD_LEGS = 100
 #: The other hypothesis is dropped once it explains the legs no better than the estimate and no
 #: step has been ambiguous for this many periods (it is seeded again at the next ambiguous step).
 BRANCH_QUIET = 200
@@ -786,7 +792,8 @@ def branch_monitor(act, geom, opt, reading, gyro, flags, rw, W2, Rp, sh, bs, Rs,
             bs[B_EVIDENCE] = bs[B_SUM_EST] / (BRANCH_RATIO * bs[B_SUM_OTHER] + BRANCH_MARGIN)
             bs[B_HELD] += 1.0
             if (bs[B_SUM_EST] > BRANCH_RATIO * bs[B_SUM_OTHER] + BRANCH_MARGIN
-                    and (act.gyro or bs[B_MEAN_OTHER] < BRANCH_CONSISTENT) and bs[B_HELD] > BRANCH_MIN_HOLD):
+                    and (act.gyro or bs[B_MEAN_OTHER] < BRANCH_CONSISTENT)
+                    and bs[B_HELD] > (BRANCH_MIN_HOLD if act.gyro else BRANCH_MIN_HOLD_LEGS)):
                 xh, vh = rw[XH], rw[VH]
                 xs, vs = sh[XS], sh[VS]
                 for i in range(3):
