@@ -741,7 +741,7 @@ def branch_monitor(act, geom, opt, reading, gyro, flags, rw, W2, Rp, sh, bs, Rs,
     the estimate's discounted cost sum exceeds ``BRANCH_RATIO`` times the other's plus
     ``BRANCH_MARGIN`` -- and, without a gyro, the other's recent mean cost is at the encoders' noise
     (below ``BRANCH_CONSISTENT``: a model error leaves neither there), and the other has been held
-    for more than ``BRANCH_MIN_HOLD`` periods since its seed or the last switch (seeded from the
+    for more than ``BRANCH_MIN_HOLD`` periods with a gyro, ``BRANCH_MIN_HOLD_LEGS`` without, since its seed or the last switch (seeded from the
     readings, it fits them at first by construction) -- the estimate is on the
     wrong mode: it swaps with the other hypothesis (``BRANCH_ERROR | BRANCH_SWITCH``).  The other
     hypothesis is dropped when it merges with the estimate, or when it explains the readings no
