@@ -6,8 +6,10 @@
   follow a leg-sensor recording (CSV with a header ``d1,d2,d3`` and optionally a first column
   ``t``; metres) by forward-kinematics tracking (:func:`parawrist.fk_track`), flagging the steps
   where another assembly mode was within reach.
-* ``parawrist mjcf --design NAME|FILE --out FILE.xml [--check]``: the MJCF model of the closed chain
-  (:func:`parawrist.to_mjcf`), and with ``--check`` loaded by MuJoCo (the ``mujoco`` extra).
+* ``parawrist mjcf --design NAME|FILE --out FILE.xml [--check] [--timestep S] [--fov-deg F]``: the MJCF model
+  of the closed chain (:func:`parawrist.to_mjcf`: the stroke as slide limits, leg and platform sensors, a camera
+  on the barrel, the design's gravity, the simulation's step), and with ``--check`` loaded by MuJoCo (the
+  ``mujoco`` extra).
 
 Each command returns ``(json_object, human_lines)``; files are written atomically.
 """
@@ -24,8 +26,9 @@ from typing import Any
 import numpy as np
 
 from .._io import atomic_open, read_number_csv
-from ..dynamics.mjcf import to_mjcf
+from ..dynamics.mjcf import MJCF_FOVY_DEG, MJCF_MAX_FOVY_DEG, MJCF_TIMESTEP, mjcf_sensor_names, to_mjcf
 from ..kinematics import fk_track, ik
+from ..tolerances import MJCF_MAX_TIMESTEP, MJCF_MIN_TIMESTEP
 from ..workspace.feasibility import feasible, joint_angles
 from ._common import add_design, add_json, finite, load_design
 
@@ -66,6 +69,11 @@ def add_parsers(sub: Any) -> None:
     add_design(p)
     p.add_argument("--out", required=True, metavar="FILE.xml", help="the XML file to write")
     p.add_argument("--check", action="store_true", help="also load it with MuJoCo (needs the mujoco extra)")
+    p.add_argument("--timestep", type=finite, default=MJCF_TIMESTEP, metavar="S",
+                   help=f"physics step, s (default {MJCF_TIMESTEP:g}, the simulation's)")
+    p.add_argument("--fov-deg", type=finite, default=MJCF_FOVY_DEG, metavar="F",
+                   help=f"vertical field of view of the barrel camera, deg (full angle; default {MJCF_FOVY_DEG:g}, "
+                        "twice the sentry's 1.1 deg half field)")
     add_json(p)
     p.set_defaults(func=cmd_mjcf)
 
@@ -181,27 +189,55 @@ def cmd_fk_track(args: argparse.Namespace) -> tuple[dict, list[str]]:
 
 
 def cmd_mjcf(args: argparse.Namespace) -> tuple[dict, list[str]]:
-    """``parawrist mjcf``: ``(json_object, human_lines)``."""
+    """``parawrist mjcf``: ``(json_object, human_lines)``; the JSON's ``model`` says what the model holds."""
     design = load_design(args.design)
-    xml = to_mjcf(design)
+    timestep, fov = float(args.timestep), float(args.fov_deg)
+    if not MJCF_MIN_TIMESTEP <= timestep <= MJCF_MAX_TIMESTEP:
+        raise ValueError(f"--timestep: must be in [{MJCF_MIN_TIMESTEP:g}, {MJCF_MAX_TIMESTEP:g}] s, got {timestep:g}")
+    if not 0.0 < fov <= MJCF_MAX_FOVY_DEG:
+        raise ValueError(f"--fov-deg: must be in (0, {MJCF_MAX_FOVY_DEG:g}] deg (a camera's full field), got {fov:g}")
+    xml = to_mjcf(design, timestep=timestep, fovy_deg=fov)
+    d0 = design.home_leg_length
+    model = {
+        "timestep_s": timestep,
+        "gravity_m_s2": [float(g) for g in design.gravity],
+        "gravity_frame": "base",
+        "stroke_limits": {"leg_length_m": [float(x) for x in design.stroke],
+                          "slide_range_m": [float(x) - d0 for x in design.stroke],
+                          "slide_qpos": "leg length - home leg length (m)",
+                          "home_leg_length_m": d0},
+        "sensors": mjcf_sensor_names(),
+        "camera": {"name": "barrel", "body": "platform", "axis": "platform u (the barrel), through P",
+                   "fovy_deg": fov},
+    }
     if args.check:
         try:
             import mujoco
         except ImportError:
             raise ValueError(f"--check: {MUJOCO_HINT}") from None
-        model = mujoco.MjModel.from_xml_string(xml)
-        check: dict | None = {"mujoco": mujoco.__version__, "nq": int(model.nq), "nv": int(model.nv),
-                              "nbody": int(model.nbody), "nu": int(model.nu)}
+        m = mujoco.MjModel.from_xml_string(xml)
+        check: dict | None = {"mujoco": mujoco.__version__, "nq": int(m.nq), "nv": int(m.nv),
+                              "nbody": int(m.nbody), "nu": int(m.nu), "nsensor": int(m.nsensor),
+                              "ncam": int(m.ncam), "timestep_s": float(m.opt.timestep),
+                              "gravity_m_s2": [float(g) for g in m.opt.gravity],
+                              "limited_slides": int(sum(int(m.jnt_limited[j]) for j in range(m.njnt)
+                                                        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE))}
     else:
         check = None
     with atomic_open(args.out, "w", encoding="utf-8") as fh:
         fh.write(xml)
     path = os.path.abspath(args.out)
-    out = {"design": design.name, "file": path, "bytes": len(xml.encode()), "check": check, "files": [path]}
-    lines = [f"{design.name}: wrote {path} ({out['bytes']} bytes)"]
+    out = {"design": design.name, "file": path, "bytes": len(xml.encode()), "model": model, "check": check,
+           "files": [path]}
+    lo, hi = design.stroke
+    lines = [f"{design.name}: wrote {path} ({out['bytes']} bytes)",
+             f"  step {timestep:g} s; gravity ({', '.join(f'{g:g}' for g in design.gravity)}) m/s^2 in the base frame; "
+             f"legs limited to the stroke [{lo:g}, {hi:g}] m",
+             f"  sensors: {', '.join(mjcf_sensor_names())}",
+             f"  camera 'barrel' on the platform along u, vertical field {fov:g} deg"]
     if check is not None:
         lines.append(f"  loaded by MuJoCo {check['mujoco']}: {check['nbody']} bodies, nq {check['nq']}, "
-                     f"nu {check['nu']}")
+                     f"nu {check['nu']}, {check['nsensor']} sensors, {check['ncam']} camera")
     else:
         lines.append("  open it with MuJoCo (pip install 'parawrist[mujoco]'; python -m mujoco.viewer --mjcf FILE)")
     return out, lines
