@@ -169,6 +169,8 @@ def to_mjcf(design: Design, *, bodies: MassModel | None = None, timestep: float 
                       size=f"{design.cylinder_outer_radius:.17g}", rgba="0.7 0.7 0.75 1", mass="0")
         pb = ET.SubElement(cb, "body", name=f"piston{i + 1}")
         # qpos = d_i - d_home (the extension from home), so the stroke [d_min, d_max] is range [d_min, d_max] - d_home
+        pb.append(ET.Comment(f" slide{i + 1}: qpos = leg length - home {d0:.6g} m; range = the stroke "
+                             f"[{design.stroke[0]:g}, {design.stroke[1]:g}] m - home "))
         ET.SubElement(pb, "joint", name=f"slide{i + 1}", type="slide", axis="0 0 1", damping="0", armature="0",
                       limited="true", range=_fmt([lo, hi]), solreflimit=_fmt(ref), solimplimit=_fmt(imp))
         ET.SubElement(pb, "inertial", pos=_fmt([0, 0, d0 - bm.piston_com_from_b]), mass=f"{pis.mass:.17g}",
