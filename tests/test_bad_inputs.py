@@ -398,7 +398,7 @@ REGISTRY: dict[str, Entry] = {
                              (("nan", (math.nan, 0.9999, 0.001, 0.5, 2)), ("inf", (0.9, 0.9, math.inf, 0.5, 2)),
                               ("length-2", (0.9, 0.9)), ("string", "x"), ("None", None), ("complex", (1j, 0.9, 0.001, 0.5, 2))),
                              ("solimp",)),
-                  integrator=STR("RK4", "integrator")),
+                  integrator=STR("RK4", "integrator"), fovy_deg=POS(2.2, "fovy_deg")),
     # ---- sentry
     "aim_angles": _e(pw.aim_angles, x=REAL(3.0, "x"), y=REAL(1.0, "y"), mount_height=POS(3.0, "mount_height"),
                      target_height=POS(1.5, "target_height"), roll=ANGR(0.01, "roll"), vertical=STR("raise", "vertical")),
