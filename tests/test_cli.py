@@ -221,6 +221,46 @@ def test_error_messages_say_what_is_wrong(capsys):
     assert "frobnicate" in run_error(capsys, BAD["unknown command"])
 
 
+# a wrong word names the command and the nearest option or command (difflib, over that command's own options)
+SUGGESTIONS = {
+    "option of sentry": (["sentry", "--out", "x", "--varaints", "walking"],
+                         "parawrist sentry: error: unrecognized argument --varaints (did you mean --variants?)"),
+    "option=value": (["sentry", "--out", "x", "--varaints=walking"],
+                     "parawrist sentry: error: unrecognized argument --varaints=walking (did you mean --variants?)"),
+    "another command's option": (["workspace", "--grid-step-deg", "3"],
+                                 "parawrist workspace: error: unrecognized argument --grid-step-deg "
+                                 "(did you mean --step-deg?)"),
+    "and the other way": (["optimize", "--out", "x", "--step-deg", "3"],
+                          "parawrist optimize: error: unrecognized argument --step-deg (did you mean --grid-step-deg?)"),
+    "nothing near": (["ik", "--angles-deg", "0", "0", "0", "--bogus"],
+                     "parawrist ik: error: unrecognized argument --bogus"),
+    "a spare value": (["ik", "--angles-deg", "1", "2", "3", "4"], "parawrist ik: error: unrecognized argument 4"),
+    "a top-level option": (["--jsn", "ik", "--angles-deg", "0", "0", "0"],
+                           "parawrist: error: unrecognized argument --jsn (did you mean --json?)"),
+    "a misspelt command": (["sentyr", "--out", "x"],
+                           "parawrist: error: argument COMMAND: invalid choice: 'sentyr' (did you mean 'sentry'? "
+                           "choose from 'ik', 'fk', 'jacobian', 'aim', 'demo', 'feasible', 'fk-track', 'mjcf', "
+                           "'workspace', 'optimize', 'sentry')"),
+}
+
+
+@pytest.mark.parametrize("argv, line", SUGGESTIONS.values(), ids=SUGGESTIONS.keys())
+def test_errors_name_the_command_and_suggest(capsys, argv, line):
+    assert run_error(capsys, argv) == line
+    prog, _, msg = line.partition(": error: ")
+    assert json.loads(run_error(capsys, [*argv, "--json"])) == {"error": f"{prog}: {msg}"}
+
+
+def test_top_level_help_describes_the_toolkit(capsys):
+    from parawrist.cli import DESCRIPTION
+
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert " ".join(out.split()).count(DESCRIPTION) == 1 and "\n" not in DESCRIPTION
+    for part in ("kinematics", "workspace", "optimisation", "dynamics", "control", "sentry"):
+        assert part in DESCRIPTION
+
+
 def test_help_exits_zero(capsys):
     assert main(["--help"]) == 0
     assert "ik" in capsys.readouterr().out

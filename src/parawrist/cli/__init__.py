@@ -56,6 +56,7 @@ from ._common import (
     EXIT_USAGE,
     PROG,
     Parser,
+    SubcommandParser,
     UsageError,
     fail,
     silence,
@@ -64,12 +65,17 @@ from ._common import (
 __all__ = ["main", "build_parser", "UsageError", "EXIT_USAGE", "EXIT_IO", "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE"]
 
 
+#: The top-level help's one line: the whole toolkit.
+DESCRIPTION = ("The 3-SPS-1S parallel wrist as a sentry's pointing device: kinematics, workspace, design "
+               "optimisation, dynamics, control and the sentry study (SI units; degrees labelled _deg).")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``parawrist`` command."""
-    ap = Parser(prog=PROG, description="Kinematics of the 3-SPS-1S parallel wrist (SI units; degrees labelled _deg).")
+    ap = Parser(prog=PROG, description=DESCRIPTION)
     ap.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     ap.add_argument("--json", action="store_true", default=False, help="print one JSON object on stdout")
-    sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=SubcommandParser)
     kinematics.add_parsers(sub)
     tools.add_parsers(sub)
     workspace.add_parser(sub)

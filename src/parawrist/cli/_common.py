@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import difflib
 import json
 import math
 import os
@@ -67,6 +68,63 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:  # noqa: D401 - argparse API
         raise UsageError(self.prog, message)
+
+    def parse_args(self, args: Any = None, namespace: Any = None) -> Any:  # type: ignore[override]
+        """Parse ``args``; a word nobody took is a :class:`UsageError` that names it and the nearest
+        option (:meth:`unrecognized`)."""
+        ns, extras = self.parse_known_args(args, namespace)
+        if extras:
+            self.error(self.unrecognized(extras))
+        return ns
+
+    def option_strings(self) -> list[str]:
+        """Every option string of this parser (``--help`` included), in the order they were added."""
+        return [s for action in self._actions for s in action.option_strings]
+
+    def unrecognized(self, extras: list[str]) -> str:
+        """``unrecognized argument --varaints (did you mean --variants?)``: each word of ``extras``,
+        an option with the nearest of this parser's options (:func:`suggest`).  When some are options,
+        only those are named (the words after an unknown option are its values)."""
+        opts = self.option_strings()
+        named = [w for w in extras if w.startswith("-") and not self._negative_number_matcher.match(w)]
+        words = []
+        for word in named or extras:
+            near = suggest(word.split("=", 1)[0], opts) if word.startswith("-") else None
+            words.append(f"{word} (did you mean {near}?)" if near else word)
+        return f"unrecognized argument{'s' if len(words) > 1 else ''} {', '.join(words)}"
+
+    def _check_value(self, action: argparse.Action, value: Any) -> None:
+        """argparse's check of ``choices``, with the nearest choice suggested."""
+        if action.choices is not None and value not in action.choices:
+            names = [str(c) for c in action.choices]
+            near = suggest(str(value), names)
+            hint = f"did you mean {near!r}? " if near else ""
+            raise argparse.ArgumentError(action, f"invalid choice: {value!r} ({hint}choose from "
+                                                 f"{', '.join(map(repr, names))})")
+
+
+class SubcommandParser(Parser):
+    """The parser of one subcommand: a word it does not know is an error of *this* command
+    (``parawrist sentry: error: unrecognized argument --varaints (did you mean --variants?)``),
+    not left to the top-level parser, which knows neither the command nor its options."""
+
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:  # type: ignore[override]
+        ns, extras = super().parse_known_args(args, namespace)
+        if extras:
+            self.error(self.unrecognized(extras))
+        return ns, extras
+
+
+#: How alike a word and an option must be to be suggested (:func:`difflib.get_close_matches`'s
+#: ratio; 0.6 is difflib's own default: ``--varaints``/``--variants`` 0.9, ``--step``/``--seed`` 0.5).
+SUGGEST_CUTOFF = 0.6
+
+
+def suggest(word: str, candidates: list[str]) -> str | None:
+    """The candidate nearest to ``word`` (:func:`difflib.get_close_matches`, ratio >=
+    :data:`SUGGEST_CUTOFF`), or None."""
+    near = difflib.get_close_matches(word, candidates, n=1, cutoff=SUGGEST_CUTOFF)
+    return near[0] if near else None
 
 
 # ---------------------------------------------------------------------------- argument types
