@@ -253,7 +253,7 @@ def test_cli_ga_writes_result(tmp_path):
     out = run(_args(["--method", "ga", "--seed", "4", "--generations", "50", "--out", str(out_dir), "--no-progress"]))
     for k in ("best", "fitness", "paper_fitness", "initial_fitness", "files"):
         assert k in out
-    assert set(out["best"]) >= {"h", "rb", "rp", "delta"}
+    assert set(out["best"]) >= {"h", "rb", "rp", "delta_rad"}
     assert out["fitness"] > max(out["paper_fitness"], out["initial_fitness"])
     assert sorted(os.listdir(out_dir)) == ["convergence.png", "design.json", "result.json", "timings.json"]  # no temp
     best = pw.Design.from_json(os.path.join(out_dir, "design.json"))  # the best design, as a design file
@@ -273,7 +273,7 @@ def test_cli_nsga2_writes_pareto(tmp_path):
     assert pw.Design.from_json(tmp_path / "design.json").name == "nsga2-best"
     rows = (tmp_path / "pareto.csv").read_text().splitlines()
     assert rows[0].startswith("h_m,rb_m,rp_m,delta_deg,coverage_sr") and len(rows) == len(out["pareto"]) + 1
-    assert "delta" in out["best"] and math.isfinite(out["fitness"])
+    assert "delta_rad" in out["best"] and math.isfinite(out["fitness"])
     assert "singular" in out["delta_finding"]["text"]
     json.loads((tmp_path / "result.json").read_text())
 

@@ -3,7 +3,10 @@
 Each subcommand parses its arguments, calls library functions and prints the result.  With
 ``--json`` it prints exactly one JSON object on stdout; without, a short human-readable form.
 Degrees appear only here, and every flag or key that holds degrees says so (``_deg``);
-lengths are metres.
+lengths are metres.  In the JSON, a key whose value is not SI says its unit (``_deg``, ``_mm``,
+``_mrad``, ``_s`` ...), and so does an angle in radians (``_rad``; ``_rad3``, ``_sr`` for measures of
+angles), every output also holding degrees; ``tests/test_cli_units.py`` lists the suffixes and the
+keys that go without one.
 
 Exit statuses (every failure prints one line on stderr -- a JSON object ``{"error": ...}`` when
 ``--json`` is given -- and nothing on stdout; never a traceback):

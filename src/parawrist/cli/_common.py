@@ -69,7 +69,7 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # noqa: D401 - argparse API
         raise UsageError(self.prog, message)
 
-    def parse_args(self, args: Any = None, namespace: Any = None) -> Any:  # type: ignore[override]
+    def parse_args(self, args: Any = None, namespace: Any = None) -> Any:
         """Parse ``args``; a word nobody took is a :class:`UsageError` that names it and the nearest
         option (:meth:`unrecognized`)."""
         ns, extras = self.parse_known_args(args, namespace)
@@ -108,7 +108,7 @@ class SubcommandParser(Parser):
     (``parawrist sentry: error: unrecognized argument --varaints (did you mean --variants?)``),
     not left to the top-level parser, which knows neither the command nor its options."""
 
-    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:  # type: ignore[override]
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
         ns, extras = super().parse_known_args(args, namespace)
         if extras:
             self.error(self.unrecognized(extras))

@@ -13,7 +13,8 @@ generation against the paper's designs) and, for ``nsga2``, ``pareto.csv`` and t
 (the reported best ringed).  :func:`run` returns the JSON object (keys
 ``best``, ``fitness``, ``paper_fitness``, ``initial_fitness``, ``elapsed_s``, ``evaluation``,
 ``files`` -- absolute paths, ``result.json`` last --, ...).  Lengths are
-metres; degrees only where a name says ``_deg``.  Bad options raise :class:`ValueError`
+metres; degrees only where a name says ``_deg``, and the twist of ``best`` in radians says so too
+(``delta_rad``, beside its ``range_deg``).  Bad options raise :class:`ValueError`
 naming the option.
 """
 
@@ -214,6 +215,8 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
 
             res = paper_ga(evaluator=ev, progress=progress, **kw)
             out = res.summary()
+            # the twist in radians says so beside the _deg ranges (tests/test_cli_units.py)
+            out["best"] = {("delta_rad" if k == "delta" else k): v for k, v in out["best"].items()}
             best: Design | None = res.design
             if o.figure:
                 from ..report.pareto import plot_convergence  # plotting only at the edge
@@ -236,7 +239,7 @@ def _optimize(o: OptimizeOptions, method: str, kw: dict, progress: Any, workers:
             i = int(np.argmax(front.eq3_fitness))
             row = front.rows()[i]
             out["best"] = {
-                "h": row["h_m"], "rb": row["rb_m"], "rp": row["rp_m"], "delta": float(front.x[i, 3]),
+                "h": row["h_m"], "rb": row["rb_m"], "rp": row["rp_m"], "delta_rad": float(front.x[i, 3]),
                 "delta_deg": row["delta_deg"], "coverage_sr": row["coverage_sr"], "dexterity": row["dexterity"],
                 "size_deviation_m": row["size_deviation_m"],
                 "range_deg": {"roll": row["D_roll_deg"], "pitch": row["D_pitch_deg"], "yaw": row["D_yaw_deg"]},
@@ -291,7 +294,7 @@ def command(args: Any) -> tuple[dict, list[str]]:
     b = out["best"]
     lines = [
         f"{out['method']}: best h {b['h']:.4f} m, r_b {b['rb']:.4f} m, r_p {b['rp']:.4f} m, "
-        f"delta {math.degrees(b['delta']):.2f} deg; Eq. 3 fitness {out['fitness']:.2f}",
+        f"delta {math.degrees(b['delta_rad']):.2f} deg; Eq. 3 fitness {out['fitness']:.2f}",
         f"  D ranges (deg): roll {b['range_deg']['roll']:.2f}, pitch {b['range_deg']['pitch']:.2f}, "
         f"yaw {b['range_deg']['yaw']:.2f}",
         f"  Eq. 3 of paper-optimized {out['paper_fitness']:.2f}, of paper-initial {out['initial_fitness']:.2f}",

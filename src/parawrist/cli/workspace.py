@@ -40,7 +40,8 @@ from ._common import (
     show_progress,
 )
 
-__all__ = ["add_parser", "run", "command", "WorkspaceOptions", "DEFAULT_STEP_DEG", "MAX_STEP_DEG"]
+__all__ = ["add_parser", "run", "command", "WorkspaceOptions", "DEFAULT_STEP_DEG", "MAX_STEP_DEG", "json_key",
+           "labelled"]
 
 #: Default grid step, deg: the 1 deg map of the whole box (23.5 million poses) takes 5-10 s on two cores.
 DEFAULT_STEP_DEG = 1.0
@@ -49,6 +50,15 @@ MAX_STEP_DEG = 30.0
 #: Maps with more nodes than this report their progress on stderr.
 _PROGRESS_NODES = 2_000_000
 _KEYS = ("roll", "pitch", "yaw")
+#: The angles (rad) of :func:`workspace_metrics`: in the JSON, beside the ``_deg`` keys, their keys say
+#: ``_rad`` (the rule of every command's JSON: a key whose value is not SI says its unit, and so does an
+#: angle in radians, in an output that also holds degrees; ``tests/test_cli_units.py``).
+RAD_KEYS = frozenset({"step", "clear_angle", "singular_distance_home", "singular_distance_mean",
+                      *(f"D_{k}" for k in _KEYS), *(f"D_{k}_refined" for k in _KEYS),
+                      *(f"{k}_{end}" for k in _KEYS for end in ("min", "max"))})
+#: The measures derived from radians: rad^3 (Euler box, Haar measure of SO(3)) and steradians.
+DERIVED_KEYS = {"haar_volume": "haar_volume_rad3", "box_volume": "box_volume_rad3",
+                "pointing_coverage": "pointing_coverage_sr"}
 
 
 @dataclass(frozen=True)
@@ -113,8 +123,22 @@ def _deg(v: float | None) -> float | None:
     return None if v is None else round(math.degrees(v), 9)
 
 
+def json_key(key: str) -> str:
+    """The JSON key of the :func:`workspace_metrics` key ``key``: with its unit when it is an angle in
+    radians (``D_roll`` -> ``D_roll_rad``) or a measure of them (``pointing_coverage`` ->
+    ``pointing_coverage_sr``); other keys (fractions, counts, dexterity) as they are."""
+    return f"{key}_rad" if key in RAD_KEYS else DERIVED_KEYS.get(key, key)
+
+
+def labelled(metrics: Mapping) -> dict:
+    """``metrics`` (the SI dict of :func:`workspace_metrics`) with the JSON keys of :func:`json_key`,
+    in the same order and with the same values."""
+    return {json_key(k): v for k, v in metrics.items()}
+
+
 def _summary(metrics: Mapping) -> dict:
-    """The JSON view of one design's metrics (degrees labelled ``_deg``; the SI dict under ``metrics``)."""
+    """The JSON view of one design's metrics (degrees labelled ``_deg``; the SI dict under ``metrics``, its
+    angles labelled ``_rad``: :func:`labelled`)."""
     return {
         "reachable_fraction": metrics["reachable_fraction"],
         "range_deg": {k: _deg(metrics[f"D_{k}"]) for k in _KEYS},
@@ -122,8 +146,8 @@ def _summary(metrics: Mapping) -> dict:
         "range_refined_deg": {k: _deg(metrics[f"D_{k}_refined"]) for k in _KEYS},
         "feasible_fraction": metrics["feasible_fraction"],
         "haar_fraction": metrics["haar_fraction"],
-        "haar_volume": metrics["haar_volume"],
-        "pointing_coverage": metrics["pointing_coverage"],
+        "haar_volume_rad3": metrics["haar_volume"],
+        "pointing_coverage_sr": metrics["pointing_coverage"],
         "pointing_fraction": metrics["pointing_fraction"],
         "dexterity_mean": metrics["dexterity_mean"],
         "dexterity_min": metrics["dexterity_min"],
@@ -131,7 +155,7 @@ def _summary(metrics: Mapping) -> dict:
         "singular_distance_home_deg": _deg(metrics["singular_distance_home"]),
         "singular_distance_mean_deg": _deg(metrics["singular_distance_mean"]),
         "singular_clear_fraction": metrics["singular_clear_fraction"],
-        "metrics": metrics,
+        "metrics": labelled(metrics),
     }
 
 
@@ -151,9 +175,10 @@ def run(args: Any) -> dict:
         ``design``, ``step_deg``, ``reachable_fraction`` (home-connected share of the whole
         roll x pitch x yaw box), ``range_deg`` {roll, pitch, yaw} (the D ranges of Eq. 3 walked
         at this step, deg), ``limits_deg``, ``range_refined_deg``, the volume, pointing,
-        dexterity and singularity metrics (``*_deg`` in degrees, the rest as in
-        :func:`workspace_metrics`), ``metrics`` (the SI dict), ``comparison`` (with
-        ``--compare``) and ``files`` (every path written, absolute, ``metrics.json`` last; the
+        dexterity and singularity metrics (``*_deg`` in degrees, ``haar_volume_rad3``,
+        ``pointing_coverage_sr``, the rest as in :func:`workspace_metrics`), ``metrics`` (the SI dict,
+        its angles ``*_rad`` and measures ``*_rad3`` / ``*_sr``: :func:`json_key`), ``comparison`` (with
+        ``--compare``; ``changes`` keyed by :func:`json_key` too) and ``files`` (every path written, absolute, ``metrics.json`` last; the
         file holds the same object with the names relative to ``DIR``).
 
     Raises
@@ -218,7 +243,7 @@ def _compute(o: WorkspaceOptions, design: Design, step_deg: float, workers: int 
         result["comparison"] = {
             "baseline": base,
             "designs": {n: _summary(m) for n, m in mets.items()},
-            "changes": {n: metric_changes(mets[base], mets[n]) for n in designs if n != base},
+            "changes": {n: labelled(metric_changes(mets[base], mets[n])) for n in designs if n != base},
         }
         if out is not None:
             staged += figs.comparison_figure(maps, os.path.join(out.stage, "comparison.png"), metrics=mets,
@@ -241,7 +266,7 @@ def command(args: Any) -> tuple[dict, list[str]]:
         f"  reachable fraction {r['reachable_fraction']:.4f} of the roll x pitch x yaw box "
         f"(Haar {r['haar_fraction']:.4f} of SO(3))",
         f"  D ranges (Eq. 3): roll {rd['roll']:.1f}, pitch {rd['pitch']:.1f}, yaw {rd['yaw']:.1f} deg",
-        f"  pointing coverage {r['pointing_coverage']:.3f} sr ({r['pointing_fraction']:.3f} of the sphere)",
+        f"  pointing coverage {r['pointing_coverage_sr']:.3f} sr ({r['pointing_fraction']:.3f} of the sphere)",
         f"  dexterity mean {r['dexterity_mean']:.3f}, worst {r['dexterity_min']:.3g}, "
         f"10th percentile {r['dexterity_p10']:.3f}",
     ]
@@ -253,6 +278,6 @@ def command(args: Any) -> tuple[dict, list[str]]:
         c = r["comparison"]
         for n, s in c["designs"].items():
             lines.append(f"  compare {n}: reachable {s['reachable_fraction']:.4f}, Haar {s['haar_fraction']:.4f}, "
-                         f"pointing {s['pointing_coverage']:.3f} sr")
+                         f"pointing {s['pointing_coverage_sr']:.3f} sr")
     lines += [f"  wrote {f}" for f in r["files"]]
     return r, lines
