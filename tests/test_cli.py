@@ -244,6 +244,15 @@ SUGGESTIONS = {
 }
 
 
+SUGGESTIONS["a misspelt preset"] = (
+    ["ik", "--design", "paper-optimised", "--angles-deg", "0", "0", "0"],
+    "parawrist ik: error: --design: 'paper-optimised' is neither a design preset (paper-fk-example, paper-initial, "
+    "paper-optimized) nor a design file; did you mean 'paper-optimized'?")
+SUGGESTIONS["a misspelt method"] = (
+    ["optimize", "--method", "nsga", "--out", "never-made"],
+    "parawrist optimize: error: --method: unknown method 'nsga' (did you mean 'nsga2'?); choose one of ga, nsga2")
+
+
 @pytest.mark.parametrize("argv, line", SUGGESTIONS.values(), ids=SUGGESTIONS.keys())
 def test_errors_name_the_command_and_suggest(capsys, argv, line):
     assert run_error(capsys, argv) == line

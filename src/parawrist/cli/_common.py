@@ -176,8 +176,10 @@ def load_design(value: str, option: str = "--design") -> Design:
             return Design.from_json(source)
         except DesignFileError as exc:
             raise ValueError(f"{option}: {exc}") from None
+    near = suggest(value, list(Design.preset_names()))
+    hint = f"; did you mean {near!r}?" if near else ""
     raise ValueError(f"{option}: {value!r} is neither a design preset ({', '.join(Design.preset_names())}) nor a "
-                     "design file")
+                     f"design file{hint}")
 
 
 def add_out(p: argparse.ArgumentParser, help: str) -> None:

@@ -32,7 +32,7 @@ import numpy as np
 
 from .._io import OutputDir, atomic_write_text, plain, write_json
 from ..design import Design
-from ._common import ProgressBar, add_json, add_out, add_progress, check_int, finite, options, show_progress
+from ._common import ProgressBar, add_json, add_out, add_progress, check_int, finite, options, show_progress, suggest
 
 __all__ = ["add_parser", "run", "command", "OptimizeOptions", "METHODS"]
 
@@ -151,7 +151,9 @@ def run(args: Any) -> dict:
     o = args if isinstance(args, OptimizeOptions) else options(OptimizeOptions, args)
     method = o.method
     if method not in METHODS:
-        raise ValueError(f"--method: unknown method {method!r}; choose one of {', '.join(METHODS)}")
+        near = suggest(str(method), list(METHODS))
+        hint = f" (did you mean {near!r}?)" if near else ""
+        raise ValueError(f"--method: unknown method {method!r}{hint}; choose one of {', '.join(METHODS)}")
     out_dir = o.out
     if not out_dir:
         raise ValueError("--out: a directory is required")
