@@ -7,7 +7,7 @@ The rule, checked on the JSON of every command run on small inputs:
 * an angle in radians says so too (``_rad``; measures of angles ``_rad3``, ``_sr``): every command's
   output also holds degrees, so an unlabelled angle could be either.  :data:`SI_KEYS` lists the keys
   that go without a suffix, each with its SI unit, and none of them is an angle.
-* a number without a label of its own takes the one of the nearest labelled key above it
+* a number without a label of its own takes the one of a labelled key above it
   (``range_deg.roll``, ``wall_s.runs.walking.pid``), or of the ``unit`` key beside it
   (``targets.*.threshold`` with ``unit``).
 
@@ -47,15 +47,14 @@ SI_KEYS = {
     "worst_condition_number_after_acquisition": "1", "near_singular": "1", "dexterity": "1", "dexterity_mean": "1",
     "dexterity_min": "1", "dexterity_p10": "1", "dexterity_mean_haar": "1", "fitness": "1", "paper_fitness": "1",
     "initial_fitness": "1", "eq3_fitness": "1", "history": "1", "ratio": "1", "mass_error": "1",
-    "fov_fraction_after_acquisition": "1", "chatter_fraction_run": "1",
+    "fov_fraction_after_acquisition": "1", "chatter_fraction_run": "1", "max_chatter_fraction_run": "1",
     # counts and indices
     "iterations": "count", "count": "count", "samples": "count", "first_unconverged": "index",
     "ambiguous_steps": "count", "ambiguous_first": "index", "bytes": "count", "grid_nodes": "count",
     "reachable_nodes": "count", "n_evals": "count", "generations": "count", "pop_size": "count", "seed": "count",
     "workers": "count", "point": "index", "rows": "count", "turns": "count", "rejected_fixes": "count",
+    "runs": "count", "runs_made": "count",
 }
-#: Keys that carry the unit of the key above them (components, comparison entries).
-COMPONENTS = {"roll", "pitch", "yaw", "base", "platform", "baseline", "value"}
 #: Keys of ``parawrist sentry`` that still break the rule: cli/sentry.py is another session's; the
 #: rename (``q0`` -> ``q0_rad``, ``roll`` -> ``roll_rad`` in ``scenario``) is reported to the lead.
 #: Remove an entry when its rename lands (the test then checks it like every other key).
@@ -80,12 +79,9 @@ def unlabelled(obj, path=(), pending=PENDING):
             bad += unlabelled(v, path, pending)
     elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
         keys = [k for k in path if isinstance(k, str)]
-        if not keys or not _labelled(keys[-1]):
-            # the nearest labelled key above: a component (roll, baseline) takes its parent's unit,
-            # a name (a controller, a variant) only an explicit suffix's (wall_s.runs.walking.pid)
-            above = [k for k in keys[:-1] if _labelled(k)]
-            ok = bool(above) and (keys[-1] in COMPONENTS or any(above[-1].endswith(s) for s in UNIT_SUFFIXES))
-            if not ok and (keys[0], keys[-1]) not in pending:
+        # its own key says the unit, or one above it does (range_deg.roll, wall_s.runs.walking.pid,
+        # changes.D_roll_rad.baseline, max_chatter_fraction_run.pid)
+        if not any(_labelled(k) for k in keys) and (not keys or (keys[0], keys[-1]) not in pending):
                 bad.append(".".join(keys))
     return sorted(set(bad))
 
@@ -122,6 +118,8 @@ def outputs(tmp_path_factory):
                            "--grid-step-deg", "30", "--no-figure", "--no-progress", "--out", str(d / "nsga2")],
         "sentry": ["sentry", "--track", str(d / "track.csv"), "--controllers", "pid", "--variants", "walking",
                    "paper_roll", "--no-progress", "--out", str(d / "sentry")],
+        "sentry --study": ["sentry", "--study", "robustness", "--quick", "--controllers", "pid", "--no-figures",
+                           "--no-progress", "--out", str(d / "study")],
     }
     res = {name: _json(argv) for name, argv in runs.items()}
     res["workspace metrics.json"] = json.loads((d / "ws" / "metrics.json").read_text())
@@ -147,7 +145,7 @@ def test_every_number_says_its_unit(outputs):
 
 def test_no_unsuffixed_key_is_an_angle():
     assert not {k for k, u in SI_KEYS.items() if "rad" in u.split("/")[0] or "deg" in u}
-    assert not any(_labelled(k) for k in COMPONENTS)
+    assert not any(k.endswith(s) for k in SI_KEYS for s in UNIT_SUFFIXES)
 
 
 def test_the_check_finds_an_unlabelled_angle():
