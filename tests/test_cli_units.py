@@ -82,7 +82,7 @@ def unlabelled(obj, path=(), pending=PENDING):
         # its own key says the unit, or one above it does (range_deg.roll, wall_s.runs.walking.pid,
         # changes.D_roll_rad.baseline, max_chatter_fraction_run.pid)
         if not any(_labelled(k) for k in keys) and (not keys or (keys[0], keys[-1]) not in pending):
-                bad.append(".".join(keys))
+            bad.append(".".join(keys))
     return sorted(set(bad))
 
 
