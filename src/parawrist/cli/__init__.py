@@ -3,7 +3,10 @@
 Each subcommand parses its arguments, calls library functions and prints the result.  With
 ``--json`` it prints exactly one JSON object on stdout; without, a short human-readable form.
 Degrees appear only here, and every flag or key that holds degrees says so (``_deg``);
-lengths are metres.
+lengths are metres.  In the JSON, a key whose value is not SI says its unit (``_deg``, ``_mm``,
+``_mrad``, ``_s`` ...), and so does an angle in radians (``_rad``; ``_rad3``, ``_sr`` for measures of
+angles), every output also holding degrees; ``tests/test_cli_units.py`` lists the suffixes and the
+keys that go without one.
 
 Exit statuses (every failure prints one line on stderr -- a JSON object ``{"error": ...}`` when
 ``--json`` is given -- and nothing on stdout; never a traceback):
@@ -56,6 +59,7 @@ from ._common import (
     EXIT_USAGE,
     PROG,
     Parser,
+    SubcommandParser,
     UsageError,
     fail,
     silence,
@@ -64,12 +68,17 @@ from ._common import (
 __all__ = ["main", "build_parser", "UsageError", "EXIT_USAGE", "EXIT_IO", "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE"]
 
 
+#: The top-level help's one line: the whole toolkit.
+DESCRIPTION = ("The 3-SPS-1S parallel wrist as a sentry's pointing device: kinematics, workspace, design "
+               "optimisation, dynamics, control and the sentry study (SI units; degrees labelled _deg).")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``parawrist`` command."""
-    ap = Parser(prog=PROG, description="Kinematics of the 3-SPS-1S parallel wrist (SI units; degrees labelled _deg).")
+    ap = Parser(prog=PROG, description=DESCRIPTION)
     ap.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     ap.add_argument("--json", action="store_true", default=False, help="print one JSON object on stdout")
-    sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=SubcommandParser)
     kinematics.add_parsers(sub)
     tools.add_parsers(sub)
     workspace.add_parser(sub)
