@@ -27,7 +27,7 @@ from parawrist.cli import main
 #: The unit suffixes of JSON keys, the one list: suffix -> unit.
 UNIT_SUFFIXES = {
     "_deg": "degree", "_rad": "radian", "_mrad": "milliradian", "_rad3": "rad^3 (a volume of Euler angles or of SO(3))",
-    "_sr": "steradian", "_m": "metre", "_mm": "millimetre", "_s": "second", "_m_s": "m/s", "_N": "newton",
+    "_sr": "steradian", "_m": "metre", "_mm": "millimetre", "_s": "second", "_m_s": "m/s", "_m_s2": "m/s^2", "_N": "newton",
     "_fraction": "a share of 1",
 }
 #: Keys whose numbers go without a suffix: their SI unit (never an angle: an angle says _rad or _deg).
@@ -55,10 +55,8 @@ SI_KEYS = {
     "workers": "count", "point": "index", "rows": "count", "turns": "count", "rejected_fixes": "count",
     "runs": "count", "runs_made": "count",
 }
-#: Keys of ``parawrist sentry`` that still break the rule: cli/sentry.py is another session's; the
-#: rename (``q0`` -> ``q0_rad``, ``roll`` -> ``roll_rad`` in ``scenario``) is reported to the lead.
-#: Remove an entry when its rename lands (the test then checks it like every other key).
-PENDING = {("scenario", "q0"), ("scenario", "roll")}
+#: Keys allowed to break the rule (none).
+PENDING: set = set()
 
 
 def _labelled(key):
@@ -138,9 +136,6 @@ def test_every_command_is_audited(outputs):
 def test_every_number_says_its_unit(outputs):
     bad = {name: unlabelled(obj) for name, obj in outputs.items()}
     assert {n: b for n, b in bad.items() if b} == {}
-    # the pending keys are still there (when cli/sentry.py renames them, empty PENDING)
-    assert unlabelled(outputs["sentry"], pending=()) == ["scenario.paper_roll.q0", "scenario.paper_roll.roll",
-                                                          "scenario.walking.q0"]
 
 
 def test_no_unsuffixed_key_is_an_angle():

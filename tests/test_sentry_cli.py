@@ -76,7 +76,8 @@ def test_json_keys_and_metrics_file(walking):
                     "worst_condition_number_after_acquisition", "status"):
             assert key in m, (c, key)
         assert m["status"] == "ok"
-    assert res["scenario"]["walking"] == Scenario().summary()
+    assert res["scenario"]["walking"] == scli.scenario_json(Scenario().summary())
+    assert res["scenario"]["walking"]["q0_rad"] == [0.01, 0.0, 0.0] and "q0" not in res["scenario"]["walking"]
     assert isinstance(res["findings"], list) and all(isinstance(f, str) for f in res["findings"])
     assert res["csv_columns"]["pointing_error"] == "rad" and list(res["csv_columns"]) == HEADER.split(",")
     # every file written exists, metrics.json is last, nothing staged is left behind

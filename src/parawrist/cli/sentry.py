@@ -99,7 +99,8 @@ from ._common import (
     show_progress,
 )
 
-__all__ = ["add_parser", "run", "command", "SentryOptions", "PRIMARY_VARIANT", "STUDIES", "run_robustness_study"]
+__all__ = ["add_parser", "run", "command", "SentryOptions", "PRIMARY_VARIANT", "STUDIES", "run_robustness_study",
+           "scenario_json"]
 
 #: The variant whose metrics are the command's ``controllers`` and whose CSVs carry no variant name.
 PRIMARY_VARIANT = "walking"
@@ -398,7 +399,7 @@ def run(args: Any) -> dict:
                  + ("." if track is None else f"; track {o.track} ({track.t.size} rows, {track.start:g}-"
                                               f"{track.end:g} s, {track.length:.1f} m)."))
         saved = plain({
-            "scenario": {v: study.variants[v].summary() for v in variants},
+            "scenario": {v: scenario_json(study.variants[v].summary()) for v in variants},
             "primary_variant": primary,
             "controllers": {c: study.runs[primary][c].metrics for c in controllers},
             "variants": {v: {c: study.runs[v][c].metrics for c in controllers} for v in variants},
@@ -492,6 +493,12 @@ _NOT_WITH_STUDY = {"track": "--track", "variants": "--variants", "all_trajectori
                    "animate": "--animate", "animate_controller": "--animate-controller",
                    "mount_height": "--mount-height", "target_height": "--target-height", "fov_deg": "--fov-deg",
                    "full_rate": "--full-rate"}
+
+
+def scenario_json(summary: dict) -> dict:
+    """``Scenario.summary()`` as the JSON writes it: its angles in radians say so (``q0`` -> ``q0_rad``;
+    ``roll``, ``"schedule"`` or rad -> ``roll_rad``), as every key that is not SI with radians says its unit."""
+    return {{"q0": "q0_rad", "roll": "roll_rad"}.get(k, k): v for k, v in summary.items()}
 
 
 def _no_study_options(o: SentryOptions) -> None:
