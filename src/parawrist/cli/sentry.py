@@ -59,6 +59,7 @@ keeps its own gravity, so give an inverted mount's ``gravity`` ``[0, 0, 9.81]`` 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 from collections.abc import Mapping, Sequence
@@ -72,7 +73,7 @@ from ..errors import UnreachableError
 from ..report import csv as report_csv
 from ..report import html as report_html
 from ..report.csv import CSV_DEFAULT_RATE
-from ..report.text import findings_text, verdict_word
+from ..report.text import findings_text, subject, verdict_word
 from ..sentry.reference import start_pose_problem
 from ..sentry.scenario import Scenario, sentry_design
 from ..sentry.study import (
@@ -128,6 +129,7 @@ class SentryOptions:
     quick: bool = False
     animate: bool = False
     animate_controller: str | None = None
+    animate_window: Any = None
     design: str | None = None
     full_rate: bool = False
     noise_scale: float = 1.0
@@ -176,8 +178,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-figures", dest="figures", action="store_false", default=True,
                    help="skip the figures (metrics.json, the CSVs and report.html are still written)")
     p.add_argument("--animate", action="store_true", default=False,
-                   help="also write animation.gif (the wrist and the intruder over the first slew and the first "
-                        "turn, in real time) and show it in report.html")
+                   help="also write animation.gif (the wrist and the target, in real time: the first slew and "
+                        "the run's worst moment, its largest pointing error after the slew; or --animate-window) "
+                        "and show it in report.html")
+    p.add_argument("--animate-window", type=float, nargs=2, default=None, metavar=("T0", "T1"),
+                   help="with --animate: animate the run from T0 to T1 s (on the track's clock; inside the run, "
+                        f"T0 < T1, at most {_MAX_FRAMES_S:g} s) instead of the first slew and the worst moment")
     p.add_argument("--animate-controller", default=None, metavar="NAME",
                    help="with --animate: the controller to animate (default: the best of the primary variant by "
                         "RMS pointing error)")
@@ -266,7 +272,42 @@ ANIMATION_FILE = "animation.gif"
 ANIMATION_DPI = 96
 
 
-def _animate(study: Any, variant: str, controller: str, path: str, show: bool) -> str:
+#: The frames a second of the animation (``animate_run``'s default) and the longest ``--animate-window``, s
+#: (``parawrist.report.animation.MAX_FRAMES``, 1200 frames, at that rate).
+_ANIMATION_FPS = 20.0
+_MAX_FRAMES_S = 60.0
+
+
+def _animate_window(o: SentryOptions, scenarios: dict) -> tuple[float, float] | None:
+    """``--animate-window T0 T1`` checked against the run before it runs (s, the track's clock)."""
+    if o.animate_window is None:
+        return None
+    if not o.animate:
+        raise ValueError("--animate-window: only with --animate")
+    w = [o.animate_window] if isinstance(o.animate_window, (int, float)) else list(o.animate_window)
+    if len(w) != 2:
+        raise ValueError("--animate-window: give two times, T0 T1 (s)")
+    try:
+        t0, t1 = float(w[0]), float(w[1])
+    except (TypeError, ValueError):
+        raise ValueError(f"--animate-window: {w[0]!r} {w[1]!r} are not numbers of seconds") from None
+    tp = next(iter(scenarios.values())).target_track
+    start, end = float(tp.start), float(tp.end)
+    if not (math.isfinite(t0) and math.isfinite(t1)):
+        raise ValueError(f"--animate-window: {t0:g} {t1:g} must be finite numbers of seconds")
+    if not t0 < t1:
+        raise ValueError(f"--animate-window: T0 {t0:g} s must be before T1 {t1:g} s")
+    if t0 < start or t1 > end:
+        raise ValueError(f"--animate-window: {t0:g} to {t1:g} s is not inside the run, {start:g} to {end:g} s "
+                         "(the track's clock)")
+    if t1 - t0 > _MAX_FRAMES_S:
+        raise ValueError(f"--animate-window: {t1 - t0:g} s is longer than {_MAX_FRAMES_S:g} s "
+                         f"({_MAX_FRAMES_S * _ANIMATION_FPS:g} frames at {_ANIMATION_FPS:g} a second)")
+    return t0, t1
+
+
+def _animate(study: Any, variant: str, controller: str, path: str, show: bool,
+             window: tuple[float, float] | None = None) -> str:
     """Write the animated GIF of one run (:func:`parawrist.report.animation.animate_run`), with a progress bar."""
     from ..report.animation import animate_run  # matplotlib only when drawing
 
@@ -276,7 +317,7 @@ def _animate(study: Any, variant: str, controller: str, path: str, show: bool) -
     bar = ProgressBar(f"sentry: animation of {variant}/{controller}", unit="frames") if show else None
     try:
         return animate_run(study.design, run, path, mount_height=sc.mount_height, target_height=heights,
-                           fov_deg=sc.fov_deg, dpi=ANIMATION_DPI, progress=bar)
+                           fov_deg=sc.fov_deg, dpi=ANIMATION_DPI, window=window, progress=bar)
     finally:
         if bar is not None:
             bar.close()
@@ -329,6 +370,7 @@ def run(args: Any) -> dict:
     scenarios, track = _scenarios(o)
     variants = list(scenarios)
     controllers = _names(o.controllers, CONTROLLERS, "--controllers", "controller")
+    window = _animate_window(o, scenarios)
     if o.animate_controller is not None:
         if not o.animate:
             raise ValueError("--animate-controller: only with --animate")
@@ -362,7 +404,7 @@ def run(args: Any) -> dict:
         t_study = time.perf_counter() - t_start
         primary = PRIMARY_VARIANT if PRIMARY_VARIANT in study.runs else variants[0]
         judged = assess(study)
-        fnd = findings_text(judged.findings)
+        fnd = findings_text(judged.findings, None if track is None else track.name or "user track")
         costs = realism_costs(study)
 
         t_write = time.perf_counter()
@@ -386,14 +428,14 @@ def run(args: Any) -> dict:
         if o.animate:
             animated = o.animate_controller or best_controller(study.runs[primary]) or controllers[0]
             t_anim = time.perf_counter()
-            anim = _animate(study, primary, animated, os.path.join(stage, ANIMATION_FILE), show)
+            anim = _animate(study, primary, animated, os.path.join(stage, ANIMATION_FILE), show, window)
             t_anim = time.perf_counter() - t_anim
             staged.append(anim)
         names = [out.relative(p) for p in staged] + ["report.html", "timings.json", "metrics.json"]
         report_html.write_html_report(
             study, os.path.join(stage, "report.html"), targets=judged.targets, findings=fnd,
             tunings=tuned_controllers(controllers), figures=figs, variant=primary, realism_costs=costs,
-            claims=judged.findings, animation=anim, animated=animated,
+            claims=judged.findings, animation=anim, animated=animated, animation_window=window,
             files=[n for n in names if n.endswith(".csv")],
             note=f"parawrist sentry: variants {', '.join(variants)}; controllers {', '.join(controllers)}"
                  + ("." if track is None else f"; track {o.track} ({track.t.size} rows, {track.start:g}-"
@@ -408,7 +450,8 @@ def run(args: Any) -> dict:
             "realism_costs": [c.to_dict() for c in costs],
             "csv_columns": dict(report_csv.TRAJECTORY_UNITS),
             "files": names,
-            **({"animation": {"file": ANIMATION_FILE, "variant": primary, "controller": animated}} if anim else {}),
+            **({"animation": {"file": ANIMATION_FILE, "variant": primary, "controller": animated,
+                              **({} if window is None else {"window_s": list(window)})}} if anim else {}),
         })
         wall = plain({
             "runs": study.wall,
@@ -432,8 +475,10 @@ def command(args: Any) -> tuple[dict, list[str]]:
     if "robustness" in r:
         return _robustness_lines(r)
     pv = r["primary_variant"]
+    trk = (r["scenario"].get(pv) or {}).get("track")
+    name = None if not trk else (trk.get("name") or "user track")
     lines = [f"sentry study, {len(r['variants'])} variant(s) x {len(r['controllers'])} controller(s); "
-             f"{pv} intruder:"]
+             f"{subject(pv, name)}:"]
 
     def f(v: Any, spec: str, none: str = "n/a") -> str:
         return none if v is None else format(v, spec)
@@ -446,7 +491,9 @@ def command(args: Any) -> tuple[dict, list[str]]:
                      f"in FOV {f(m.get('fov_fraction'), '.3f')}, limits {'respected' if lim else 'EXCEEDED'}"
                      + ("" if m.get("status") == "ok" else f" [{m.get('status')}]"))
     for key, t in r["targets"].items():
-        lines.append("  " + _target_line(key, t))
+        if name is not None and t.get("passed") is None and t.get("variant") in TAB2_ONLY_VARIANTS:
+            continue  # about a Tab. 2 variant a run on a track cannot have: not "not run"
+        lines.append("  " + _target_line(key, t, name))
     for cost in r.get("realism_costs", []):
         lines.append(f"  cost of {cost['variant']} against {cost['base']}: best RMS "
                      f"{f(cost['best_base_rms_deg'], '.3g')} -> {f(cost['best_rms_deg'], '.3g')} deg "
@@ -467,9 +514,12 @@ _TARGET_WORDS = {
 }
 
 
-def _target_line(key: str, t: Mapping[str, Any]) -> str:
-    """One target in words: what it checks, the verdict, and the controller only where the target is about one."""
+def _target_line(key: str, t: Mapping[str, Any], track: str | None = None) -> str:
+    """One target in words: what it checks, the verdict, and the controller only where the target is about one;
+    ``track``: the name of the user's track the run was on (its words instead of the walking intruder's)."""
     what = _TARGET_WORDS.get(key, t.get("description") or key)
+    if track is not None and what.startswith("walking intruder"):
+        what = f"your track {track!r}" + what[len("walking intruder"):]
     thr, unit, meas = t.get("threshold"), t.get("unit") or "", t.get("measured")
     verdict = verdict_word(t.get("passed"))
     if t.get("passed") is None:
@@ -491,6 +541,7 @@ _STUDY_ONLY = {"workers": None, "scheduler": None, "seed": 0, "quick": False}
 #: Options that ``--study robustness`` does not take (the battery sets the tracks and variants).
 _NOT_WITH_STUDY = {"track": "--track", "variants": "--variants", "all_trajectories": "--all-trajectories",
                    "animate": "--animate", "animate_controller": "--animate-controller",
+                   "animate_window": "--animate-window",
                    "mount_height": "--mount-height", "target_height": "--target-height", "fov_deg": "--fov-deg",
                    "full_rate": "--full-rate"}
 

@@ -10,8 +10,9 @@ Two panels per frame, both in the ground map frame (X forward, Y left, Z up; ``d
   of view around the barrel's aim point (blue circle, approximate: a cone of the half field of view
   cut by that plane).
 
-The frames cover the run's first seconds (the first slew, ``slew_s``) and a window around the track's
-first turn (``turn_s``), sampled every ``1 / fps`` s of simulated time and played at ``fps`` frames a
+The frames cover a chosen window of the run (``window``, ``--animate-window T0 T1``), or by default the
+run's first seconds (the first slew, ``slew_s``) and a window (``turn_s``) around its worst moment: the
+largest pointing error after the slew (:func:`animation_frames`); sampled every ``1 / fps`` s of simulated time and played at ``fps`` frames a
 second, i.e. in real time.  Drawn with matplotlib (Agg, blitting: the static axes once, the moving
 parts per frame) and written as a GIF by Pillow (which ships with matplotlib), atomically.  Drawing only: nothing here computes the run.
 """
@@ -29,7 +30,7 @@ from ..design import Design
 from ..rotations import rotation
 from ..sentry.scenario import ScenarioRun
 
-__all__ = ["animate_run", "animation_frames"]
+__all__ = ["MAX_FRAMES", "animate_run", "animation_frames"]
 
 #: Colours of the GIF's one palette (anti-aliased lines need a few dozen; fewer colours, a smaller file).
 _COLORS = 96
@@ -40,13 +41,23 @@ _SWATCHES = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (51, 
 _ZOOM = 1.5
 
 
+#: At most this many frames in one animation (``--animate-window``): 60 s of run time at 20 frames a second,
+#: ~25 MB of GIF and ~90 s of drawing at 96 dpi (the default animation, 6 s, is ~0.5 MB and ~3 s).
+MAX_FRAMES = 1200
+
+
 def animation_frames(run: ScenarioRun, *, fps: float = 20.0, slew_s: float = 3.0, turn_s: float = 3.0,
-                     turn_angle_deg: float = 20.0) -> tuple[np.ndarray, list[str]]:
+                     turn_angle_deg: float = 20.0,
+                     window: tuple[float, float] | None = None) -> tuple[np.ndarray, list[str]]:
     """Sample indices of the animation and a label per frame.
 
-    ``slew_s`` s from the start, then ``turn_s`` s centred on the first turn of the run's track (the
-    first heading change of more than ``turn_angle_deg``) when it lies after that; one frame every
-    ``1 / fps`` s of run time.  Returns ``(idx (m,) int, labels)``.
+    With ``window = (t0, t1)`` (s, on the track's clock, i.e. the run's ``t``): every frame from ``t0``
+    to ``t1``.  Without it, the worst moment: ``slew_s`` s from the start (the first slew), then
+    ``turn_s`` s centred on the instant of the largest pointing error after that (the run's worst
+    moment once it has acquired; when it never errs more after the slew, the first turn of the track,
+    a heading change of more than ``turn_angle_deg``).  One frame every ``1 / fps`` s of run time.
+    Returns ``(idx (m,) int, labels)``.  Raises ValueError when the window is not inside the run,
+    ``t0 >= t1`` or it holds more than :data:`MAX_FRAMES` frames.
     """
     if not (fps > 0 and slew_s > 0 and turn_s >= 0):
         raise ValueError("fps, slew_s: must be positive; turn_s: >= 0")
@@ -56,17 +67,47 @@ def animation_frames(run: ScenarioRun, *, fps: float = 20.0, slew_s: float = 3.0
     dt = float(t[1] - t[0])
     step = max(1, int(round(1.0 / (fps * dt))))
     n = t.size
+    if window is not None:
+        t0, t1 = (float(w) for w in window)
+        if not (math.isfinite(t0) and math.isfinite(t1)):
+            raise ValueError(f"window: {t0:g} {t1:g} must be finite numbers of seconds")
+        if not t0 < t1:
+            raise ValueError(f"window: T0 {t0:g} s must be before T1 {t1:g} s")
+        if t0 < t[0] - 1e-9 or t1 > t[-1] + 1e-9:
+            raise ValueError(f"window: {t0:g} to {t1:g} s is not inside the run, {t[0]:g} to {t[-1]:g} s")
+        k0 = int(np.searchsorted(t, t0 - 1e-9))
+        k1 = min(n, int(np.searchsorted(t, t1 + 1e-9)))
+        seg = np.arange(k0, k1, step)
+        if seg.size > MAX_FRAMES:
+            raise ValueError(f"window: {t0:g} to {t1:g} s is {seg.size} frames at {fps:g} per second, more than "
+                             f"{MAX_FRAMES}; choose at most {MAX_FRAMES / fps:g} s")
+        if seg.size < 2:
+            raise ValueError(f"window: {t0:g} to {t1:g} s holds fewer than two frames at {fps:g} per second")
+        return seg, [f"window {t0:g} to {t1:g} s"] * seg.size
     first = np.arange(0, min(n, int(round(slew_s / dt)) + 1), step)
     labels = ["first slew"] * first.size
     idx = [first]
-    turns = run.track.turns(turn_angle_deg) if run.track is not None else np.zeros(0)
-    later = [tt for tt in turns if tt - 0.5 * turn_s > t[0] + slew_s]
-    if later and turn_s > 0:
-        k0 = int(np.searchsorted(t, later[0] - 0.5 * turn_s))
-        k1 = min(n, int(np.searchsorted(t, later[0] + 0.5 * turn_s)) + 1)
+    after = int(first[-1]) + 1 + int(round(0.5 * turn_s / dt))  # a centred window that starts after the slew
+    err = np.asarray(run.pointing_error, dtype=np.float64)
+    centre: float | None = None
+    label = ""
+    if turn_s > 0 and after < n:
+        tail = np.where(np.isfinite(err[after:]), err[after:], -np.inf)
+        if tail.size and np.isfinite(tail.max()):
+            centre = float(t[after + int(np.argmax(tail))])
+            label = f"worst moment, {1e3 * float(tail.max()):.1f} mrad at {centre - t[0]:.1f} s"
+    if centre is None:
+        turns = run.track.turns(turn_angle_deg) if run.track is not None else np.zeros(0)
+        later = [tt for tt in turns if tt - 0.5 * turn_s > t[0] + slew_s]
+        if later and turn_s > 0:
+            centre = float(later[0])
+            label = f"turn at {later[0] - t[0]:.1f} s"
+    if centre is not None:
+        k0 = max(int(first[-1]) + 1, int(np.searchsorted(t, centre - 0.5 * turn_s)))
+        k1 = min(n, int(np.searchsorted(t, centre + 0.5 * turn_s)) + 1)
         seg = np.arange(k0, k1, step)
         idx.append(seg)
-        labels += [f"turn at {later[0] - t[0]:.1f} s"] * seg.size
+        labels += [label] * seg.size
     return np.concatenate(idx), labels
 
 
@@ -78,6 +119,7 @@ def _ground(v: np.ndarray, z0: float) -> np.ndarray:
 def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mount_height: float = 3.0,
                 target_height: float | np.ndarray = 1.5, fov_deg: float = 1.1, fps: float = 20.0,
                 slew_s: float = 3.0, turn_s: float = 3.0, dpi: int = 72,
+                window: tuple[float, float] | None = None,
                 progress: Callable[[int, int], None] | None = None) -> str:
     """Write the animated GIF of one run (module docstring) to ``path``; return the path.
 
@@ -90,14 +132,15 @@ def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mo
     mount_height : m, P above the ground ; target_height : m, the aim height (a number, or (n,)
         per sample as a track's ``z``) ; fov_deg : deg, the camera's half field of view.
     fps : frames per second of the GIF, and of run time (real time) ; slew_s, turn_s : s, the two
-        windows (:func:`animation_frames`) ; dpi : of the frames (the figure is 9.6 x 4.2 in).
+        windows (:func:`animation_frames`) ; window : (t0, t1) s on the
+        run's clock, instead of the two windows ; dpi : of the frames (the figure is 9.6 x 4.2 in).
     progress : callable(done, total), optional, after each frame.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from PIL import Image
 
-    idx, labels = animation_frames(run, fps=fps, slew_s=slew_s, turn_s=turn_s)
+    idx, labels = animation_frames(run, fps=fps, slew_s=slew_s, turn_s=turn_s, window=window)
     t = run.t
     q = run.q
     R = rotation(q[idx])  # (m, 3, 3)
@@ -133,7 +176,10 @@ def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mo
     ax3.set_box_aspect((1, 1, (2 * ext * 0.6 + design.h) / (2 * ext)))
     ax3.set_xlabel("X (m)", labelpad=-8)
     ax3.set_ylabel("Y (m)", labelpad=-8)
-    ax3.set_zlabel("Z (m)", labelpad=-8)
+    # matplotlib turns a 3-D axis label along its axis' projection; from this view the z axis projects
+    # downwards and the label came out upside down ("(m) Z"): fixed upright, read bottom to top
+    ax3.zaxis.set_rotate_label(False)
+    ax3.set_zlabel("Z (m)", labelpad=-8, rotation=90)
     ax3.tick_params(labelsize=6, pad=-2)
     ax3.view_init(elev=18, azim=-125)
     tri = np.vstack([A, A[:1]])

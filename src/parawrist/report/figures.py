@@ -45,7 +45,7 @@ from ..rotations import rotation
 from ..sentry.scenario import FOV_HALF_ANGLE, Scenario, ScenarioRun, chatter_steps, sentry_design
 from ..tolerances import ACQUISITION_HOLD, CHATTER_FORCE, CHATTER_LIMIT
 from .effort import effort_figures, envelope
-from .text import fmt
+from .text import fmt, subject
 from .workspace_figs import save_figure
 
 __all__ = [
@@ -96,6 +96,11 @@ def _aim_ground(q: npt.NDArray[np.float64], *, mount_height: float, target_heigh
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(u[:, 2] > 1e-6, dz / u[:, 2], np.nan)
     return np.column_stack([s * u[:, 0], -s * u[:, 1]])
+
+
+#: The most point numbers on the ground map (Fig. 8): Tab. 2's 12 and a user track's rows up to this many
+#: are all numbered; a longer track every k-th row (at 7 pt on the 6.6 in map about 20 fit along a side).
+_MAP_LABELS = 20
 
 
 def _mark_waypoints(ax: Any, times: npt.ArrayLike, *, label_top: bool = True) -> None:
@@ -216,9 +221,15 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
         ax.plot(g[:k + 1, 1], g[:k + 1, 0], lw=0.7, ls=":", alpha=0.8, color=color, zorder=3)
         ax.plot(g[k:, 1], g[k:, 0], lw=1.0, alpha=0.85, color=color, zorder=3,
                 label=f"aim point, {name}" + (" (dotted: before acquisition)" if name == next(iter(runs)) else ""))
-    ax.scatter(pts[:, 1], pts[:, 0], s=110, facecolor="white", edgecolor="k", zorder=4)
-    for k, (x, y) in enumerate(pts):
-        ax.text(y, x, str(k + 1), ha="center", va="center", fontsize=7, zorder=5)
+    # the points numbered (Tab. 2's 12 all); a long user track: every ``every``-th row, at most
+    # _MAP_LABELS of them, so that the numbers do not overlap (the others as small dots)
+    every = 1 if pts.shape[0] <= _MAP_LABELS else int(math.ceil(pts.shape[0] / _MAP_LABELS))
+    shown = np.arange(0, pts.shape[0], every)
+    if every > 1:
+        ax.scatter(pts[:, 1], pts[:, 0], s=6, color="k", zorder=4)
+    ax.scatter(pts[shown, 1], pts[shown, 0], s=110, facecolor="white", edgecolor="k", zorder=4)
+    for k in shown:
+        ax.text(pts[k, 1], pts[k, 0], str(k + 1), ha="center", va="center", fontsize=7, zorder=5)
     ax.plot([0.0], [0.0], marker="^", ms=11, color="tab:purple", mec="k", ls="none",
             label=f"mount (P at {scenario.mount_height:g} m)", zorder=5)
     ax.set_xlim(box_hi[1], box_lo[1])  # Y positive to the left
@@ -228,6 +239,9 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
     ax.set_ylabel("X, forward (m)")
     ax.grid(True, lw=0.3, alpha=0.6)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)  # off the map: the mount shows
+    if every > 1:
+        ax.text(0.01, 0.01, f"numbered: one row in {every} of the track's {pts.shape[0]}", fontsize=7,
+                transform=ax.transAxes, ha="left", va="bottom", color="0.3")
     ax.set_title(title or f"Intruder's path (Tab. 2) at {scenario.speed:g} m/s, {tp.duration:.1f} s; "
                  f"aim {scenario.target_height:g} m above the ground", fontsize=9)
     wt = np.asarray(tp.waypoint_times, dtype=float)
@@ -444,6 +458,7 @@ def study_figures(study: Any, out_dir: str | os.PathLike, *, variant: str = "wal
     out_dir = os.fspath(out_dir)
     runs = study.runs[variant]
     sc = study.variants[variant]
+    who = f"{variant} intruder" if sc.track is None else subject(variant, sc.target_track.name or "user track")
     files: list[str] = []
     spec = (("pid", "fig6_pid.png", True, "Fig. 6 (PID, §9.1)"),
             ("fuzzy_pd", "fig9_fuzzy_pd.png", False, "Fig. 9 (fuzzy PD, §9.2)"),
@@ -451,19 +466,18 @@ def study_figures(study: Any, out_dir: str | os.PathLike, *, variant: str = "wal
     for c, name, legs, fig_title in spec:
         if c in runs:
             files += euler_error_figure(runs[c], os.path.join(out_dir, name), legs=legs, design=study.design,
-                                        title=f"{fig_title}: errors against the aim reference, {variant} intruder")
+                                        title=f"{fig_title}: errors against the aim reference, {who}")
     files += ground_map_figure(runs, os.path.join(out_dir, "fig8_ground_map.png"), scenario=sc,
                                title=(f"Fig. 8: intruder's path (Tab. 2) at {sc.speed:g} m/s and the aim points "
                                       f"({variant})") if sc.track is None else
-                               f"Ground map: the intruder's track ({sc.target_track.name or 'user track'}) and the "
-                               f"aim points ({variant})")
+                               f"Ground map: {who} and the aim points")
     files += pointing_comparison_figure(runs, os.path.join(out_dir, "pointing_error.png"),
                                         waypoint_times=sc.target_track.waypoint_times if sc.track is None else None,
                                         fov_half_angle=sc.fov,
-                                        title=f"Pointing error, {variant} intruder"
+                                        title=f"Pointing error, {who}"
                                               + (" (numbers: Tab. 2 points)" if sc.track is None else ""))
     files += variant_comparison_figure(study, os.path.join(out_dir, "variants.png"))
-    files += chatter_figure(runs, os.path.join(out_dir, "chatter.png"), title=f"Chatter, {variant} intruder: a leg's "
+    files += chatter_figure(runs, os.path.join(out_dir, "chatter.png"), title=f"Chatter, {who}: a leg's "
                             f"commanded force reversing its change by more than {CHATTER_FORCE:g} N "
                             "(dotted: start of tracking)")
     files += effort_figures(study.design, runs, out_dir)

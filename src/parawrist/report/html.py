@@ -21,9 +21,10 @@ from .._io import atomic_write_text
 from ..assessment import ACQUIRE_WITHIN, PaperClaim, RealismCost, TargetResult, best_controller
 from ..design import Design
 from ..sentry.scenario import FOV_HALF_ANGLE, ScenarioRun, is_abort
+from ..sentry.study import TAB2_ONLY_VARIANTS
 from ..tolerances import CHATTER_LIMIT
 from .csv import TRAJECTORY_UNITS
-from .text import fmt, verdict_word
+from .text import fmt, subject, verdict_word
 
 __all__ = ["write_html_report", "write_robustness_report"]
 
@@ -40,7 +41,7 @@ table { border-collapse: collapse; font-size: 0.86em; }
 th, td { border: 1px solid #bbb; padding: 0.25em 0.5em; text-align: right; }
 th { background: #eef; font-weight: 600; } td.l, th.l { text-align: left; }
 .pass { background: #d8f5d8; font-weight: bold; } .fail { background: #f8d4d4; font-weight: bold; }
-.na { background: #eee; color: #666; }
+.na { background: #eee; color: #666; } .nw { white-space: nowrap; }
 td.best { font-weight: bold; text-decoration: underline; text-decoration-color: #4a7; text-underline-offset: 2px; }
 #summary { background: #f6f8fc; border: 1px solid #cfd8ea; border-radius: 6px; padding: 0.2em 1em 0.6em; }
 #summary h2 { margin-top: 0.4em; border: none; }
@@ -113,6 +114,10 @@ def _e(x: Any) -> str:
     return html.escape(str(x), quote=True)
 
 
+class _Html(str):
+    """A table cell already in HTML (its parts escaped by whoever built it): :func:`_table` does not escape it."""
+
+
 def _table(header: Sequence[str], rows: Sequence[Sequence], *, left: int = 1, cls: Sequence[Sequence] | None = None,
            id: str | None = None) -> str:
     """An HTML table in a box that scrolls sideways when the table is wider than the page; the first ``left``
@@ -126,7 +131,7 @@ def _table(header: Sequence[str], rows: Sequence[Sequence], *, left: int = 1, cl
             if cls is not None and cls[i][j]:
                 k.append(cls[i][j])
             attr = f' class="{" ".join(k)}"' if k else ""
-            cells.append(f"<td{attr}>{_e(c)}</td>")
+            cells.append(f"<td{attr}>{c if isinstance(c, _Html) else _e(c)}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
     box = f"<div class='tw' id='{_e(id)}'>" if id else "<div class='tw'>"
     return f"{box}<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table></div>"
@@ -278,7 +283,8 @@ def _aim_point_text(sc: Any) -> str:
     """Where the scenario aims: a fixed height above the ground, or the track's own z."""
     z = sc.target_track.z
     if z is None:
-        return (f"{sc.target_height:g} m above the intruder's ground position; line of sight from P "
+        return (f"{sc.target_height:g} m above the {'intruder' if sc.track is None else 'target'}'s ground position; "
+                f"line of sight from P "
                 f"(X, -Y, {sc.mount_height - sc.target_height:g}) m in the base frame")
     return (f"the track's z, {min(z):g} to {max(z):g} m above the ground (linear in time); "
             f"line of sight from P (X, -Y, {sc.mount_height:g} - z) m in the base frame")
@@ -289,7 +295,8 @@ def _scenario_html(study: Any, design: Design) -> str:
     g = design.gravity
     parts = [
         "<p>The sentry of paper §9.2: the 3-SPS-1S wrist carries a camera / barrel on its platform <code>u</code> "
-        f"axis and aims it at an intruder walking {'the path of Tab. 2' if sc.track is None else 'the user' + chr(39) + 's track'}. "
+        "axis and aims it at " + ("an intruder walking the path of Tab. 2" if sc.track is None else
+                                  f"a target moving along {_e(subject('walking', _track_name(study)))}") + ". "
         "Everything is simulated with the full "
         "rigid-body dynamics as the plant (legs, platform, payload), sampled-data control with actuator "
         "limits.</p>",
@@ -371,7 +378,7 @@ def _tuning_html(tunings: Mapping[str, tuple[float, Any]]) -> str:
     ])
 
 
-def _targets_html(tg: Mapping[str, TargetResult]) -> str:
+def _targets_html(tg: Mapping[str, TargetResult], track: str | None = None) -> str:
     rows, cls = [], []
     for r in tg.values():
         t = r.target
@@ -401,7 +408,7 @@ def _targets_html(tg: Mapping[str, TargetResult]) -> str:
             elif t.unit == "deg" and r.all_runs_exceeding:
                 mtxt += f" (over: {', '.join(r.all_runs_exceeding)})"
         p = r.passed
-        rows.append([t.description, thr, r.controller or "n/a", mtxt, verdict_word(p)])
+        rows.append([_track_words(t.description, track), thr, r.controller or "n/a", mtxt, verdict_word(p)])
         cls.append([None, None, None, None, "na" if p is None else ("pass" if p else "fail")])
     return _table(["target", "threshold", "controller", "measured", "result"], rows, left=1, cls=cls)
 
@@ -410,9 +417,38 @@ def _claim_word(outcome: str) -> str:
     return {"holds": "holds", "tie": "a tie", "does not hold": "does not hold"}.get(outcome, outcome)
 
 
+def _track_name(study: Any) -> str | None:
+    """The name of the user's track the study ran on (``"user track"`` when it has none); None on Tab. 2."""
+    sc = study.variants.get("walking", next(iter(study.variants.values())))
+    return None if sc.track is None else (sc.target_track.name or "user track")
+
+
+def _on(variant: str, track: str | None) -> str:
+    """``"the walking intruder"`` on Tab. 2, ``"your track 'NAME'"`` (and the variant) on a user's track."""
+    return f"the {variant} intruder" if track is None else subject(variant, track)
+
+
+def _shown_targets(targets: Mapping[str, TargetResult], track: str | None) -> Mapping[str, TargetResult]:
+    """The targets a report lists: on a user's track not those about a variant tied to Tab. 2
+    (``TAB2_ONLY_VARIANTS``), which such a run cannot have (they are not "not run")."""
+    if track is None:
+        return targets
+    return {k: r for k, r in targets.items()
+            if not (r.passed is None and isinstance(r.target.variant, str) and r.target.variant in TAB2_ONLY_VARIANTS)}
+
+
+def _track_words(text: str, track: str | None) -> str:
+    """A target's Tab. 2 words ("walking intruder (1.4 m/s)") as the user's track's on a track run."""
+    if track is None:
+        return text
+    mine = subject("walking", track)
+    return text.replace("walking intruder (1.4 m/s)", mine).replace("walking intruder", mine)
+
+
 def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Sequence[Any], variant: str) -> str:
     """The answer first (``id="summary"``): one paragraph, the best controller per variant, the paper's claim
     per variant and the targets' verdicts, all read from the judged results."""
+    trk = _track_name(study)
     rms_target = {r.target.variant: r for r in targets.values()
                   if r.target.metric == "rms_pointing_error_deg" and isinstance(r.target.variant, str)}
     rows, cls = [], []
@@ -438,13 +474,13 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
     if b:
         m = study.runs[variant][b].metrics or {}
         tr = rms_target.get(variant)
-        head.append(f"Best on the {_e(variant)} intruder: <b>{_e(b)}</b>, RMS pointing error after acquisition "
+        head.append(f"Best on {_e(_on(variant, trk))}: <b>{_e(b)}</b>, RMS pointing error after acquisition "
                     f"{fmt(m.get('rms_pointing_error_deg'))} deg ({fmt(m.get('rms_pointing_error_mrad'))} mrad)"
                     + (f" against the {tr.target.threshold:g} deg target" if tr is not None else "")
                     + f", acquired in {fmt(m.get('acquisition_time_s'), '.3f', 'never')} s.")
     if study.runs.get(variant):
         head.append(f"The target was out of reach for {_out_of_reach_words(_longest(study.runs[variant]))} of the "
-                    f"{_e(variant)} run.")
+                    + (f"{_e(variant)} run." if trk is None else f"run on {_e(_on(variant, trk))}."))
     failing = [f"{_e(vn)}/{_e(c)}: {_e(r.status)}" for vn, runs in study.runs.items() for c, r in runs.items()
                if r.status != "ok"]
     head.append(f"Runs not ok ({len(failing)}): {'; '.join(failing)}." if failing else
@@ -456,7 +492,8 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
         held = sum(v.outcome == "holds" for f in pc for v in f.verdicts)
         n = sum(len(f.verdicts) for f in pc)
         head.append(f"The paper's claim (§10): {held} of its {n} parts hold on the "
-                    f"{' and '.join(_e(f.variant) for f in pc)} intruder{'s' if len(pc) > 1 else ''} (table below).")
+                    + (f"{' and '.join(_e(f.variant) for f in pc)} intruder{'s' if len(pc) > 1 else ''}" if trk is None
+                       else ' and '.join(_e(_on(f.variant, trk)) for f in pc)) + " (table below).")
         crow: list[list] = []
         ccls: list[list] = []
         for j, v0 in enumerate(pc[0].verdicts):
@@ -469,16 +506,17 @@ def _summary_html(study: Any, targets: Mapping[str, TargetResult], claims: Seque
                 k.append({"holds": "pass", "does not hold": "fail"}.get(v.outcome, "na"))
             crow.append(row)
             ccls.append(k)
-        claim_table = _table(["the paper's claim (§10)", *[f"{f.variant} intruder" for f in pc]], crow, cls=ccls,
+        claim_table = _table(["the paper's claim (§10)", *[_on(f.variant, trk).removeprefix("the ") for f in pc]],
+                             crow, cls=ccls,
                              left=len(pc) + 1, id="claims")
     if targets:
         head.append(f"Targets: {len(passed)} of {len(targets)} pass"
-                    + (f"; failing: {', '.join(_e(_TARGET_NAMES.get(r.target.key, r.target.key)) for r in failed)}"
+                    + (f"; failing: {', '.join(_e(_target_name(r.target.key, trk)) for r in failed)}"
                        if failed else "") + ".")
     tg = "".join(
         f"<span class='{'na' if r.passed is None else ('pass' if r.passed else 'fail')}' "
         f"style='display:inline-block;margin:0.15em 0.3em 0.15em 0;padding:0 0.4em;border-radius:3px'>"
-        f"{_e(_TARGET_NAMES.get(k, k))}: {verdict_word(r.passed)}</span>" for k, r in targets.items())
+        f"{_e(_target_name(k, trk))}: {verdict_word(r.passed)}</span>" for k, r in targets.items())
     return "\n".join([
         "<section id='summary'><h2>Summary</h2>",
         "<p>" + " ".join(head) + "</p>",
@@ -523,6 +561,12 @@ _TARGET_NAMES = {"walking_rms": "walking RMS", "running_rms": "running RMS", "ac
                  "chatter": "chatter (all runs)"}
 
 
+def _target_name(key: str, track: str | None) -> str:
+    """A target's short name in the summary; on a user's track "RMS" and not "walking RMS"."""
+    name = _TARGET_NAMES.get(key, key)
+    return name.removeprefix("walking ") if track is not None else name
+
+
 def _model_html(study: Any) -> str:
     """What is modelled and what is not: the plant, the realism options used, the idealisations left."""
     used = sorted({p for s in study.variants.values() for p in s.loop_realism.options})
@@ -549,8 +593,9 @@ def _model_html(study: Any) -> str:
         "(no calibration error); the controllers' model equals the plant except in the mass-error variants.</li>",
         "<li><b>Ideal:</b> exact joint state without <code>encoders</code>; no delay between measuring and "
         "commanding without <code>latency</code>.</li>",
-        "<li><b>Target model:</b> a point moving linearly between the track's positions (Tab. 2 at a constant "
-        "speed by default), aimed at a fixed height; its fixes exact at every control step, or noisy at a fix "
+        "<li><b>Target model:</b> a point moving linearly between the track's positions ("
+        + ("Tab. 2 at a constant speed by default" if _track_name(study) is None else
+           "your track's rows, at their times") + "), aimed at a fixed height; its fixes exact at every control step, or noisy at a fix "
         "rate (<code>noisy_fixes</code>, Kalman-filtered); no occlusion, no detection delay, no image "
         "processing.</li>",
         "</ul>"])
@@ -561,7 +606,8 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
                       figures: Sequence[str] = (), design: Design | None = None, variant: str = "walking",
                       files: Sequence[str] = (), note: str = "",
                       realism_costs: Sequence[RealismCost] = (), claims: Sequence[Any] = (),
-                      animation: str | None = None, animated: str | None = None) -> str:
+                      animation: str | None = None, animated: str | None = None,
+                      animation_window: tuple[float, float] | None = None) -> str:
     """Write the self-contained HTML report of a study (inline CSS, figures as base64 data URIs).
 
     The summary comes first (``id="summary"``: the best controller per variant, the paper's claim, the
@@ -588,26 +634,36 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
         :class:`~parawrist.assessment.PaperClaim` entries are summarised at the top
     animation : path of an animated GIF to embed (:func:`parawrist.report.animation.animate_run`), optional
     animated : the controller the animation shows (for its caption)
+    animation_window : (t0, t1) s, the window the animation shows (``--animate-window``; for its caption),
+        None for the default (the first slew and the worst moment)
     """
     design = study.design if design is None else design
     if variant not in study.runs:
         variant = next(iter(study.runs))
+    trk = _track_name(study)
+    targets = _shown_targets(targets, trk)
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">', _VIEWPORT,
            "<title>parawrist sentry study</title>", f"<style>{_CSS}</style></head><body>",
-           "<h1>Sentry study: aiming the 3-SPS-1S wrist at an intruder (paper §9)</h1>"]
+           "<h1>Sentry study: aiming the 3-SPS-1S wrist at an intruder (paper §9)</h1>" if trk is None else
+           f"<h1>Sentry study: aiming the 3-SPS-1S wrist along {_e(_on('walking', trk))} (the sentry of paper §9)"
+           "</h1>"]
     if note:
         out.append(f"<p class='small'>{_e(note)}</p>")
     out.append(_summary_html(study, targets, claims, variant))
     if animation is not None:
+        when = ("the first slew, then a window around the run's worst moment (its largest pointing error after the "
+                "slew)" if animation_window is None else
+                f"from t = {animation_window[0]:g} s to {animation_window[1]:g} s")
         out.append("<h2 id='animation'>Animation</h2>")
-        out.append(_embed(animation, f"{animated or 'one controller'}, {variant} intruder: the wrist hanging under "
+        out.append(_embed(animation, f"{animated or 'one controller'}, {_on(variant, trk).removeprefix('the ')}: "
+                                     "the wrist hanging under "
                                      "its mount (legs orange, platform green, barrel blue, line of sight red), the "
-                                     "ground map and a close-up around the intruder with the field of view; the "
-                                     "first slew, then the first turn, in real time."))
+                                     "ground map and a close-up around the target with the field of view; "
+                                     f"{when}, in real time."))
     out.append(_model_html(study))
     out += ["<h2>Scenario</h2>", _scenario_html(study, design)]
 
-    out.append(f"<h2 id='metrics'>Metrics, {_e(variant)} intruder</h2>")
+    out.append(f"<h2 id='metrics'>Metrics, {_e(_on(variant, trk).removeprefix('the '))}</h2>")
     out.append("<p class='small'>Bold and underlined: the best controller (its name) and the best value of each "
                f"column; the accuracy columns count only the controllers that acquire within {ACQUIRE_WITHIN:g} s "
                "(a controller that acquires late tracks an easier part of the path).</p>")
@@ -615,7 +671,8 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     out.append("<p class='small'>Acquisition: the first instant the pointing error enters the camera's field of "
                "view and stays there for 0.5 s. Tracking metrics (after acquisition) start at the end of that hold. "
                "Turns: within 1 s of the instants where the track's heading changes by more than the turn angle "
-               "(20 deg by default; on Tab. 2, points 2, 3, 4, 7, 8 and 9). Peak force: the mean applied leg force over a control "
+               "(20 deg by default" + ("; on Tab. 2, points 2, 3, 4, 7, 8 and 9" if trk is None else "")
+               + "). Peak force: the mean applied leg force over a control "
                "period; peak command: the commanded force. Condition number: of the Jacobian J. Out of reach: the "
                "time the target could not be pointed at by any feasible orientation; re-acq.: the time to re-acquire "
                "it when it returns; gap: the largest difference, while out of reach, between the pointing error and the "
@@ -624,7 +681,7 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     out.append("<h2 id='targets'>Targets</h2>")
     out.append("<p>The best controller of a variant is the one with the lowest RMS pointing error after "
                f"acquisition among those that acquire within {ACQUIRE_WITHIN:g} s.</p>")
-    out.append(_targets_html(targets))
+    out.append(_targets_html(targets, trk))
 
     out.append("<h2>Variants</h2>")
     for vn, runs in study.runs.items():
@@ -661,7 +718,8 @@ def write_html_report(study: Any, path: str | os.PathLike, *, targets: Mapping[s
     if figures:
         for fpath in figures:
             name = os.path.basename(fpath)
-            out.append(_embed(fpath, _CAPTIONS.get(name, name)))
+            out.append(_embed(fpath, (_TRACK_CAPTIONS if trk is not None else {}).get(name) or
+                              _CAPTIONS.get(name, name)))
     else:
         out.append("<p>Figures were not drawn for this report.</p>")
 
@@ -771,10 +829,12 @@ def write_robustness_report(study: Any, path: str | os.PathLike, *, summary: Map
                 lim = all(m.get(x) is not False for x in ("stroke_respected", "force_limit_respected",
                                                           "speed_limit_respected"))
                 oor = m.get("out_of_reach_s")
-                txt = (f"{fmt(v)} deg, chatter {fmt(None if cf is None else 100 * cf, '.2g')} %"
-                       + ("" if oor is None else f", out of reach {oor:.1f} s")
-                       + ("" if lim else ", LIMIT")
-                       + ("" if st == "ok" else ", ABORTED (below)" if is_abort(st) else f", {st.upper()} (below)"))
+                parts = [f"{fmt(v)} deg", f"chatter {fmt(None if cf is None else 100 * cf, '.2g')} %"]
+                parts += [] if oor is None else [f"out of reach {oor:.1f} s"]
+                parts += [] if lim else ["LIMIT"]
+                parts += [] if st == "ok" else ["ABORTED (below)" if is_abort(st) else f"{st.upper()} (below)"]
+                # each metric with its unit on one line: the cell breaks only between metrics
+                txt = _Html(", ".join(f"<span class='nw'>{_e(x)}</span>" for x in parts))
                 bad = (st != "ok" or not lim or (cf is not None and cf >= CHATTER_LIMIT)
                        or (v is not None and t is not None and v > t))
                 row.append(txt)
@@ -829,4 +889,16 @@ _CAPTIONS = {
                           "behind), with the field of view, the 0.1 deg target and the times the intruder reaches "
                           "the Tab. 2 points.",
     "variants.png": "RMS pointing error after acquisition per controller per variant (log scale).",
+}
+
+
+#: The captions that differ on a user's track (no Tab. 2 points, the track's own rows).
+_TRACK_CAPTIONS = {
+    "fig8_ground_map.png": "In the manner of Fig. 8: your track on the ground map with its rows numbered (a long "
+                           "track: one row in k), the mount at the origin and where each controller's barrel points "
+                           "(its intersection with the plane of the aim point); the right panel shows how far each "
+                           "one's line of fire passes from the target (range x pointing error, cm, log scale) along "
+                           "the track.",
+    "pointing_error.png": "Pointing error, one panel per controller (log scale; the other controllers in grey "
+                          "behind), with the field of view and the 0.1 deg target, on your track.",
 }
