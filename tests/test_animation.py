@@ -1,4 +1,5 @@
-"""The sentry animation (an animated GIF of the first slew and a turn, in real time) and the effort figures."""
+"""The sentry animation (an animated GIF of the first slew and the worst moment, or a chosen window, in real time)
+and the effort figures."""
 
 from __future__ import annotations
 
@@ -18,18 +19,59 @@ def short_run():
     return run_scenario("pid", Scenario(track=track))
 
 
-def test_frames_cover_the_slew_and_the_first_turn(short_run):
+def test_frames_cover_the_slew_and_the_worst_moment(short_run):
     idx, labels = animation_frames(short_run, fps=10.0, slew_s=2.0, turn_s=2.0)
     t = short_run.t - short_run.t[0]
-    turn = short_run.track.turns()[0] - short_run.t[0]
     first = idx[[lab == "first slew" for lab in labels]]
     later = idx[[lab != "first slew" for lab in labels]]
     assert t[first[0]] == 0.0 and t[first[-1]] == pytest.approx(2.0, abs=1e-9)
     assert np.allclose(np.diff(t[first]), 0.1)  # one frame every 1 / fps s of run time
-    assert later.size and t[later[0]] <= turn <= t[later[-1]]
+    # the second window is centred on the largest pointing error after the slew (and its half window)
+    after = int(first[-1]) + 1 + int(round(1.0 / float(short_run.t[1] - short_run.t[0])))
+    worst = after + int(np.argmax(short_run.pointing_error[after:]))
+    assert later.size and t[later[0]] <= t[worst] <= t[later[-1]]
+    assert later[0] > first[-1]  # after the slew, no frame twice
+    assert labels[-1].startswith("worst moment")
     assert np.allclose(np.diff(t[later]), 0.1)
     with pytest.raises(ValueError, match="fps"):
         animation_frames(short_run, fps=0.0)
+
+
+def test_frames_of_a_chosen_window(short_run):
+    t0 = float(short_run.t[0])
+    idx, labels = animation_frames(short_run, fps=10.0, window=(t0 + 3.0, t0 + 5.0))
+    t = short_run.t[idx] - t0
+    assert t[0] == pytest.approx(3.0, abs=1e-9) and t[-1] == pytest.approx(5.0, abs=1e-9)  # both ends included
+    assert np.allclose(np.diff(t), 0.1) and set(labels) == {f"window {t0 + 3.0:g} to {t0 + 5.0:g} s"}
+    end = float(short_run.t[-1])
+    for w, what in (((t0 + 5.0, t0 + 3.0), "before"), ((t0 - 1.0, t0 + 2.0), "not inside"),
+                    ((t0 + 1.0, end + 1.0), "not inside"), ((t0, float("nan")), "finite")):
+        with pytest.raises(ValueError, match=what):
+            animation_frames(short_run, fps=10.0, window=w)
+    with pytest.raises(ValueError, match="more than"):
+        animation_frames(short_run, fps=1000.0, window=(t0, end))  # MAX_FRAMES
+
+
+def test_z_label_upright(short_run, tmp_path):
+    # the 3-D panel's z label is drawn upright (rotation 90, not turned with the axis: it read "(m) Z")
+    from matplotlib.figure import Figure
+
+    seen = {}
+    orig = Figure.add_subplot
+
+    def spy(self, *a, **k):
+        ax = orig(self, *a, **k)
+        seen.setdefault("ax", ax)
+        return ax
+
+    Figure.add_subplot = spy
+    try:
+        animate_run(sentry_design(), short_run, tmp_path / "z.gif", fps=5.0, slew_s=0.4, turn_s=0.0, dpi=30)
+    finally:
+        Figure.add_subplot = orig
+    label = seen["ax"].zaxis.label
+    assert label.get_text() == "Z (m)" and label.get_rotation() == 90.0
+    assert not seen["ax"].zaxis.get_rotate_label(label.get_text())
 
 
 def test_gif_plays_in_real_time(short_run, tmp_path):

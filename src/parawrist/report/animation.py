@@ -179,7 +179,7 @@ def animate_run(design: Design, run: ScenarioRun, path: str | os.PathLike, *, mo
     # matplotlib turns a 3-D axis label along its axis' projection; from this view the z axis projects
     # downwards and the label came out upside down ("(m) Z"): fixed upright, read bottom to top
     ax3.zaxis.set_rotate_label(False)
-    ax3.set_zlabel("Z (m)", labelpad=-8, rotation=90)
+    ax3.set_zlabel("Z (m)", labelpad=2, rotation=90)
     ax3.tick_params(labelsize=6, pad=-2)
     ax3.view_init(elev=18, azim=-125)
     tri = np.vstack([A, A[:1]])
