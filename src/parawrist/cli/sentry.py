@@ -2,7 +2,7 @@
 
 ``parawrist sentry --out DIR [--design NAME|FILE.json] [--track FILE.csv] [--mount-height M] [--target-height H]
 [--fov-deg F] [--variants NAME ...] [--controllers NAME ...] [--all-trajectories] [--full-rate] [--no-figures]
-[--animate [--animate-controller NAME]] [--progress | --no-progress] [--json]``
+[--animate [--animate-controller NAME] [--animate-window T0 T1]] [--progress | --no-progress] [--json]``
 
 ``parawrist sentry --study robustness [--design NAME|FILE.json] [--workers K | --scheduler ADDR] [--seed N] [--quick]
 [--controllers NAME ...] [--no-figures] --out DIR [--json]`` runs the robustness battery instead
@@ -41,8 +41,11 @@ writes into ``DIR``:
   (self-contained, :mod:`parawrist.report.html`: the summary first);
 * with ``--animate``, ``animation.gif`` (:func:`parawrist.report.animation.animate_run`) of the
   ``--animate-controller`` (default: the best of the primary variant,
-  :func:`parawrist.assessment.best_controller`), embedded in the report; ``metrics.json`` then has
-  ``animation`` {file, variant, controller} and ``timings.json`` ``wall_s.animation``.
+  :func:`parawrist.assessment.best_controller`), embedded in the report: the first slew and a window
+  around the run's worst moment (its largest pointing error after the slew), or with
+  ``--animate-window T0 T1`` the run from T0 to T1 s (the track's clock; inside the run, T0 < T1, at most
+  60 s = 1200 frames); ``metrics.json`` then has ``animation`` {file, variant, controller[, window_s]} and
+  ``timings.json`` ``wall_s.animation``.
 
 ``DIR`` is replaced whole (:class:`parawrist._io.OutputDir`): every file is written into a
 staging directory next to it, ``.DIR.parawrist-<pid>-<random>/``, which is swapped in as ``DIR``

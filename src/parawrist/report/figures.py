@@ -228,8 +228,8 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
     if every > 1:
         ax.scatter(pts[:, 1], pts[:, 0], s=6, color="k", zorder=4)
     ax.scatter(pts[shown, 1], pts[shown, 0], s=110, facecolor="white", edgecolor="k", zorder=4)
-    for k in shown:
-        ax.text(pts[k, 1], pts[k, 0], str(k + 1), ha="center", va="center", fontsize=7, zorder=5)
+    for j in shown.tolist():
+        ax.text(pts[j, 1], pts[j, 0], str(j + 1), ha="center", va="center", fontsize=7, zorder=5)
     ax.plot([0.0], [0.0], marker="^", ms=11, color="tab:purple", mec="k", ls="none",
             label=f"mount (P at {scenario.mount_height:g} m)", zorder=5)
     ax.set_xlim(box_hi[1], box_lo[1])  # Y positive to the left
@@ -254,7 +254,8 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
             axm.text(sj, 1.0, str(j + 1), transform=axm.get_xaxis_transform(), ha="center", va="bottom",
                      fontsize=6.5, color="0.35")
     axm.set_yscale("log")
-    axm.set_xlabel("distance walked by the intruder (m; numbers: the track's points)")
+    axm.set_xlabel("distance walked by the intruder (m; numbers: the track's points)" if 0 < wt.size <= 40 else
+                   "distance walked by the target (m)")
     axm.set_ylabel("miss at the intruder: range x tan(pointing error) (cm, log scale)")
     axm.grid(True, which="major", lw=0.3, alpha=0.6)
     axm.legend(fontsize=7, loc="upper right", framealpha=0.85)

@@ -271,7 +271,7 @@ def _track_html(sc: Any) -> list[str]:
     more = f" (the first {TRACK_ROWS_SHOWN} of {n} rows)" if n > TRACK_ROWS_SHOWN else ""
     return [
         f"<h3>Track ({_e(tp.name or 'user track')})</h3>",
-        f"<p>The target follows the user's track: {n} timestamped positions, {tp.length:.1f} m from "
+        f"<p>The target follows your track: {n} timestamped positions, {tp.length:.1f} m from "
         f"t = {tp.start:g} s to t = {tp.end:g} s (mean speed {tp.length / tp.duration:.2f} m/s), linear in time "
         f"between rows; {len(turns)} turns (heading changes above {sc.turn_angle_deg:g} deg). {roll}</p>",
         _table(["row", "t (s)", "X (m)", "Y (m)"], rows),
