@@ -270,7 +270,7 @@ def _scenarios(o: SentryOptions) -> tuple[dict, Track | None]:
 
 
 #: The file ``--animate`` writes, and its resolution (dpi: frames 1152 x 403 px, as wide as the report's body;
-#: ~0.5 MB and ~3 s for the 122 frames of Tab. 2's first slew and first turn at 20 frames a second).
+#: ~0.5 MB and ~3 s for the 122 frames of the first slew and the worst moment at 20 frames a second).
 ANIMATION_FILE = "animation.gif"
 ANIMATION_DPI = 96
 
