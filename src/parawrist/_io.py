@@ -68,7 +68,7 @@ try:  # POSIX; elsewhere staging is judged by its pid alone
 except ImportError:  # pragma: no cover - not POSIX
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["OutputError", "OutputDir", "note_interrupt", "check_interrupt", "atomic_open", "atomic_write_text", "write_json",
+__all__ = ["OutputError", "OutputDir", "set_run_inputs", "note_interrupt", "check_interrupt", "atomic_open", "atomic_write_text", "write_json",
            "plain", "STALE_AFTER_S"]
 
 #: A staging directory nobody holds locked is a leftover once it is this old, s, even if the pid in its
@@ -332,6 +332,45 @@ def _holds_a_run(path: str) -> bool:
     return not names or any(n in RUN_MARKERS for n in names) or all(_RUN_ENTRY.match(n) for n in names)
 
 
+def _users_entries(path: str) -> list[str]:
+    """The names in the output directory ``path`` that are not a run's (:data:`_RUN_ENTRY`): the user's,
+    kept when the directory is replaced (sorted)."""
+    return sorted(n for n in os.listdir(path) if not _RUN_ENTRY.match(n))
+
+
+def _link_or_copy(src: str, dst: str) -> str:
+    """``dst`` made a hard link of the file ``src`` (same inode, nothing copied), or a copy (``shutil.copy2``)
+    where the file system cannot link."""
+    try:
+        os.link(src, dst, follow_symlinks=False)
+    except OSError:
+        shutil.copy2(src, dst, follow_symlinks=False)
+    return dst
+
+
+def _keep_entry(src: str, dst: str) -> None:
+    """Put the user's entry ``src`` (a file, a symbolic link or a directory) at ``dst`` too, without moving or
+    changing it: files are hard-linked (copied where that fails), directories rebuilt, links recreated."""
+    if os.path.islink(src):
+        os.symlink(os.readlink(src), dst)
+    elif os.path.isdir(src):
+        shutil.copytree(src, dst, symlinks=True, copy_function=_link_or_copy)
+    else:
+        _link_or_copy(src, dst)
+
+
+#: The input files of the run of this process, ``{absolute path: option}`` (``--design``, ``--track``, ...):
+#: set by the command line's parser (:func:`set_run_inputs`); an :class:`OutputDir` that holds one is refused.
+_RUN_INPUTS: dict[str, str] = {}
+
+
+def set_run_inputs(inputs: Mapping[str, str]) -> None:
+    """Make ``inputs`` (``{path of an input file: the option that named it}``) the input files of the run of
+    this process; every :class:`OutputDir` made afterwards refuses a directory that holds one of them."""
+    _RUN_INPUTS.clear()
+    _RUN_INPUTS.update({os.path.abspath(os.fspath(k)): str(v) for k, v in inputs.items()})
+
+
 class OutputDir:
     """The output directory of one run, replaced whole (see the module docstring).
 
@@ -359,17 +398,23 @@ class OutputDir:
         The staging directory cannot be made because the disk is full (or an I/O error).
     """
 
-    def __init__(self, out: str | os.PathLike | None, flag: str = "--out"):
+    def __init__(self, out: str | os.PathLike | None, flag: str = "--out",
+                 inputs: Mapping[str, str] | None = None):
         if out is None or str(out) == "":
             raise ValueError(f"{flag}: an output directory is required")
         self.flag = flag
         self.path = os.path.abspath(os.fspath(out))
         self.real = os.path.realpath(self.path)  # a symbolic link: replace its target
+        self.inputs = dict(_RUN_INPUTS)
+        self.inputs.update({os.path.abspath(os.fspath(k)): str(v) for k, v in (inputs or {}).items()})
+        #: The user's entries of the previous run's directory, kept in the new one (set by :meth:`commit`).
+        self.kept: list[str] = []
         parent, name = os.path.split(self.real)
         if not name:
             raise ValueError(f"{flag}: {self.path!r} cannot be replaced (a file system root)")
         if os.path.lexists(self.real) and not os.path.isdir(self.real):
             raise ValueError(f"{flag}: {self.path!r} is not a directory")
+        self._check_inputs()
         self._check_replaceable()
         self.prefix = f".{name}{STAGE_TAG}"
         self._check_length(parent, name)
@@ -436,6 +481,15 @@ class OutputDir:
         return why
 
     # ------------------------------------------------------------------ names
+    def _check_inputs(self) -> None:
+        """Refuse (``ValueError`` naming the flag) an output directory that holds, at any depth, an input file
+        of the run: replacing the directory must never touch what the run reads."""
+        for path, option in sorted(self.inputs.items()):
+            real = os.path.realpath(path)
+            if real == self.real or real.startswith(self.real.rstrip(os.sep) + os.sep):
+                raise ValueError(f"{self.flag}: {self.path!r} holds {path!r}, the {option} file of this run; the run "
+                                 f"replaces its output directory, so give one that holds none of its inputs")
+
     def _check_replaceable(self) -> None:
         if not os.path.isdir(self.real):
             return
@@ -493,6 +547,7 @@ class OutputDir:
                     mode = 0o777 & ~_umask()
                 os.chmod(self.stage, mode)  # mkdtemp makes 0700
                 if os.path.isdir(self.real):
+                    self._keep_users_entries()
                     if exchange(self.stage, self.real):
                         old = self.stage  # the staging name now holds the previous run
                     else:
@@ -515,6 +570,19 @@ class OutputDir:
             self._unlock()
             if old is not None:
                 shutil.rmtree(old, ignore_errors=True)
+
+    def _keep_users_entries(self) -> None:
+        """Put the previous run's entries that are not a run's (:func:`_users_entries`: a ``notes.txt``, a
+        folder of the user's ...) into the staging directory as well, hard-linked (nothing is moved: a kill
+        at any instant leaves them in the output directory); ``ValueError`` naming the flag when the run
+        wrote a file of the same name."""
+        self.kept = _users_entries(self.real)
+        for n in self.kept:
+            dst = os.path.join(self.stage, n)
+            if os.path.lexists(dst):
+                raise ValueError(f"{self.flag}: {self.path!r} holds {n!r}, which is not a file of a parawrist run, "
+                                 "and this run writes a file of that name; move it away or give another directory")
+            _keep_entry(os.path.join(self.real, n), dst)
 
     def discard(self) -> None:
         """Drop the staging directory; the output directory stays as it was."""

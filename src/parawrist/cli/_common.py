@@ -25,6 +25,8 @@ from typing import Any, NoReturn, TextIO, TypeVar
 
 import numpy as np
 
+from .. import _io
+from .._io import set_run_inputs
 from ..design import Design
 from ..errors import DesignFileError
 
@@ -69,6 +71,21 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # noqa: D401 - argparse API
         raise UsageError(self.prog, message)
 
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        """argparse's, and the input files of the run noted for ``--out`` (:func:`run_inputs`,
+        :func:`parawrist._io.set_run_inputs`): the outermost parse starts afresh, each (sub)parser adds
+        the files its options name."""
+        global _PARSE_DEPTH
+        if _PARSE_DEPTH == 0:
+            set_run_inputs({})
+        _PARSE_DEPTH += 1
+        try:
+            ns, extras = super().parse_known_args(args, namespace)
+        finally:
+            _PARSE_DEPTH -= 1
+        set_run_inputs({**_io_inputs(), **run_inputs(self, ns)})
+        return ns, extras
+
     def parse_args(self, args: Any = None, namespace: Any = None) -> Any:
         """Parse ``args``; a word nobody took is a :class:`UsageError` that names it and the nearest
         option (:meth:`unrecognized`)."""
@@ -101,6 +118,31 @@ class Parser(argparse.ArgumentParser):
             hint = f"did you mean {near!r}? " if near else ""
             raise argparse.ArgumentError(action, f"invalid choice: {value!r} ({hint}choose from "
                                                  f"{', '.join(map(repr, names))})")
+
+
+#: Nesting of :meth:`Parser.parse_known_args` calls (the top-level parser calls its subcommand's).
+_PARSE_DEPTH = 0
+#: Options whose values are written, not read: never inputs of the run.
+OUTPUT_DESTS = frozenset({"out"})
+
+
+def _io_inputs() -> dict[str, str]:
+    return dict(_io._RUN_INPUTS)
+
+
+def run_inputs(parser: argparse.ArgumentParser, ns: Any) -> dict[str, str]:
+    """``{path: option}`` of the input files a parsed command line names: every value of one of
+    ``parser``'s options (but ``--out``, :data:`OUTPUT_DESTS`) that is an existing regular file
+    (``--design FILE.json``, ``--track FILE.csv``, ``--legs-csv FILE`` ...)."""
+    found: dict[str, str] = {}
+    for action in parser._actions:
+        if not action.option_strings or action.dest in OUTPUT_DESTS:
+            continue
+        value = getattr(ns, action.dest, None)
+        for v in value if isinstance(value, (list, tuple)) else [value]:
+            if isinstance(v, (str, os.PathLike)) and str(v) and os.path.isfile(v):
+                found[os.path.abspath(os.fspath(v))] = max(action.option_strings, key=len)
+    return found
 
 
 class SubcommandParser(Parser):
