@@ -351,13 +351,14 @@ with io.OutputDir(d) as out:
 def test_sigkill_at_every_step_of_the_commit(tmp_path, exchange_works):
     # every rename-like call of a run (the atomic writes into the staging directory, the swap, the
     # removal of the old run): SIGKILL just before it leaves the old run or the new one, never a mix
-    new = {n: ("NEW " + n + "\n").encode() for n in ("a.csv", "b.html", "metrics.json")}
+    # the user's notes.txt beside the old run is in both (kept, issue 19); trajectory_x.csv is the old run's
+    new = {n: ("NEW " + n + "\n").encode() for n in ("a.csv", "b.html", "metrics.json")} | {"notes.txt": b"MINE\n"}
     outcomes = []
     for k in range(1, 9):
         parent = tmp_path / f"k{k}"
         d = parent / "out"
         d.mkdir(parents=True)
-        old = {"metrics.json": b"OLD\n", "x.csv": b"OLD\n"}
+        old = {"metrics.json": b"OLD\n", "trajectory_x.csv": b"OLD\n", "notes.txt": b"MINE\n"}
         for n, b in old.items():
             (d / n).write_bytes(b)
         r = subprocess.run([sys.executable, "-c", _COMMIT_SCRIPT, _io.__file__, str(k), "1" if exchange_works else "0",
