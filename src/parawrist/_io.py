@@ -13,11 +13,19 @@ How an output directory ``DIR`` is replaced (``parawrist sentry | workspace | op
    mount point is refused. So is a ``DIR`` that cannot be made because of the path itself (a parent
    that is a file, a read-only file system, no permission, a name too long, a directory such as
    ``/proc`` where nothing can be made): a ``ValueError`` naming ``--out``, before any work is done.
+   A ``DIR`` that holds, at any depth, an input file of the run (``--design FILE.json``, ``--track
+   FILE.csv``, ...: :func:`set_run_inputs`, filled by the command line's parser with every option value
+   that names an existing file) is refused too (``ValueError`` naming ``--out``, the file and its option).
 2. It removes the staging left by killed runs of the same ``DIR`` (below) and makes its own
    staging directory next to ``DIR``: ``.DIR.parawrist-<pid>-<random>/``, in the same parent, so
    on the same file system. It holds an exclusive ``flock`` on it while it runs.
 3. Every file is written into the staging directory (each file atomically, :func:`atomic_open`).
-4. Commit: one ``renameat2(RENAME_EXCHANGE)`` swaps the staging directory and ``DIR`` (Linux
+4. Commit: first the entries of the old ``DIR`` that are not a run's (names outside :data:`_RUN_ENTRY`:
+   a ``notes.txt``, a folder of the user's) are hard-linked into the staging directory (copied where
+   linking fails; nothing is moved, so a kill at any instant leaves them in ``DIR``): a run replaces
+   only the files a run writes and never deletes a file the user brought.  A user's entry with the name
+   of a file the run wrote refuses the commit (``ValueError``, ``DIR`` as it was).  Then one
+   ``renameat2(RENAME_EXCHANGE)`` swaps the staging directory and ``DIR`` (Linux
    3.15+, on ext4, xfs, btrfs, tmpfs, overlayfs, ...), or a ``rename`` when ``DIR`` does not exist
    yet. A rename is atomic, so ``DIR`` names the old complete run before it and the new complete
    run after it: a ``SIGKILL`` at any instant never leaves a mix. The old run, now at the staging
@@ -393,7 +401,9 @@ class OutputDir:
     ValueError
         Naming ``flag``: no directory given, not a directory, a mount point, a non-empty directory
         that holds no parawrist run, a directory that cannot be made there (a parent that is a file
-        or cannot be created or written, a read-only file system, a name too long).
+        or cannot be created or written, a read-only file system, a name too long), a directory that
+        holds an input file of the run (``inputs`` or :func:`set_run_inputs`); from :meth:`commit`, an entry
+        of the user's with the name of a file the run wrote.
     OutputError
         The staging directory cannot be made because the disk is full (or an I/O error).
     """
