@@ -4,7 +4,7 @@ SI units and radians throughout; angle arrays are ``[roll, pitch, yaw]`` with
 ``R = Rz(yaw) Ry(pitch) Rx(roll)``.  See ``docs/conventions.md``.
 """
 
-# ruff: noqa: E402 - the Ctrl-C guard of the command is set before the (slow) imports below
+# ruff: noqa: E402 - the Ctrl-C guard of the command is set before any (slow) import
 # Only modules Python has loaded before any code runs (``_signal``, not ``signal``, which imports ``enum``):
 # the guard is in place within a millisecond.
 import _signal
@@ -74,48 +74,92 @@ if _starting_the_command():
     except (ValueError, OSError):  # pragma: no cover - not the main thread
         pass
 
-from . import optimize
-from .aiming import aim_angles, line_of_sight, pointing_error
-from .design import FIG2_LEGS, Design
-from .dynamics import (
-    MassModel,
-    euler_lagrange,
-    forward_dynamics,
-    forward_dynamics_simplified,
-    inverse_dynamics,
-    inverse_dynamics_wrenches,
-    mass_matrix,
-    mass_model,
-    to_mjcf,
-)
-from .errors import ClusterError, NoAssemblyError, ParawristError, SingularPoseError, UnreachableError
-from .kinematics import (
-    AnnFK,
-    AssemblyModes,
-    FKResult,
-    GeometricResult,
-    NewtonOptions,
-    find_singularities,
-    fk,
-    fk_all,
-    fk_all_batch,
-    fk_ann,
-    fk_geometric,
-    fk_track,
-    ik,
-    inverse_condition,
-    jacobian,
-    jacobian_cond,
-    jacobian_det,
-    jacobian_euler,
-    leg_geometry,
-    singular_curve,
-    singularity_measure,
-    train_ann,
-    validate_ann,
-)
-from .rotations import euler_from_matrix, euler_rate_matrix, euler_rate_matrix_dot, rotation
-from .workspace import Feasibility, WorkspaceMap, angle_ranges, feasible, workspace_map, workspace_metrics
+from typing import TYPE_CHECKING
+
+# The public names, loaded when first used (PEP 562): ``import parawrist`` costs a few milliseconds, and
+# a command loads only the modules it uses (``parawrist --version`` loads no NumPy, no numba).  The
+# table maps each name to the module that defines it; ``tests/test_startup.py`` checks it against
+# ``__all__`` and that every name resolves to the same object as the module's.
+_LAZY: dict[str, str] = {
+    "optimize": ".optimize",
+    **dict.fromkeys(("aim_angles", "line_of_sight", "pointing_error"), ".aiming"),
+    **dict.fromkeys(("FIG2_LEGS", "Design"), ".design"),
+    **dict.fromkeys(("MassModel", "euler_lagrange", "forward_dynamics", "forward_dynamics_simplified",
+                     "inverse_dynamics", "inverse_dynamics_wrenches", "mass_matrix", "mass_model", "to_mjcf"),
+                    ".dynamics"),
+    **dict.fromkeys(("ClusterError", "NoAssemblyError", "ParawristError", "SingularPoseError",
+                     "UnreachableError"), ".errors"),
+    **dict.fromkeys(("AnnFK", "AssemblyModes", "FKResult", "GeometricResult", "NewtonOptions",
+                     "find_singularities", "fk", "fk_all", "fk_all_batch", "fk_ann", "fk_geometric", "fk_track",
+                     "ik", "inverse_condition", "jacobian", "jacobian_cond", "jacobian_det", "jacobian_euler",
+                     "leg_geometry", "singular_curve", "singularity_measure", "train_ann", "validate_ann"),
+                    ".kinematics"),
+    **dict.fromkeys(("euler_from_matrix", "euler_rate_matrix", "euler_rate_matrix_dot", "rotation"), ".rotations"),
+    **dict.fromkeys(("Feasibility", "WorkspaceMap", "angle_ranges", "feasible", "workspace_map",
+                     "workspace_metrics"), ".workspace"),
+}
+
+
+def __getattr__(name: str) -> object:
+    """A public name of :data:`_LAZY`, imported from its module at its first use (then cached here)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    mod = importlib.import_module(module, __name__)
+    value = mod if module == "." + name else getattr(mod, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
+if TYPE_CHECKING:  # what the type checker and editors see (the same names, imported eagerly)
+    from . import optimize
+    from .aiming import aim_angles, line_of_sight, pointing_error
+    from .design import FIG2_LEGS, Design
+    from .dynamics import (
+        MassModel,
+        euler_lagrange,
+        forward_dynamics,
+        forward_dynamics_simplified,
+        inverse_dynamics,
+        inverse_dynamics_wrenches,
+        mass_matrix,
+        mass_model,
+        to_mjcf,
+    )
+    from .errors import ClusterError, NoAssemblyError, ParawristError, SingularPoseError, UnreachableError
+    from .kinematics import (
+        AnnFK,
+        AssemblyModes,
+        FKResult,
+        GeometricResult,
+        NewtonOptions,
+        find_singularities,
+        fk,
+        fk_all,
+        fk_all_batch,
+        fk_ann,
+        fk_geometric,
+        fk_track,
+        ik,
+        inverse_condition,
+        jacobian,
+        jacobian_cond,
+        jacobian_det,
+        jacobian_euler,
+        leg_geometry,
+        singular_curve,
+        singularity_measure,
+        train_ann,
+        validate_ann,
+    )
+    from .rotations import euler_from_matrix, euler_rate_matrix, euler_rate_matrix_dot, rotation
+    from .workspace import Feasibility, WorkspaceMap, angle_ranges, feasible, workspace_map, workspace_metrics
 
 __version__ = "0.1.0"
 

@@ -19,10 +19,12 @@ from __future__ import annotations
 import os
 import stat
 import tempfile
+import threading
 from collections.abc import Iterable
-from typing import Any, TypedDict
+from typing import Any, TextIO, TypedDict
 
 import numba as nb
+from numba.core import event as _event
 
 #: numba's settings (set from the ``NUMBA_*`` environment at run time: untyped for the type checker)
 _config: Any = nb.config
@@ -114,4 +116,50 @@ JIT: _JitOptions = dict(cache=CACHE, nogil=True, fastmath=False)
 njit = nb.njit(**JIT)
 njit_inline = nb.njit(inline="always", **JIT)
 
-__all__ = ["CACHE", "JIT", "cache_dir", "njit", "njit_inline", "numba_can_cache"]
+
+
+class _CompileReporter(_event.Listener):
+    """Say, once per module, that numba compiles its kernels (a cache miss): numba fires
+    ``numba:compile`` only when it compiles, not when it loads a kernel from its cache."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.seen: set[str] = set()
+        self.lock = threading.Lock()
+
+    def on_start(self, event: Any) -> None:
+        dispatcher = (event.data or {}).get("dispatcher")
+        module = getattr(getattr(dispatcher, "py_func", None), "__module__", None) or ""
+        if not module.startswith("parawrist"):  # numba's own helpers, compiled for a kernel
+            return
+        with self.lock:
+            if module in self.seen:
+                return
+            self.seen.add(module)
+        try:
+            self.stream.write(f"parawrist: compiling {module} kernels (first run only) ...\n")
+            self.stream.flush()
+        except (OSError, ValueError):  # stderr gone: the note is not worth failing for
+            pass
+
+    def on_end(self, event: Any) -> None:
+        pass
+
+
+_reporter: _CompileReporter | None = None
+
+
+def report_compiles(stream: TextIO | None) -> None:
+    """From now on write ``parawrist: compiling <module> kernels (first run only) ...`` on ``stream``
+    the first time numba compiles a kernel of a module (not when it loads one from its cache);
+    ``None`` stops it.  The command does this with ``--progress``."""
+    global _reporter
+    if _reporter is not None:
+        _event.unregister("numba:compile", _reporter)
+        _reporter = None
+    if stream is not None:
+        _reporter = _CompileReporter(stream)
+        _event.register("numba:compile", _reporter)
+
+
+__all__ = ["CACHE", "JIT", "cache_dir", "njit", "njit_inline", "numba_can_cache", "report_compiles"]

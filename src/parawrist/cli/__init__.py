@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import json
 import signal
 import sys
@@ -46,12 +47,8 @@ import warnings
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-import numpy as np
-
 from .. import __version__, _end_startup
-from .._io import check_interrupt, is_output_failure, note_interrupt, plain
 from ..errors import ParawristError
-from . import kinematics, optimize, sentry, tools, workspace
 from ._common import (
     EXIT_BROKEN_PIPE,
     EXIT_INTERRUPTED,
@@ -73,17 +70,61 @@ DESCRIPTION = ("The 3-SPS-1S parallel wrist as a sentry's pointing device: kinem
                "optimisation, dynamics, control and the sentry study (SI units; degrees labelled _deg).")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``parawrist`` command."""
+#: The commands, in the order of the top-level help: name -> (the module of :mod:`parawrist.cli` that
+#: defines it, its one line of help).  A run imports only its command's module (the others are heavy:
+#: NumPy, numba, SciPy ...); the other commands get a parser of their line of help only, so that the
+#: top-level help and the "invalid choice" errors are the same as the full parser's
+#: (``tests/test_startup.py`` checks the lines against the modules').
+COMMANDS: dict[str, tuple[str, str]] = {
+    "ik": ("kinematics", "inverse kinematics: leg lengths (m) of an orientation"),
+    "fk": ("kinematics", "forward kinematics: orientation of leg lengths (local, or all modes)"),
+    "jacobian": ("kinematics", "velocity Jacobian d_dot = J w at an orientation"),
+    "aim": ("kinematics", "Euler angles that aim the barrel at a ground target (paper §9.2)"),
+    "demo": ("kinematics", "kinematics demonstration: Fig. 2 modes, Tab. 2 aim angles, FK round trip"),
+    "feasible": ("tools", "feasibility of an orientation (stroke, joint angles, collisions) and margins"),
+    "fk-track": ("tools", "follow a leg-sensor CSV (d1,d2,d3 per row, m) by forward kinematics"),
+    "mjcf": ("tools", "export the MuJoCo model (MJCF XML) of a design"),
+    "workspace": ("workspace", "workspace map, metrics and figures of a design (paper §5, Fig. 4)"),
+    "optimize": ("optimize", "optimise the design: the paper's GA on Eq. 3, or NSGA-II (coverage, dexterity, size)"),
+    "sentry": ("sentry", "sentry study: every controller aiming at the Tab. 2 intruder (paper §9)"),
+}
+
+#: The function of each module that adds its commands' parsers.
+_ADDERS = {"kinematics": "add_parsers", "tools": "add_parsers", "workspace": "add_parser",
+           "optimize": "add_parser", "sentry": "add_parser"}
+
+
+def command_of(argv: Sequence[str]) -> str | None:
+    """The command word of ``argv`` (the first word that is not an option: the top-level options take
+    no value), or None."""
+    for a in argv:
+        if a == "--":
+            return None
+        if not a.startswith("-"):
+            return a
+    return None
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser of the ``parawrist`` command.
+
+    Without ``argv``, the full parser (every command's module imported); with it, the parser for that
+    command line: only the module of its command (:func:`command_of`) is imported, and each other
+    command has a parser of its help line only (it parses the same, as it is never chosen)."""
     ap = Parser(prog=PROG, description=DESCRIPTION)
     ap.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     ap.add_argument("--json", action="store_true", default=False, help="print one JSON object on stdout")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=SubcommandParser)
-    kinematics.add_parsers(sub)
-    tools.add_parsers(sub)
-    workspace.add_parser(sub)
-    optimize.add_parser(sub)
-    sentry.add_parser(sub)
+    wanted = None if argv is None else COMMANDS.get(command_of(argv) or "", ("", ""))[0]
+    done: set[str] = set()
+    for name, (module, help_line) in COMMANDS.items():
+        if wanted is None or module == wanted:
+            if module not in done:
+                done.add(module)
+                mod = importlib.import_module(f".{module}", __name__)
+                getattr(mod, _ADDERS[module])(sub)
+        else:
+            sub.add_parser(name, help=help_line)
     return ap
 
 
@@ -123,11 +164,15 @@ def _program_hooks() -> Iterator[None]:
 
     def hook(unraisable: Any) -> None:
         if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            from .._io import note_interrupt  # loaded by then: it is what llvmlite's callers import
+
             note_interrupt()
         else:
             previous(unraisable)
 
-    note_interrupt(False)
+    io = sys.modules.get("parawrist._io")  # not imported yet by `parawrist --version`: nothing to reset
+    if io is not None:
+        io.note_interrupt(False)
     sys.unraisablehook = hook
     try:
         yield
@@ -140,7 +185,11 @@ def _main(argv: list[str]) -> int:
     prog = PROG
     try:
         _end_startup()  # Ctrl-C is a KeyboardInterrupt from here on (caught below)
-        parser = build_parser()
+        if "--progress" in argv:  # say what numba compiles (the first run), while the command's modules load
+            from .._core.jit import report_compiles
+
+            report_compiles(sys.stderr)
+        parser = build_parser(argv)
         try:
             args = parser.parse_args(argv)
         except UsageError as exc:
@@ -150,6 +199,9 @@ def _main(argv: list[str]) -> int:
             return _flush_stdout(prog, want_json, code)
         as_json = want_json = bool(args.json)
         prog = f"{PROG} {args.command}"
+        import numpy as np  # loaded by every command's module by now
+
+        from .._io import check_interrupt, is_output_failure, plain
         try:
             # one line on stderr on failure, so numerical warnings are not printed (the library raises instead)
             with warnings.catch_warnings(), np.errstate(all="ignore"):

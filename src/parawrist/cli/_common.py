@@ -21,12 +21,14 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from typing import Any, NoReturn, TextIO, TypeVar
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO, TypeVar
 
 import numpy as np
 
-from ..design import Design
 from ..errors import DesignFileError
+
+if TYPE_CHECKING:  # imported where used: `parawrist --version` loads no design (and no numba)
+    from ..design import Design
 
 PROG = "parawrist"
 #: Exit status of a bad argument.
@@ -158,6 +160,8 @@ def add_json(p: argparse.ArgumentParser) -> None:
 def add_design(p: argparse.ArgumentParser, *, help: str | None = None, default: str | None = DEFAULT_DESIGN) -> None:
     """``--design NAME|FILE.json``: a preset (default :data:`DEFAULT_DESIGN`) or a design file; the
     command reads it with :func:`load_design` (a ``ValueError`` naming ``--design``)."""
+    from ..design import Design
+
     names = Design.preset_names()
     p.add_argument("--design", default=default, metavar="NAME|FILE.json",
                    help=help or f"design: a preset, one of {', '.join(names)} (default {default}), or the path of a "
@@ -167,6 +171,8 @@ def add_design(p: argparse.ArgumentParser, *, help: str | None = None, default: 
 def load_design(value: str, option: str = "--design") -> Design:
     """The design of a ``--design`` value: a preset name, else the path of a design file
     (:meth:`Design.from_json`); ``ValueError`` naming ``option`` for neither, or a bad file."""
+    from ..design import Design
+
     if value in Design.preset_names():
         return Design.preset(value)
     if os.path.exists(value) or value.lower().endswith(".json"):

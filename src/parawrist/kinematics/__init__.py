@@ -1,22 +1,13 @@
 """Kinematics of the 3-SPS-1S wrist: inverse (Eq. 1-2), Jacobian (Eq. 4-5), forward (§4)."""
 
-from .forward import (
-    AnnFK,
-    AnnValidation,
-    AssemblyModes,
-    FKResult,
-    GeometricResult,
-    NewtonOptions,
-    fk,
-    fk_all,
-    fk_all_batch,
-    fk_ann,
-    fk_geometric,
-    fk_track,
-    mode_polynomial,
-    train_ann,
-    validate_ann,
-)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+# ik and the Jacobians are loaded with the package (``kinematics.jacobian`` is also a module: bound
+# here first, so that the function, not the module, is the package's ``jacobian``); forward kinematics
+# and the singularities at their first use (PEP 562).
 from .inverse import LegGeometry, ik, leg_geometry
 from .jacobian import (
     dexterity,
@@ -28,15 +19,59 @@ from .jacobian import (
     jacobian_measures,
     singular_values3,
 )
-from .singularity import (
-    SingularCurve,
-    SingularSet,
-    find_singularities,
-    singular_curve,
-    singular_line,
-    singular_line_check,
-    singularity_measure,
-)
+
+#: Each public name loaded at its first use -> the module of this package that defines it.
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(("AnnFK", "AnnValidation", "AssemblyModes", "FKResult", "GeometricResult", "NewtonOptions",
+                     "fk", "fk_all", "fk_all_batch", "fk_ann", "fk_geometric", "fk_track", "mode_polynomial",
+                     "train_ann", "validate_ann"), ".forward"),
+    **dict.fromkeys(("SingularCurve", "SingularSet", "find_singularities", "singular_curve", "singular_line",
+                     "singular_line_check", "singularity_measure"), ".singularity"),
+}
+
+
+def __getattr__(name: str) -> object:
+    """A public name of :data:`_LAZY`, imported from its module at its first use (then kept here)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
+if TYPE_CHECKING:
+    from .forward import (
+        AnnFK,
+        AnnValidation,
+        AssemblyModes,
+        FKResult,
+        GeometricResult,
+        NewtonOptions,
+        fk,
+        fk_all,
+        fk_all_batch,
+        fk_ann,
+        fk_geometric,
+        fk_track,
+        mode_polynomial,
+        train_ann,
+        validate_ann,
+    )
+    from .singularity import (
+        SingularCurve,
+        SingularSet,
+        find_singularities,
+        singular_curve,
+        singular_line,
+        singular_line_check,
+        singularity_measure,
+    )
+
 
 __all__ = [
     "AnnFK", "GeometricResult", "fk_ann", "fk_geometric", "train_ann", "validate_ann",
