@@ -1,6 +1,7 @@
 # parawrist: install into a local virtualenv and run the main job, the tests or the benchmarks.
 #
 #   make demo    create $(VENV) if missing, install the package, run the sentry scenario (out/sentry/)
+#   make warmup  install, then compile the kinematics kernels once (numba's cache), saying which
 #   make test    create $(VENV) if missing, install the package with its `test` extra at the tested
 #                versions (constraints.txt), run pytest
 #   make test-stored   the tests of numbers stored on disk again, on the maths library's other code paths
@@ -26,7 +27,7 @@ PIP := $(BIN)/python -m pip
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 export PIP_ROOT_USER_ACTION := ignore
 
-.PHONY: all demo test test-stored bench lint smoke check constraints clean distclean
+.PHONY: all demo warmup test test-stored bench lint smoke check constraints clean distclean
 .DEFAULT_GOAL := demo
 
 all: test demo
@@ -49,6 +50,13 @@ $(VENV)/.stamp-test: pyproject.toml constraints.txt | $(BIN)/python
 demo: $(VENV)/.stamp-install
 	$(BIN)/parawrist sentry --out out/sentry --progress
 	@echo "report: out/sentry/report.html"
+
+# Compile (or load from numba's cache) the kernels of the kinematics once, naming each module compiled
+# (parawrist._core.jit.report_compiles); `parawrist ... --progress` names them too.
+warmup: $(VENV)/.stamp-install
+	$(BIN)/python -c "import sys; from parawrist._core import jit; jit.report_compiles(sys.stderr); \
+	import parawrist as pw; d = pw.Design.preset('paper-optimized'); q = [0.1, 0.05, 0.0]; legs = pw.ik(d, q); \
+	pw.fk(d, legs); pw.fk_all(d, legs); pw.jacobian(d, q); print('parawrist: kernels ready', file=sys.stderr)"
 
 # pytest's own exit status is make's (5 = no tests collected is a failure).
 test: $(VENV)/.stamp-test
