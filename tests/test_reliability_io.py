@@ -299,8 +299,8 @@ def test_ctrl_c_while_starting_exits_130_without_a_traceback(form, tmp_path):
     assert len(seen) >= len(DELAYS) - 3, f"every Ctrl-C came before parawrist started: {early}"
 
 
-@pytest.mark.parametrize("target", ["numpy", "numba", "scipy", "parawrist.optimize", "parawrist.kinematics",
-                                    "parawrist.cli._common", "parawrist.cli.sentry"])
+@pytest.mark.parametrize("target", ["numpy", "numba", "scipy", "parawrist.design", "parawrist.kinematics",
+                                    "parawrist.cli._common", "parawrist.cli.kinematics"])
 def test_ctrl_c_at_each_import_exits_130(target, tmp_path):
     script = _console_script(tmp_path, TRIP.format(target=target))
     r = subprocess.run([sys.executable, script, "--json", "ik", "--angles-deg", "0", "0", "0"], env=_env(),
@@ -312,7 +312,7 @@ def test_ctrl_c_at_each_import_exits_130(target, tmp_path):
 def test_ctrl_c_guard_only_for_the_command(tmp_path):
     # a program that imports parawrist gets its KeyboardInterrupt as usual, and its own handler is kept
     prog = ("import os, signal, sys\n" + TRIP.format(target="numba") +
-            "try:\n    import parawrist\nexcept KeyboardInterrupt:\n    print('caught')\n"
+            "try:\n    import parawrist.kinematics\nexcept KeyboardInterrupt:\n    print('caught')\n"
             "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)\n")
     f = tmp_path / "user_program.py"
     f.write_text(prog)

@@ -25,7 +25,8 @@ from ..kinematics import (
     jacobian_euler,
 )
 from ..tolerances import SINGULAR_INVERSE_CONDITION
-from ..workspace import feasible, reachable
+from ..workspace.feasibility import feasible
+from ..workspace.reach import reachable
 from ._common import DEFAULT_DESIGN, add_design, add_json, finite, load_design
 
 __all__ = ["add_parsers", "cmd_ik", "cmd_fk", "cmd_jacobian", "cmd_aim", "cmd_demo"]
