@@ -19,7 +19,7 @@ PKG = SRC / "parawrist"
 #: from its own component or from a lower layer; components that share a layer are siblings and
 #: do not import each other.
 LAYERS = {
-    "errors": 0, "tolerances": 0,
+    "errors": 0, "tolerances": 0, "_lazy": 0,
     "_validate": 1, "_io": 1, "_core": 1,
     "_cluster": 2,
     "design": 2,

@@ -100,21 +100,9 @@ _LAZY: dict[str, str] = {
 }
 
 
-def __getattr__(name: str) -> object:
-    """A public name of :data:`_LAZY`, imported from its module at its first use (then cached here)."""
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
+from ._lazy import lazy_names  # noqa: E402 - after the Ctrl-C guard
 
-    mod = importlib.import_module(module, __name__)
-    value = mod if module == "." + name else getattr(mod, name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())
 
 
 if TYPE_CHECKING:  # what the type checker and editors see (the same names, imported eagerly)

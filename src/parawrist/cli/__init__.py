@@ -184,7 +184,6 @@ def _main(argv: list[str]) -> int:
     want_json = "--json" in argv
     prog = PROG
     try:
-        _end_startup()  # Ctrl-C is a KeyboardInterrupt from here on (caught below)
         if "--progress" in argv:  # say what numba compiles (the first run), while the command's modules load
             from .._core.jit import report_compiles
 
@@ -202,6 +201,12 @@ def _main(argv: list[str]) -> int:
         import numpy as np  # loaded by every command's module by now
 
         from .._io import check_interrupt, is_output_failure, plain
+
+        # Ctrl-C is a KeyboardInterrupt from here on (caught below). Not before: the command's modules
+        # (numba, llvmlite, SciPy) load above, lazily, and a KeyboardInterrupt raised inside their imports
+        # can leave the interpreter to die of the signal at exit (-2, measured on `workspace` at 0.5 s);
+        # until here the start-up guard exits 130 at once with the one line.
+        _end_startup()
         try:
             # one line on stderr on failure, so numerical warnings are not printed (the library raises instead)
             with warnings.catch_warnings(), np.errstate(all="ignore"):
