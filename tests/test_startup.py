@@ -108,3 +108,24 @@ def test_a_compile_is_reported_once_per_module_and_a_cache_load_is_not():
     second = _run(code)
     assert second.returncode == 0, second.stderr
     assert "compiling" not in second.stdout and second.stdout.startswith("["), second.stdout
+
+
+def test_a_ctrl_c_wrapped_by_an_import_is_an_interrupt(monkeypatch, capsys):
+    """Python 3.11 wraps an exception raised inside ``__set_name__`` in a RuntimeError: a Ctrl-C while
+    matplotlib imports (its class bodies) arrived as ``RuntimeError: Error calling __set_name__ ...``
+    with a traceback and exit 1; it is an interrupt (130, one line)."""
+    from parawrist import cli
+
+    def wrapped(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as k:
+            raise RuntimeError("Error calling __set_name__ on '_axis_method_wrapper'") from k
+
+    parser = cli.build_parser(["ik", "--angles-deg", "0", "0", "0"])
+    parser._subparsers._group_actions[0].choices["ik"].set_defaults(func=wrapped)  # the command, wrapped
+    monkeypatch.setattr(cli, "build_parser", lambda argv=None: parser)
+    assert cli.main(["ik", "--angles-deg", "0", "0", "0"]) == 130
+    out, err = capsys.readouterr()
+    assert out == "" and err.splitlines() == ["parawrist ik: error: interrupted"]
+    assert cli._from_interrupt(RuntimeError("x")) is False

@@ -235,6 +235,22 @@ def _main(argv: list[str]) -> int:
         silence(sys.stdout)
         silence(sys.stderr)
         return EXIT_BROKEN_PIPE
+    except Exception as exc:
+        if _from_interrupt(exc):  # a Ctrl-C that an import wrapped (Python 3.11: matplotlib's
+            return fail(prog, "interrupted", want_json, EXIT_INTERRUPTED)  # __set_name__ -> RuntimeError)
+        raise
+
+
+def _from_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised because of a KeyboardInterrupt (in its chain of causes and contexts)."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
 
 
 def _flush_stdout(prog: str, as_json: bool, status: int) -> int:
