@@ -41,11 +41,12 @@ import argparse
 import contextlib
 import importlib
 import json
+import os
 import signal
 import sys
 import warnings
 from collections.abc import Iterator, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from .. import __version__, _end_startup
 from ..errors import ParawristError
@@ -147,7 +148,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # one that came between _main's return and the line above
         _ignore_sigint()
         status = fail(PROG, "interrupted", "--json" in sys.argv[1:], EXIT_INTERRUPTED)
+    if status == EXIT_INTERRUPTED:
+        _exit_now(status)
     return status
+
+
+def _exit_now(status: int) -> NoReturn:
+    """Exit at once with ``status`` after an interrupt (stdout and stderr flushed).  CPython (3.11) marks a
+    KeyboardInterrupt that left any ``exec`` of a string (dataclasses, numba and matplotlib build code
+    that way while they import) as unhandled, even when the command caught it, and then ends the process
+    by SIGINT at exit (status -2, measured at 0.5-1.0 s into `workspace`); its finalisation after an
+    interrupted llvmlite load can also abort (-6).  The run has cleaned up after itself by now."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(status)
 
 
 def _ignore_sigint() -> None:
