@@ -258,7 +258,8 @@ def ground_map_figure(runs: Mapping[str, ScenarioRun], path: str | os.PathLike, 
                    "distance walked by the target (m)")
     axm.set_ylabel("miss at the intruder: range x tan(pointing error) (cm, log scale)")
     axm.grid(True, which="major", lw=0.3, alpha=0.6)
-    axm.legend(fontsize=7, loc="upper right", framealpha=0.85)
+    if axm.get_legend_handles_labels()[0]:  # no curve after acquisition (a run that never acquired): none
+        axm.legend(fontsize=7, loc="upper right", framealpha=0.85)
     axm.set_title("Where the controllers differ: how far the barrel's line passes from the intruder, "
                   "after acquisition", fontsize=9, pad=12)
     fig.tight_layout()
