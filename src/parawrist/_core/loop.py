@@ -563,6 +563,18 @@ def _integrate(st, x, dt, limit, hold):
 
 
 @njit
+def damped_leg_map(Jm, a, d2, A, f, out):
+    """``out`` (3,) = ``(J^T J + d2 I)^-1 J^T a``: leg accelerations ``a`` (3,) to platform ones through the
+    leg Jacobian ``Jm`` (3, 3), damped by ``d2``; ``A`` (3, 3), ``f`` (3,) scratch (``out`` may be ``a``)."""
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = Jm[0, i] * Jm[0, j] + Jm[1, i] * Jm[1, j] + Jm[2, i] * Jm[2, j]
+        A[i, i] += d2
+        f[i] = Jm[0, i] * a[0] + Jm[1, i] * a[1] + Jm[2, i] * a[2]
+    solve3(A, f, out)
+
+
+@njit
 def task_accel(law, E, Jq, vlim, q, qd, qr, qdr, qddr, out, c, lv):
     """The task-space angular acceleration demand of the scheduled leg servo (rad/s^2, base frame) into
     ``out`` (3,): computed torque on the Euler-angle errors ``e = q_r - q``, ``e_dot = q_dot_r - q_dot``
@@ -668,12 +680,7 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
                     continue
             al[i] = ddd[i] + pid - y[i] - jw
         # w_dot = w_dot_r + (J^T J + damping^2 I)^-1 J^T al
-        for i in range(3):
-            for j in range(3):
-                A[i, j] = Jm[0, i] * Jm[0, j] + Jm[1, i] * Jm[1, j] + Jm[2, i] * Jm[2, j]
-            A[i, i] += (LEG_ACCEL_DAMPING * law.damping) ** 2
-            f[i] = Jm[0, i] * al[0] + Jm[1, i] * al[1] + Jm[2, i] * al[2]
-        solve3(A, f, y)
+        damped_leg_map(Jm, al, (LEG_ACCEL_DAMPING * law.damping) ** 2, A, f, y)
         for i in range(3):
             y[i] += wdr[i]
     else:
@@ -688,12 +695,7 @@ def leg_servo_scheduled(law, geo, vlim, st, q, qd, qr, qdr, qddr, dt, hold, cw, 
         if st[0] != 0.0 or st[1] != 0.0 or st[2] != 0.0:
             for i in range(3):
                 al[i] = law.ki[i] * st[i]
-            for i in range(3):
-                for j in range(3):
-                    A[i, j] = Jm[0, i] * Jm[0, j] + Jm[1, i] * Jm[1, j] + Jm[2, i] * Jm[2, j]
-                A[i, i] += (LEG_ACCEL_DAMPING * law.damping) ** 2
-                f[i] = Jm[0, i] * al[0] + Jm[1, i] * al[1] + Jm[2, i] * al[2]
-            solve3(A, f, al)
+            damped_leg_map(Jm, al, (LEG_ACCEL_DAMPING * law.damping) ** 2, A, f, al)
             for i in range(3):
                 wt[i] += al[i]
         for i in range(3):
